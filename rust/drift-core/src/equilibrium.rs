@@ -1,0 +1,307 @@
+//! Steady drifting states (SPEC §6): every equilibrium of a triple (R, V, β).
+//!
+//! Constant speed V on a circle of radius R (counter-clockwise, so drifting has β < 0), yaw
+//! rate r = V/R. The balance of forces fixes the rear lateral force and both loads; the rear
+//! longitudinal slip solves a scalar root problem (several roots are possible, all kept); the
+//! front friction demand μ_F has up to two slips (below and beyond the peak), and for each the
+//! steering angle solves the front kinematic condition, again with possibly several roots.
+
+use nalgebra::{Complex, SVector};
+use num_dual::{jacobian, DualSVec64};
+
+use crate::error::{require_positive, DriftError, Result};
+use crate::model::BaseModel;
+use crate::params::VehicleParams;
+use crate::roots::all_roots;
+use crate::tire::SLIP_SPEED_FLOOR;
+
+/// A drivetrain that can hold an equilibrium (from the signs of its torques; brakes on all wheels).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Drivetrain {
+    /// Front-wheel drive: needs T_R ≤ 0 (rear braking only).
+    Fwd,
+    /// Rear-wheel drive: needs T_F ≤ 0.
+    Rwd,
+    /// All-wheel drive: any torques.
+    Awd,
+}
+
+impl Drivetrain {
+    /// "FWD", "RWD" or "AWD".
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Fwd => "FWD",
+            Self::Rwd => "RWD",
+            Self::Awd => "AWD",
+        }
+    }
+}
+
+/// One steady state: the triple and everything that holds it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Equilibrium {
+    /// Turn radius R, m.
+    pub radius: f64,
+    /// Speed V, m/s.
+    pub speed: f64,
+    /// Sideslip β, rad.
+    pub sideslip: f64,
+    /// Yaw rate r = V/R, rad/s.
+    pub yaw_rate: f64,
+    /// Front steering angle δ, rad.
+    pub steering: f64,
+    /// Front theoretical slips (s_Fx, s_Fy).
+    pub slip_front: [f64; 2],
+    /// Rear theoretical slips (s_Rx, s_Ry).
+    pub slip_rear: [f64; 2],
+    /// Front tire force (f_Fx, f_Fy) in the wheel frame, N.
+    pub force_front: [f64; 2],
+    /// Rear tire force (f_Rx, f_Ry) in the wheel frame, N.
+    pub force_rear: [f64; 2],
+    /// Normal loads (f_Fz, f_Rz), N.
+    pub loads: [f64; 2],
+    /// Wheel speeds (ω_F, ω_R), rad/s.
+    pub omega: [f64; 2],
+    /// Wheel torques (T_F, T_R), N m.
+    pub torques: [f64; 2],
+    /// Eigenvalues of the torque-driven 5-state model at constant torques, 1/s.
+    pub eigenvalues: [Complex<f64>; 5],
+    /// Eigenvalues of the 3-state slip-input model at constant slips, 1/s.
+    pub slip_model_eigenvalues: [Complex<f64>; 3],
+    /// Drivetrains that can hold it.
+    pub drivetrains: Vec<Drivetrain>,
+}
+
+impl Equilibrium {
+    /// The state (V, β, r, ω_F, ω_R).
+    pub fn state(&self) -> [f64; 5] {
+        [self.speed, self.sideslip, self.yaw_rate, self.omega[0], self.omega[1]]
+    }
+
+    /// Whether the torque-driven model is open-loop stable here.
+    pub fn is_stable(&self) -> bool {
+        self.eigenvalues.iter().all(|e| e.re < 0.0)
+    }
+}
+
+/// Grid points of the scalar root scans (spacing 0.002 in ln(1 + s_Rx), 0.06° in δ).
+const REAR_GRID: usize = 6000;
+const STEERING_GRID: usize = 3000;
+/// Scan range of ln(1 + s_Rx) = ln(V_Rx / (ω_R r_R)).
+const REAR_LOG_RANGE: f64 = 6.0;
+
+/// Every equilibrium of the triple (R = `radius` m, V = `speed` m/s, β = `sideslip` rad),
+/// ordered by steering angle, then rear slip.
+///
+/// Errors: [`DriftError::InvalidArgument`] for R or V not positive or |β| ≥ π/2,
+/// [`DriftError::InvalidParameter`] for bad parameters, [`DriftError::NoSteadyState`] naming
+/// the condition that failed.
+pub fn steady_states(params: &VehicleParams, radius: f64, speed: f64, sideslip: f64) -> Result<Vec<Equilibrium>> {
+    require_positive("radius", radius)?;
+    require_positive("speed", speed)?;
+    if !(sideslip.is_finite() && sideslip.abs() < std::f64::consts::FRAC_PI_2) {
+        return Err(DriftError::invalid_argument("sideslip", sideslip, "must be in (-pi/2, pi/2) rad"));
+    }
+    params.validate()?;
+    let fail = |reason: String| DriftError::NoSteadyState {
+        radius,
+        speed,
+        sideslip_deg: sideslip.to_degrees(),
+        reason,
+    };
+    let p = params;
+    let tire = crate::tire::MagicFormula { b: p.tire_b, c: p.tire_c, d: p.tire_d };
+    let yaw_rate = speed / radius;
+    let (sin_b, cos_b) = sideslip.sin_cos();
+
+    // Net body force of steady circular motion, rear lateral force, loads.
+    let accel_force = p.mass * speed * speed / radius;
+    let (force_x, force_y) = (-accel_force * sin_b, accel_force * cos_b);
+    let rear_fy = force_y * p.l_front / p.wheelbase();
+    let rear_fz = (p.mass * p.gravity * p.l_front + p.cg_height * force_x) / p.wheelbase();
+    let front_fz = p.mass * p.gravity - rear_fz;
+    if rear_fz <= 0.0 || front_fz <= 0.0 {
+        return Err(fail(format!(
+            "load transfer leaves a non-positive normal load (front {front_fz:.1} N, rear {rear_fz:.1} N)"
+        )));
+    }
+
+    // Rear axle: s_Ry = (1 + s_Rx) tan α_R, μ_Ry(s_Rx) = f_Ry / f_Rz, scanned in ln(1 + s_Rx).
+    let rear_vx = speed * cos_b;
+    let tan_alpha = (sin_b - p.l_rear / radius) / cos_b;
+    let mu_ry = rear_fy / rear_fz;
+    let rear_slips = |t: f64| {
+        let ratio = t.exp();
+        [ratio - 1.0, ratio * tan_alpha]
+    };
+    let rear_roots: Vec<f64> = all_roots(
+        |t| {
+            let [sx, sy] = rear_slips(t);
+            tire.friction_from_slips(sx, sy)[1] - mu_ry
+        },
+        -REAR_LOG_RANGE,
+        REAR_LOG_RANGE,
+        REAR_GRID,
+    )
+    .into_iter()
+    // ω_R r_R must exceed the slip floor ε for the slips to be the theoretical ones.
+    .filter(|t| rear_vx / t.exp() > SLIP_SPEED_FLOOR)
+    .collect();
+    if rear_roots.is_empty() {
+        return Err(fail(format!(
+            "no rear longitudinal slip gives the rear lateral friction mu_Ry = {mu_ry:.4} \
+             (D = {}, rear slip angle {:.2} deg)",
+            p.tire_d,
+            tan_alpha.atan().to_degrees()
+        )));
+    }
+
+    let mut found = Vec::new();
+    let mut front_failures = Vec::new();
+    for t in rear_roots {
+        let slip_rear = rear_slips(t);
+        let mu_rear = tire.friction_from_slips(slip_rear[0], slip_rear[1]);
+        let force_rear = [mu_rear[0] * rear_fz, mu_rear[1] * rear_fz];
+
+        // Front axle: body-frame force from the balance, its friction demand μ_F.
+        let (front_bx, front_by) = (force_x - force_rear[0], force_y - force_rear[1]);
+        let front_force = front_bx.hypot(front_by);
+        let mu_front = front_force / front_fz;
+        let front_slip_magnitudes = front_slip_roots(&tire, mu_front);
+        if front_slip_magnitudes.is_empty() {
+            front_failures.push(format!("front axle needs mu_F = {mu_front:.4} > D = {}", p.tire_d));
+            continue;
+        }
+        for s_front in front_slip_magnitudes {
+            let front_at = |delta: f64| {
+                let (sd, cd) = delta.sin_cos();
+                let f = [front_bx * cd + front_by * sd, -front_bx * sd + front_by * cd];
+                let scale = -s_front / front_force.max(f64::MIN_POSITIVE);
+                (f, [f[0] * scale, f[1] * scale])
+            };
+            let kinematic_residual = |delta: f64| {
+                let (sd, cd) = delta.sin_cos();
+                let (_, s) = front_at(delta);
+                let vfx = speed * (sideslip - delta).cos() + yaw_rate * p.l_front * sd;
+                let vfy = speed * (sideslip - delta).sin() + yaw_rate * p.l_front * cd;
+                s[1] * vfx - (1.0 + s[0]) * vfy
+            };
+            let limit = std::f64::consts::FRAC_PI_2 * (1.0 - 1e-9);
+            for delta in all_roots(kinematic_residual, -limit, limit, STEERING_GRID) {
+                let (force_front, slip_front) = front_at(delta);
+                let vfx = speed * (sideslip - delta).cos() + yaw_rate * p.l_front * delta.sin();
+                let rim_front = vfx / (1.0 + slip_front[0]);
+                if 1.0 + slip_front[0] <= 0.0 || vfx <= 0.0 || rim_front <= SLIP_SPEED_FLOOR {
+                    continue;
+                }
+                let omega = [rim_front / p.wheel_radius_front, rear_vx / (1.0 + slip_rear[0]) / p.wheel_radius_rear];
+                let torques = [force_front[0] * p.wheel_radius_front, force_rear[0] * p.wheel_radius_rear];
+                let model = BaseModel::new(p.clone(), delta)?;
+                let state = [speed, sideslip, yaw_rate, omega[0], omega[1]];
+                let mut drivetrains = Vec::new();
+                if torques[1] <= 0.0 {
+                    drivetrains.push(Drivetrain::Fwd);
+                }
+                if torques[0] <= 0.0 {
+                    drivetrains.push(Drivetrain::Rwd);
+                }
+                drivetrains.push(Drivetrain::Awd);
+                found.push(Equilibrium {
+                    radius,
+                    speed,
+                    sideslip,
+                    yaw_rate,
+                    steering: delta,
+                    slip_front,
+                    slip_rear,
+                    force_front,
+                    force_rear,
+                    loads: [front_fz, rear_fz],
+                    omega,
+                    torques,
+                    eigenvalues: torque_model_eigenvalues(&model, state, torques),
+                    slip_model_eigenvalues: slip_model_eigenvalues(
+                        &model,
+                        [speed, sideslip, yaw_rate],
+                        [slip_front[0], slip_rear[0]],
+                    ),
+                    drivetrains,
+                });
+            }
+        }
+    }
+    if found.is_empty() {
+        let reason = if front_failures.is_empty() {
+            "no steering angle in (-90, 90) deg satisfies the front kinematic condition with \
+             a forward-rolling front wheel"
+                .to_owned()
+        } else {
+            front_failures.join("; ")
+        };
+        return Err(fail(reason));
+    }
+    found.sort_by(|a, b| a.steering.total_cmp(&b.steering).then(a.slip_rear[0].total_cmp(&b.slip_rear[0])));
+    Ok(found)
+}
+
+/// Slip magnitudes s with μ(s) = `mu` (D sin(C atan(B s)) = μ): below and beyond the peak.
+fn front_slip_roots(tire: &crate::tire::MagicFormula, mu: f64) -> Vec<f64> {
+    let q = mu / tire.d;
+    if !(0.0..=1.0).contains(&q) {
+        return Vec::new();
+    }
+    let angle = q.asin();
+    let mut roots = vec![(angle / tire.c).tan() / tire.b];
+    let beyond = (std::f64::consts::PI - angle) / tire.c;
+    if beyond < std::f64::consts::FRAC_PI_2 && q < 1.0 {
+        roots.push(beyond.tan() / tire.b);
+    }
+    roots
+}
+
+/// Exact Jacobian (dual numbers) of the torque model in (V, β, r, ω_F, ω_R), and its eigenvalues.
+pub fn torque_model_jacobian(model: &BaseModel, state: [f64; 5], torques: [f64; 2]) -> nalgebra::SMatrix<f64, 5, 5> {
+    let (_, jac) = jacobian(
+        |x: SVector<DualSVec64<5>, 5>| {
+            let u = torques.map(DualSVec64::<5>::from);
+            SVector::from(model.rates_polar([x[0], x[1], x[2], x[3], x[4]], u))
+        },
+        &SVector::from(state),
+    );
+    jac
+}
+
+fn torque_model_eigenvalues(model: &BaseModel, state: [f64; 5], torques: [f64; 2]) -> [Complex<f64>; 5] {
+    sorted(torque_model_jacobian(model, state, torques).complex_eigenvalues().into())
+}
+
+/// Exact Jacobians (A, B) of the slip-input model at (V, β, r) and slips (s_Fx, s_Rx).
+pub fn slip_model_jacobians(
+    model: &BaseModel,
+    state: [f64; 3],
+    slips: [f64; 2],
+) -> (nalgebra::SMatrix<f64, 3, 3>, nalgebra::SMatrix<f64, 3, 2>) {
+    let (_, a) = jacobian(
+        |x: SVector<DualSVec64<3>, 3>| {
+            SVector::from(model.slip_model_rates([x[0], x[1], x[2]], slips.map(DualSVec64::<3>::from)))
+        },
+        &SVector::from(state),
+    );
+    let (_, b) = jacobian(
+        |u: SVector<DualSVec64<2>, 2>| {
+            SVector::from(model.slip_model_rates(state.map(DualSVec64::<2>::from), [u[0], u[1]]))
+        },
+        &SVector::from(slips),
+    );
+    (a, b)
+}
+
+fn slip_model_eigenvalues(model: &BaseModel, state: [f64; 3], slips: [f64; 2]) -> [Complex<f64>; 3] {
+    sorted(slip_model_jacobians(model, state, slips).0.complex_eigenvalues().into())
+}
+
+/// Eigenvalues by descending real part, then imaginary part.
+fn sorted<const N: usize>(mut e: [Complex<f64>; N]) -> [Complex<f64>; N] {
+    e.sort_by(|a, b| b.re.total_cmp(&a.re).then(b.im.total_cmp(&a.im)));
+    e
+}

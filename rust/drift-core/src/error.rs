@@ -1,0 +1,67 @@
+//! The one error type of the core crate.
+
+use thiserror::Error;
+
+/// Everything that can go wrong in the core, with the data needed to say why.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum DriftError {
+    /// A vehicle parameter is out of its physical range.
+    #[error("invalid vehicle parameter {name} = {value}: {reason}")]
+    InvalidParameter {
+        /// Name of the parameter, as in [`crate::VehicleParams`].
+        name: String,
+        /// The rejected value.
+        value: f64,
+        /// The allowed range, in words.
+        reason: String,
+    },
+    /// A function argument (not a vehicle parameter) is out of range.
+    #[error("invalid argument {name} = {value}: {reason}")]
+    InvalidArgument {
+        /// Name of the argument.
+        name: String,
+        /// The rejected value.
+        value: f64,
+        /// The allowed range, in words.
+        reason: String,
+    },
+    /// The triple (R, V, β) has no steady state; `reason` names the condition that failed.
+    #[error("no steady state at R = {radius} m, V = {speed} m/s, beta = {sideslip_deg:.3} deg: {reason}")]
+    NoSteadyState {
+        /// Turn radius R, m.
+        radius: f64,
+        /// Speed V, m/s.
+        speed: f64,
+        /// Sideslip β, degrees (for the message only).
+        sideslip_deg: f64,
+        /// The condition that failed.
+        reason: String,
+    },
+    /// The state left the finite numbers during a simulation.
+    #[error("simulation produced a non-finite state at t = {time} s: {reason}")]
+    NonFinite {
+        /// Simulated time at which it happened, s.
+        time: f64,
+        /// What was non-finite.
+        reason: String,
+    },
+}
+
+impl DriftError {
+    /// Shorthand for [`DriftError::InvalidArgument`].
+    pub fn invalid_argument(name: &str, value: f64, reason: impl Into<String>) -> Self {
+        Self::InvalidArgument { name: name.to_owned(), value, reason: reason.into() }
+    }
+}
+
+/// Result with [`DriftError`].
+pub type Result<T> = std::result::Result<T, DriftError>;
+
+/// Fails with [`DriftError::InvalidArgument`] unless `value` is finite and strictly positive.
+pub fn require_positive(name: &str, value: f64) -> Result<()> {
+    if value.is_finite() && value > 0.0 {
+        Ok(())
+    } else {
+        Err(DriftError::invalid_argument(name, value, "must be finite and > 0"))
+    }
+}

@@ -1,0 +1,294 @@
+//! Equations of motion (SPEC §2, §4, §5, §7): the torque-driven base model, its slip-input
+//! reduction, and the suspension (heave/pitch) model.
+//!
+//! Internally the chassis velocity is integrated as (V_x, V_y) to avoid the 1/V of β̇
+//! (SPEC §2, choice); [`BaseModel::rates_polar`] gives the (V, β) form.
+
+use crate::error::{DriftError, Result};
+use crate::params::VehicleParams;
+use crate::tire::MagicFormula;
+use crate::Real;
+
+/// A fixed front steering angle δ with its sine and cosine, rad.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Steering {
+    /// δ, rad, in (−π/2, π/2).
+    pub angle: f64,
+    /// sin δ.
+    pub sin: f64,
+    /// cos δ.
+    pub cos: f64,
+}
+
+impl Steering {
+    /// Steering angle `angle` (rad), which must lie in (−π/2, π/2).
+    pub fn new(angle: f64) -> Result<Self> {
+        if !(angle.is_finite() && angle.abs() < std::f64::consts::FRAC_PI_2) {
+            return Err(DriftError::invalid_argument("steering", angle, "must be in (-pi/2, pi/2) rad"));
+        }
+        let (sin, cos) = angle.sin_cos();
+        Ok(Self { angle, sin, cos })
+    }
+}
+
+/// Contact-point velocities of both axles, each in its own wheel frame (SPEC §2):
+/// `[[V_Fx, V_Fy], [V_Rx, V_Ry]]`, from the body-frame velocity (V_x, V_y) and yaw rate r.
+#[derive(Debug, Clone, Copy)]
+pub struct AxleVelocities<T> {
+    /// Front (V_Fx, V_Fy), m/s.
+    pub front: [T; 2],
+    /// Rear (V_Rx, V_Ry), m/s.
+    pub rear: [T; 2],
+}
+
+/// The torque-driven single-track model at a fixed steering angle, with static longitudinal
+/// load transfer. State (V_x, V_y, r, ω_F, ω_R), inputs (T_F, T_R).
+#[derive(Debug, Clone, PartialEq)]
+pub struct BaseModel {
+    /// Vehicle parameters (validated).
+    pub params: VehicleParams,
+    /// Fixed steering angle.
+    pub steering: Steering,
+    /// The tire, from the parameters.
+    pub tire: MagicFormula,
+}
+
+impl BaseModel {
+    /// The model of `params` (validated here) at steering angle `steering` (rad).
+    pub fn new(params: VehicleParams, steering: f64) -> Result<Self> {
+        params.validate()?;
+        let tire = MagicFormula { b: params.tire_b, c: params.tire_c, d: params.tire_d };
+        Ok(Self { params, steering: Steering::new(steering)?, tire })
+    }
+
+    /// Axle contact velocities from body velocity (V_x, V_y) and yaw rate r.
+    ///
+    /// V_Fx = V_x cos δ + (V_y + r l_F) sin δ, V_Fy = (V_y + r l_F) cos δ − V_x sin δ,
+    /// V_Rx = V_x, V_Ry = V_y − r l_R.
+    pub fn axle_velocities<T: Real>(&self, vx: T, vy: T, r: T) -> AxleVelocities<T> {
+        let p = &self.params;
+        let Steering { sin, cos, .. } = self.steering;
+        let lateral_front = vy + r * p.l_front;
+        AxleVelocities {
+            front: [vx * cos + lateral_front * sin, lateral_front * cos - vx * sin],
+            rear: [vx, vy - r * p.l_rear],
+        }
+    }
+
+    /// Normal loads (f_Fz, f_Rz) with static longitudinal load transfer (SPEC §4), from the
+    /// friction coefficients of both axles in their wheel frames:
+    ///
+    /// f_Fz = m g (l_R − h μ_Rx) / (L + h (μ_Fx cos δ − μ_Fy sin δ − μ_Rx)), f_Rz = m g − f_Fz.
+    ///
+    /// Positive for every |μ| ≤ D once the parameters are validated.
+    pub fn transfer_loads<T: Real>(&self, mu_front: [T; 2], mu_rear: [T; 2]) -> [T; 2] {
+        let p = &self.params;
+        let Steering { sin, cos, .. } = self.steering;
+        let weight = p.mass * p.gravity;
+        let denom = (mu_front[0] * cos - mu_front[1] * sin - mu_rear[0]) * p.cg_height + p.wheelbase();
+        let front = (-mu_rear[0] * p.cg_height + p.l_rear) * weight / denom;
+        [front, -front + weight]
+    }
+
+    /// Body-frame accelerations (V̇_x, V̇_y, ṙ) from the wheel-frame axle forces (SPEC §5).
+    pub fn chassis_accelerations<T: Real>(&self, vx: T, vy: T, r: T, front: [T; 2], rear: [T; 2]) -> [T; 3] {
+        let p = &self.params;
+        let Steering { sin, cos, .. } = self.steering;
+        let body_fx = front[0] * cos - front[1] * sin;
+        let body_fy = front[0] * sin + front[1] * cos;
+        [
+            (body_fx + rear[0]) / p.mass + vy * r,
+            (body_fy + rear[1]) / p.mass - vx * r,
+            (body_fy * p.l_front - rear[1] * p.l_rear) / p.yaw_inertia,
+        ]
+    }
+
+    /// Friction coefficients `[front, rear]`, each (μ_x, μ_y) in its wheel frame.
+    pub fn friction<T: Real>(&self, vx: T, vy: T, r: T, omega: [T; 2]) -> [[T; 2]; 2] {
+        let v = self.axle_velocities(vx, vy, r);
+        let p = &self.params;
+        [
+            self.tire.friction(v.front[0], v.front[1], omega[0] * p.wheel_radius_front),
+            self.tire.friction(v.rear[0], v.rear[1], omega[1] * p.wheel_radius_rear),
+        ]
+    }
+
+    /// Rates of (V_x, V_y, r, ω_F, ω_R) for friction coefficients `mu`, normal loads and torques.
+    pub fn rates_with_loads<T: Real>(
+        &self,
+        state: [T; 5],
+        mu: [[T; 2]; 2],
+        loads: [T; 2],
+        torques: [T; 2],
+    ) -> [T; 5] {
+        let p = &self.params;
+        let front = [mu[0][0] * loads[0], mu[0][1] * loads[0]];
+        let rear = [mu[1][0] * loads[1], mu[1][1] * loads[1]];
+        let [vx_dot, vy_dot, r_dot] = self.chassis_accelerations(state[0], state[1], state[2], front, rear);
+        [
+            vx_dot,
+            vy_dot,
+            r_dot,
+            (torques[0] - front[0] * p.wheel_radius_front) / p.wheel_inertia_front,
+            (torques[1] - rear[0] * p.wheel_radius_rear) / p.wheel_inertia_rear,
+        ]
+    }
+
+    /// Rates of the planar state (V_x, V_y, r, ω_F, ω_R) under torques (T_F, T_R), N m.
+    pub fn rates<T: Real>(&self, state: [T; 5], torques: [T; 2]) -> [T; 5] {
+        let [vx, vy, r, wf, wr] = state;
+        let mu = self.friction(vx, vy, r, [wf, wr]);
+        let loads = self.transfer_loads(mu[0], mu[1]);
+        self.rates_with_loads(state, mu, loads, torques)
+    }
+
+    /// Rates in the paper's coordinates: state and result are (V, β, r, ω_F, ω_R).
+    pub fn rates_polar<T: Real>(&self, state: [T; 5], torques: [T; 2]) -> [T; 5] {
+        let [v, beta, r, wf, wr] = state;
+        let (sin_b, cos_b) = beta.sin_cos();
+        let (vx, vy) = (v * cos_b, v * sin_b);
+        let [vx_dot, vy_dot, r_dot, wf_dot, wr_dot] = self.rates([vx, vy, r, wf, wr], torques);
+        [
+            vx_dot * cos_b + vy_dot * sin_b,
+            (vy_dot * cos_b - vx_dot * sin_b) / v,
+            r_dot,
+            wf_dot,
+            wr_dot,
+        ]
+    }
+
+    /// The slip-input model (SPEC §8): rates of (V, β, r) when the longitudinal slips
+    /// (s_Fx, s_Rx) are the inputs; the lateral slips follow from kinematics,
+    /// s_iy = (1 + s_ix) V_iy / V_ix.
+    pub fn slip_model_rates<T: Real>(&self, state: [T; 3], slips: [T; 2]) -> [T; 3] {
+        let [v, beta, r] = state;
+        let (sin_b, cos_b) = beta.sin_cos();
+        let (vx, vy) = (v * cos_b, v * sin_b);
+        let axle = self.axle_velocities(vx, vy, r);
+        let lateral = |s_x: T, vel: [T; 2]| (s_x + 1.0) * vel[1] / vel[0];
+        let mu = [
+            self.tire.friction_from_slips(slips[0], lateral(slips[0], axle.front)),
+            self.tire.friction_from_slips(slips[1], lateral(slips[1], axle.rear)),
+        ];
+        let loads = self.transfer_loads(mu[0], mu[1]);
+        let zero = T::from(0.0);
+        let [vx_dot, vy_dot, r_dot, _, _] = self.rates_with_loads([vx, vy, r, zero, zero], mu, loads, [zero, zero]);
+        [vx_dot * cos_b + vy_dot * sin_b, (vy_dot * cos_b - vx_dot * sin_b) / v, r_dot]
+    }
+
+    /// The fastest rate (1/s) the integrator must resolve at this state: for each wheel the
+    /// larger of its eigenvalue bound |∂ω̇_i/∂ω_i| ≤ f_iz r_i² / I_wi · |∂μ/∂s| · |∂s/∂w| and
+    /// its slip rate |ṡ_i| / [`SLIP_PER_STEP`]. The second keeps a wheel that is spun up or
+    /// braked hard from jumping across the stiff small-slip region in one substep.
+    pub fn step_rate(&self, vx: f64, vy: f64, r: f64, omega: [f64; 2], omega_dot: [f64; 2], loads: [f64; 2]) -> f64 {
+        let p = &self.params;
+        let v = self.axle_velocities(vx, vy, r);
+        let wheel = |vel: [f64; 2], omega: f64, omega_dot: f64, radius: f64, inertia: f64, load: f64| {
+            let (friction_per_slip, slip_per_rim) = self.tire.rim_speed_sensitivity(vel[0], vel[1], omega * radius);
+            let eigen = load * radius * radius / inertia * friction_per_slip * slip_per_rim;
+            let slip_rate = slip_per_rim * radius * omega_dot.abs();
+            eigen.max(slip_rate / SLIP_PER_STEP)
+        };
+        let front = wheel(v.front, omega[0], omega_dot[0], p.wheel_radius_front, p.wheel_inertia_front, loads[0]);
+        let rear = wheel(v.rear, omega[1], omega_dot[1], p.wheel_radius_rear, p.wheel_inertia_rear, loads[1]);
+        front.max(rear)
+    }
+}
+
+/// Slip change per unit of the integrator's `stiffness_step` (see [`BaseModel::step_rate`]).
+pub const SLIP_PER_STEP: f64 = 0.05;
+
+/// Planar pose rates (Ẋ, Ẏ, ψ̇) = (V_x cos ψ − V_y sin ψ, V_x sin ψ + V_y cos ψ, r).
+fn pose_rates(vx: f64, vy: f64, r: f64, heading: f64) -> [f64; 3] {
+    let (s, c) = heading.sin_cos();
+    [vx * c - vy * s, vx * s + vy * c, r]
+}
+
+/// Loads of the suspension model (SPEC §7) from heave z, pitch θ and their rates:
+/// f_iz = f⁰_iz − K_i Δz_i − C_i Δż_i, with Δz_F = z + l_F sin θ, Δz_R = z − l_R sin θ.
+/// A tire cannot pull the road: loads are floored at zero (a lifted wheel).
+pub fn suspension_loads(p: &VehicleParams, z: f64, z_dot: f64, pitch: f64, pitch_rate: f64) -> [f64; 2] {
+    let (s, c) = pitch.sin_cos();
+    let (static_front, static_rear) = p.static_loads();
+    let front = static_front
+        - p.spring_front * (z + p.l_front * s)
+        - p.damper_front * (z_dot + p.l_front * c * pitch_rate);
+    let rear = static_rear - p.spring_rear * (z - p.l_rear * s) - p.damper_rear * (z_dot - p.l_rear * c * pitch_rate);
+    [front.max(0.0), rear.max(0.0)]
+}
+
+/// A model the integrator can advance: `N` states, two torque inputs.
+pub trait Dynamics<const N: usize> {
+    /// Time derivative of `state` under `torques` (N m), and an estimate of the largest
+    /// eigenvalue magnitude there (1/s), which bounds the stable explicit step.
+    fn rates_and_stiffness(&self, state: &[f64; N], torques: [f64; 2]) -> ([f64; N], f64);
+    /// Time derivative only.
+    fn rates(&self, state: &[f64; N], torques: [f64; 2]) -> [f64; N];
+}
+
+/// Base-model state layout: (V_x, V_y, r, ω_F, ω_R, X, Y, ψ).
+pub const BASE_STATES: usize = 8;
+/// Suspension-model state layout: base states then (z, ż, θ, θ̇).
+pub const SUSPENSION_STATES: usize = 12;
+
+impl BaseModel {
+    fn base_rates(&self, s: &[f64; BASE_STATES], torques: [f64; 2]) -> ([f64; BASE_STATES], [f64; 2]) {
+        let planar = [s[0], s[1], s[2], s[3], s[4]];
+        let mu = self.friction(s[0], s[1], s[2], [s[3], s[4]]);
+        let loads = self.transfer_loads(mu[0], mu[1]);
+        let d = self.rates_with_loads(planar, mu, loads, torques);
+        let pose = pose_rates(s[0], s[1], s[2], s[7]);
+        ([d[0], d[1], d[2], d[3], d[4], pose[0], pose[1], pose[2]], loads)
+    }
+}
+
+impl Dynamics<BASE_STATES> for BaseModel {
+    fn rates_and_stiffness(&self, s: &[f64; BASE_STATES], torques: [f64; 2]) -> ([f64; BASE_STATES], f64) {
+        let (d, loads) = self.base_rates(s, torques);
+        (d, self.step_rate(s[0], s[1], s[2], [s[3], s[4]], [d[3], d[4]], loads))
+    }
+    fn rates(&self, s: &[f64; BASE_STATES], torques: [f64; 2]) -> [f64; BASE_STATES] {
+        self.base_rates(s, torques).0
+    }
+}
+
+/// The base model with heave and pitch (SPEC §7): the normal loads come from a spring and a
+/// damper per axle instead of static load transfer.
+///
+/// m z̈ = f_Fz + f_Rz − m g, I_y θ̈ = (f_Fz l_F − f_Rz l_R) cos θ + (h + z) Σ f_x^body.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SuspensionModel {
+    /// The planar model it extends (tires, kinematics, chassis).
+    pub base: BaseModel,
+}
+
+impl SuspensionModel {
+    fn suspension_rates(&self, s: &[f64; SUSPENSION_STATES], torques: [f64; 2]) -> ([f64; SUSPENSION_STATES], [f64; 2]) {
+        let base = &self.base;
+        let p = &base.params;
+        let mu = base.friction(s[0], s[1], s[2], [s[3], s[4]]);
+        let loads = suspension_loads(p, s[8], s[9], s[10], s[11]);
+        let d = base.rates_with_loads([s[0], s[1], s[2], s[3], s[4]], mu, loads, torques);
+        let pose = pose_rates(s[0], s[1], s[2], s[7]);
+        let Steering { sin, cos, .. } = base.steering;
+        let body_fx = (mu[0][0] * cos - mu[0][1] * sin) * loads[0] + mu[1][0] * loads[1];
+        let z_ddot = (loads[0] + loads[1]) / p.mass - p.gravity;
+        let pitch_ddot = ((loads[0] * p.l_front - loads[1] * p.l_rear) * s[10].cos()
+            + (p.cg_height + s[8]) * body_fx)
+            / p.pitch_inertia;
+        (
+            [d[0], d[1], d[2], d[3], d[4], pose[0], pose[1], pose[2], s[9], z_ddot, s[11], pitch_ddot],
+            loads,
+        )
+    }
+}
+
+impl Dynamics<SUSPENSION_STATES> for SuspensionModel {
+    fn rates_and_stiffness(&self, s: &[f64; SUSPENSION_STATES], torques: [f64; 2]) -> ([f64; SUSPENSION_STATES], f64) {
+        let (d, loads) = self.suspension_rates(s, torques);
+        (d, self.base.step_rate(s[0], s[1], s[2], [s[3], s[4]], [d[3], d[4]], loads))
+    }
+    fn rates(&self, s: &[f64; SUSPENSION_STATES], torques: [f64; 2]) -> [f64; SUSPENSION_STATES] {
+        self.suspension_rates(s, torques).0
+    }
+}

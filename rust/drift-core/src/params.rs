@@ -1,0 +1,262 @@
+//! Vehicle parameters (SPEC §1) and their validation.
+
+use crate::error::{DriftError, Result};
+
+/// Parameters of the single-track model and of its suspension extension.
+///
+/// Two presets: [`VehicleParams::paper`] (Velenis, Frazzoli and Tsiotras, CDC 2009, Table I,
+/// with g = 10 m/s², which reproduces their Table II) and [`VehicleParams::physical`]
+/// (the same car with g = 9.81 m/s²; also `Default`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct VehicleParams {
+    /// Vehicle mass m, kg (paper: 1450).
+    pub mass: f64,
+    /// Yaw moment of inertia I_z, kg m² (paper: 2741.9).
+    pub yaw_inertia: f64,
+    /// Distance from the centre of mass to the front axle l_F, m (paper: 1.1).
+    pub l_front: f64,
+    /// Distance from the centre of mass to the rear axle l_R, m (paper: 1.59).
+    pub l_rear: f64,
+    /// Height of the centre of mass h, m (paper: 0.4).
+    pub cg_height: f64,
+    /// Spin inertia of the front axle's wheels I_wF, kg m² (paper: 1.8).
+    pub wheel_inertia_front: f64,
+    /// Spin inertia of the rear axle's wheels I_wR, kg m² (paper: 1.8).
+    pub wheel_inertia_rear: f64,
+    /// Front wheel radius r_F, m (paper: 0.3).
+    pub wheel_radius_front: f64,
+    /// Rear wheel radius r_R, m (paper: 0.3).
+    pub wheel_radius_rear: f64,
+    /// Magic-formula stiffness factor B (paper: 7).
+    pub tire_b: f64,
+    /// Magic-formula shape factor C, in (0, 2) (paper: 1.6).
+    pub tire_c: f64,
+    /// Magic-formula peak friction D (paper: 1.0).
+    pub tire_d: f64,
+    /// Gravitational acceleration g, m/s² (paper preset: 10; physical: 9.81).
+    pub gravity: f64,
+    /// Front suspension spring rate K_F, N/m (5000).
+    pub spring_front: f64,
+    /// Rear suspension spring rate K_R, N/m (5000).
+    pub spring_rear: f64,
+    /// Front suspension damping C_F, N s/m (1000).
+    pub damper_front: f64,
+    /// Rear suspension damping C_R, N s/m (1000).
+    pub damper_rear: f64,
+    /// Pitch moment of inertia I_y, kg m² (2741.9).
+    pub pitch_inertia: f64,
+}
+
+impl Default for VehicleParams {
+    fn default() -> Self {
+        Self::physical()
+    }
+}
+
+/// Names of the fields, in declaration order (the Python keyword names).
+pub const FIELD_NAMES: [&str; 18] = [
+    "mass",
+    "yaw_inertia",
+    "l_front",
+    "l_rear",
+    "cg_height",
+    "wheel_inertia_front",
+    "wheel_inertia_rear",
+    "wheel_radius_front",
+    "wheel_radius_rear",
+    "tire_b",
+    "tire_c",
+    "tire_d",
+    "gravity",
+    "spring_front",
+    "spring_rear",
+    "damper_front",
+    "damper_rear",
+    "pitch_inertia",
+];
+
+impl VehicleParams {
+    /// The paper's Table I with g = 10 m/s² (reproduces its Table II; SPEC §1).
+    pub fn paper() -> Self {
+        Self {
+            mass: 1450.0,
+            yaw_inertia: 2741.9,
+            l_front: 1.1,
+            l_rear: 1.59,
+            cg_height: 0.4,
+            wheel_inertia_front: 1.8,
+            wheel_inertia_rear: 1.8,
+            wheel_radius_front: 0.3,
+            wheel_radius_rear: 0.3,
+            tire_b: 7.0,
+            tire_c: 1.6,
+            tire_d: 1.0,
+            gravity: 10.0,
+            spring_front: 5000.0,
+            spring_rear: 5000.0,
+            damper_front: 1000.0,
+            damper_rear: 1000.0,
+            pitch_inertia: 2741.9,
+        }
+    }
+
+    /// The paper's car with standard gravity g = 9.81 m/s² (the default).
+    pub fn physical() -> Self {
+        Self { gravity: 9.81, ..Self::paper() }
+    }
+
+    /// Wheelbase L = l_F + l_R, m.
+    pub fn wheelbase(&self) -> f64 {
+        self.l_front + self.l_rear
+    }
+
+    /// Static normal loads (f⁰_Fz, f⁰_Rz) = (m g l_R / L, m g l_F / L), N.
+    pub fn static_loads(&self) -> (f64, f64) {
+        let weight = self.mass * self.gravity;
+        (weight * self.l_rear / self.wheelbase(), weight * self.l_front / self.wheelbase())
+    }
+
+    /// `(name, value)` for every field, in [`FIELD_NAMES`] order.
+    pub fn fields(&self) -> [(&'static str, f64); 18] {
+        let values = [
+            self.mass,
+            self.yaw_inertia,
+            self.l_front,
+            self.l_rear,
+            self.cg_height,
+            self.wheel_inertia_front,
+            self.wheel_inertia_rear,
+            self.wheel_radius_front,
+            self.wheel_radius_rear,
+            self.tire_b,
+            self.tire_c,
+            self.tire_d,
+            self.gravity,
+            self.spring_front,
+            self.spring_rear,
+            self.damper_front,
+            self.damper_rear,
+            self.pitch_inertia,
+        ];
+        std::array::from_fn(|i| (FIELD_NAMES[i], values[i]))
+    }
+
+    /// Value of the field called `name`, if there is one.
+    pub fn get(&self, name: &str) -> Option<f64> {
+        self.fields().iter().find(|(n, _)| *n == name).map(|&(_, v)| v)
+    }
+
+    /// Sets the field called `name` (not validated: call [`Self::validate`] after the last change).
+    pub fn set(&mut self, name: &str, value: f64) -> Result<()> {
+        let slot = match name {
+            "mass" => &mut self.mass,
+            "yaw_inertia" => &mut self.yaw_inertia,
+            "l_front" => &mut self.l_front,
+            "l_rear" => &mut self.l_rear,
+            "cg_height" => &mut self.cg_height,
+            "wheel_inertia_front" => &mut self.wheel_inertia_front,
+            "wheel_inertia_rear" => &mut self.wheel_inertia_rear,
+            "wheel_radius_front" => &mut self.wheel_radius_front,
+            "wheel_radius_rear" => &mut self.wheel_radius_rear,
+            "tire_b" => &mut self.tire_b,
+            "tire_c" => &mut self.tire_c,
+            "tire_d" => &mut self.tire_d,
+            "gravity" => &mut self.gravity,
+            "spring_front" => &mut self.spring_front,
+            "spring_rear" => &mut self.spring_rear,
+            "damper_front" => &mut self.damper_front,
+            "damper_rear" => &mut self.damper_rear,
+            "pitch_inertia" => &mut self.pitch_inertia,
+            _ => {
+                return Err(DriftError::InvalidParameter {
+                    name: name.to_owned(),
+                    value,
+                    reason: format!("unknown parameter; known: {}", FIELD_NAMES.join(", ")),
+                })
+            }
+        };
+        *slot = value;
+        Ok(())
+    }
+
+    /// Checks every field's range and that the normal loads stay positive.
+    ///
+    /// The loads of SPEC §4 are positive for every slip iff l_F > h D and l_R > h D:
+    /// the friction coefficients are bounded by D, so the numerator l_R − h μ_Rx and the
+    /// denominator L + h(…) ≥ L − 2hD of the closed form never reach zero.
+    pub fn validate(&self) -> Result<()> {
+        let invalid = |name: &str, value: f64, reason: String| {
+            Err(DriftError::InvalidParameter { name: name.to_owned(), value, reason })
+        };
+        for (name, value) in self.fields() {
+            let nonneg_ok = matches!(name, "cg_height" | "damper_front" | "damper_rear");
+            if !value.is_finite() || value < 0.0 || (value == 0.0 && !nonneg_ok) {
+                let bound = if nonneg_ok { ">= 0" } else { "> 0" };
+                return invalid(name, value, format!("must be finite and {bound}"));
+            }
+        }
+        if self.tire_c >= 2.0 {
+            return invalid(
+                "tire_c",
+                self.tire_c,
+                "must be in (0, 2): beyond 2 the magic formula turns negative at large slip".into(),
+            );
+        }
+        let lever = self.cg_height * self.tire_d;
+        for (name, value) in [("l_front", self.l_front), ("l_rear", self.l_rear)] {
+            if value <= lever {
+                return invalid(
+                    name,
+                    value,
+                    format!(
+                        "must exceed cg_height * tire_d = {lever} m, or full traction or braking \
+                         lifts an axle (negative normal load)"
+                    ),
+                );
+            }
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn presets_are_valid_and_differ_only_in_gravity() {
+        VehicleParams::paper().validate().unwrap();
+        VehicleParams::physical().validate().unwrap();
+        assert_eq!(VehicleParams::paper().gravity, 10.0);
+        assert_eq!(VehicleParams::default().gravity, 9.81);
+    }
+
+    #[test]
+    fn validation_names_the_parameter() {
+        let mut p = VehicleParams::paper();
+        p.mass = -1.0;
+        let err = p.validate().unwrap_err();
+        assert!(matches!(err, DriftError::InvalidParameter { ref name, .. } if name == "mass"));
+
+        let mut p = VehicleParams::paper();
+        p.l_rear = 0.3; // h D = 0.4
+        let err = p.validate().unwrap_err();
+        assert!(matches!(err, DriftError::InvalidParameter { ref name, .. } if name == "l_rear"));
+        assert!(err.to_string().contains("negative normal load"));
+
+        let mut p = VehicleParams::paper();
+        p.gravity = f64::NAN;
+        assert!(p.validate().is_err());
+    }
+
+    #[test]
+    fn get_set_round_trip_and_unknown_names() {
+        let mut p = VehicleParams::paper();
+        for (name, value) in VehicleParams::physical().fields() {
+            p.set(name, value).unwrap();
+        }
+        assert_eq!(p, VehicleParams::physical());
+        assert_eq!(p.get("tire_b"), Some(7.0));
+        assert!(p.set("mas", 1.0).is_err());
+    }
+}

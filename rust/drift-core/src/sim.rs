@@ -1,0 +1,98 @@
+//! Open-loop rollouts in the paper's coordinates, for tests, scripts and the Python API.
+
+use crate::error::{DriftError, Result};
+use crate::integrate::Integrator;
+use crate::model::{BaseModel, Dynamics, SuspensionModel, BASE_STATES, SUSPENSION_STATES};
+use crate::params::VehicleParams;
+
+/// Which equations of motion to integrate.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ModelKind {
+    /// Static load transfer (SPEC §4–5): output columns (V, β, r, ω_F, ω_R, X, Y, ψ).
+    Base,
+    /// Heave and pitch (SPEC §7): the base columns then (z, ż, θ, θ̇).
+    Suspension,
+}
+
+impl ModelKind {
+    /// Parses "base" or "suspension".
+    pub fn parse(name: &str) -> Result<Self> {
+        match name {
+            "base" => Ok(Self::Base),
+            "suspension" => Ok(Self::Suspension),
+            _ => Err(DriftError::InvalidArgument {
+                name: "model".into(),
+                value: f64::NAN,
+                reason: format!("unknown model {name:?}; expected \"base\" or \"suspension\""),
+            }),
+        }
+    }
+
+    /// Number of output columns per row.
+    pub fn columns(self) -> usize {
+        match self {
+            Self::Base => BASE_STATES,
+            Self::Suspension => SUSPENSION_STATES,
+        }
+    }
+}
+
+/// Integrator state from (V, β, r, ω_F, ω_R), pose and suspension at zero.
+pub fn initial_state<const N: usize>(planar: [f64; 5]) -> [f64; N] {
+    let [v, beta, r, wf, wr] = planar;
+    let mut x = [0.0; N];
+    x[..5].copy_from_slice(&[v * beta.cos(), v * beta.sin(), r, wf, wr]);
+    x
+}
+
+/// Writes one output row: (V, β, r, ω_F, ω_R, then every other state as integrated).
+pub fn write_row<const N: usize>(x: &[f64; N], row: &mut [f64]) {
+    row[0] = x[0].hypot(x[1]);
+    row[1] = x[1].atan2(x[0]);
+    row[2..N].copy_from_slice(&x[2..N]);
+}
+
+/// Integrates from `initial` = (V, β, r, ω_F, ω_R) under each torque pair held for `dt` s;
+/// returns the (n + 1) × columns rows, row-major.
+pub fn rollout(
+    params: &VehicleParams,
+    steering: f64,
+    initial: [f64; 5],
+    torques: &[[f64; 2]],
+    dt: f64,
+    kind: ModelKind,
+    integrator: &Integrator,
+) -> Result<Vec<f64>> {
+    crate::error::require_positive("dt", dt)?;
+    if let Some(bad) = initial.iter().find(|v| !v.is_finite()) {
+        return Err(DriftError::invalid_argument("initial_state", *bad, "must be finite"));
+    }
+    if let Some(bad) = torques.iter().flatten().find(|v| !v.is_finite()) {
+        return Err(DriftError::invalid_argument("torques", *bad, "must be finite"));
+    }
+    let base = BaseModel::new(params.clone(), steering)?;
+    match kind {
+        ModelKind::Base => run::<BASE_STATES, _>(&base, initial, torques, dt, integrator),
+        ModelKind::Suspension => run::<SUSPENSION_STATES, _>(&SuspensionModel { base }, initial, torques, dt, integrator),
+    }
+}
+
+fn run<const N: usize, M: Dynamics<N>>(
+    model: &M,
+    initial: [f64; 5],
+    torques: &[[f64; 2]],
+    dt: f64,
+    integrator: &Integrator,
+) -> Result<Vec<f64>> {
+    let mut x: [f64; N] = initial_state(initial);
+    let mut out = vec![0.0; (torques.len() + 1) * N];
+    write_row(&x, &mut out[..N]);
+    for (k, &u) in torques.iter().enumerate() {
+        integrator.advance(model, &mut x, u, dt);
+        if x.iter().any(|v| !v.is_finite()) {
+            return Err(DriftError::NonFinite { time: (k + 1) as f64 * dt, reason: format!("state {x:?}") });
+        }
+        write_row(&x, &mut out[(k + 1) * N..(k + 2) * N]);
+    }
+    Ok(out)
+}

@@ -1,0 +1,189 @@
+//! Magic-formula tires with a friction circle (SPEC §3).
+//!
+//! The force direction comes from the slip velocity (V_x − ω r, V_y) and the slip magnitude
+//! from |slip velocity| / d(ω r), d = max(|ω r|, ε) smoothed below ε ([`slip_denominator`];
+//! SPEC §3, choice). For ω r ≥ ε these are exactly the
+//! theoretical slips s_x = (V_x − ω r)/(ω r), s_y = V_y/(ω r). The edge cases:
+//!
+//! * s → 0: μ(s)/s → D C B, so μ_x = −s_x μ(s)/s → 0 smoothly (no direction is needed);
+//! * locked wheel (ω = 0): the slip is |slip velocity| / ε, large, and μ → D sin(C π/2),
+//!   opposing the slip velocity;
+//! * ω < 0: the slip velocity still sets the direction, |ω r| the magnitude; the force stays
+//!   continuous (and twice differentiable) through ω = 0 because d is;
+//! * V_x ≤ 0: nothing special: the slip velocity is finite and the force opposes it.
+//!
+//! |μ| = |D sin(C atan(B s))| ≤ D always, so |f| ≤ D f_z and never NaN for finite inputs.
+
+use crate::Real;
+
+/// Floor ε of the slip-magnitude denominator (see [`slip_denominator`]), m/s.
+pub const SLIP_SPEED_FLOOR: f64 = 0.1;
+
+/// Below this slip magnitude μ(s)/s is evaluated by its Taylor series (exact to 1e-13).
+const SMALL_SLIP: f64 = 1e-4;
+
+/// The slip denominator: |ω r| where |ω r| ≥ ε, and below it the even quartic
+/// 3ε/8 + 3w²/(4ε) − w⁴/(8ε³), which meets |w| at ±ε with equal value, slope and curvature.
+/// A plain max(|ω r|, ε) has a kink there that costs RK4 its order whenever a wheel locks or
+/// reverses; the blend keeps the theoretical slips exact wherever |ω r| ≥ ε.
+pub fn slip_denominator<T: Real>(rim_speed: T) -> T {
+    let eps = SLIP_SPEED_FLOOR;
+    if rim_speed.re().abs() >= eps {
+        rim_speed.abs()
+    } else {
+        let w2 = rim_speed * rim_speed;
+        w2 * (w2 * (-1.0 / (8.0 * eps * eps * eps)) + 3.0 / (4.0 * eps)) + 3.0 * eps / 8.0
+    }
+}
+
+/// Magic-formula coefficients: μ(s) = D sin(C atan(B s)).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MagicFormula {
+    /// Stiffness factor B.
+    pub b: f64,
+    /// Shape factor C, in (0, 2).
+    pub c: f64,
+    /// Peak friction D.
+    pub d: f64,
+}
+
+impl MagicFormula {
+    /// Total friction coefficient μ(s) = D sin(C atan(B s)).
+    pub fn mu<T: Real>(&self, s: T) -> T {
+        ((s * self.b).atan() * self.c).sin() * self.d
+    }
+
+    /// dμ/ds = D C B cos(C atan(B s)) / (1 + B² s²).
+    pub fn mu_slope(&self, s: f64) -> f64 {
+        let bs = self.b * s;
+        self.d * self.c * self.b * (self.c * bs.atan()).cos() / (1.0 + bs * bs)
+    }
+
+    /// μ(s)/s, finite at s = 0 (where it is D C B), from s² so that it is smooth there.
+    pub fn mu_over_slip<T: Real>(&self, slip_sq: T) -> T {
+        if slip_sq.re() < SMALL_SLIP * SMALL_SLIP {
+            // sin(C atan x)/x = C − x² (C/3 + C³/6) + O(x⁴), x = B s.
+            let c = self.c;
+            let k = self.b * self.b * (c / 3.0 + c * c * c / 6.0);
+            (T::from(c) - slip_sq * k) * (self.d * self.b)
+        } else {
+            let s = slip_sq.sqrt();
+            self.mu(s) / s
+        }
+    }
+
+    /// Friction coefficients (μ_x, μ_y) = −(s_x, s_y) μ(s)/s for given theoretical slips.
+    pub fn friction_from_slips<T: Real>(&self, slip_x: T, slip_y: T) -> [T; 2] {
+        let g = self.mu_over_slip(slip_x * slip_x + slip_y * slip_y);
+        [-slip_x * g, -slip_y * g]
+    }
+
+    /// Slips (s_x, s_y) of a wheel with contact-point velocity (v_x, v_y) in its own frame and
+    /// circumferential speed ω r, with the slip-magnitude floor ε (module docs).
+    pub fn slips<T: Real>(v_x: T, v_y: T, rim_speed: T) -> [T; 2] {
+        let denom = slip_denominator(rim_speed);
+        [(v_x - rim_speed) / denom, v_y / denom]
+    }
+
+    /// Friction coefficients (μ_x, μ_y) in the wheel frame; multiply by f_z for the force.
+    pub fn friction<T: Real>(&self, v_x: T, v_y: T, rim_speed: T) -> [T; 2] {
+        let [sx, sy] = Self::slips(v_x, v_y, rim_speed);
+        self.friction_from_slips(sx, sy)
+    }
+
+    /// Sensitivities of this tire to its rim speed w = ω r, for choosing the integration
+    /// step: (bound on |∂(μ_x, μ_y)/∂(s_x, s_y)|, bound on |∂(s_x, s_y)/∂w| in 1/(m/s)).
+    pub fn rim_speed_sensitivity(&self, v_x: f64, v_y: f64, rim_speed: f64) -> (f64, f64) {
+        let [sx, sy] = Self::slips(v_x, v_y, rim_speed);
+        let s = sx.hypot(sy);
+        let friction_per_slip = self.mu_over_slip(s * s).max(self.mu_slope(s).abs());
+        // |∂(s_x, s_y)/∂w| ≤ 1/d + |slip velocity| |∂d/∂w| / d², and |∂d/∂w| ≤ 1.
+        let denom = slip_denominator(rim_speed);
+        let slip_per_rim_speed = (denom + (v_x - rim_speed).hypot(v_y)) / (denom * denom);
+        (friction_per_slip, slip_per_rim_speed)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use approx::assert_relative_eq;
+    use proptest::prelude::*;
+
+    const PAPER: MagicFormula = MagicFormula { b: 7.0, c: 1.6, d: 1.0 };
+
+    #[test]
+    fn zero_slip_gives_zero_force_and_the_linear_stiffness() {
+        assert_eq!(PAPER.friction(5.0, 0.0, 5.0), [0.0, 0.0]);
+        assert_relative_eq!(PAPER.mu_over_slip(0.0), 7.0 * 1.6, max_relative = 1e-15);
+        // The Taylor branch joins the exact one.
+        let s = SMALL_SLIP * 1.000_001;
+        let exact = PAPER.mu(s) / s;
+        assert_relative_eq!(PAPER.mu_over_slip((SMALL_SLIP * 0.999_999).powi(2)), exact, max_relative = 1e-10);
+    }
+
+    #[test]
+    fn locked_wheel_slides_at_the_sliding_friction_opposing_the_velocity() {
+        let [mx, my] = PAPER.friction(7.0, 0.0, 0.0);
+        let sliding = (1.6 * std::f64::consts::FRAC_PI_2).sin();
+        assert_relative_eq!(mx, -PAPER.mu(7.0 / slip_denominator(0.0)), max_relative = 1e-14);
+        assert_relative_eq!(mx, -sliding, max_relative = 2e-3);
+        assert_eq!(my, 0.0);
+        let [mx, my] = PAPER.friction(3.0, -4.0, 0.0);
+        assert_relative_eq!(mx / my, 3.0 / -4.0, max_relative = 1e-12);
+        assert!(mx < 0.0 && my > 0.0);
+    }
+
+    #[test]
+    fn backward_spinning_wheel_and_reversing_car_oppose_the_slip_velocity() {
+        // ω < 0 while moving forwards: the contact patch slides forwards, force backwards.
+        let [mx, _] = PAPER.friction(5.0, 0.0, -2.0);
+        assert!(mx < -0.5);
+        // V_x < 0 with a wheel rolling forwards: slides backwards, force forwards.
+        let [mx, _] = PAPER.friction(-1.0, 0.0, 2.0);
+        assert!(mx > 0.5);
+        // V_x = 0, wheel still: no slip, no force.
+        assert_eq!(PAPER.friction(0.0, 0.0, 0.0), [0.0, 0.0]);
+    }
+
+    #[test]
+    fn peak_is_d_near_slip_0_21() {
+        let peak = (std::f64::consts::FRAC_PI_2 / 1.6).tan() / 7.0;
+        assert_relative_eq!(peak, 0.2138, epsilon = 1e-4);
+        assert_relative_eq!(PAPER.mu(peak), 1.0, max_relative = 1e-14);
+        assert!(PAPER.mu_slope(peak).abs() < 1e-12);
+    }
+
+    proptest! {
+        #[test]
+        fn force_is_bounded_and_finite(
+            vx in -30.0..30.0f64, vy in -30.0..30.0f64, rim in -60.0..60.0f64,
+            d in 0.1..1.5f64, c in 0.5..1.99f64, b in 1.0..20.0f64,
+        ) {
+            let tire = MagicFormula { b, c, d };
+            let [mx, my] = tire.friction(vx, vy, rim);
+            prop_assert!(mx.is_finite() && my.is_finite());
+            prop_assert!(mx.hypot(my) <= d * (1.0 + 1e-12));
+            // Friction opposes the slip velocity (never adds energy).
+            prop_assert!(mx * (vx - rim) + my * vy <= 1e-12);
+        }
+
+        #[test]
+        fn force_is_continuous_across_zero_wheel_speed(
+            vx in -20.0..20.0f64, vy in -20.0..20.0f64, rim in -0.2..0.2f64,
+        ) {
+            let h = 1e-9;
+            let a = PAPER.friction(vx, vy, rim - h);
+            let b = PAPER.friction(vx, vy, rim + h);
+            prop_assert!((a[0] - b[0]).abs() < 1e-6 && (a[1] - b[1]).abs() < 1e-6);
+        }
+
+        #[test]
+        fn force_is_continuous_across_zero_slip(v in 0.5..30.0f64, ds in -1e-3..1e-3f64, dy in -1e-3..1e-3f64) {
+            // Near s = 0 the force is small and linear in the slip: |μ| ≤ D C B s.
+            let [mx, my] = PAPER.friction(v * (1.0 + ds), v * dy, v);
+            let s = ds.hypot(dy);
+            prop_assert!(mx.hypot(my) <= 7.0 * 1.6 * s * (1.0 + 1e-9) + 1e-15);
+        }
+    }
+}

@@ -1,0 +1,101 @@
+//! The integrator's accuracy bound: over 1 s at a 10 ms control step, from starts the
+//! scenarios reach (V down to 2 m/s, |β| up to 60°) under torques up to ±5 kN m, including
+//! wheel lock and wheel spin, the relative state error against RK4 at 10 µs is ≤ 1e-5.
+
+use drift_core::sim::{rollout, ModelKind};
+use drift_core::{Integrator, VehicleParams};
+
+const CONTROL_DT: f64 = 0.01;
+const STEPS: usize = 100;
+const BOUND: f64 = 1e-5;
+
+/// max over rows and columns of |x − x_ref| / max(|x_ref|, 1), β and ψ differences wrapped.
+fn relative_error(a: &[f64], b: &[f64], columns: usize) -> f64 {
+    a.iter()
+        .zip(b)
+        .enumerate()
+        .map(|(i, (x, r))| {
+            let mut d = x - r;
+            if i % columns == 1 {
+                d = (d + std::f64::consts::PI).rem_euclid(2.0 * std::f64::consts::PI) - std::f64::consts::PI;
+            }
+            d.abs() / r.abs().max(1.0)
+        })
+        .fold(0.0, f64::max)
+}
+
+/// Torque sequences: constant corners of the ±5 kN m box, zero, and a deterministic
+/// pseudo-random sequence that switches every control step.
+fn torque_programs() -> Vec<Vec<[f64; 2]>> {
+    let mut programs: Vec<Vec<[f64; 2]>> = Vec::new();
+    for tf in [-5000.0, 0.0, 5000.0] {
+        for tr in [-5000.0, 0.0, 5000.0] {
+            programs.push(vec![[tf, tr]; STEPS]);
+        }
+    }
+    let mut seed: u64 = 0x2545_f491_4f6c_dd1d;
+    let mut uniform = || {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+    };
+    programs.push((0..STEPS).map(|_| [5000.0 * uniform(), 5000.0 * uniform()]).collect());
+    programs.push((0..STEPS).map(|_| [1500.0 * uniform(), 2500.0 * uniform()]).collect());
+    programs
+}
+
+/// Starts: speeds 2–15 m/s, sideslips ±60°, yaw rates of 5–20 m circles, wheels rolling,
+/// locked or spinning.
+fn starts() -> Vec<(f64, [f64; 5])> {
+    let mut starts = Vec::new();
+    for (speed, beta_deg, radius, delta_deg) in [
+        (7.0, -10.4, 7.0, 3.2),
+        (7.0, -51.0, 7.0, -40.7),
+        (2.0, -60.0, 5.0, -30.0),
+        (2.0, 0.0, 5.0, 10.0),
+        (3.0, 45.0, 5.0, 20.0),
+        (12.0, -30.0, 20.0, -15.0),
+        (15.0, -5.0, 20.0, 2.0),
+    ] {
+        let beta: f64 = f64::to_radians(beta_deg);
+        let rim = speed * beta.cos();
+        for wheel_factor in [1.0, 0.0, 2.0] {
+            let omega = rim * wheel_factor / 0.3;
+            starts.push((f64::to_radians(delta_deg), [speed, beta, speed / radius, omega, omega]));
+        }
+    }
+    starts
+}
+
+fn worst_error(kind: ModelKind) -> (f64, String) {
+    let params = VehicleParams::paper();
+    let reference = Integrator::fixed(1e-5);
+    let fast = Integrator::default();
+    let mut worst = (0.0, String::new());
+    for (steering, start) in starts() {
+        for torques in torque_programs() {
+            let want = rollout(&params, steering, start, &torques, CONTROL_DT, kind, &reference).unwrap();
+            let got = rollout(&params, steering, start, &torques, CONTROL_DT, kind, &fast).unwrap();
+            let err = relative_error(&got, &want, kind.columns());
+            if err > worst.0 {
+                worst = (err, format!("start {start:?}, steering {steering:.3}, torques {:?}", &torques[..2]));
+            }
+        }
+    }
+    worst
+}
+
+#[test]
+fn base_model_meets_the_accuracy_bound() {
+    let (err, case) = worst_error(ModelKind::Base);
+    eprintln!("base: worst relative error {err:.2e} at {case}");
+    assert!(err <= BOUND, "worst relative error {err:.2e} at {case}");
+}
+
+#[test]
+fn suspension_model_meets_the_accuracy_bound() {
+    let (err, case) = worst_error(ModelKind::Suspension);
+    eprintln!("suspension: worst relative error {err:.2e} at {case}");
+    assert!(err <= BOUND, "worst relative error {err:.2e} at {case}");
+}

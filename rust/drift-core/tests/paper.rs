@@ -1,0 +1,84 @@
+//! The paper's Table II cases (a) and (b), and the equilibrium residual over a sweep.
+
+use drift_core::{steady_states, BaseModel, DriftError, Equilibrium, VehicleParams};
+
+const STEERING_TOL_DEG: f64 = 0.1;
+const TORQUE_TOL_REL: f64 = 0.01;
+const RESIDUAL_TOL: f64 = 1e-8;
+
+fn case(beta_deg: f64) -> Vec<Equilibrium> {
+    steady_states(&VehicleParams::paper(), 7.0, 7.0, beta_deg.to_radians()).unwrap()
+}
+
+fn assert_table_row(eq: &Equilibrium, delta_deg: f64, tf: f64, tr: f64) {
+    assert!((eq.steering.to_degrees() - delta_deg).abs() < STEERING_TOL_DEG, "delta {}", eq.steering.to_degrees());
+    assert!((eq.torques[0] - tf).abs() < TORQUE_TOL_REL * tf.abs(), "T_F {}", eq.torques[0]);
+    assert!((eq.torques[1] - tr).abs() < TORQUE_TOL_REL * tr.abs(), "T_R {}", eq.torques[1]);
+    assert!(!eq.is_stable(), "the paper's cases are open-loop unstable");
+}
+
+#[test]
+fn table_ii_case_a() {
+    let all = case(-10.4);
+    for e in &all {
+        eprintln!("delta {:.3} TF {:.1} TR {:.1} eig {:?} slip-eig {:?}", e.steering.to_degrees(), e.torques[0], e.torques[1], e.eigenvalues, e.slip_model_eigenvalues);
+    }
+    let a = all.iter().find(|e| e.steering.to_degrees().abs() < 10.0 && e.torques[1] > 0.0).unwrap();
+    assert_table_row(a, 3.2, -543.0, 1194.0);
+    let real_positive: Vec<f64> = a.eigenvalues.iter().filter(|e| e.re > 0.0).map(|e| e.re).collect();
+    assert_eq!(real_positive.len(), 2, "{:?}", a.eigenvalues);
+}
+
+#[test]
+fn table_ii_case_b() {
+    let all = case(-51.0);
+    for e in &all {
+        eprintln!("delta {:.3} TF {:.1} TR {:.1} eig {:?} slip-eig {:?}", e.steering.to_degrees(), e.torques[0], e.torques[1], e.eigenvalues, e.slip_model_eigenvalues);
+    }
+    let b = all.iter().find(|e| e.steering < 0.0 && e.torques[1] > 0.0).unwrap();
+    assert_table_row(b, -40.7, -56.0, 1471.0);
+}
+
+/// max_k |ẋ_k| / max(|x_k|, 1) at the equilibrium, in the (V, β, r, ω_F, ω_R) form.
+fn relative_residual(params: &VehicleParams, eq: &Equilibrium) -> f64 {
+    let model = BaseModel::new(params.clone(), eq.steering).unwrap();
+    let state = eq.state();
+    let rates = model.rates_polar(state, eq.torques);
+    rates.iter().zip(state).map(|(d, x)| d.abs() / x.abs().max(1.0)).fold(0.0, f64::max)
+}
+
+#[test]
+fn every_equilibrium_of_a_sweep_is_a_fixed_point() {
+    let params = VehicleParams::paper();
+    let mut count = 0;
+    for radius in [5.0, 7.0, 10.0, 15.0, 20.0] {
+        for speed in [4.0, 7.0, 10.0, 13.0] {
+            for beta_deg in [-5.0, -10.0, -20.0, -30.0, -45.0, -60.0] {
+                match steady_states(&params, radius, speed, f64::to_radians(beta_deg)) {
+                    Ok(all) => {
+                        for eq in &all {
+                            let res = relative_residual(&params, eq);
+                            assert!(res < RESIDUAL_TOL, "R {radius} V {speed} beta {beta_deg}: residual {res}");
+                            count += 1;
+                        }
+                    }
+                    Err(DriftError::NoSteadyState { .. }) => {}
+                    Err(e) => panic!("unexpected error {e}"),
+                }
+            }
+        }
+    }
+    assert!(count > 50, "only {count} equilibria in the sweep");
+}
+
+#[test]
+fn infeasible_triples_say_which_condition_failed() {
+    let p = VehicleParams::paper();
+    // 20 m/s on a 5 m circle needs 80 m/s² of lateral acceleration: far beyond D g.
+    let err = steady_states(&p, 5.0, 20.0, -0.2).unwrap_err();
+    let DriftError::NoSteadyState { reason, .. } = &err else { panic!("{err}") };
+    assert!(reason.contains("mu"), "{reason}");
+    assert!(matches!(steady_states(&p, 0.0, 7.0, 0.1), Err(DriftError::InvalidArgument { ref name, .. }) if name == "radius"));
+    assert!(matches!(steady_states(&p, 7.0, -1.0, 0.1), Err(DriftError::InvalidArgument { ref name, .. }) if name == "speed"));
+    assert!(matches!(steady_states(&p, 7.0, 7.0, 2.0), Err(DriftError::InvalidArgument { ref name, .. }) if name == "sideslip"));
+}

@@ -15,14 +15,12 @@ pub enum DriftError {
         /// The allowed range, in words.
         reason: String,
     },
-    /// A function argument (not a vehicle parameter) is out of range.
-    #[error("invalid argument {name} = {value}: {reason}")]
+    /// A function argument (not a vehicle parameter) is out of range or of the wrong shape.
+    #[error("invalid argument {name}: {reason}")]
     InvalidArgument {
         /// Name of the argument.
         name: String,
-        /// The rejected value.
-        value: f64,
-        /// The allowed range, in words.
+        /// What was given and what is allowed, in words.
         reason: String,
     },
     /// The triple (R, V, β) has no steady state; `reason` names the condition that failed.
@@ -48,9 +46,14 @@ pub enum DriftError {
 }
 
 impl DriftError {
-    /// Shorthand for [`DriftError::InvalidArgument`].
-    pub fn invalid_argument(name: &str, value: f64, reason: impl Into<String>) -> Self {
-        Self::InvalidArgument { name: name.to_owned(), value, reason: reason.into() }
+    /// [`DriftError::InvalidArgument`] for a rejected number: "got {value}, {rule}".
+    pub fn invalid_argument(name: &str, value: f64, rule: &str) -> Self {
+        Self::InvalidArgument { name: name.to_owned(), reason: format!("got {value}, {rule}") }
+    }
+
+    /// [`DriftError::InvalidArgument`] with a free-form reason (shapes, names).
+    pub fn invalid(name: &str, reason: impl Into<String>) -> Self {
+        Self::InvalidArgument { name: name.to_owned(), reason: reason.into() }
     }
 }
 

@@ -20,11 +20,7 @@ impl ModelKind {
         match name {
             "base" => Ok(Self::Base),
             "suspension" => Ok(Self::Suspension),
-            _ => Err(DriftError::InvalidArgument {
-                name: "model".into(),
-                value: f64::NAN,
-                reason: format!("unknown model {name:?}; expected \"base\" or \"suspension\""),
-            }),
+            _ => Err(DriftError::invalid("model", format!("got {name:?}, expected \"base\" or \"suspension\""))),
         }
     }
 

@@ -1,0 +1,34 @@
+"""The exception hierarchy of drift_env. Every error raised by the Rust core is one of these.
+
+``DriftError`` is the base. Errors about a value the caller passed are also ``ValueError``s, so
+``except ValueError`` works as for any other library.
+"""
+
+from __future__ import annotations
+
+
+class DriftError(Exception):
+    """Base class of every error raised by drift_env's physics core."""
+
+
+class InvalidParameterError(DriftError, ValueError):
+    """A vehicle parameter is out of its physical range (the message names it and the range)."""
+
+
+class InvalidArgumentError(DriftError, ValueError):
+    """A function argument is out of range or has the wrong shape (the message names it)."""
+
+
+class NoSteadyStateError(DriftError, ValueError):
+    """The triple (R, V, beta) has no steady state; the message says which condition failed."""
+
+
+class SimulationError(DriftError, RuntimeError):
+    """The simulated state left the finite numbers."""
+
+
+def _rebuild_params(fields: dict[str, float]):
+    """Unpickling helper of ``VehicleParams`` (its ``__reduce__`` names it)."""
+    from drift_env._core import VehicleParams
+
+    return VehicleParams(**fields)

@@ -35,6 +35,13 @@ pub enum DriftError {
         /// The condition that failed.
         reason: String,
     },
+    /// A controller cannot be designed (weights not positive definite, no stabilising
+    /// Riccati solution).
+    #[error("controller design failed: {reason}")]
+    ControllerDesign {
+        /// What failed.
+        reason: String,
+    },
     /// The state left the finite numbers during a simulation.
     #[error("simulation produced a non-finite state at t = {time} s: {reason}")]
     NonFinite {

@@ -7,6 +7,7 @@
 //! stiffness-aware integrator ([`integrate`]) and the steady-state solver ([`equilibrium`]).
 //! Equations and conventions follow the project's SPEC; units are SI, angles radians.
 
+pub mod control;
 pub mod equilibrium;
 pub mod error;
 pub mod integrate;
@@ -16,6 +17,7 @@ mod roots;
 pub mod sim;
 pub mod tire;
 
+pub use control::{LqrWeights, SlidingModeController, SlipLqr};
 pub use equilibrium::{steady_states, Drivetrain, Equilibrium};
 pub use error::{DriftError, Result};
 pub use integrate::Integrator;

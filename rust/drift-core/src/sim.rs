@@ -59,36 +59,71 @@ pub fn rollout(
     kind: ModelKind,
     integrator: &Integrator,
 ) -> Result<Vec<f64>> {
+    if let Some(bad) = torques.iter().flatten().find(|v| !v.is_finite()) {
+        return Err(DriftError::invalid_argument("torques", *bad, "must be finite"));
+    }
+    let (rows, _) = closed_loop(params, steering, initial, kind, dt, torques.len(), integrator, |k, _| Ok(torques[k]))?;
+    Ok(rows)
+}
+
+/// Integrates `steps` control steps of `dt` s from `initial` = (V, β, r, ω_F, ω_R), asking
+/// `policy(step, (V, β, r, ω_F, ω_R))` for the torques at the start of each step and holding
+/// them (zero-order hold). Returns the rows (as [`rollout`]) and the applied torques.
+#[allow(clippy::too_many_arguments)]
+pub fn closed_loop(
+    params: &VehicleParams,
+    steering: f64,
+    initial: [f64; 5],
+    kind: ModelKind,
+    dt: f64,
+    steps: usize,
+    integrator: &Integrator,
+    policy: impl FnMut(usize, [f64; 5]) -> Result<[f64; 2]>,
+) -> Result<(Vec<f64>, Vec<[f64; 2]>)> {
     crate::error::require_positive("dt", dt)?;
     if let Some(bad) = initial.iter().find(|v| !v.is_finite()) {
         return Err(DriftError::invalid_argument("initial_state", *bad, "must be finite"));
     }
-    if let Some(bad) = torques.iter().flatten().find(|v| !v.is_finite()) {
-        return Err(DriftError::invalid_argument("torques", *bad, "must be finite"));
-    }
     let base = BaseModel::new(params.clone(), steering)?;
     match kind {
-        ModelKind::Base => run::<BASE_STATES, _>(&base, initial, torques, dt, integrator),
-        ModelKind::Suspension => run::<SUSPENSION_STATES, _>(&SuspensionModel { base }, initial, torques, dt, integrator),
+        ModelKind::Base => run::<BASE_STATES, _>(&base, initial, dt, steps, integrator, policy),
+        ModelKind::Suspension => run::<SUSPENSION_STATES, _>(&SuspensionModel { base }, initial, dt, steps, integrator, policy),
     }
+}
+
+/// (V, β, r, ω_F, ω_R) of an integrator state.
+pub fn planar_state<const N: usize>(x: &[f64; N]) -> [f64; 5] {
+    [x[0].hypot(x[1]), x[1].atan2(x[0]), x[2], x[3], x[4]]
 }
 
 fn run<const N: usize, M: Dynamics<N>>(
     model: &M,
     initial: [f64; 5],
-    torques: &[[f64; 2]],
     dt: f64,
+    steps: usize,
     integrator: &Integrator,
-) -> Result<Vec<f64>> {
+    mut policy: impl FnMut(usize, [f64; 5]) -> Result<[f64; 2]>,
+) -> Result<(Vec<f64>, Vec<[f64; 2]>)> {
     let mut x: [f64; N] = initial_state(initial);
-    let mut out = vec![0.0; (torques.len() + 1) * N];
+    let mut out = vec![0.0; (steps + 1) * N];
+    let mut applied = Vec::with_capacity(steps);
     write_row(&x, &mut out[..N]);
-    for (k, &u) in torques.iter().enumerate() {
+    for k in 0..steps {
+        let u = policy(k, planar_state(&x))?;
         integrator.advance(model, &mut x, u, dt);
         if x.iter().any(|v| !v.is_finite()) {
             return Err(DriftError::NonFinite { time: (k + 1) as f64 * dt, reason: format!("state {x:?}") });
         }
+        applied.push(u);
         write_row(&x, &mut out[(k + 1) * N..(k + 2) * N]);
     }
-    Ok(out)
+    Ok((out, applied))
+}
+
+/// Wheel speeds (ω_F, ω_R) of free rolling (zero longitudinal slip, ω_i = V_ix / r_i) at
+/// (V, β, r) with steering δ: the paper's initial wheel speeds.
+pub fn rolling_wheel_speeds(params: &VehicleParams, steering: f64, v: f64, beta: f64, r: f64) -> Result<[f64; 2]> {
+    let model = BaseModel::new(params.clone(), steering)?;
+    let axle = model.axle_velocities(v * beta.cos(), v * beta.sin(), r);
+    Ok([axle.front[0] / params.wheel_radius_front, axle.rear[0] / params.wheel_radius_rear])
 }

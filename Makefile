@@ -20,6 +20,7 @@ setup: $(STAMP)
 
 run: setup
 	$(PY) -m training.steady_states
+	$(PY) -m training.reproduce_paper
 
 test-rust:
 	cargo test --release -p drift-core

@@ -10,8 +10,15 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from drift_env import _core
-from drift_env._core import Equilibrium, VehicleParams, steady_states
+from drift_env._core import (
+    Equilibrium,
+    SlidingModeController,
+    VehicleParams,
+    rolling_wheel_speeds,
+    steady_states,
+)
 from drift_env.errors import (
+    ControllerDesignError,
     DriftError,
     InvalidArgumentError,
     InvalidParameterError,
@@ -20,13 +27,16 @@ from drift_env.errors import (
 )
 
 __all__ = [
+    "ControllerDesignError",
     "DriftError",
     "Equilibrium",
     "InvalidArgumentError",
     "InvalidParameterError",
     "NoSteadyStateError",
     "SimulationError",
+    "SlidingModeController",
     "VehicleParams",
+    "rolling_wheel_speeds",
     "rollout",
     "steady_states",
 ]

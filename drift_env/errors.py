@@ -23,6 +23,10 @@ class NoSteadyStateError(DriftError, ValueError):
     """The triple (R, V, beta) has no steady state; the message says which condition failed."""
 
 
+class ControllerDesignError(DriftError, ValueError):
+    """A controller cannot be designed (weights not positive definite, no stabilising solution)."""
+
+
 class SimulationError(DriftError, RuntimeError):
     """The simulated state left the finite numbers."""
 

@@ -21,6 +21,7 @@ impl From<PyDriftError> for PyErr {
             DriftError::InvalidArgument { .. } => "InvalidArgumentError",
             DriftError::NoSteadyState { .. } => "NoSteadyStateError",
             DriftError::NonFinite { .. } => "SimulationError",
+            DriftError::ControllerDesign { .. } => "ControllerDesignError",
         };
         let message = e.to_string();
         Python::attach(|py| {

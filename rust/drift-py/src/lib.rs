@@ -2,8 +2,10 @@
 
 mod errors;
 
-use drift_core::sim::{rollout as core_rollout, ModelKind};
-use drift_core::{steady_states as core_steady_states, Equilibrium as CoreEquilibrium, Integrator};
+use drift_core::sim::{closed_loop, rollout as core_rollout, rolling_wheel_speeds as core_rolling, ModelKind};
+use drift_core::{
+    steady_states as core_steady_states, Equilibrium as CoreEquilibrium, Integrator, LqrWeights, SlidingModeController,
+};
 use numpy::{Complex64, PyArray1, PyArray2, PyArrayMethods, PyReadonlyArrayDyn, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
@@ -273,14 +275,11 @@ fn rollout<'py>(
     model: &str,
 ) -> PyDriftResult<Bound<'py, PyArray2<f64>>> {
     let kind = ModelKind::parse(model)?;
-    if initial_state.shape() != [5] {
-        return Err(invalid("initial_state", format!("must have shape (5,) = (V, beta, r, omega_F, omega_R), got {:?}", initial_state.shape())));
-    }
     let shape = torques.shape();
     if shape.len() != 2 || shape[1] != 2 {
         return Err(invalid("torques", format!("must have shape (n, 2) = (T_F, T_R) per step, got {shape:?}")));
     }
-    let start: [f64; 5] = std::array::from_fn(|i| initial_state.as_array()[[i]]);
+    let start = state5("initial_state", &initial_state)?;
     let steps: Vec<[f64; 2]> = torques.as_array().rows().into_iter().map(|r| [r[0], r[1]]).collect();
     let inner = params.inner;
     let rows = py.detach(move || core_rollout(&inner, steering, start, &steps, dt, kind, &Integrator::default()))?;
@@ -289,12 +288,181 @@ fn rollout<'py>(
     Ok(PyArray1::from_vec(py, rows).reshape([n, columns]).map_err(|e| invalid("torques", e.to_string()))?)
 }
 
+/// Free-rolling wheel speeds (omega_F, omega_R) = (V_Fx / r_F, V_Rx / r_R) at (V, beta, r), rad/s.
+#[pyfunction]
+fn rolling_wheel_speeds(params: PyVehicleParams, steering: f64, speed: f64, sideslip: f64, yaw_rate: f64) -> PyDriftResult<(f64, f64)> {
+    let [wf, wr] = core_rolling(&params.inner, steering, speed, sideslip, yaw_rate)?;
+    Ok((wf, wr))
+}
+
+fn matrix<'py, const R: usize, const C: usize>(py: Python<'py>, m: &nalgebra::SMatrix<f64, R, C>) -> Bound<'py, PyArray2<f64>> {
+    let rows: Vec<Vec<f64>> = (0..R).map(|i| (0..C).map(|j| m[(i, j)]).collect()).collect();
+    PyArray2::from_vec2(py, &rows).expect("rows of equal length")
+}
+
+fn weights<const N: usize>(name: &str, given: Option<Vec<f64>>, default: [f64; N]) -> PyDriftResult<[f64; N]> {
+    match given {
+        None => Ok(default),
+        Some(v) => <[f64; N]>::try_from(v.as_slice())
+            .map_err(|_| invalid(name, format!("must hold {N} diagonal weights, got {}", v.len()))),
+    }
+}
+
+/// The paper's sliding-mode wheel-torque controller on the slip-input LQR of one equilibrium.
+#[pyclass(name = "SlidingModeController", module = "drift_env", frozen)]
+pub struct PySlidingModeController {
+    inner: SlidingModeController,
+    equilibrium: Py<PyEquilibrium>,
+}
+
+#[pymethods]
+impl PySlidingModeController {
+    #[new]
+    #[pyo3(signature = (equilibrium, params=None, q=None, r=None, lam=1000.0, torque_limit=5000.0))]
+    fn new(
+        equilibrium: Bound<'_, PyEquilibrium>,
+        params: Option<PyVehicleParams>,
+        q: Option<Vec<f64>>,
+        r: Option<Vec<f64>>,
+        lam: f64,
+        torque_limit: f64,
+    ) -> PyDriftResult<Self> {
+        let eq = equilibrium.get();
+        let nominal = params.map(|p| p.inner).unwrap_or_else(|| eq.params.clone());
+        let defaults = LqrWeights::default();
+        let w = LqrWeights { q: weights("q", q, defaults.q)?, r: weights("r", r, defaults.r)? };
+        let inner = SlidingModeController::new(&nominal, &eq.inner, w, lam, torque_limit)?;
+        Ok(Self { inner, equilibrium: equilibrium.unbind() })
+    }
+
+    /// LQR gain K (2 x 3): slips u = -K (V - V*, beta - beta*, r - r*).
+    #[getter]
+    fn gains<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        matrix(py, &self.inner.lqr.k)
+    }
+    /// Slip-input model state Jacobian A (3 x 3).
+    #[getter]
+    fn a<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        matrix(py, &self.inner.lqr.a)
+    }
+    /// Slip-input model input Jacobian B (3 x 2).
+    #[getter]
+    fn b<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        matrix(py, &self.inner.lqr.b)
+    }
+    /// Stabilising Riccati solution P (3 x 3).
+    #[getter]
+    fn riccati_solution<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        matrix(py, &self.inner.lqr.p)
+    }
+    /// Relative residual of the Riccati equation at P.
+    #[getter]
+    fn riccati_residual(&self) -> f64 {
+        self.inner.lqr.riccati_residual()
+    }
+    /// State weights Q = diag(q).
+    #[getter]
+    fn q(&self) -> (f64, f64, f64) {
+        self.inner.lqr.weights.q.into()
+    }
+    /// Input weights R = diag(r).
+    #[getter]
+    fn r(&self) -> (f64, f64) {
+        self.inner.lqr.weights.r.into()
+    }
+    /// Eigenvalues of A - BK (complex array, 1/s).
+    #[getter]
+    fn closed_loop_eigenvalues<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<Complex64>> {
+        complex_array(py, &self.inner.lqr.closed_loop_eigenvalues())
+    }
+    /// Sliding gain lambda, 1/s.
+    #[getter]
+    fn lam(&self) -> f64 {
+        self.inner.lambda[0]
+    }
+    /// Output clip, N m.
+    #[getter]
+    fn torque_limit(&self) -> f64 {
+        self.inner.torque_limit
+    }
+    /// The equilibrium it holds.
+    #[getter]
+    fn equilibrium(&self, py: Python<'_>) -> Py<PyEquilibrium> {
+        self.equilibrium.clone_ref(py)
+    }
+
+    /// Torques (T_F, T_R) in N m for a state (V, beta, r, omega_F, omega_R): shape (5,) gives
+    /// (2,), shape (n, 5) gives (n, 2).
+    fn torques<'py>(&self, py: Python<'py>, state: PyReadonlyArrayDyn<'py, f64>) -> PyDriftResult<Bound<'py, PyAny>> {
+        let shape = state.shape().to_vec();
+        let single = shape == [5];
+        if !(single || (shape.len() == 2 && shape[1] == 5)) {
+            return Err(invalid("state", format!("must have shape (5,) or (n, 5) = (V, beta, r, omega_F, omega_R), got {shape:?}")));
+        }
+        let flat: Vec<f64> = state.as_array().iter().copied().collect();
+        let ctrl = &self.inner;
+        let out = py.detach(|| -> drift_core::Result<Vec<f64>> {
+            let mut out = Vec::with_capacity(flat.len() / 5 * 2);
+            for s in flat.chunks_exact(5) {
+                out.extend(ctrl.torques([s[0], s[1], s[2], s[3], s[4]])?);
+            }
+            Ok(out)
+        })?;
+        let n = out.len() / 2;
+        let array = PyArray1::from_vec(py, out);
+        Ok(if single { array.into_any() } else { array.reshape([n, 2]).map_err(|e| invalid("state", e.to_string()))?.into_any() })
+    }
+
+    /// Closed loop from `initial_state` for `steps` control steps of `control_dt` s, the
+    /// torques evaluated at each step's start and held. `params` is the plant (default: the
+    /// controller's nominal model); `model` is "base" or "suspension".
+    /// Returns (states (steps + 1, k) as `rollout`, torques (steps, 2)).
+    #[pyo3(signature = (initial_state, steps, control_dt, model="base", params=None))]
+    fn simulate<'py>(
+        &self,
+        py: Python<'py>,
+        initial_state: PyReadonlyArrayDyn<'py, f64>,
+        steps: usize,
+        control_dt: f64,
+        model: &str,
+        params: Option<PyVehicleParams>,
+    ) -> PyDriftResult<(Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>)> {
+        let kind = ModelKind::parse(model)?;
+        let start = state5("initial_state", &initial_state)?;
+        let plant = params.map(|p| p.inner).unwrap_or_else(|| self.inner.model.params.clone());
+        let ctrl = &self.inner;
+        let steering = ctrl.model.steering.angle;
+        let (rows, torques) = py.detach(|| {
+            closed_loop(&plant, steering, start, kind, control_dt, steps, &Integrator::default(), |_, s| ctrl.torques(s))
+        })?;
+        let columns = kind.columns();
+        let states = PyArray1::from_vec(py, rows).reshape([steps + 1, columns]).map_err(|e| invalid("steps", e.to_string()))?;
+        let flat: Vec<f64> = torques.into_iter().flatten().collect();
+        let torques = PyArray1::from_vec(py, flat).reshape([steps, 2]).map_err(|e| invalid("steps", e.to_string()))?;
+        Ok((states, torques))
+    }
+
+    fn __repr__(&self) -> String {
+        let e = self.equilibrium.get();
+        format!("SlidingModeController(lam={}, torque_limit={}, equilibrium={})", self.inner.lambda[0], self.inner.torque_limit, e.__repr__())
+    }
+}
+
+fn state5(name: &str, a: &PyReadonlyArrayDyn<'_, f64>) -> PyDriftResult<[f64; 5]> {
+    if a.shape() != [5] {
+        return Err(invalid(name, format!("must have shape (5,) = (V, beta, r, omega_F, omega_R), got {:?}", a.shape())));
+    }
+    Ok(std::array::from_fn(|i| a.as_array()[[i]]))
+}
+
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyVehicleParams>()?;
     m.add_class::<PyEquilibrium>()?;
     m.add_function(wrap_pyfunction!(steady_states, m)?)?;
     m.add_function(wrap_pyfunction!(rollout, m)?)?;
+    m.add_function(wrap_pyfunction!(rolling_wheel_speeds, m)?)?;
+    m.add_class::<PySlidingModeController>()?;
     m.add("SLIP_SPEED_FLOOR", drift_core::tire::SLIP_SPEED_FLOOR)?;
     Ok(())
 }

@@ -14,6 +14,7 @@ from drift_env._core import (
     Equilibrium,
     SlidingModeController,
     VehicleParams,
+    drifting_equilibrium,
     rolling_wheel_speeds,
     steady_states,
 )
@@ -26,6 +27,10 @@ from drift_env.errors import (
     SimulationError,
 )
 
+from drift_env.registration import register as _register
+
+_register()
+
 __all__ = [
     "ControllerDesignError",
     "DriftError",
@@ -36,6 +41,7 @@ __all__ = [
     "SimulationError",
     "SlidingModeController",
     "VehicleParams",
+    "drifting_equilibrium",
     "rolling_wheel_speeds",
     "rollout",
     "steady_states",

@@ -2,6 +2,7 @@
 
 Case (a): R = 7 m, V = 7 m/s, beta = -10.4 deg, the equilibrium with small steering and T_R > 0.
 Case (b): R = 7 m, V = 7 m/s, beta = -51 deg, the counter-steer equilibrium with T_R > 0.
+Both are what :func:`drift_env.drifting_equilibrium` picks from their triples.
 Starts: V = 1.2 V*, r = 1.2 r*, beta = 2 beta* for (a) and beta*/2 for (b), wheels rolling
 freely (zero longitudinal slip).
 """
@@ -14,8 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from drift_env._core import Equilibrium, VehicleParams, rolling_wheel_speeds, steady_states
-from drift_env.errors import InvalidArgumentError
+from drift_env._core import Equilibrium, VehicleParams, drifting_equilibrium, rolling_wheel_speeds
 
 
 @dataclass(frozen=True)
@@ -31,14 +31,7 @@ class PaperCase:
     def equilibrium(self, params: VehicleParams | None = None) -> Equilibrium:
         """The case's equilibrium for ``params`` (default: the paper preset)."""
         params = VehicleParams.paper() if params is None else params
-        candidates = steady_states(self.radius, self.speed, math.radians(self.sideslip_deg), params)
-        if self.name == "a":
-            chosen = [e for e in candidates if abs(e.steering) < math.radians(10) and e.torque_rear > 0]
-        else:
-            chosen = [e for e in candidates if e.steering < 0 and e.torque_rear > 0]
-        if not chosen:
-            raise InvalidArgumentError(f"case ({self.name}) has no matching equilibrium for these parameters")
-        return chosen[0]
+        return drifting_equilibrium(self.radius, self.speed, math.radians(self.sideslip_deg), params)
 
     def start(self, eq: Equilibrium) -> NDArray[np.float64]:
         """The paper's initial state (V, beta, r, omega_F, omega_R) around ``eq``."""

@@ -8,6 +8,7 @@
 //! Equations and conventions follow the project's SPEC; units are SI, angles radians.
 
 pub mod control;
+pub mod env;
 pub mod equilibrium;
 pub mod error;
 pub mod integrate;

@@ -178,15 +178,18 @@ impl BaseModel {
 
     /// The fastest rate (1/s) the integrator must resolve at this state: for each wheel the
     /// larger of its eigenvalue bound |∂ω̇_i/∂ω_i| ≤ f_iz r_i² / I_wi · |∂μ/∂s| · |∂s/∂w| and
-    /// its slip rate |ṡ_i| / [`SLIP_PER_STEP`]. The second keeps a wheel that is spun up or
-    /// braked hard from jumping across the stiff small-slip region in one substep.
+    /// its slip rate |ṡ_i| / ([`SLIP_PER_STEP`] · max(1, s_i / [`SLIP_REFERENCE`])). The second
+    /// keeps a wheel that is spun up or braked hard from jumping across the stiff small-slip
+    /// region in one substep.
     pub fn step_rate(&self, vx: f64, vy: f64, r: f64, omega: [f64; 2], omega_dot: [f64; 2], loads: [f64; 2]) -> f64 {
         let p = &self.params;
         let v = self.axle_velocities(vx, vy, r);
         let wheel = |vel: [f64; 2], omega: f64, omega_dot: f64, radius: f64, inertia: f64, load: f64| {
-            let (friction_per_slip, slip_per_rim) = self.tire.rim_speed_sensitivity(vel[0], vel[1], omega * radius);
+            let (friction_per_slip, slip_per_rim, slip) = self.tire.rim_speed_sensitivity(vel[0], vel[1], omega * radius);
             let eigen = load * radius * radius / inertia * friction_per_slip * slip_per_rim;
-            let slip_rate = slip_per_rim * radius * omega_dot.abs();
+            // Slip changes are limited relative to the slip itself beyond the friction peak:
+            // a locked or reversed wheel (huge slip, saturated friction) needs no tiny steps.
+            let slip_rate = slip_per_rim * radius * omega_dot.abs() / (slip / SLIP_REFERENCE).max(1.0);
             eigen.max(slip_rate / SLIP_PER_STEP)
         };
         let front = wheel(v.front, omega[0], omega_dot[0], p.wheel_radius_front, p.wheel_inertia_front, loads[0]);
@@ -197,6 +200,9 @@ impl BaseModel {
 
 /// Slip change per unit of the integrator's `stiffness_step` (see [`BaseModel::step_rate`]).
 pub const SLIP_PER_STEP: f64 = 0.05;
+/// Slip beyond which the allowed slip change grows in proportion to the slip (about the
+/// friction peak, s = 0.21 for the paper's tire).
+pub const SLIP_REFERENCE: f64 = 1.0;
 
 /// Planar pose rates (Ẋ, Ẏ, ψ̇) = (V_x cos ψ − V_y sin ψ, V_x sin ψ + V_y cos ψ, r).
 fn pose_rates(vx: f64, vy: f64, r: f64, heading: f64) -> [f64; 3] {

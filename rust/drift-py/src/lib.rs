@@ -1,5 +1,6 @@
 //! `drift_env._core`: the Python face of drift-core. Conversions only; no physics here.
 
+mod env;
 mod errors;
 
 use drift_core::sim::{closed_loop, rollout as core_rollout, rolling_wheel_speeds as core_rolling, ModelKind};
@@ -262,6 +263,17 @@ fn steady_states(radius: f64, speed: f64, sideslip: f64, params: Option<PyVehicl
         .collect())
 }
 
+/// The drifting equilibrium of (radius m, speed m/s, sideslip rad): T_R > 0, |steering| < 45
+/// deg, open-loop unstable and LQR-designable, the smallest |steering| of those. It picks the
+/// paper's cases (a) and (b) and the targets of the "random" scenario.
+#[pyfunction]
+#[pyo3(signature = (radius, speed, sideslip, params=None))]
+fn drifting_equilibrium(radius: f64, speed: f64, sideslip: f64, params: Option<PyVehicleParams>) -> PyDriftResult<PyEquilibrium> {
+    let params = params_or_default(params.as_ref());
+    let inner = drift_core::env::drifting_equilibrium(&params, radius, speed, sideslip)?;
+    Ok(PyEquilibrium { inner, params })
+}
+
 /// Open-loop rollout; see `drift_env.rollout` for the contract.
 #[pyfunction]
 #[pyo3(signature = (params, steering, initial_state, torques, dt, model="base"))]
@@ -461,8 +473,15 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyEquilibrium>()?;
     m.add_function(wrap_pyfunction!(steady_states, m)?)?;
     m.add_function(wrap_pyfunction!(rollout, m)?)?;
+    m.add_function(wrap_pyfunction!(drifting_equilibrium, m)?)?;
     m.add_function(wrap_pyfunction!(rolling_wheel_speeds, m)?)?;
     m.add_class::<PySlidingModeController>()?;
+    m.add_class::<env::PyBatchEnv>()?;
     m.add("SLIP_SPEED_FLOOR", drift_core::tire::SLIP_SPEED_FLOOR)?;
+    m.add("OBS_ERROR_SCALE", drift_core::env::ERROR_SCALE.to_vec())?;
+    m.add("OBS_TARGET_SCALE", drift_core::env::TARGET_SCALE.to_vec())?;
+    m.add("OBS_TORQUE_SCALE", drift_core::env::TORQUE_SCALE)?;
+    m.add("OBS_LIMIT", drift_core::env::OBS_LIMIT)?;
+    m.add("PARALLEL_MIN_BATCH", drift_core::env::PARALLEL_MIN_BATCH)?;
     Ok(())
 }

@@ -1,0 +1,115 @@
+"""``DriftCorneringVectorEnv``: N DriftCornering envs stepped in one call into Rust."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from gymnasium.utils import seeding
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from drift_env.envs.config import DriftConfig, make_core, seed_from
+from drift_env.envs.drift_cornering import _StepBuffers, action_space, observation_space
+from drift_env.errors import InvalidArgumentError
+
+INFO_KEYS = ("state", "target", "torques", "reward_narrow", "reward_wide", "reward_effort")
+
+
+def per_env_seeds(seed: int | list[int | None] | None, num_envs: int) -> list[int | None]:
+    """Gymnasium's convention: None for all, an int for seed + i, or one seed per env."""
+    if seed is None:
+        return [None] * num_envs
+    if isinstance(seed, (int, np.integer)):
+        return [int(seed) + i for i in range(num_envs)]
+    seeds = list(seed)
+    if len(seeds) != num_envs:
+        raise InvalidArgumentError(f"seed must be None, an int or {num_envs} seeds, got {len(seeds)}")
+    return seeds
+
+
+class EnvSeeds:
+    """The per-env seeding of a batch, matching single envs: env i seeded with s behaves as
+    ``DriftCorneringEnv().reset(seed=s)``; an unseeded reset continues each env's stream."""
+
+    def __init__(self, num_envs: int) -> None:
+        self.seeded = [False] * num_envs
+
+    def reset(self, core, obs: np.ndarray, seed: int | list[int | None] | None) -> None:
+        for i, s in enumerate(per_env_seeds(seed, len(self.seeded))):
+            core_seed = None
+            if s is not None or not self.seeded[i]:
+                rng, _ = seeding.np_random(s)
+                core_seed = seed_from(rng)
+            self.seeded[i] = True
+            core.reset(i, obs[i], seed=core_seed)
+
+
+class DriftCorneringVectorEnv(VectorEnv):
+    """N independent DriftCornering envs, stepped together in Rust with the GIL released.
+
+    Takes every keyword argument of :class:`drift_env.envs.DriftCorneringEnv` (same defaults),
+    plus ``num_envs`` and ``threads`` (step batches of at least
+    ``drift_env._core.PARALLEL_MIN_BATCH`` envs on all cores; default True). Autoreset is
+    same-step (``metadata["autoreset_mode"]``): when env i ends, the returned observation is
+    the first of its next episode, ``info["final_obs"][i]`` the last of the ended one, and the
+    other info entries (``state``, ``target``, ``torques``, reward terms) describe the step that
+    ended it. Buffers are preallocated; a step does no per-env Python work.
+    """
+
+    metadata = {"autoreset_mode": AutoresetMode.SAME_STEP, "render_modes": []}
+
+    def __init__(self, num_envs: int = 1, *, max_episode_steps: int | None = None, threads: bool = True, **kwargs: Any) -> None:
+        if not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
+            raise InvalidArgumentError(f"num_envs must be an int >= 1, got {num_envs!r}")
+        self.config = DriftConfig(**kwargs)
+        if max_episode_steps is not None and max_episode_steps != self.config.episode_steps:
+            raise InvalidArgumentError(
+                f"max_episode_steps = {max_episode_steps} disagrees with episode_seconds * control_hz = "
+                f"{self.config.episode_steps}; pass max_episode_steps={self.config.episode_steps} or change episode_seconds"
+            )
+        self.num_envs = int(num_envs)
+        self.render_mode = None
+        self.single_observation_space = observation_space()
+        self.single_action_space = action_space()
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        self._core = make_core(self.config, [0] * self.num_envs)
+        self._core.set_threads(threads)
+        self._buffers = _StepBuffers(self.num_envs)
+        self._seeds = EnvSeeds(self.num_envs)
+        self._all = np.ones(self.num_envs, dtype=np.bool_)
+
+    def reset(self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed if isinstance(seed, (int, np.integer)) else None)
+        self._seeds.reset(self._core, self._buffers.obs, seed)
+        b = self._buffers
+        info = {"target": np.array([self._core.target(i)[0] for i in range(self.num_envs)]), "_target": self._all.copy()}
+        return b.obs.copy(), info
+
+    def step(self, actions):
+        a = np.ascontiguousarray(actions, dtype=np.float32)
+        if a.shape != (self.num_envs, 2):
+            raise InvalidArgumentError(f"actions must have shape ({self.num_envs}, 2), got {a.shape}")
+        b = self._buffers
+        b.step(self._core, a, autoreset=True)
+        info: dict[str, Any] = {
+            "state": b.state.copy(),
+            "target": b.target.copy(),
+            "torques": b.torques.copy(),
+            "reward_narrow": b.reward_terms[:, 0].copy(),
+            "reward_wide": b.reward_terms[:, 1].copy(),
+            "reward_effort": b.reward_terms[:, 2].copy(),
+        }
+        for key in INFO_KEYS:
+            info["_" + key] = self._all
+        done = b.terminated | b.truncated
+        if done.any():
+            final_obs = np.full(self.num_envs, None, dtype=object)
+            for i in np.flatnonzero(done):
+                final_obs[i] = b.final_obs[i].copy()
+            info["final_obs"] = final_obs
+            info["_final_obs"] = done
+            info["final_info"] = {**{k: info[k] for k in INFO_KEYS}, **{"_" + k: done for k in INFO_KEYS}}
+            info["_final_info"] = done
+        return b.obs.copy(), b.reward.copy(), b.terminated.copy(), b.truncated.copy(), info

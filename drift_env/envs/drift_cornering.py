@@ -93,7 +93,10 @@ class DriftCorneringEnv(gym.Env):
     - Termination: the car spins out (|beta| >= 90 deg), stalls (V < ``speed_floor``, 1 m/s by
       default) or its state becomes non-finite.
     - Truncation: after ``episode_seconds * control_hz`` steps (500 by default, the registered
-      ``max_episode_steps``).
+      ``max_episode_steps``). The env truncates by itself; ``gymnasium.make`` adds a
+      ``TimeLimit`` of the registered 500 steps, so with another ``control_hz`` or
+      ``episode_seconds`` pass the matching ``max_episode_steps`` to ``gymnasium.make`` too
+      (``gymnasium.make_vec`` checks it and says so).
 
     ## Arguments
 
@@ -144,12 +147,6 @@ class DriftCorneringEnv(gym.Env):
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
-        spec_steps = getattr(self.spec, "max_episode_steps", None)
-        if spec_steps is not None and spec_steps != self.episode_steps:
-            raise InvalidArgumentError(
-                f"max_episode_steps = {spec_steps} of the registration disagrees with the episode length "
-                f"episode_seconds * control_hz = {self.episode_steps}; pass max_episode_steps={self.episode_steps} to gymnasium.make"
-            )
         # The core's episode stream is seeded from np_random when a seed is given (or on the
         # first reset) and then continues, as a vector env's autoresets do.
         core_seed = seed_from(self.np_random) if (seed is not None or not self._core_seeded) else None

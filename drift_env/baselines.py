@@ -1,0 +1,89 @@
+"""Baseline policies with stable-baselines3's ``predict`` interface, acting on the env's
+observations alone (single (13,) or batched (n, 13)).
+
+- :class:`SlidingModePolicy`: the paper's sliding-mode wheel-torque controller on the
+  slip-input LQR, rebuilt for each target found in the observation (and cached). It keeps its
+  nominal model whatever the plant is (friction, mass, suspension).
+- :class:`EquilibriumTorquePolicy`: the target's equilibrium torques, no feedback: the floor.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from drift_env import _core
+from drift_env._core import SlidingModeController, VehicleParams, steady_states
+from drift_env.envs.config import _params
+from drift_env.errors import InvalidArgumentError
+
+ERROR_SCALE = np.array(_core.OBS_ERROR_SCALE)
+TARGET_SCALE = np.array(_core.OBS_TARGET_SCALE)
+OBS_DIM = _core.BatchEnv.obs_dim
+
+
+def _batch(observation: Any) -> tuple[np.ndarray, bool]:
+    obs = np.asarray(observation, dtype=np.float64)
+    single = obs.ndim == 1
+    obs = obs.reshape(1, -1) if single else obs
+    if obs.ndim != 2 or obs.shape[1] != OBS_DIM:
+        raise InvalidArgumentError(f"observation must have shape ({OBS_DIM},) or (n, {OBS_DIM}), got {np.shape(observation)}")
+    if not np.all(np.isfinite(obs)):
+        raise InvalidArgumentError("observation must be finite")
+    return obs, single
+
+
+class SlidingModePolicy:
+    """The paper's controller as a policy: ``predict(obs) -> (actions, None)``.
+
+    Args:
+        params: the controller's nominal vehicle (a ``VehicleParams`` or "paper"/"physical");
+            must be the env's ``params`` for the targets to be found.
+        torque_limit: the env's torque_limit (N m at |action| = 1).
+        q, r, lam: controller settings (see ``SlidingModeController``).
+    """
+
+    def __init__(self, params: Any = "paper", torque_limit: float = 5000.0, q=None, r=None, lam: float = 1000.0) -> None:
+        self.params: VehicleParams = _params(params)
+        self.torque_limit = float(torque_limit)
+        self._settings = {"q": q, "r": r, "lam": lam, "torque_limit": self.torque_limit}
+        self._controllers: dict[bytes, SlidingModeController] = {}
+
+    def controller(self, target_obs: np.ndarray) -> SlidingModeController:
+        """The controller of the target described by observation entries 5-12 (cached)."""
+        key = np.asarray(target_obs, dtype=np.float32).tobytes()
+        ctrl = self._controllers.get(key)
+        if ctrl is None:
+            t = np.asarray(target_obs, dtype=np.float64)
+            speed, sideslip, yaw_rate, steering = t[0] * TARGET_SCALE[0], t[1] * TARGET_SCALE[1], t[2] * TARGET_SCALE[2], t[5] * TARGET_SCALE[5]
+            equilibria = steady_states(speed / yaw_rate, speed, sideslip, self.params)
+            eq = min(equilibria, key=lambda e: abs(e.steering - steering))
+            ctrl = SlidingModeController(eq, **self._settings)
+            self._controllers[key] = ctrl
+        return ctrl
+
+    def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
+        obs, single = _batch(observation)
+        actions = np.empty((len(obs), 2), dtype=np.float32)
+        keys = obs[:, 5:].astype(np.float32)
+        _, first, groups = np.unique(keys, axis=0, return_index=True, return_inverse=True)
+        for g, row in enumerate(first):
+            members = np.flatnonzero(groups.reshape(-1) == g)
+            ctrl = self.controller(obs[row, 5:])
+            eq_state = ctrl.equilibrium.state
+            states = eq_state + obs[members, :5] * ERROR_SCALE
+            actions[members] = np.clip(ctrl.torques(states) / self.torque_limit, -1.0, 1.0)
+        return (actions[0] if single else actions), None
+
+
+class EquilibriumTorquePolicy:
+    """Constant equilibrium torques of the observed target, no feedback."""
+
+    def __init__(self, torque_limit: float = 5000.0) -> None:
+        self.torque_limit = float(torque_limit)
+
+    def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
+        obs, single = _batch(observation)
+        actions = np.clip(obs[:, 11:13] * _core.OBS_TORQUE_SCALE / self.torque_limit, -1.0, 1.0).astype(np.float32)
+        return (actions[0] if single else actions), None

@@ -1,0 +1,96 @@
+"""``DriftVecEnv``: a stable-baselines3 ``VecEnv`` over the batched Rust core.
+
+    from stable_baselines3 import PPO
+    from drift_env.sb3 import DriftVecEnv
+
+    model = PPO("MlpPolicy", DriftVecEnv(n_envs=16)).learn(100_000)
+
+Episodes auto-reset in the same step, as SB3 expects: ``infos[i]["terminal_observation"]``
+holds the last observation of an ended episode and ``infos[i]["TimeLimit.truncated"]`` tells
+a time limit from a termination. Wrap it in ``VecMonitor`` for episode statistics.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices, VecEnvStepReturn
+
+from drift_env.envs.config import DriftConfig, make_core
+from drift_env.envs.drift_cornering import _StepBuffers, action_space, observation_space
+from drift_env.envs.vector import EnvSeeds
+from drift_env.errors import InvalidArgumentError
+
+
+class DriftVecEnv(VecEnv):
+    """``n_envs`` DriftCornering envs for stable-baselines3; ``env_kwargs`` are those of
+    :class:`drift_env.envs.DriftCorneringEnv` (same defaults). ``seed`` seeds env i with
+    ``seed + i`` at the first reset, so env i matches ``DriftCorneringEnv().reset(seed=seed + i)``.
+
+    Per-env methods for ``env_method``: ``"target"`` (the target (V*, beta*, r*, omega_F*,
+    omega_R*), steering, equilibrium torques, radius), ``"plant_params"`` (the sampled plant).
+    """
+
+    def __init__(self, n_envs: int = 16, seed: int | None = None, threads: bool = True, **env_kwargs: Any) -> None:
+        if not isinstance(n_envs, (int, np.integer)) or n_envs < 1:
+            raise InvalidArgumentError(f"n_envs must be an int >= 1, got {n_envs!r}")
+        self.config = DriftConfig(**env_kwargs)
+        self.render_mode = None
+        self._core = make_core(self.config, [0] * int(n_envs))
+        self._core.set_threads(threads)
+        self._buffers = _StepBuffers(int(n_envs))
+        self._env_seeds = EnvSeeds(int(n_envs))
+        self._actions = np.zeros((int(n_envs), 2), dtype=np.float32)
+        super().__init__(int(n_envs), observation_space(), action_space())
+        if seed is not None:
+            self.seed(seed)
+
+    def reset(self):
+        seeds = self._seeds if any(s is not None for s in self._seeds) else None
+        self._env_seeds.reset(self._core, self._buffers.obs, seeds)
+        self._reset_seeds()
+        self._reset_options()
+        return self._buffers.obs.copy()
+
+    def step_async(self, actions: np.ndarray) -> None:
+        a = np.ascontiguousarray(actions, dtype=np.float32).reshape(self.num_envs, -1)
+        if a.shape != (self.num_envs, 2):
+            raise InvalidArgumentError(f"actions must have shape ({self.num_envs}, 2), got {np.shape(actions)}")
+        self._actions = a
+
+    def step_wait(self) -> VecEnvStepReturn:
+        b = self._buffers
+        b.step(self._core, self._actions, autoreset=True)
+        dones = b.terminated | b.truncated
+        infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
+        for i in np.flatnonzero(dones):
+            infos[i]["terminal_observation"] = b.final_obs[i].copy()
+            infos[i]["TimeLimit.truncated"] = bool(b.truncated[i] and not b.terminated[i])
+        return b.obs.copy(), b.reward.astype(np.float32), dones, infos
+
+    def close(self) -> None:
+        pass
+
+    def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
+        source = self.config if hasattr(self.config, attr_name) else self
+        value = getattr(source, attr_name)
+        return [value for _ in self._get_indices(indices)]
+
+    def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
+        if hasattr(self.config, attr_name):
+            raise InvalidArgumentError(f"{attr_name} is a setting of the envs; create a new DriftVecEnv to change it")
+        setattr(self, attr_name, value)
+
+    def env_method(self, method_name: str, *method_args, indices: VecEnvIndices = None, **method_kwargs) -> list[Any]:
+        methods = {"target": self._core.target, "plant_params": self._core.plant_params}
+        if method_name not in methods:
+            raise InvalidArgumentError(f"env_method supports {sorted(methods)}, got {method_name!r}")
+        return [methods[method_name](i, *method_args, **method_kwargs) for i in self._get_indices(indices)]
+
+    def env_is_wrapped(self, wrapper_class, indices: VecEnvIndices = None) -> list[bool]:
+        return [False for _ in self._get_indices(indices)]
+
+    def get_images(self) -> Sequence[np.ndarray | None]:
+        return [None for _ in range(self.num_envs)]

@@ -1,0 +1,273 @@
+"""DriftCornering-v0: API conformance, determinism, batching, baselines, rendering, errors."""
+
+from __future__ import annotations
+
+import math
+import pickle
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+import drift_env
+from drift_env.baselines import EquilibriumTorquePolicy, SlidingModePolicy
+from drift_env.envs import DriftCorneringEnv, DriftCorneringVectorEnv
+from drift_env.sb3 import DriftVecEnv
+
+
+@pytest.mark.parametrize("kwargs", [{"scenario": "a"}, {"scenario": "b"}, {"scenario": "random"}, {"model": "suspension"}])
+def test_checkers_pass_without_warnings(kwargs):
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        env = gym.make("DriftCornering-v0", **kwargs)
+        check_env(env.unwrapped)
+        sb3_check_env(env.unwrapped)
+
+
+def test_registration():
+    env = gym.make("drift_env:DriftCornering-v0")
+    assert env.spec.max_episode_steps == 500
+    assert isinstance(env.unwrapped, DriftCorneringEnv)
+    venv = gym.make_vec("DriftCornering-v0", num_envs=4)
+    assert isinstance(venv, DriftCorneringVectorEnv)
+    assert venv.metadata["autoreset_mode"] == gym.vector.AutoresetMode.SAME_STEP
+
+
+def rollout_single(env, seed, actions):
+    obs, _ = env.reset(seed=seed)
+    out = [obs]
+    for a in actions:
+        obs, reward, terminated, truncated, info = env.step(a)
+        out.append(np.concatenate([obs, [reward, terminated, truncated], info["state"]]))
+        if terminated or truncated:
+            obs, _ = env.reset()
+            out.append(obs)
+    return out
+
+
+def test_same_seed_same_actions_same_trajectory():
+    actions = np.random.default_rng(0).uniform(-1, 1, size=(300, 2)).astype(np.float32)
+    first = rollout_single(DriftCorneringEnv(scenario="random"), 3, actions)
+    second = rollout_single(DriftCorneringEnv(scenario="random"), 3, actions)
+    assert len(first) == len(second)
+    for x, y in zip(first, second):
+        np.testing.assert_array_equal(x, y)
+    other = rollout_single(DriftCorneringEnv(scenario="random"), 4, actions)
+    assert not np.array_equal(first[0], other[0])
+
+
+def test_vector_env_i_equals_single_env_seeded_alike():
+    n, steps, seed = 4, 400, 11
+    rng = np.random.default_rng(1)
+    actions = rng.uniform(-1, 1, size=(steps, n, 2)).astype(np.float32)
+    venv = gym.make_vec("DriftCornering-v0", num_envs=n, scenario="a")
+    obs, _ = venv.reset(seed=seed)
+    vec_obs, vec_rew, vec_done = [obs], [], []
+    for a in actions:
+        obs, rew, term, trunc, _ = venv.step(a)
+        vec_obs.append(obs), vec_rew.append(rew), vec_done.append(term | trunc)
+    assert np.any(vec_done), "random actions should end some episodes (autoreset covered)"
+    for i in range(n):
+        env = DriftCorneringEnv(scenario="a")
+        obs, _ = env.reset(seed=seed + i)
+        np.testing.assert_array_equal(obs, vec_obs[0][i])
+        for k in range(steps):
+            obs, rew, term, trunc, _ = env.step(actions[k, i])
+            if term or trunc:
+                obs, _ = env.reset()
+            np.testing.assert_array_equal(obs, vec_obs[k + 1][i])
+            assert rew == vec_rew[k][i]
+
+
+def test_env_pickles_mid_episode_and_continues_identically():
+    env = DriftCorneringEnv(scenario="random", model="suspension")
+    env.reset(seed=5)
+    for _ in range(20):
+        env.step(np.array([0.1, 0.3], dtype=np.float32))
+    clone = pickle.loads(pickle.dumps(env))
+    for _ in range(30):
+        a = np.array([0.0, 0.25], dtype=np.float32)
+        np.testing.assert_array_equal(env.step(a)[0], clone.step(a)[0])
+    np.testing.assert_array_equal(env.reset()[0], clone.reset()[0])
+
+
+def test_random_family_spans_sideslip_and_radius():
+    venv = DriftCorneringVectorEnv(num_envs=300, scenario="random")
+    venv.reset(seed=0)
+    targets = [venv._core.target(i) for i in range(300)]
+    sideslip = np.degrees([t[0][1] for t in targets])
+    radius = np.array([t[3] for t in targets])
+    assert sideslip.min() <= -40 and sideslip.max() < 0
+    assert radius.min() < 6 and radius.max() > 19
+    assert np.all((radius >= 5) & (radius <= 20))
+
+
+def evaluate(policy, n=200, scenario="random", **kwargs):
+    venv = DriftCorneringVectorEnv(num_envs=n, scenario=scenario, **kwargs)
+    obs, _ = venv.reset(seed=10_000)
+    returns, alive, survived = np.zeros(n), np.ones(n, bool), np.zeros(n, bool)
+    for _ in range(venv.config.episode_steps):
+        obs, rew, term, trunc, _ = venv.step(policy.predict(obs)[0])
+        returns += rew * alive
+        survived |= alive & trunc & ~term
+        alive &= ~(term | trunc)
+    return survived.mean(), returns.mean()
+
+
+def test_sliding_mode_keeps_95_percent_and_beats_equilibrium_torques():
+    smc_survival, smc_return = evaluate(SlidingModePolicy())
+    eq_survival, eq_return = evaluate(EquilibriumTorquePolicy())
+    assert smc_survival >= 0.95
+    assert smc_return > 2 * eq_return and smc_return > eq_return + 100
+
+
+def test_baselines_predict_single_and_batched():
+    env = DriftCorneringEnv(scenario="b")
+    obs, _ = env.reset(seed=0)
+    for policy in (SlidingModePolicy(), EquilibriumTorquePolicy()):
+        single, state = policy.predict(obs)
+        assert state is None and single.shape == (2,) and single.dtype == np.float32
+        batch, _ = policy.predict(np.stack([obs, obs]))
+        assert batch.shape == (2, 2)
+        np.testing.assert_array_equal(batch[0], single)
+    with pytest.raises(ValueError, match="observation"):
+        SlidingModePolicy().predict(np.zeros(5))
+
+
+def test_info_and_reward_terms():
+    env = DriftCorneringEnv(scenario="a")
+    _, info = env.reset(seed=0)
+    assert info["target"].dtype == np.float64 and info["target"].shape == (5,)
+    _, reward, _, _, info = env.step(np.array([2.0, -3.0]))  # clipped to [-1, 1]
+    np.testing.assert_allclose(info["torques"], [5000.0, -5000.0])
+    assert info["state"].dtype == np.float64 and info["state"].shape == (5,)
+    assert 0.0 <= reward <= 1.0
+    assert reward == pytest.approx(info["reward_narrow"] + info["reward_wide"] + info["reward_effort"])
+    assert info["reward_effort"] == pytest.approx(0.1 * (1 - 0.5 * 2))
+
+
+def test_termination_gives_no_reward_and_requires_reset():
+    env = DriftCorneringEnv(scenario="b")
+    env.reset(seed=0)
+    for _ in range(500):
+        _, reward, terminated, truncated, info = env.step(np.array([0.0, 1.0]))
+        if terminated:
+            break
+    assert terminated and reward == 0.0
+    assert abs(info["state"][1]) >= math.pi / 2 or info["state"][0] < 1.0
+    with pytest.raises(ValueError, match="reset"):
+        env.step(np.zeros(2))
+
+
+def test_truncation_at_the_episode_length():
+    env = DriftCorneringEnv(scenario="a", episode_seconds=0.5)
+    obs, _ = env.reset(seed=0)
+    policy = SlidingModePolicy()
+    for k in range(50):
+        obs, _, terminated, truncated, _ = env.step(policy.predict(obs)[0])
+        assert not terminated
+        assert truncated == (k == 49)
+
+
+def test_rendered_frame():
+    env = DriftCorneringEnv(scenario="b", render_mode="rgb_array")
+    env.reset(seed=0)
+    for _ in range(10):
+        env.step(np.array([0.0, 0.3]))
+    frame = env.render()
+    assert frame.dtype == np.uint8 and frame.ndim == 3 and frame.shape[2] == 3
+    assert frame.shape[0] >= 300 and frame.shape[1] >= 300
+    assert frame.std() > 10 and len(np.unique(frame.reshape(-1, 3), axis=0)) > 20
+    assert env.metadata["render_fps"] == 100
+    env.close()
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"scenario": "c"}, "scenario"),
+        ({"scenario": (5.0, 20.0, -0.2)}, "steady state"),
+        ({"scenario": (7.0, 7.0)}, "scenario"),
+        ({"scenario": (7.0, 7.0, -0.18, 9)}, "branch"),
+        ({"control_hz": -1.0}, "control_hz"),
+        ({"control_hz": "fast"}, "control_hz"),
+        ({"episode_seconds": 0.0}, "episode_seconds"),
+        ({"torque_limit": 0.0}, "torque_limit"),
+        ({"model": "rigid"}, "model"),
+        ({"params": "heavy"}, "params"),
+        ({"friction_scale": (1.0, 0.5)}, "friction_scale"),
+        ({"mass_scale": -1.0}, "mass_scale"),
+        ({"start_noise": {"speed": -1.0}}, "start_noise"),
+        ({"start_noise": {"spin": 1.0}}, "start_noise"),
+        ({"reward_narrow": 0.9}, "reward"),
+        ({"reward_effort": -0.1}, "reward_effort"),
+        ({"render_mode": "ascii"}, "render_mode"),
+        ({"random_family": {"radius": (20.0, 5.0)}}, "radius"),
+    ],
+)
+def test_bad_kwargs_raise_clear_errors(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        DriftCorneringEnv(**kwargs)
+
+
+def test_unknown_kwarg_is_a_type_error():
+    with pytest.raises(TypeError, match="speed_limit"):
+        DriftCorneringEnv(speed_limit=3)
+
+
+def test_bad_actions_raise():
+    env = DriftCorneringEnv(scenario="a")
+    env.reset(seed=0)
+    for bad in [np.array([np.nan, 0.0]), np.array([np.inf, 0.0]), np.zeros(3), np.zeros((1, 2))]:
+        with pytest.raises(ValueError, match="action"):
+            env.step(bad)
+    venv = DriftCorneringVectorEnv(num_envs=3)
+    venv.reset(seed=0)
+    with pytest.raises(ValueError, match="actions"):
+        venv.step(np.zeros((2, 2)))
+
+
+def test_mismatched_time_limit_is_explained():
+    with pytest.raises(ValueError, match="max_episode_steps=5000"):
+        gym.make_vec("DriftCornering-v0", num_envs=2, control_hz=1000.0)
+    venv = gym.make_vec("DriftCornering-v0", num_envs=2, control_hz=1000.0, max_episode_steps=5000)
+    assert venv.config.episode_steps == 5000
+    env = gym.make("DriftCornering-v0", control_hz=1000.0, max_episode_steps=5000)
+    assert env.unwrapped.episode_steps == 5000
+
+
+def test_sb3_vec_env_infos_and_methods():
+    venv = DriftVecEnv(n_envs=3, seed=0, scenario="a", episode_seconds=0.2)
+    obs = venv.reset()
+    assert obs.shape == (3, 13)
+    saw_truncation = False
+    for _ in range(20):
+        obs, rewards, dones, infos = venv.step(np.zeros((3, 2), dtype=np.float32))
+        assert rewards.dtype == np.float32
+        for done, info in zip(dones, infos):
+            if done:
+                assert info["terminal_observation"].shape == (13,)
+                saw_truncation |= info["TimeLimit.truncated"]
+    assert saw_truncation
+    assert venv.get_attr("control_hz") == [100.0] * 3
+    targets = venv.env_method("target", indices=[0, 2])
+    assert len(targets) == 2 and targets[0][3] == 7.0
+    assert venv.env_is_wrapped(gym.Wrapper) == [False] * 3
+
+
+def test_sb3_vec_env_matches_gymnasium_vector_env():
+    a = DriftVecEnv(n_envs=2, seed=3)
+    b = DriftCorneringVectorEnv(num_envs=2)
+    np.testing.assert_array_equal(a.reset(), b.reset(seed=3)[0])
+
+
+def test_ppo_runs_on_the_sb3_vec_env():
+    from stable_baselines3 import PPO
+
+    model = PPO("MlpPolicy", DriftVecEnv(n_envs=4, seed=0), n_steps=32, batch_size=64, n_epochs=1, device="cpu")
+    model.learn(total_timesteps=256)
+    action, _ = model.predict(np.zeros(13, dtype=np.float32), deterministic=True)
+    assert action.shape == (2,)

@@ -9,6 +9,7 @@ observations alone (single (13,) or batched (n, 13)).
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -87,3 +88,47 @@ class EquilibriumTorquePolicy:
         obs, single = _batch(observation)
         actions = np.clip(obs[:, 11:13] * _core.OBS_TORQUE_SCALE / self.torque_limit, -1.0, 1.0).astype(np.float32)
         return (actions[0] if single else actions), None
+
+
+POLICY_DIR = Path(__file__).resolve().parent / "policies"
+PPO_VARIANTS = ("nominal", "domain_randomised")
+
+
+class PPOPolicy:
+    """A trained stable-baselines3 PPO policy with its observation normalisation folded in:
+    ``predict`` takes the env's raw observations."""
+
+    def __init__(self, model, obs_mean: np.ndarray, obs_var: np.ndarray, clip_obs: float, epsilon: float) -> None:
+        self.model = model
+        self.obs_mean = np.asarray(obs_mean, dtype=np.float64)
+        self.obs_std = np.sqrt(np.asarray(obs_var, dtype=np.float64) + epsilon)
+        self.clip_obs = float(clip_obs)
+
+    def normalize(self, observation: np.ndarray) -> np.ndarray:
+        return np.clip((observation - self.obs_mean) / self.obs_std, -self.clip_obs, self.clip_obs).astype(np.float32)
+
+    def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
+        obs, single = _batch(observation)
+        actions, _ = self.model.predict(self.normalize(obs), deterministic=deterministic)
+        actions = np.clip(actions, -1.0, 1.0).astype(np.float32)
+        return (actions[0] if single else actions), None
+
+    @classmethod
+    def load(cls, model_path, norm_path) -> PPOPolicy:
+        from stable_baselines3 import PPO
+
+        model = PPO.load(str(model_path), device="cpu")
+        norm = np.load(norm_path)
+        return cls(model, norm["mean"], norm["var"], float(norm["clip_obs"]), float(norm["epsilon"]))
+
+
+def load_ppo(variant: str = "nominal") -> PPOPolicy:
+    """The PPO policy shipped with drift_env: ``"nominal"`` (trained on the random family) or
+    ``"domain_randomised"`` (the same with tire friction and mass randomised). Needs
+    stable-baselines3 (and so PyTorch)."""
+    if variant not in PPO_VARIANTS:
+        raise InvalidArgumentError(f"variant must be one of {PPO_VARIANTS}, got {variant!r}")
+    model_path = POLICY_DIR / f"ppo_{variant}.zip"
+    if not model_path.exists():
+        raise FileNotFoundError(f"no shipped policy at {model_path}; train one with: python -m training.train --config {variant} --ship")
+    return PPOPolicy.load(model_path, POLICY_DIR / f"ppo_{variant}_obs_norm.npz")

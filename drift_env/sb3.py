@@ -12,6 +12,7 @@ a time limit from a termination. Wrap it in ``VecMonitor`` for episode statistic
 
 from __future__ import annotations
 
+import time
 from collections.abc import Sequence
 from typing import Any
 
@@ -43,6 +44,7 @@ class DriftVecEnv(VecEnv):
         self._buffers = _StepBuffers(int(n_envs))
         self._env_seeds = EnvSeeds(int(n_envs))
         self._actions = np.zeros((int(n_envs), 2), dtype=np.float32)
+        self.step_seconds = 0.0  # wall time spent inside the env's steps (for throughput reports)
         super().__init__(int(n_envs), observation_space(), action_space())
         if seed is not None:
             self.seed(seed)
@@ -61,6 +63,7 @@ class DriftVecEnv(VecEnv):
         self._actions = a
 
     def step_wait(self) -> VecEnvStepReturn:
+        start = time.perf_counter()
         b = self._buffers
         b.step(self._core, self._actions, autoreset=True)
         dones = b.terminated | b.truncated
@@ -68,7 +71,9 @@ class DriftVecEnv(VecEnv):
         for i in np.flatnonzero(dones):
             infos[i]["terminal_observation"] = b.final_obs[i].copy()
             infos[i]["TimeLimit.truncated"] = bool(b.truncated[i] and not b.terminated[i])
-        return b.obs.copy(), b.reward.astype(np.float32), dones, infos
+        out = (b.obs.copy(), b.reward.astype(np.float32), dones, infos)
+        self.step_seconds += time.perf_counter() - start
+        return out
 
     def close(self) -> None:
         pass

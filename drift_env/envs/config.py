@@ -25,11 +25,13 @@ SPEED_FLOOR = 1.0
 DEFAULT_START_NOISE = {"speed": 0.5, "sideslip": math.radians(5.0), "yaw_rate": 0.1}
 """Half-widths of the uniform start distribution: m/s, rad, rad/s."""
 
-DEFAULT_RANDOM_FAMILY = {"radius": (5.0, 20.0), "speed": (4.0, 12.0), "sideslip": (math.radians(-45.0), math.radians(-5.0))}
+DEFAULT_RANDOM_FAMILY = {"radius": (5.0, 20.0), "speed": (4.0, 12.0), "sideslip": (math.radians(-55.0), math.radians(-5.0))}
 """Ranges of the ``"random"`` scenario's (R, V, beta): m, m/s, rad."""
 
-NARROW_SCALE = (0.5, math.radians(5.0), 0.2)
+NARROW_SCALE = (0.25, math.radians(2.0), 0.1)
+"""Default sigma (m/s, rad, rad/s) of the narrow Gaussian: the evaluation's success band."""
 WIDE_SCALE = (2.0, math.radians(20.0), 0.5)
+"""Default sigma of the wide Gaussian: a signal far from the target."""
 
 
 def _range(name: str, value: Any, default: tuple[float, float]) -> tuple[float, float]:
@@ -45,6 +47,22 @@ def _range(name: str, value: Any, default: tuple[float, float]) -> tuple[float, 
     return (lo, hi)
 
 
+def _triple(name: str, value: Any) -> tuple[float, float, float]:
+    try:
+        a, b, c = (float(v) for v in value)
+    except (TypeError, ValueError):
+        raise InvalidArgumentError(f"{name} must be three numbers (m/s, rad, rad/s), got {value!r}") from None
+    return (a, b, c)
+
+
+def _start_factors(value: Any) -> tuple | None:
+    if value is None:
+        return None
+    if not isinstance(value, dict) or set(value) - {"speed", "sideslip", "yaw_rate"}:
+        raise InvalidArgumentError(f"start_factors must be a dict with keys among speed, sideslip, yaw_rate, got {value!r}")
+    return tuple(_range(f"start_factors[{k!r}]", value.get(k), (1.0, 1.0)) for k in ("speed", "sideslip", "yaw_rate"))
+
+
 def _params(value: Any) -> VehicleParams:
     if value is None or value == "paper":
         return VehicleParams.paper()
@@ -58,6 +76,8 @@ def _params(value: Any) -> VehicleParams:
 def _start_noise(value: Any) -> tuple[float, float, float]:
     if value is None:
         value = DEFAULT_START_NOISE
+    if isinstance(value, numbers.Real) and value == 0:
+        return (0.0, 0.0, 0.0)
     if isinstance(value, dict):
         unknown = set(value) - set(DEFAULT_START_NOISE)
         if unknown:
@@ -68,7 +88,7 @@ def _start_noise(value: Any) -> tuple[float, float, float]:
         speed, sideslip, yaw_rate = (float(v) for v in value)
     except (TypeError, ValueError):
         raise InvalidArgumentError(
-            f"start_noise must be a dict with keys speed, sideslip, yaw_rate or a 3-tuple, got {value!r}"
+            f"start_noise must be 0, a dict with keys speed, sideslip, yaw_rate or a 3-tuple, got {value!r}"
         ) from None
     return (speed, sideslip, yaw_rate)
 
@@ -84,12 +104,15 @@ class DriftConfig:
     model: str = "base"
     params: Any = "paper"
     start_noise: Any = None
+    start_factors: Any = None
     friction_scale: Any = None
     mass_scale: Any = None
     random_family: Any = None
     reward_narrow: float = 0.45
     reward_wide: float = 0.45
     reward_effort: float = 0.1
+    reward_narrow_scale: Any = NARROW_SCALE
+    reward_wide_scale: Any = WIDE_SCALE
     speed_floor: float = SPEED_FLOOR
     # Derived in __post_init__.
     vehicle: VehicleParams = field(init=False, repr=False)
@@ -118,9 +141,10 @@ class DriftConfig:
             "friction_scale": _range("friction_scale", self.friction_scale, (1.0, 1.0)),
             "mass_scale": _range("mass_scale", self.mass_scale, (1.0, 1.0)),
             "reward_weights": (float(self.reward_narrow), float(self.reward_wide), float(self.reward_effort)),
-            "narrow_scale": NARROW_SCALE,
-            "wide_scale": WIDE_SCALE,
+            "narrow_scale": _triple("reward_narrow_scale", self.reward_narrow_scale),
+            "wide_scale": _triple("reward_wide_scale", self.reward_wide_scale),
             "speed_floor": float(self.speed_floor),
+            "start_factors": _start_factors(self.start_factors),
         }
         kwargs.update(self._scenario_kwargs(vehicle))
         object.__setattr__(self, "core_kwargs", kwargs)

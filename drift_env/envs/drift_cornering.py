@@ -74,12 +74,13 @@ class DriftCorneringEnv(gym.Env):
 
     ## Rewards
 
-    Per step, in [0, 1]: ``reward_narrow * G(0.5 m/s, 5 deg, 0.2 rad/s) + reward_wide *
-    G(2 m/s, 20 deg, 0.5 rad/s) + reward_effort * (1 - |a|^2 / 2)``, where
-    G(s) = exp(-((dV/s_V)^2 + (dbeta/s_beta)^2 + (dr/s_r)^2) / 2). The narrow Gaussian rewards
-    holding the drift tightly, the wide one gives a signal far from the target, the effort
-    term prefers small actions. Weights default to 0.45, 0.45, 0.1 and must be >= 0 with a sum
-    of at most 1. The terminating step earns 0 and nothing follows it.
+    Per step, in [0, 1]: ``reward_narrow * G(reward_narrow_scale) + reward_wide *
+    G(reward_wide_scale) + reward_effort * (1 - |a|^2 / 2)``, where
+    G(s) = exp(-((dV/s_V)^2 + (dbeta/s_beta)^2 + (dr/s_r)^2) / 2). The narrow Gaussian
+    (default s = 0.25 m/s, 2 deg, 0.1 rad/s: the evaluation's success band) rewards holding the
+    drift tightly, the wide one (2 m/s, 20 deg, 0.5 rad/s) gives a signal far from the target,
+    the effort term prefers small actions. Weights default to 0.45, 0.45, 0.1 and must be >= 0
+    with a sum of at most 1. The terminating step earns 0 and nothing follows it.
 
     ## Starting State
 
@@ -102,7 +103,7 @@ class DriftCorneringEnv(gym.Env):
 
     | argument | default | meaning |
     |---|---|---|
-    | scenario | "random" | "a", "b" (the paper's cases), (R, V, beta) (its drifting equilibrium: T_R > 0, abs(delta) < 45 deg, open-loop unstable, LQR-designable, smallest abs(delta)), (R, V, beta, branch) (index into ``steady_states``), or "random": per episode, (R, V, beta) uniform in R 5-20 m, V 4-12 m/s, beta -45 to -5 deg, kept when it has a drifting equilibrium |
+    | scenario | "random" | "a", "b" (the paper's cases), (R, V, beta) (its drifting equilibrium: T_R > 0, abs(delta) < 45 deg, open-loop unstable, LQR-designable, smallest abs(delta)), (R, V, beta, branch) (index into ``steady_states``), or "random": per episode, (R, V, beta) uniform in R 5-20 m, V 4-12 m/s, beta -55 to -5 deg (so the paper's (b) lies inside), kept when it has a drifting equilibrium |
     | random_family | None | override of the "random" ranges: dict with keys radius, speed, sideslip (m, m/s, rad) |
     | control_hz | 100 | control rate; torques are held between steps |
     | episode_seconds | 5 | episode length |
@@ -110,9 +111,11 @@ class DriftCorneringEnv(gym.Env):
     | model | "base" | "base" or "suspension" (heave and pitch; the targets stay those of the base model) |
     | params | "paper" | a ``VehicleParams`` or "paper" (g = 10, the paper's Table II) or "physical" (g = 9.81); the nominal car whose equilibria are the targets |
     | start_noise | dict(speed=0.5, sideslip=5 deg, yaw_rate=0.1) | half-widths (m/s, rad, rad/s) of the uniform start distribution; dict, 3-tuple, or 0 for none |
+    | start_factors | None | dict with keys among speed, sideslip, yaw_rate, each a factor or (low, high) range: the start centre becomes (f_V V*, f_beta beta*, f_r r*), factors drawn per episode (the paper's starts are (1.2, 2, 1.2) and (1.2, 0.5, 1.2)); start sideslips are clamped to 80 deg |
     | friction_scale | None | factor on the plant's tire friction D, a number or a (low, high) range sampled per episode (domain randomisation); the targets keep the nominal D |
     | mass_scale | None | the same for the plant's mass |
     | reward_narrow, reward_wide, reward_effort | 0.45, 0.45, 0.1 | reward weights |
+    | reward_narrow_scale, reward_wide_scale | (0.25, 2 deg, 0.1), (2, 20 deg, 0.5) | sigmas (m/s, rad, rad/s) of the two Gaussians |
     | speed_floor | 1.0 | stall speed, m/s |
     | render_mode | None | "rgb_array" (top-down frame) or "human" (a matplotlib window) |
 

@@ -63,7 +63,7 @@ pub struct RandomFamily {
 
 impl Default for RandomFamily {
     fn default() -> Self {
-        Self { radius: (5.0, 20.0), speed: (4.0, 12.0), sideslip: (-45f64.to_radians(), -5f64.to_radians()) }
+        Self { radius: (5.0, 20.0), speed: (4.0, 12.0), sideslip: (-55f64.to_radians(), -5f64.to_radians()) }
     }
 }
 
@@ -125,6 +125,10 @@ pub struct EnvConfig {
     pub torque_limit: f64,
     /// Start distribution.
     pub start_noise: StartNoise,
+    /// If set, the start distribution's centre is (f_V V*, f_β β*, f_r r*) with each factor
+    /// uniform in its range, instead of the scenario's centre (the paper's starts are the
+    /// factors (1.2, 2, 1.2) for (a) and (1.2, 0.5, 1.2) for (b)).
+    pub start_factors: Option<[(f64, f64); 3]>,
     /// Per-episode factor on the plant's D (uniform in the range); (1, 1) for none.
     pub friction_scale: (f64, f64),
     /// Per-episode factor on the plant's mass (uniform in the range); (1, 1) for none.
@@ -153,6 +157,13 @@ impl EnvConfig {
         for (name, (lo, hi)) in [("friction_scale", self.friction_scale), ("mass_scale", self.mass_scale)] {
             if !(lo.is_finite() && hi.is_finite() && lo > 0.0 && lo <= hi) {
                 return Err(DriftError::invalid(name, format!("got ({lo}, {hi}), must be a range 0 < low <= high")));
+            }
+        }
+        if let Some(factors) = &self.start_factors {
+            for (name, (lo, hi)) in ["start_factors.speed", "start_factors.sideslip", "start_factors.yaw_rate"].iter().zip(factors) {
+                if !(lo.is_finite() && hi.is_finite() && *lo >= 0.0 && lo <= hi) {
+                    return Err(DriftError::invalid(name, format!("got ({lo}, {hi}), must be a range 0 <= low <= high")));
+                }
             }
         }
         let w = &self.reward;
@@ -216,6 +227,8 @@ pub fn drifting_equilibrium(params: &VehicleParams, radius: f64, speed: f64, sid
 }
 
 const RANDOM_TRIES: usize = 10_000;
+/// Starts are clamped to |β| ≤ 80°, short of the spin-out termination at 90°.
+const MAX_START_SIDESLIP: f64 = 80.0 * std::f64::consts::PI / 180.0;
 
 /// One episode's slot in a batch.
 #[derive(Debug, Clone)]
@@ -494,9 +507,13 @@ fn reset_slot(config: &EnvConfig, slot: &mut Slot) -> Result<()> {
             (t, [t.state[0], t.state[1], t.state[2]])
         }
     };
+    let centre = match &config.start_factors {
+        Some(factors) => std::array::from_fn(|k| target.state[k] * sample(&mut slot.rng, factors[k])),
+        None => centre,
+    };
     let noise = &config.start_noise;
     let v = centre[0] + symmetric(&mut slot.rng, noise.speed);
-    let beta = centre[1] + symmetric(&mut slot.rng, noise.sideslip);
+    let beta = (centre[1] + symmetric(&mut slot.rng, noise.sideslip)).clamp(-MAX_START_SIDESLIP, MAX_START_SIDESLIP);
     let r = centre[2] + symmetric(&mut slot.rng, noise.yaw_rate);
     let friction = sample(&mut slot.rng, config.friction_scale);
     let mass = sample(&mut slot.rng, config.mass_scale);
@@ -599,6 +616,7 @@ mod tests {
             episode_steps: 500,
             torque_limit: 5000.0,
             start_noise: StartNoise { speed: 0.5, sideslip: 0.1, yaw_rate: 0.1 },
+            start_factors: None,
             friction_scale: (1.0, 1.0),
             mass_scale: (1.0, 1.0),
             reward: RewardWeights::default(),

@@ -36,7 +36,7 @@ impl PyBatchEnv {
     /// = ((R_lo, R_hi), (V_lo, V_hi), (beta_lo, beta_hi)) sets the scenario.
     #[new]
     #[pyo3(signature = (*, params, seeds, model, control_dt, episode_steps, torque_limit, start_noise, friction_scale,
-                        mass_scale, reward_weights, narrow_scale, wide_scale, speed_floor, fixed_target=None,
+                        mass_scale, reward_weights, narrow_scale, wide_scale, speed_floor, start_factors=None, fixed_target=None,
                         fixed_start=None, random_family=None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
@@ -53,6 +53,7 @@ impl PyBatchEnv {
         narrow_scale: (f64, f64, f64),
         wide_scale: (f64, f64, f64),
         speed_floor: f64,
+        start_factors: Option<(Range, Range, Range)>,
         fixed_target: Option<PyRef<'_, PyEquilibrium>>,
         fixed_start: Option<(f64, f64, f64)>,
         random_family: Option<(Range, Range, Range)>,
@@ -70,6 +71,7 @@ impl PyBatchEnv {
             episode_steps,
             torque_limit,
             start_noise: StartNoise { speed: start_noise.0, sideslip: start_noise.1, yaw_rate: start_noise.2 },
+            start_factors: start_factors.map(|(v, b, r)| [v, b, r]),
             friction_scale,
             mass_scale,
             reward: RewardWeights {

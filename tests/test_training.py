@@ -1,0 +1,54 @@
+"""Smoke test of the training and evaluation pipeline, and the shipped policies."""
+
+from __future__ import annotations
+
+import csv
+import json
+
+import numpy as np
+import pytest
+
+from drift_env.baselines import POLICY_DIR, PPO_VARIANTS, load_ppo
+from drift_env.envs import DriftCorneringEnv
+from training import evaluate, train
+
+
+def test_train_a_few_thousand_steps_then_evaluate_one_episode_per_policy(tmp_path):
+    run_dir = train.main(["--config", "smoke", "--out", str(tmp_path / "runs"), "--no-progress"])
+    for name in ("config.json", "command.txt", "best_model.zip", "final_model.zip", "obs_norm.npz", "learning_curve.csv",
+                 "learning_curve.png", "throughput.json", "evaluations.npz"):
+        assert (run_dir / name).exists(), name
+    config = json.loads((run_dir / "config.json").read_text())
+    assert config["seed"] == 0 and config["total_timesteps"] == 4096
+    throughput = json.loads((run_dir / "throughput.json").read_text())
+    assert throughput["env_steps_per_second"] > 0 and 0 < throughput["env_share_of_wall_time"] < 1
+    assert any((run_dir / "tb").iterdir())
+
+    out = tmp_path / "results"
+    evaluate.main(["--episodes", "1", "--out", str(out), "--ppo", str(run_dir), "--suites", "a_paper", "random_friction_0.8"])
+    with open(out / "metrics.csv") as f:
+        rows = list(csv.DictReader(f))
+    policies = {r["policy"] for r in rows}
+    assert f"ppo[{run_dir.name}]" in policies and {"sliding_mode", "equilibrium_torques"} <= policies
+    assert {r["suite"] for r in rows} == {"a_paper", "random_friction_0.8"}
+    sliding = next(r for r in rows if r["policy"] == "sliding_mode" and r["suite"] == "a_paper")
+    assert float(sliding["success_rate"]) == 1.0
+    assert (out / "summary.md").exists() and (out / "fig_trajectories.png").exists() and (out / "fig_states_a.png").exists()
+
+
+@pytest.mark.parametrize("variant", PPO_VARIANTS)
+def test_shipped_policy_loads_and_acts_on_raw_observations(variant):
+    if not (POLICY_DIR / f"ppo_{variant}.zip").exists():
+        pytest.fail(f"the shipped policy ppo_{variant}.zip is missing from {POLICY_DIR}")
+    policy = load_ppo(variant)
+    env = DriftCorneringEnv(scenario="a", start_noise=0)
+    obs, _ = env.reset(seed=0)
+    action, state = policy.predict(obs)
+    assert state is None and action.shape == (2,) and np.all(np.abs(action) <= 1)
+    batch, _ = policy.predict(np.stack([obs, obs]))
+    np.testing.assert_array_equal(batch[0], action)
+
+
+def test_load_ppo_rejects_unknown_variants():
+    with pytest.raises(ValueError, match="variant"):
+        load_ppo("huge")

@@ -1,0 +1,65 @@
+"""Typed training configurations (no eval'd strings): each preset is a ``TrainConfig``."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field, replace
+from typing import Any
+
+
+@dataclass(frozen=True)
+class PPOSettings:
+    """stable-baselines3 PPO hyperparameters."""
+
+    n_steps: int = 256
+    batch_size: int = 1024
+    n_epochs: int = 10
+    learning_rate: float = 3e-4
+    gamma: float = 0.99
+    gae_lambda: float = 0.95
+    clip_range: float = 0.2
+    ent_coef: float = 0.0
+    max_grad_norm: float = 0.5
+    net_arch: tuple[int, ...] = (128, 128)
+    log_std_init: float = -2.0
+
+
+# Training starts: the random family's equilibria approached from paper-like offsets (the
+# paper's (a) start is the factors (1.2, 2, 1.2), its (b) start (1.2, 0.5, 1.2)).
+PAPER_LIKE_START_FACTORS = {"speed": (0.85, 1.2), "sideslip": (0.5, 2.0), "yaw_rate": (0.85, 1.2)}
+TRAIN_START_NOISE = {"speed": 0.5, "sideslip": math.radians(5.0), "yaw_rate": 0.1}
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """One training run."""
+
+    name: str
+    total_timesteps: int = 3_000_000
+    seed: int = 0
+    n_envs: int = 16
+    env_kwargs: dict[str, Any] = field(
+        default_factory=lambda: {"scenario": "random", "start_factors": PAPER_LIKE_START_FACTORS, "start_noise": TRAIN_START_NOISE}
+    )
+    ppo: PPOSettings = PPOSettings()
+    normalize_reward: bool = True
+    eval_every_timesteps: int = 100_000
+    eval_episodes: int = 32
+    torch_threads: int = 1
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+    def with_overrides(self, **changes: Any) -> TrainConfig:
+        return replace(self, **{k: v for k, v in changes.items() if v is not None})
+
+
+NOMINAL = TrainConfig(name="nominal")
+DOMAIN_RANDOMISED = TrainConfig(
+    name="domain_randomised",
+    env_kwargs={**NOMINAL.env_kwargs, "friction_scale": (0.75, 1.05), "mass_scale": (0.9, 1.3)},
+)
+SMOKE = TrainConfig(name="smoke", total_timesteps=4096, n_envs=4, ppo=PPOSettings(n_steps=256, batch_size=256, n_epochs=1),
+                    eval_every_timesteps=2048, eval_episodes=2)
+
+CONFIGS = {c.name: c for c in (NOMINAL, DOMAIN_RANDOMISED, SMOKE)}

@@ -1,0 +1,301 @@
+"""Evaluate policies side by side on a fixed scenario suite; write tables and figures.
+
+    python -m training.evaluate                      # shipped PPO policies + the baselines -> results/
+    python -m training.evaluate --episodes 10 --out /tmp/results --ppo runs/nominal-0-.../
+
+The suite (held-out seeds from 1,000,000 on; every policy sees the same starts):
+
+| suite | scenario | plant |
+|---|---|---|
+| a_paper, b_paper | the paper's case, its exact start (start_noise 0: one episode) | nominal |
+| a, b | the paper's case, the default start distribution | nominal |
+| random | the "random" family, default start distribution | nominal |
+| {a,b,random}_friction_0.9 / _0.8 | as above | tire friction D x 0.9 / x 0.8 |
+| {a,b,random}_mass_1.2 | as above | mass + 20 % |
+| {a,b,random}_suspension | as above | suspension (heave/pitch) model |
+
+The plant changes are hidden from the policies: the targets (and the sliding-mode controller's
+model) stay nominal. With the steering held at the nominal delta the nominal triple is in
+general no longer an equilibrium of the changed car, so there survival and RMS errors are the
+robustness figures, not success.
+
+Metrics per policy and suite: success rate (no termination, and every step of the last second
+within |dV| <= 0.25 m/s, |dbeta| <= 2 deg, |dr| <= 0.1 rad/s of the target), survival rate,
+mean return, final-second RMS errors of V, beta, r (surviving episodes), settling time (first
+time after which the state stays in that band; successful episodes), mean |torque|.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import math
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from drift_env.baselines import EquilibriumTorquePolicy, SlidingModePolicy, load_ppo, PPOPolicy, POLICY_DIR
+from drift_env.envs import DriftCorneringEnv, DriftCorneringVectorEnv
+
+BAND = np.array([0.25, math.radians(2.0), 0.1])
+EVAL_SEED = 1_000_000
+CONTROL_HZ = 100.0
+
+
+@dataclass(frozen=True)
+class Suite:
+    name: str
+    group: str  # "nominal" or "robustness"
+    env_kwargs: dict[str, Any]
+    episodes: int | None = None  # None: the --episodes setting
+
+
+def suites() -> list[Suite]:
+    out = [
+        Suite("a_paper", "nominal", {"scenario": "a", "start_noise": 0}, episodes=1),
+        Suite("b_paper", "nominal", {"scenario": "b", "start_noise": 0}, episodes=1),
+        Suite("a", "nominal", {"scenario": "a"}),
+        Suite("b", "nominal", {"scenario": "b"}),
+        Suite("random", "nominal", {"scenario": "random"}),
+    ]
+    changes = {
+        "friction_0.9": {"friction_scale": 0.9},
+        "friction_0.8": {"friction_scale": 0.8},
+        "mass_1.2": {"mass_scale": 1.2},
+        "suspension": {"model": "suspension"},
+    }
+    for label, change in changes.items():
+        for scenario in ("a", "b", "random"):
+            out.append(Suite(f"{scenario}_{label}", "robustness", {"scenario": scenario, **change}))
+    return out
+
+
+@dataclass
+class Episodes:
+    """Recorded first episodes of a batch: per step and env."""
+
+    states: np.ndarray  # (T, N, 5)
+    targets: np.ndarray  # (T, N, 5)
+    torques: np.ndarray  # (T, N, 2)
+    rewards: np.ndarray  # (T, N)
+    length: np.ndarray  # (N,) steps taken
+    terminated: np.ndarray  # (N,)
+
+
+def run_batch(policy, env_kwargs: dict[str, Any], episodes: int, seed: int) -> Episodes:
+    venv = DriftCorneringVectorEnv(num_envs=episodes, **env_kwargs)
+    obs, _ = venv.reset(seed=seed)
+    steps = venv.config.episode_steps
+    states, targets = np.zeros((steps, episodes, 5)), np.zeros((steps, episodes, 5))
+    torques, rewards = np.zeros((steps, episodes, 2)), np.zeros((steps, episodes))
+    alive = np.ones(episodes, dtype=bool)
+    length = np.zeros(episodes, dtype=int)
+    terminated = np.zeros(episodes, dtype=bool)
+    for k in range(steps):
+        actions, _ = policy.predict(obs, deterministic=True)
+        obs, reward, term, trunc, info = venv.step(actions)
+        states[k], targets[k], torques[k] = info["state"], info["target"], info["torques"]
+        rewards[k] = np.where(alive, reward, 0.0)
+        length += alive
+        terminated |= alive & term
+        alive &= ~(term | trunc)
+        if not alive.any():
+            break
+    return Episodes(states, targets, torques, rewards, length, terminated)
+
+
+def metrics(ep: Episodes) -> dict[str, float]:
+    steps = ep.states.shape[0]
+    last = int(CONTROL_HZ)  # the last second
+    err = ep.states[:, :, :3] - ep.targets[:, :, :3]
+    survived = ~ep.terminated & (ep.length == steps)
+    in_band = np.all(np.abs(err) <= BAND, axis=2)  # (T, N)
+    success = survived & np.all(in_band[-last:], axis=0)
+    tail = err[-last:, survived]
+    rms = np.sqrt(np.mean(tail**2, axis=0)).mean(axis=0) if survived.any() else np.full(3, np.nan)
+    settle = []
+    for i in np.flatnonzero(success):
+        outside = np.flatnonzero(~in_band[:, i])
+        settle.append(0.0 if len(outside) == 0 else (outside[-1] + 1) / CONTROL_HZ)
+    alive_mask = np.arange(steps)[:, None] < ep.length[None, :]
+    return {
+        "episodes": int(len(ep.length)),
+        "success_rate": float(success.mean()),
+        "survival_rate": float(survived.mean()),
+        "mean_return": float(ep.rewards.sum(axis=0).mean()),
+        "rms_dV": float(rms[0]),
+        "rms_dbeta_deg": float(math.degrees(rms[1])) if np.isfinite(rms[1]) else float("nan"),
+        "rms_dr": float(rms[2]),
+        "settling_time": float(np.mean(settle)) if settle else float("nan"),
+        "mean_abs_torque": float(np.abs(ep.torques[alive_mask]).mean()),
+    }
+
+
+def available_policies(ppo_dirs: list[Path]) -> dict[str, Any]:
+    policies: dict[str, Any] = {}
+    for variant in ("nominal", "domain_randomised"):
+        if (POLICY_DIR / f"ppo_{variant}.zip").exists():
+            policies[f"ppo_{variant}"] = load_ppo(variant)
+    for d in ppo_dirs:
+        policies[f"ppo[{d.name}]"] = PPOPolicy.load(d / "best_model.zip", d / "obs_norm.npz")
+    policies["sliding_mode"] = SlidingModePolicy()
+    policies["equilibrium_torques"] = EquilibriumTorquePolicy()
+    return policies
+
+
+def fmt(v: float, digits: int) -> str:
+    return "–" if not np.isfinite(v) else f"{v:.{digits}f}"
+
+
+def write_tables(rows: list[dict[str, Any]], out: Path) -> str:
+    keys = ["suite", "group", "policy", "episodes", "success_rate", "survival_rate", "mean_return", "rms_dV", "rms_dbeta_deg",
+            "rms_dr", "settling_time", "mean_abs_torque"]
+    with open(out / "metrics.csv", "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=keys)
+        w.writeheader()
+        w.writerows(rows)
+    header = ("| suite | policy | episodes | success | survival | mean return | RMS dV (m/s) | RMS dbeta (deg) | "
+              "RMS dr (rad/s) | settling (s) | mean abs T (N m) |\n|---|---|---|---|---|---|---|---|---|---|---|\n")
+    lines = []
+    for group in ("nominal", "robustness"):
+        lines.append(f"\n### {group}\n\n" + header)
+        for r in (r for r in rows if r["group"] == group):
+            lines.append(
+                f"| {r['suite']} | {r['policy']} | {r['episodes']} | {100 * r['success_rate']:.0f} % | {100 * r['survival_rate']:.0f} % | "
+                f"{r['mean_return']:.1f} | {fmt(r['rms_dV'], 3)} | {fmt(r['rms_dbeta_deg'], 2)} | {fmt(r['rms_dr'], 3)} | "
+                f"{fmt(r['settling_time'], 2)} | {r['mean_abs_torque']:.0f} |\n"
+            )
+    text = "".join(lines)
+    (out / "summary.md").write_text("# Evaluation\n\nWritten by `python -m training.evaluate`; see its docstring for the suite.\n" + text)
+    return text
+
+
+def single_episode(policy, env_kwargs: dict[str, Any], seed: int) -> dict[str, np.ndarray]:
+    """One episode on the single env, with the pose (for trajectory plots)."""
+    env = DriftCorneringEnv(**env_kwargs)
+    obs, info = env.reset(seed=seed)
+    full, states, torques = [env._core.full_state(0)], [info["state"]], []
+    target = info["target"]
+    while True:
+        obs, _, terminated, truncated, info = env.step(policy.predict(obs, deterministic=True)[0])
+        full.append(env._core.full_state(0))
+        states.append(info["state"])
+        torques.append(info["torques"])
+        if terminated or truncated:
+            break
+    return {"full": np.array(full), "states": np.array(states), "torques": np.array(torques), "target": target,
+            "radius": info.get("radius", env._core.target(0)[3])}
+
+
+def plot_figures(policies: dict[str, Any], out: Path) -> list[Path]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    compared = {k: v for k, v in policies.items() if k.startswith("ppo") or k == "sliding_mode"}
+    written = []
+    runs = {(case, name): single_episode(p, {"scenario": case, "start_noise": 0}, EVAL_SEED) for case in "ab" for name, p in compared.items()}
+    fig, axes = plt.subplots(1, 2, figsize=(12, 6))
+    for ax, case in zip(axes, "ab"):
+        for name in compared:
+            run = runs[(case, name)]
+            ax.plot(run["full"][:, 5], run["full"][:, 6], label=name)
+        ref = runs[(case, "sliding_mode")]
+        x, y, psi, vx, vy = ref["full"][-1, 5], ref["full"][-1, 6], ref["full"][-1, 7], ref["full"][-1, 0], ref["full"][-1, 1]
+        course = psi + math.atan2(vy, vx)
+        radius = ref["radius"]
+        ax.add_patch(plt.Circle((x - radius * math.sin(course), y + radius * math.cos(course)), radius, fill=False, ls=":", color="grey", label="target circle"))
+        ax.set_aspect("equal")
+        ax.set_xlabel("X (m)")
+        ax.set_ylabel("Y (m)")
+        ax.set_title(f"case ({case}) from the paper's start, 5 s at 100 Hz")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8, loc="upper left")
+    fig.tight_layout()
+    path = out / "fig_trajectories.png"
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    written.append(path)
+
+    for case in "ab":
+        fig, axes = plt.subplots(5, 1, figsize=(9, 12), sharex=True)
+        labels = ["V (m/s)", "beta (deg)", "r (rad/s)", "T_F (N m)", "T_R (N m)"]
+        for name in compared:
+            run = runs[(case, name)]
+            t = np.arange(len(run["states"])) / CONTROL_HZ
+            series = [run["states"][:, 0], np.degrees(run["states"][:, 1]), run["states"][:, 2]]
+            for ax, y in zip(axes[:3], series):
+                ax.plot(t, y, label=name)
+            for ax, y in zip(axes[3:], run["torques"].T):
+                ax.step(t[1:], y, where="pre", label=name, lw=0.9, alpha=0.8)
+        target = runs[(case, "sliding_mode")]["target"]
+        for ax, label, value in zip(axes, labels, [target[0], math.degrees(target[1]), target[2], None, None]):
+            if value is not None:
+                ax.axhline(value, color="grey", ls=":", lw=1, label="target")
+            ax.set_ylabel(label)
+            ax.grid(alpha=0.3)
+        axes[0].legend(fontsize=8, ncol=3)
+        axes[0].set_title(f"case ({case}): learned policy vs sliding-mode controller, same start (paper's), 100 Hz")
+        axes[-1].set_xlabel("time (s)")
+        fig.tight_layout()
+        path = out / f"fig_states_{case}.png"
+        fig.savefig(path, dpi=100)
+        plt.close(fig)
+        written.append(path)
+
+    curves = [(v, POLICY_DIR / f"ppo_{v}_learning_curve.csv") for v in ("nominal", "domain_randomised")]
+    curves = [(v, p) for v, p in curves if p.exists()]
+    if curves:
+        fig, ax = plt.subplots(figsize=(7, 4))
+        for variant, p in curves:
+            data = np.loadtxt(p, delimiter=",", skiprows=1, ndmin=2)
+            ax.plot(data[:, 0], data[:, 1], marker="o", ms=3, label=f"PPO {variant}")
+            ax.fill_between(data[:, 0], data[:, 1] - data[:, 2], data[:, 1] + data[:, 2], alpha=0.15)
+        ax.axhline(500, color="grey", ls=":", label="maximum")
+        ax.set_xlabel("environment steps")
+        ax.set_ylabel("evaluation return")
+        ax.set_title("learning curves of the shipped policies (training distribution)")
+        ax.grid(alpha=0.3)
+        ax.legend(loc="lower right")
+        fig.tight_layout()
+        path = out / "fig_learning_curve.png"
+        fig.savefig(path, dpi=100)
+        plt.close(fig)
+        written.append(path)
+    return written
+
+
+def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--episodes", type=int, default=100, help="episodes per suite with a start distribution (default 100)")
+    parser.add_argument("--out", type=Path, default=Path("results"), help="output folder (default: results/)")
+    parser.add_argument("--ppo", type=Path, action="append", default=[], help="also evaluate the PPO of this run folder")
+    parser.add_argument("--suites", nargs="*", help="only these suites (default: all)")
+    parser.add_argument("--no-figures", action="store_true")
+    args = parser.parse_args(argv)
+    args.out.mkdir(parents=True, exist_ok=True)
+    policies = available_policies(args.ppo)
+    chosen = [s for s in suites() if not args.suites or s.name in args.suites]
+    rows = []
+    start = time.perf_counter()
+    for suite in chosen:
+        for name, policy in policies.items():
+            n = suite.episodes or args.episodes
+            m = metrics(run_batch(policy, suite.env_kwargs, n, EVAL_SEED))
+            rows.append({"suite": suite.name, "group": suite.group, "policy": name, **m})
+            print(f"{suite.name:24s} {name:22s} success {100 * m['success_rate']:5.1f} %  survival {100 * m['survival_rate']:5.1f} %  "
+                  f"return {m['mean_return']:6.1f}", flush=True)
+    print(write_tables(rows, args.out))
+    if not args.no_figures:
+        for path in plot_figures(policies, args.out):
+            print(f"wrote {path}")
+    print(f"evaluation took {time.perf_counter() - start:.0f} s; results in {args.out}/")
+    return rows
+
+
+if __name__ == "__main__":
+    main()

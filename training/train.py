@@ -1,0 +1,180 @@
+"""Train PPO (stable-baselines3, CPU) on the batched DriftCornering env.
+
+    python -m training.train --config nominal            # goal-conditioned, random family
+    python -m training.train --config domain_randomised  # the same with friction and mass randomised
+    python -m training.train --config smoke              # a few thousand steps, for tests
+    python -m training.train --config nominal --ship     # also copy the best model into drift_env/policies/
+
+Each run writes into its own folder ``runs/<name>-<seed>-<time>/``: ``config.json``,
+``command.txt``, TensorBoard logs (``tb/``), periodic evaluations (``evaluations.npz``) with the
+best model kept (``best_model.zip``), the final model, the observation normalisation
+(``obs_norm.npz``), the learning curve (``learning_curve.csv`` and ``.png``) and
+``throughput.json`` (env steps/s during PPO, and the env's share of the wall time).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shlex
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from training.configs import CONFIGS, TrainConfig
+
+POLICY_DIR = Path(__file__).resolve().parent.parent / "drift_env" / "policies"
+
+
+def save_obs_norm(vec_normalize, path: Path) -> None:
+    rms = vec_normalize.obs_rms
+    np.savez(path, mean=rms.mean, var=rms.var, clip_obs=vec_normalize.clip_obs, epsilon=vec_normalize.epsilon)
+
+
+def learning_curve(run_dir: Path) -> list[tuple[int, float, float]]:
+    data = np.load(run_dir / "evaluations.npz")
+    return [(int(t), float(r.mean()), float(r.std())) for t, r in zip(data["timesteps"], data["results"])]
+
+
+def plot_learning_curve(rows: list[tuple[int, float, float]], path: Path, title: str) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    t, mean, std = (np.array(c) for c in zip(*rows))
+    fig, ax = plt.subplots(figsize=(7, 4))
+    ax.plot(t, mean, marker="o", label="evaluation return (mean over episodes)")
+    ax.fill_between(t, mean - std, mean + std, alpha=0.2, label="+- 1 std")
+    ax.axhline(500, color="grey", ls=":", label="maximum (500 steps x 1)")
+    ax.set_xlabel("environment steps")
+    ax.set_ylabel("episode return")
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    ax.legend(loc="lower right")
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def train(config: TrainConfig, out: Path, ship: bool = False, progress_bar: bool = True) -> Path:
+    import torch
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.callbacks import EvalCallback
+    from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
+
+    from drift_env.sb3 import DriftVecEnv
+
+    torch.set_num_threads(config.torch_threads)
+    run_dir = out / f"{config.name}-{config.seed}-{time.strftime('%Y%m%d-%H%M%S')}"
+    run_dir.mkdir(parents=True, exist_ok=False)
+    (run_dir / "config.json").write_text(json.dumps(config.to_dict(), indent=2))
+    (run_dir / "command.txt").write_text(" ".join(shlex.quote(a) for a in [sys.executable, "-m", "training.train", *sys.argv[1:]]) + "\n")
+
+    raw_env = DriftVecEnv(n_envs=config.n_envs, seed=config.seed, **config.env_kwargs)
+    env = VecNormalize(VecMonitor(raw_env, str(run_dir / "monitor")), norm_obs=True, norm_reward=config.normalize_reward,
+                       gamma=config.ppo.gamma)
+    eval_env = VecNormalize(VecMonitor(DriftVecEnv(n_envs=8, seed=10_000 + config.seed, **config.env_kwargs)),
+                            norm_obs=True, norm_reward=False, training=False)
+    ppo = config.ppo
+    model = PPO(
+        "MlpPolicy",
+        env,
+        n_steps=ppo.n_steps,
+        batch_size=ppo.batch_size,
+        n_epochs=ppo.n_epochs,
+        learning_rate=ppo.learning_rate,
+        gamma=ppo.gamma,
+        gae_lambda=ppo.gae_lambda,
+        clip_range=ppo.clip_range,
+        ent_coef=ppo.ent_coef,
+        max_grad_norm=ppo.max_grad_norm,
+        policy_kwargs={"net_arch": list(ppo.net_arch), "log_std_init": ppo.log_std_init},
+        tensorboard_log=str(run_dir / "tb"),
+        seed=config.seed,
+        device="cpu",
+        verbose=0,
+    )
+
+    eval_callback = EvalCallback(
+        eval_env,
+        n_eval_episodes=config.eval_episodes,
+        eval_freq=max(1, config.eval_every_timesteps // config.n_envs),
+        best_model_save_path=str(run_dir),
+        log_path=str(run_dir),
+        deterministic=True,
+        verbose=0,
+    )
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class SaveNormalisation(BaseCallback):
+        """Called on each new best evaluation: keeps the normalisation of best_model.zip."""
+
+        def _on_step(self) -> bool:
+            save_obs_norm(env, run_dir / "obs_norm.npz")
+            return True
+
+    eval_callback.callback_on_new_best = SaveNormalisation()
+    eval_callback.callback_on_new_best.init_callback(model)
+
+    start = time.perf_counter()
+    model.learn(total_timesteps=config.total_timesteps, callback=eval_callback, progress_bar=progress_bar)
+    wall = time.perf_counter() - start
+    env.close()
+    eval_env.close()
+    model.save(run_dir / "final_model")
+    save_obs_norm(env, run_dir / "obs_norm_final.npz")
+    if not (run_dir / "obs_norm.npz").exists():
+        save_obs_norm(env, run_dir / "obs_norm.npz")
+
+    throughput = {
+        "timesteps": int(model.num_timesteps),
+        "wall_seconds": wall,
+        "env_steps_per_second": model.num_timesteps / wall,
+        "env_step_seconds": raw_env.step_seconds,
+        "env_share_of_wall_time": raw_env.step_seconds / wall,
+    }
+    (run_dir / "throughput.json").write_text(json.dumps(throughput, indent=2))
+    rows = learning_curve(run_dir)
+    with open(run_dir / "learning_curve.csv", "w") as f:
+        f.write("timesteps,mean_return,std_return\n")
+        f.writelines(f"{t},{m:.3f},{s:.3f}\n" for t, m, s in rows)
+    plot_learning_curve(rows, run_dir / "learning_curve.png", f"PPO learning curve ({config.name}, seed {config.seed})")
+    print(f"run folder: {run_dir}")
+    print(f"training throughput: {throughput['env_steps_per_second']:.0f} env steps/s; "
+          f"env share of wall time {100 * throughput['env_share_of_wall_time']:.1f} %")
+    print(f"best evaluation return {eval_callback.best_mean_reward:.1f}")
+    if ship:
+        ship_policy(run_dir, config.name)
+    return run_dir
+
+
+def ship_policy(run_dir: Path, name: str) -> None:
+    """Copies a run's best model, its normalisation and learning curve into drift_env/policies/."""
+    import shutil
+
+    POLICY_DIR.mkdir(exist_ok=True)
+    shutil.copy(run_dir / "best_model.zip", POLICY_DIR / f"ppo_{name}.zip")
+    shutil.copy(run_dir / "obs_norm.npz", POLICY_DIR / f"ppo_{name}_obs_norm.npz")
+    for extra in ("learning_curve.csv", "learning_curve.png", "config.json", "command.txt", "throughput.json"):
+        shutil.copy(run_dir / extra, POLICY_DIR / f"ppo_{name}_{extra}")
+    print(f"shipped {run_dir / 'best_model.zip'} as {POLICY_DIR / f'ppo_{name}.zip'}")
+
+
+def main(argv: list[str] | None = None) -> Path:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--config", choices=sorted(CONFIGS), default="nominal", help="training preset (training/configs.py)")
+    parser.add_argument("--timesteps", type=int, help="override total_timesteps")
+    parser.add_argument("--seed", type=int, help="override the seed")
+    parser.add_argument("--out", type=Path, default=Path("runs"), help="parent folder of the run folder (default: runs/)")
+    parser.add_argument("--ship", action="store_true", help="copy the best model into drift_env/policies/")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    args = parser.parse_args(argv)
+    config = CONFIGS[args.config].with_overrides(total_timesteps=args.timesteps, seed=args.seed)
+    return train(config, args.out, ship=args.ship, progress_bar=not args.no_progress)
+
+
+if __name__ == "__main__":
+    main()

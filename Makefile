@@ -14,13 +14,13 @@ $(STAMP):
 	$(PY) -m pip install --quiet "maturin>=1.7,<2"
 	touch $(STAMP)
 
-# Builds drift_env._core (release) and installs the package with its test and plot extras.
+# Builds drift_env._core (release) and installs the package with its test and training extras.
 setup: $(STAMP)
-	$(VENV)/bin/maturin develop --release --extras test,plots
+	$(VENV)/bin/maturin develop --release --extras test,train
 
+# The main job: shipped PPO policies vs the sliding-mode controller on the evaluation suite.
 run: setup
-	$(PY) -m training.steady_states
-	$(PY) -m training.reproduce_paper
+	$(PY) -m training.evaluate
 
 test-rust:
 	cargo test --release -p drift-core

@@ -21,7 +21,7 @@ class PPOSettings:
     ent_coef: float = 0.0
     max_grad_norm: float = 0.5
     net_arch: tuple[int, ...] = (128, 128)
-    log_std_init: float = -2.0
+    log_std_init: float = -1.0
 
 
 # Training starts: the random family's equilibria approached from paper-like offsets (the

@@ -28,8 +28,9 @@ DEFAULT_START_NOISE = {"speed": 0.5, "sideslip": math.radians(5.0), "yaw_rate": 
 DEFAULT_RANDOM_FAMILY = {"radius": (5.0, 20.0), "speed": (4.0, 12.0), "sideslip": (math.radians(-55.0), math.radians(-5.0))}
 """Ranges of the ``"random"`` scenario's (R, V, beta): m, m/s, rad."""
 
-NARROW_SCALE = (0.25, math.radians(2.0), 0.1)
-"""Default sigma (m/s, rad, rad/s) of the narrow Gaussian: the evaluation's success band."""
+NARROW_SCALE = (0.5, math.radians(5.0), 0.2)
+"""Default sigma (m/s, rad, rad/s) of the narrow Gaussian (twice the evaluation's success band;
+a Gaussian at the band itself trained worse: see the README)."""
 WIDE_SCALE = (2.0, math.radians(20.0), 0.5)
 """Default sigma of the wide Gaussian: a signal far from the target."""
 

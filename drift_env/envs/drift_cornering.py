@@ -77,8 +77,7 @@ class DriftCorneringEnv(gym.Env):
     Per step, in [0, 1]: ``reward_narrow * G(reward_narrow_scale) + reward_wide *
     G(reward_wide_scale) + reward_effort * (1 - |a|^2 / 2)``, where
     G(s) = exp(-((dV/s_V)^2 + (dbeta/s_beta)^2 + (dr/s_r)^2) / 2). The narrow Gaussian
-    (default s = 0.25 m/s, 2 deg, 0.1 rad/s: the evaluation's success band) rewards holding the
-    drift tightly, the wide one (2 m/s, 20 deg, 0.5 rad/s) gives a signal far from the target,
+    (default s = 0.5 m/s, 5 deg, 0.2 rad/s) rewards holding the drift tightly, the wide one (2 m/s, 20 deg, 0.5 rad/s) gives a signal far from the target,
     the effort term prefers small actions. Weights default to 0.45, 0.45, 0.1 and must be >= 0
     with a sum of at most 1. The terminating step earns 0 and nothing follows it.
 
@@ -115,7 +114,7 @@ class DriftCorneringEnv(gym.Env):
     | friction_scale | None | factor on the plant's tire friction D, a number or a (low, high) range sampled per episode (domain randomisation); the targets keep the nominal D |
     | mass_scale | None | the same for the plant's mass |
     | reward_narrow, reward_wide, reward_effort | 0.45, 0.45, 0.1 | reward weights |
-    | reward_narrow_scale, reward_wide_scale | (0.25, 2 deg, 0.1), (2, 20 deg, 0.5) | sigmas (m/s, rad, rad/s) of the two Gaussians |
+    | reward_narrow_scale, reward_wide_scale | (0.5, 5 deg, 0.2), (2, 20 deg, 0.5) | sigmas (m/s, rad, rad/s) of the two Gaussians |
     | speed_floor | 1.0 | stall speed, m/s |
     | render_mode | None | "rgb_array" (top-down frame) or "human" (a matplotlib window) |
 
@@ -158,8 +157,8 @@ class DriftCorneringEnv(gym.Env):
         self._core.reset(0, obs, seed=core_seed)
         self._buffers.torques[0] = 0.0
         info = self._reset_info()
-        if self._renderer is not None:
-            self._renderer.start(self)
+        if self.render_mode is not None:
+            self._ensure_renderer().start(self)
         if self.render_mode == "human":
             self.render()
         return obs.copy(), info
@@ -202,13 +201,16 @@ class DriftCorneringEnv(gym.Env):
         if self.render_mode is None:
             gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array' or 'human'")
             return None
+        frame = self._ensure_renderer().draw(self)
+        return frame if self.render_mode == "rgb_array" else None
+
+    def _ensure_renderer(self):
         if self._renderer is None:
             from drift_env.envs.rendering import Renderer
 
             self._renderer = Renderer(human=self.render_mode == "human")
             self._renderer.start(self)
-        frame = self._renderer.draw(self)
-        return frame if self.render_mode == "rgb_array" else None
+        return self._renderer
 
     def close(self) -> None:
         if self._renderer is not None:

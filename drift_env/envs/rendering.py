@@ -86,6 +86,7 @@ class Renderer:
                 f"T_F {torques[0]:6.0f} N m\nT_R {torques[1]:6.0f} N m", transform=ax.transAxes, va="top",
                 family="monospace", fontsize=8, bbox={"facecolor": "white", "alpha": 0.8, "edgecolor": "0.7"})
         ax.set_title(f"DriftCornering  R = {radius:.1f} m, target dashed, forces red", fontsize=9)
+        self.fig.tight_layout()
         self.fig.canvas.draw()
         frame = np.asarray(self.fig.canvas.buffer_rgba())[:, :, :3].copy()
         if self.human:

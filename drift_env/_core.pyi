@@ -143,3 +143,65 @@ class SlidingModeController:
         model: str = "base",
         params: VehicleParams | None = None,
     ) -> tuple[NDArray[np.float64], NDArray[np.float64]]: ...
+
+OBS_ERROR_SCALE: list[float]
+OBS_TARGET_SCALE: list[float]
+OBS_TORQUE_SCALE: float
+OBS_LIMIT: float
+PARALLEL_MIN_BATCH: int
+
+def drifting_equilibrium(
+    radius: float, speed: float, sideslip: float, params: VehicleParams | None = None
+) -> Equilibrium: ...
+
+class BatchEnv:
+    """N DriftCornering episodes stepped in one call, writing into caller-owned buffers."""
+
+    obs_dim: int
+    def __new__(
+        cls,
+        *,
+        params: VehicleParams,
+        seeds: list[int],
+        model: str,
+        control_dt: float,
+        episode_steps: int,
+        torque_limit: float,
+        start_noise: tuple[float, float, float],
+        friction_scale: tuple[float, float],
+        mass_scale: tuple[float, float],
+        reward_weights: tuple[float, float, float],
+        narrow_scale: tuple[float, float, float],
+        wide_scale: tuple[float, float, float],
+        speed_floor: float,
+        start_factors: tuple[tuple[float, float], tuple[float, float], tuple[float, float]] | None = None,
+        fixed_target: Equilibrium | None = None,
+        fixed_start: tuple[float, float, float] | None = None,
+        random_family: tuple[tuple[float, float], tuple[float, float], tuple[float, float]] | None = None,
+    ) -> BatchEnv: ...
+    def __len__(self) -> int: ...
+    def set_threads(self, allowed: bool) -> None: ...
+    def reset(self, index: int, obs: NDArray[np.float32], seed: int | None = None) -> None: ...
+    def step(
+        self,
+        actions: NDArray[np.float32],
+        obs: NDArray[np.float32],
+        reward: NDArray[np.float64],
+        terminated: NDArray[np.bool_],
+        truncated: NDArray[np.bool_],
+        final_obs: NDArray[np.float32],
+        state: NDArray[np.float64],
+        target: NDArray[np.float64],
+        torques: NDArray[np.float64],
+        reward_terms: NDArray[np.float64],
+        autoreset: bool,
+    ) -> None: ...
+    def target(self, index: int) -> tuple[tuple[float, float, float, float, float], float, tuple[float, float], float]: ...
+    def full_state(self, index: int) -> NDArray[np.float64]: ...
+    def plant_params(self, index: int) -> VehicleParams: ...
+    def body_forces(self, index: int) -> tuple[tuple[float, float], tuple[float, float]]: ...
+    def bench(self, steps: int, seed: int) -> float: ...
+    @staticmethod
+    def bytes_per_env() -> int: ...
+    def snapshot(self) -> list[tuple]: ...
+    def restore(self, snapshot: list[tuple]) -> None: ...

@@ -367,6 +367,42 @@ impl BatchEnv {
         &self.slots[i].plant
     }
 
+    /// Bytes of Rust state per env (the slot; the caller's buffers come on top).
+    pub fn bytes_per_env() -> usize {
+        std::mem::size_of::<Slot>()
+    }
+
+    /// Steps the batch `steps` times with uniform random actions in [−1, 1]² from `seed`,
+    /// autoresetting, into internal buffers: the raw kernel that the Python envs wrap, for
+    /// benchmarks. Returns the seconds spent stepping.
+    pub fn bench(&mut self, steps: usize, seed: u64) -> Result<f64> {
+        let n = self.slots.len();
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let (mut obs, mut final_obs) = (vec![0f32; n * OBS_DIM], vec![0f32; n * OBS_DIM]);
+        let (mut reward, mut terminated, mut truncated) = (vec![0.0; n], vec![false; n], vec![false; n]);
+        let (mut state, mut target, mut torques, mut terms) = (vec![0.0; n * 5], vec![0.0; n * 5], vec![0.0; n * 2], vec![0.0; n * 3]);
+        let mut actions = vec![0f32; 2 * n];
+        let mut seconds = 0.0;
+        for _ in 0..steps {
+            actions.iter_mut().for_each(|a| *a = rng.random_range(-1.0..1.0));
+            let start = std::time::Instant::now();
+            let buffers = StepBuffers {
+                obs: &mut obs,
+                reward: &mut reward,
+                terminated: &mut terminated,
+                truncated: &mut truncated,
+                final_obs: &mut final_obs,
+                state: &mut state,
+                target: &mut target,
+                torques: &mut torques,
+                reward_terms: &mut terms,
+            };
+            self.step(&actions, buffers, true)?;
+            seconds += start.elapsed().as_secs_f64();
+        }
+        Ok(seconds)
+    }
+
     /// Snapshots of every env (see [`SlotSnapshot`]).
     pub fn snapshot(&self) -> Vec<SlotSnapshot> {
         self.slots

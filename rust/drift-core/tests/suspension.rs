@@ -46,15 +46,15 @@ fn settled_suspension_loads_match_static_load_transfer() {
             let [vx, vy] = [eq.speed * eq.sideslip.cos(), eq.speed * eq.sideslip.sin()];
             let mu = base.friction(vx, vy, eq.yaw_rate, eq.omega);
             let want = geometric.transfer_loads(mu[0], mu[1]);
-            for i in 0..2 {
-                assert!((loads[i] - want[i]).abs() < 1e-8 * want[i], "{loads:?} vs {want:?}");
+            for (got, want) in loads.iter().zip(want) {
+                assert!((got - want).abs() < 1e-8 * want, "{loads:?} vs {want:?}");
             }
             // And §4 itself (rigid h) up to that geometric correction: with the soft SPEC
             // springs (5 kN/m) case (b) pitches by 0.20 rad and heaves 5 cm, moving the loads
             // by 2.4 %.
-            for i in 0..2 {
-                let rel = (loads[i] - eq.loads[i]).abs() / eq.loads[i];
-                assert!(rel < 0.05, "beta {beta_deg}: load {i} differs by {rel:.2e} (z {z}, theta {pitch})");
+            for (got, rigid) in loads.iter().zip(eq.loads) {
+                let rel = (got - rigid).abs() / rigid;
+                assert!(rel < 0.05, "beta {beta_deg}: load differs by {rel:.2e} (z {z}, theta {pitch})");
             }
         }
     }

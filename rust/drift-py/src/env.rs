@@ -9,6 +9,10 @@ use crate::errors::{invalid, PyDriftResult};
 use crate::{PyEquilibrium, PyVehicleParams};
 
 type Range = (f64, f64);
+/// A target as Python sees it: ((V*, beta*, r*, omega_F*, omega_R*), steering, (T_F*, T_R*), R).
+type TargetTuple = ((f64, f64, f64, f64, f64), f64, (f64, f64), f64);
+/// One env's snapshot: (seed, stream, word position, state, target, plant, steps, done).
+type SnapshotTuple = (Vec<u8>, u64, u128, Vec<f64>, (Vec<f64>, f64, (f64, f64), f64), PyVehicleParams, usize, bool);
 
 /// N episodes of DriftCornering stepped in one call, writing into caller-owned NumPy buffers.
 #[pyclass(name = "BatchEnv", module = "drift_env")]
@@ -163,7 +167,7 @@ impl PyBatchEnv {
     }
 
     /// Target of env `index`: ((V*, beta*, r*, omega_F*, omega_R*), steering, (T_F*, T_R*), R).
-    fn target(&self, index: usize) -> PyDriftResult<((f64, f64, f64, f64, f64), f64, (f64, f64), f64)> {
+    fn target(&self, index: usize) -> PyDriftResult<TargetTuple> {
         self.check(index)?;
         let t = self.inner.target(index);
         let s = t.state;
@@ -194,9 +198,21 @@ impl PyBatchEnv {
         Ok(((fx * c - fy * s, fx * s + fy * c), (mu[1][0] * loads[1], mu[1][1] * loads[1])))
     }
 
+    /// The raw Rust kernel for benchmarks: `steps` autoresetting steps with uniform random
+    /// actions drawn in Rust from `seed`; returns the seconds spent stepping (GIL released).
+    fn bench(&mut self, py: Python<'_>, steps: usize, seed: u64) -> PyDriftResult<f64> {
+        let inner = &mut self.inner;
+        Ok(py.detach(move || inner.bench(steps, seed))?)
+    }
+
+    /// Bytes of Rust state per env (buffers on the Python side come on top).
+    #[staticmethod]
+    fn bytes_per_env() -> usize {
+        BatchEnv::bytes_per_env()
+    }
+
     /// Every env's episode and random-stream position, for pickling.
-    #[allow(clippy::type_complexity)]
-    fn snapshot(&self) -> Vec<(Vec<u8>, u64, u128, Vec<f64>, (Vec<f64>, f64, (f64, f64), f64), PyVehicleParams, usize, bool)> {
+    fn snapshot(&self) -> Vec<SnapshotTuple> {
         self.inner
             .snapshot()
             .into_iter()
@@ -208,8 +224,7 @@ impl PyBatchEnv {
     }
 
     /// Restores what `snapshot` returned.
-    #[allow(clippy::type_complexity)]
-    fn restore(&mut self, snapshot: Vec<(Vec<u8>, u64, u128, Vec<f64>, (Vec<f64>, f64, (f64, f64), f64), PyVehicleParams, usize, bool)>) -> PyDriftResult<()> {
+    fn restore(&mut self, snapshot: Vec<SnapshotTuple>) -> PyDriftResult<()> {
         let bad = |what: &str| invalid("snapshot", format!("malformed {what}"));
         let snaps = snapshot
             .into_iter()

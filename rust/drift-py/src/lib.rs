@@ -297,7 +297,7 @@ fn rollout<'py>(
     let rows = py.detach(move || core_rollout(&inner, steering, start, &steps, dt, kind, &Integrator::default()))?;
     let columns = kind.columns();
     let n = rows.len() / columns;
-    Ok(PyArray1::from_vec(py, rows).reshape([n, columns]).map_err(|e| invalid("torques", e.to_string()))?)
+    PyArray1::from_vec(py, rows).reshape([n, columns]).map_err(|e| invalid("torques", e.to_string()))
 }
 
 /// Free-rolling wheel speeds (omega_F, omega_R) = (V_Fx / r_F, V_Rx / r_R) at (V, beta, r), rad/s.
@@ -319,6 +319,9 @@ fn weights<const N: usize>(name: &str, given: Option<Vec<f64>>, default: [f64; N
             .map_err(|_| invalid(name, format!("must hold {N} diagonal weights, got {}", v.len()))),
     }
 }
+
+/// A closed-loop run: states (steps + 1, k) and torques (steps, 2).
+type StatesAndTorques<'py> = (Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>);
 
 /// The paper's sliding-mode wheel-torque controller on the slip-input LQR of one equilibrium.
 #[pyclass(name = "SlidingModeController", module = "drift_env", frozen)]
@@ -438,7 +441,7 @@ impl PySlidingModeController {
         control_dt: f64,
         model: &str,
         params: Option<PyVehicleParams>,
-    ) -> PyDriftResult<(Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>)> {
+    ) -> PyDriftResult<StatesAndTorques<'py>> {
         let kind = ModelKind::parse(model)?;
         let start = state5("initial_state", &initial_state)?;
         let plant = params.map(|p| p.inner).unwrap_or_else(|| self.inner.model.params.clone());

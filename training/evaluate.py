@@ -230,8 +230,10 @@ def plot_figures(policies: dict[str, Any], out: Path) -> list[Path]:
             series = [run["states"][:, 0], np.degrees(run["states"][:, 1]), run["states"][:, 2]]
             for ax, y in zip(axes[:3], series):
                 ax.plot(t, y, label=name)
+            # The sliding-mode torques chatter at 100 Hz: draw them behind the others.
+            look = {"alpha": 0.45, "zorder": 1} if name == "sliding_mode" else {"alpha": 0.9, "zorder": 3}
             for ax, y in zip(axes[3:], run["torques"].T):
-                ax.step(t[1:], y, where="pre", label=name, lw=0.9, alpha=0.8)
+                ax.step(t[1:], y, where="pre", label=name, lw=0.9, **look)
         target = runs[(case, "sliding_mode")]["target"]
         for ax, label, value in zip(axes, labels, [target[0], math.degrees(target[1]), target[2], None, None]):
             if value is not None:

@@ -46,7 +46,8 @@ def test_shipped_policy_loads_and_acts_on_raw_observations(variant):
     action, state = policy.predict(obs)
     assert state is None and action.shape == (2,) and np.all(np.abs(action) <= 1)
     batch, _ = policy.predict(np.stack([obs, obs]))
-    np.testing.assert_array_equal(batch[0], action)
+    # A batched float32 forward pass may differ from a single one in the last bit.
+    np.testing.assert_allclose(batch[0], action, rtol=1e-5, atol=1e-6)
 
 
 def test_load_ppo_rejects_unknown_variants():

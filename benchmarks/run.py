@@ -4,7 +4,8 @@
 
 Workload: a 10 ms control step with uniform random actions in [-1, 1]^2 (full +-5 kN m
 torques switching every step: wheels lock, reverse and spin, the integrator's hardest regime),
-resets included. Every figure is the median over repeats of env steps per second, with its
+resets included. The vector-env, SB3 and raw-kernel rows at the same N start from the same seed
+and take the same actions, so they do the same physics and differ only in the Python around it. Every figure is the median over repeats of env steps per second, with its
 ratio to the pure-Python implementation of the same model and integrator measured in the same
 run (``benchmarks/python_model.py``), so a noisy shared machine moves all rows together.
 
@@ -75,36 +76,42 @@ def single_env(env_id: str, steps: int, repeats: int, **kwargs) -> float:
 
 
 def vector_env(n: int, steps: int, repeats: int, threads: bool) -> float:
-    venv = gym.make_vec("DriftCornering-v0", num_envs=n, threads=threads)
-    venv.reset(seed=0)
-    rng = np.random.default_rng(0)
-    actions = rng.uniform(-1, 1, size=(steps, n, 2)).astype(np.float32)
-
-    def run():
+    """Median env steps/s of make_vec's env; each repeat a fresh env on the same seed and actions."""
+    actions = np.random.default_rng(0).uniform(-1, 1, size=(steps, n, 2)).astype(np.float32)
+    rates = []
+    for _ in range(repeats):
+        venv = gym.make_vec("DriftCornering-v0", num_envs=n, threads=threads)
+        venv.reset(seed=0)
+        start = time.perf_counter()
         for a in actions:
             venv.step(a)
-
-    return median_rate(run, steps * n, repeats)
+        rates.append(steps * n / (time.perf_counter() - start))
+    return statistics.median(rates)
 
 
 def sb3_env(n: int, steps: int, repeats: int) -> float:
     from drift_env.sb3 import DriftVecEnv
 
-    venv = DriftVecEnv(n_envs=n, seed=0)
-    venv.reset()
     actions = np.random.default_rng(0).uniform(-1, 1, size=(steps, n, 2)).astype(np.float32)
-
-    def run():
+    rates = []
+    for _ in range(repeats):
+        venv = DriftVecEnv(n_envs=n, seed=0)
+        venv.reset()
+        start = time.perf_counter()
         for a in actions:
             venv.step(a)
-
-    return median_rate(run, steps * n, repeats)
+        rates.append(steps * n / (time.perf_counter() - start))
+    return statistics.median(rates)
 
 
 def kernel(n: int, steps: int, repeats: int, threads: bool) -> float:
-    venv = gym.make_vec("DriftCornering-v0", num_envs=n, threads=threads)
-    core = venv.unwrapped._core
-    rates = [steps * n / core.bench(steps, 7 + k) for k in range(repeats)]
+    """The same work as ``vector_env`` (same seed, same actions) stepped inside Rust."""
+    actions = np.random.default_rng(0).uniform(-1, 1, size=(steps, n, 2)).astype(np.float32)
+    rates = []
+    for _ in range(repeats):
+        venv = gym.make_vec("DriftCornering-v0", num_envs=n, threads=threads)
+        venv.reset(seed=0)
+        rates.append(steps * n / venv.unwrapped._core.bench(actions))
     return statistics.median(rates)
 
 
@@ -130,7 +137,7 @@ def main() -> None:
     scale = 0.2 if args.quick else 1.0
 
     def steps(n: int) -> int:
-        return max(2, int(scale * max(20, 40_000 // max(n, 1))))
+        return max(2, int(scale * max(20, 20_000 // max(n, 1))))
 
     rows: list[tuple[str, float]] = []
     base = python_model(int(200 * scale) + 10, reps)

@@ -33,11 +33,21 @@ fn batch_step(c: &mut Criterion) {
         let mut env = BatchEnv::new(config(), &seeds).expect("valid config");
         env.set_threads(false);
         group.throughput(Throughput::Elements(n as u64));
-        let mut seed = 0;
+        // Uniform random actions in [-1, 1]^2 from a fixed xorshift stream.
+        let mut state: u64 = 0x2545_f491_4f6c_dd1d;
+        let actions: Vec<f32> = (0..2 * n * 100)
+            .map(|_| {
+                state ^= state << 13;
+                state ^= state >> 7;
+                state ^= state << 17;
+                ((state >> 40) as f32 / (1u64 << 24) as f32) * 2.0 - 1.0
+            })
+            .collect();
+        let mut row = 0;
         group.bench_with_input(BenchmarkId::from_parameter(n), &n, |b, _| {
             b.iter(|| {
-                seed += 1;
-                env.bench(1, seed).expect("finite actions")
+                row = (row + 1) % 100;
+                env.bench(&actions[row * 2 * n..(row + 1) * 2 * n]).expect("finite actions")
             })
         });
     }

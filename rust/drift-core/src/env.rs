@@ -372,20 +372,16 @@ impl BatchEnv {
         std::mem::size_of::<Slot>()
     }
 
-    /// Steps the batch `steps` times with uniform random actions in [−1, 1]² from `seed`,
+    /// Steps the batch once per row of `actions` (each N × 2, row-major, all rows concatenated),
     /// autoresetting, into internal buffers: the raw kernel that the Python envs wrap, for
     /// benchmarks. Returns the seconds spent stepping.
-    pub fn bench(&mut self, steps: usize, seed: u64) -> Result<f64> {
+    pub fn bench(&mut self, actions: &[f32]) -> Result<f64> {
         let n = self.slots.len();
-        let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let (mut obs, mut final_obs) = (vec![0f32; n * OBS_DIM], vec![0f32; n * OBS_DIM]);
         let (mut reward, mut terminated, mut truncated) = (vec![0.0; n], vec![false; n], vec![false; n]);
         let (mut state, mut target, mut torques, mut terms) = (vec![0.0; n * 5], vec![0.0; n * 5], vec![0.0; n * 2], vec![0.0; n * 3]);
-        let mut actions = vec![0f32; 2 * n];
-        let mut seconds = 0.0;
-        for _ in 0..steps {
-            actions.iter_mut().for_each(|a| *a = rng.random_range(-1.0..1.0));
-            let start = std::time::Instant::now();
+        let start = std::time::Instant::now();
+        for step_actions in actions.chunks_exact(2 * n) {
             let buffers = StepBuffers {
                 obs: &mut obs,
                 reward: &mut reward,
@@ -397,10 +393,9 @@ impl BatchEnv {
                 torques: &mut torques,
                 reward_terms: &mut terms,
             };
-            self.step(&actions, buffers, true)?;
-            seconds += start.elapsed().as_secs_f64();
+            self.step(step_actions, buffers, true)?;
         }
-        Ok(seconds)
+        Ok(start.elapsed().as_secs_f64())
     }
 
     /// Snapshots of every env (see [`SlotSnapshot`]).

@@ -198,11 +198,18 @@ impl PyBatchEnv {
         Ok(((fx * c - fy * s, fx * s + fy * c), (mu[1][0] * loads[1], mu[1][1] * loads[1])))
     }
 
-    /// The raw Rust kernel for benchmarks: `steps` autoresetting steps with uniform random
-    /// actions drawn in Rust from `seed`; returns the seconds spent stepping (GIL released).
-    fn bench(&mut self, py: Python<'_>, steps: usize, seed: u64) -> PyDriftResult<f64> {
+    /// The raw Rust kernel for benchmarks: one autoresetting step per row of `actions`
+    /// (shape (steps, N, 2)), with no Python in between; returns the seconds spent stepping
+    /// (GIL released).
+    fn bench(&mut self, py: Python<'_>, actions: numpy::PyReadonlyArray3<'_, f32>) -> PyDriftResult<f64> {
+        let n = self.inner.len();
+        let shape = actions.shape();
+        if shape.len() != 3 || shape[1] != n || shape[2] != 2 {
+            return Err(invalid("actions", format!("must have shape (steps, {n}, 2), got {shape:?}")));
+        }
+        let flat: Vec<f32> = actions.as_array().iter().copied().collect();
         let inner = &mut self.inner;
-        Ok(py.detach(move || inner.bench(steps, seed))?)
+        Ok(py.detach(move || inner.bench(&flat))?)
     }
 
     /// Bytes of Rust state per env (buffers on the Python side come on top).

@@ -3,6 +3,9 @@
 //!
 //!     cargo bench -p drift-core --bench step
 
+// criterion_group! and criterion_main! generate undocumented functions.
+#![allow(missing_docs)]
+
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use drift_core::env::{BatchEnv, EnvConfig, RandomFamily, RewardWeights, Scenario, StartNoise};
 use drift_core::sim::ModelKind;

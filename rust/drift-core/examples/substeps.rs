@@ -1,0 +1,55 @@
+//! How many RK4 substeps the integrator takes per 10 ms control step, by regime:
+//!
+//!     cargo run --release -p drift-core --example substeps
+
+use drift_core::sim::{initial_state, planar_state};
+use drift_core::{steady_states, BaseModel, Integrator, LqrWeights, SlidingModeController, VehicleParams};
+
+const DT: f64 = 0.01;
+
+fn main() -> drift_core::Result<()> {
+    let params = VehicleParams::paper();
+    let eq = steady_states(&params, 7.0, 7.0, (-10.4f64).to_radians())?.remove(0);
+    let model = BaseModel::new(params.clone(), eq.steering)?;
+    let integrator = Integrator::default();
+    let paper_start = [8.4, 2.0 * eq.sideslip, 1.2, 25.83, 26.18];
+
+    // Uniform random torques in ±5 kN m (the benchmark workload), 50 episodes of up to 1 s.
+    let mut seed: u64 = 0x2545_f491_4f6c_dd1d;
+    let mut uniform = || {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+    };
+    let (mut substeps, mut steps) = (0, 0);
+    for _ in 0..50 {
+        let mut x: [f64; 8] = initial_state(paper_start);
+        for _ in 0..100 {
+            let s = planar_state(&x);
+            if s[0] < 1.0 || s[1].abs() >= std::f64::consts::FRAC_PI_2 {
+                break;
+            }
+            substeps += integrator.advance(&model, &mut x, [5000.0 * uniform(), 5000.0 * uniform()], DT);
+            steps += 1;
+        }
+    }
+    println!("random torques: {:.1} substeps per step ({steps} steps)", substeps as f64 / steps as f64);
+
+    let ctrl = SlidingModeController::new(&params, &eq, LqrWeights::default(), 1000.0, 5000.0)?;
+    let mut x: [f64; 8] = initial_state(paper_start);
+    let mut substeps = 0;
+    for _ in 0..500 {
+        let u = ctrl.torques(planar_state(&x))?;
+        substeps += integrator.advance(&model, &mut x, u, DT);
+    }
+    println!("sliding-mode control of (a) from the paper's start, 5 s: {:.1} substeps per step", substeps as f64 / 500.0);
+
+    let mut x: [f64; 8] = initial_state(eq.state());
+    let mut substeps = 0;
+    for _ in 0..100 {
+        substeps += integrator.advance(&model, &mut x, eq.torques, DT);
+    }
+    println!("at equilibrium (a), its torques held, 1 s: {:.1} substeps per step", substeps as f64 / 100.0);
+    Ok(())
+}

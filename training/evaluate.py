@@ -187,7 +187,7 @@ def single_episode(policy, env_kwargs: dict[str, Any], seed: int) -> dict[str, n
         if terminated or truncated:
             break
     return {"full": np.array(full), "states": np.array(states), "torques": np.array(torques), "target": target,
-            "radius": info.get("radius", env._core.target(0)[3])}
+            "radius": env._core.target(0)[3]}
 
 
 def plot_figures(policies: dict[str, Any], out: Path) -> list[Path]:

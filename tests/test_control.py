@@ -79,6 +79,12 @@ def test_bad_states(case):
             ctrl.torques(np.asarray(bad, dtype=float))
 
 
+def test_simulate_rejects_absurd_step_counts(case):
+    paper_case, eq = case
+    with pytest.raises(ValueError, match="steps"):
+        SlidingModeController(eq).simulate(paper_case.start(eq), 10**12, 0.01)
+
+
 def test_controller_design_error_is_typed():
     assert issubclass(ControllerDesignError, drift_env.DriftError)
 

@@ -581,7 +581,7 @@ fn advance(kind: ModelKind, integrator: &Integrator, plant: &BaseModel, state: &
             state[..BASE_STATES].copy_from_slice(&x);
         }
         ModelKind::Suspension => {
-            // The wrapper is a borrow-free view: SuspensionModel holds its base by value.
+            // SuspensionModel owns its base: this copy of ~200 bytes is small next to a step.
             let model = SuspensionModel { base: plant.clone() };
             integrator.advance(&model, state, u, dt);
         }

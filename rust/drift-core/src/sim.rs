@@ -84,12 +84,18 @@ pub fn closed_loop(
     if let Some(bad) = initial.iter().find(|v| !v.is_finite()) {
         return Err(DriftError::invalid_argument("initial_state", *bad, "must be finite"));
     }
+    if steps > MAX_STEPS {
+        return Err(DriftError::invalid("steps", format!("got {steps}, at most {MAX_STEPS} per call (the rows are kept in memory)")));
+    }
     let base = BaseModel::new(params.clone(), steering)?;
     match kind {
         ModelKind::Base => run::<BASE_STATES, _>(&base, initial, dt, steps, integrator, policy),
         ModelKind::Suspension => run::<SUSPENSION_STATES, _>(&SuspensionModel { base }, initial, dt, steps, integrator, policy),
     }
 }
+
+/// Most control steps one rollout keeps in memory (10⁷ rows, under 1 GB).
+pub const MAX_STEPS: usize = 10_000_000;
 
 /// (V, β, r, ω_F, ω_R) of an integrator state.
 pub fn planar_state<const N: usize>(x: &[f64; N]) -> [f64; 5] {

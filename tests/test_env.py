@@ -230,6 +230,12 @@ def test_bad_actions_raise():
         venv.step(np.zeros((2, 2)))
 
 
+def test_batch_sizes_are_bounded():
+    for n in (0, 2**21):
+        with pytest.raises(ValueError, match="num_envs"):
+            DriftCorneringVectorEnv(num_envs=n)
+
+
 def test_mismatched_time_limit_is_explained():
     with pytest.raises(ValueError, match="max_episode_steps=5000"):
         gym.make_vec("DriftCornering-v0", num_envs=2, control_hz=1000.0)

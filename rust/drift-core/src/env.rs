@@ -31,6 +31,8 @@ pub const TORQUE_SCALE: f64 = 5000.0;
 /// Every observation is clipped to ±OBS_LIMIT (the observation space's bounds); only a car
 /// far past spinning out gets there (β error 3.1 at 180°, wheel-speed errors 100 at 1000 rad/s).
 pub const OBS_LIMIT: f32 = 100.0;
+/// Most envs in one batch (2²⁰; about 1 GB with the Python buffers).
+pub const MAX_ENVS: usize = 1 << 20;
 /// Batches at least this large are stepped on all cores.
 pub const PARALLEL_MIN_BATCH: usize = 256;
 
@@ -297,8 +299,8 @@ impl BatchEnv {
     /// A batch of `n` envs, each seeded with `seeds[i]` (all reset once).
     pub fn new(config: EnvConfig, seeds: &[u64]) -> Result<Self> {
         config.validate()?;
-        if seeds.is_empty() {
-            return Err(DriftError::invalid("num_envs", "must be at least 1"));
+        if seeds.is_empty() || seeds.len() > MAX_ENVS {
+            return Err(DriftError::invalid("num_envs", format!("got {}, must be in [1, {MAX_ENVS}]", seeds.len())));
         }
         let placeholder = match &config.scenario {
             Scenario::Fixed { equilibrium, .. } => Target::of(equilibrium),

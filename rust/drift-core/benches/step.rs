@@ -10,6 +10,8 @@ use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Through
 use drift_core::env::{BatchEnv, EnvConfig, RandomFamily, RewardWeights, Scenario, StartNoise};
 use drift_core::sim::ModelKind;
 use drift_core::VehicleParams;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
 
 fn config() -> EnvConfig {
     EnvConfig {
@@ -36,16 +38,9 @@ fn batch_step(c: &mut Criterion) {
         let mut env = BatchEnv::new(config(), &seeds).expect("valid config");
         env.set_threads(false);
         group.throughput(Throughput::Elements(n as u64));
-        // Uniform random actions in [-1, 1]^2 from a fixed xorshift stream.
-        let mut state: u64 = 0x2545_f491_4f6c_dd1d;
-        let actions: Vec<f32> = (0..2 * n * 100)
-            .map(|_| {
-                state ^= state << 13;
-                state ^= state >> 7;
-                state ^= state << 17;
-                ((state >> 40) as f32 / (1u64 << 24) as f32) * 2.0 - 1.0
-            })
-            .collect();
+        // Uniform random actions in [-1, 1]^2 from a fixed stream.
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        let actions: Vec<f32> = (0..2 * n * 100).map(|_| rng.random_range(-1.0..1.0)).collect();
         let mut row = 0;
         group.bench_with_input(BenchmarkId::from_parameter(n), &n, |b, _| {
             b.iter(|| {

@@ -3,6 +3,8 @@
 //!     cargo run --release -p drift-core --example substeps
 
 use drift_core::sim::{initial_state, planar_state};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
 use drift_core::{steady_states, BaseModel, Integrator, LqrWeights, SlidingModeController, VehicleParams};
 
 const DT: f64 = 0.01;
@@ -15,13 +17,8 @@ fn main() -> drift_core::Result<()> {
     let paper_start = [8.4, 2.0 * eq.sideslip, 1.2, 25.83, 26.18];
 
     // Uniform random torques in ±5 kN m (the benchmark workload), 50 episodes of up to 1 s.
-    let mut seed: u64 = 0x2545_f491_4f6c_dd1d;
-    let mut uniform = || {
-        seed ^= seed << 13;
-        seed ^= seed >> 7;
-        seed ^= seed << 17;
-        (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-    };
+    let mut rng = ChaCha8Rng::seed_from_u64(7);
+    let mut uniform = || rng.random_range(-1.0..1.0);
     let (mut substeps, mut steps) = (0, 0);
     for _ in 0..50 {
         let mut x: [f64; 8] = initial_state(paper_start);

@@ -9,10 +9,14 @@
 //! always ends exactly on its boundary. Nothing is allocated.
 //!
 //! Accuracy (tested in `tests/accuracy.rs`): over 1 s at a 10 ms control step, from starts
-//! with V in [2, 15] m/s, |β| ≤ 60°, under torques up to ±5 kN m, the relative state error
-//! max_k |x_k − x_ref,k| / max(|x_ref,k|, 1) against RK4 at 10 µs stays below 1e-5
-//! (measured: 5e-6 worst case; `stiffness_step` 0.4 gives 1.0e-5, so the default 0.33 keeps
-//! a margin). The worst regime is a wheel driven through lock and reversal at low speed.
+//! with V in [2, 15] m/s, |β| ≤ 60°, wheels rolling, locked or spinning, under constant and
+//! switching torques up to ±5 kN m, the relative state error
+//! max_k |x_k − x_ref,k| / max(|x_ref,k|, 1) against RK4 at 10 µs stays below 1e-5 for as long
+//! as an episode would run (until the car stalls below 1 m/s or spins past 90°). Measured worst
+//! cases: 3.5e-6 (base) and 5.5e-6 (suspension model); `stiffness_step` 0.33 gives 9.9e-6, so
+//! the default 0.28 keeps a margin. The worst regimes are wheels driven through lock and
+//! reversal. Past the episode's end the bound does not hold: a car that has stalled
+//! (V ≈ 0.15 m/s, wheels turning backwards) reaches 2.4e-5 whatever the step.
 
 use crate::model::Dynamics;
 
@@ -28,7 +32,7 @@ pub struct Integrator {
 impl Default for Integrator {
     /// The defaults meet the accuracy bound of the module docs.
     fn default() -> Self {
-        Self { max_step: 5e-3, stiffness_step: 0.33 }
+        Self { max_step: 5e-3, stiffness_step: 0.28 }
     }
 }
 

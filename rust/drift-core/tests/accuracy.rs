@@ -1,18 +1,37 @@
 //! The integrator's accuracy bound: over 1 s at a 10 ms control step, from starts the
 //! scenarios reach (V down to 2 m/s, |β| up to 60°) under torques up to ±5 kN m, including
-//! wheel lock and wheel spin, the relative state error against RK4 at 10 µs is ≤ 1e-5.
+//! wheel lock and wheel spin, the relative state error against RK4 at 10 µs is ≤ 1e-5 for as
+//! long as an episode would run: up to the first row where the reference has stalled
+//! (V < 1 m/s, the env's speed floor) or spun out (|β| ≥ 90°), that row included.
 
 use drift_core::sim::{rollout, ModelKind};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
 use drift_core::{Integrator, VehicleParams};
 
 const CONTROL_DT: f64 = 0.01;
 const STEPS: usize = 100;
 const BOUND: f64 = 1e-5;
 
-/// max over rows and columns of |x − x_ref| / max(|x_ref|, 1), β and ψ differences wrapped.
+/// Speed below which an episode has stalled (the env's default speed floor), m/s.
+const SPEED_FLOOR: f64 = 1.0;
+
+/// Rows of `reference` an episode would run through: up to and including the first one that
+/// stalls or spins out.
+fn episode_rows(reference: &[f64], columns: usize) -> usize {
+    reference
+        .chunks(columns)
+        .position(|row| row[0] < SPEED_FLOOR || row[1].abs() >= std::f64::consts::FRAC_PI_2)
+        .map_or(reference.len() / columns, |k| k + 1)
+}
+
+/// max over rows and columns of |x − x_ref| / max(|x_ref|, 1), β differences wrapped, over
+/// the rows an episode would run through.
 fn relative_error(a: &[f64], b: &[f64], columns: usize) -> f64 {
-    a.iter()
-        .zip(b)
+    let rows = episode_rows(b, columns);
+    a[..rows * columns]
+        .iter()
+        .zip(&b[..rows * columns])
         .enumerate()
         .map(|(i, (x, r))| {
             let mut d = x - r;
@@ -24,8 +43,8 @@ fn relative_error(a: &[f64], b: &[f64], columns: usize) -> f64 {
         .fold(0.0, f64::max)
 }
 
-/// Torque sequences: constant corners of the ±5 kN m box, zero, and a deterministic
-/// pseudo-random sequence that switches every control step.
+/// Torque sequences: constant corners of the ±5 kN m box, zero, and deterministic
+/// pseudo-random sequences (four seeds, full and partial range) that switch every control step.
 fn torque_programs() -> Vec<Vec<[f64; 2]>> {
     let mut programs: Vec<Vec<[f64; 2]>> = Vec::new();
     for tf in [-5000.0, 0.0, 5000.0] {
@@ -33,15 +52,12 @@ fn torque_programs() -> Vec<Vec<[f64; 2]>> {
             programs.push(vec![[tf, tr]; STEPS]);
         }
     }
-    let mut seed: u64 = 0x2545_f491_4f6c_dd1d;
-    let mut uniform = || {
-        seed ^= seed << 13;
-        seed ^= seed >> 7;
-        seed ^= seed << 17;
-        (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-    };
-    programs.push((0..STEPS).map(|_| [5000.0 * uniform(), 5000.0 * uniform()]).collect());
-    programs.push((0..STEPS).map(|_| [1500.0 * uniform(), 2500.0 * uniform()]).collect());
+    for seed in 0..4 {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let mut uniform = || rng.random_range(-1.0..1.0);
+        programs.push((0..STEPS).map(|_| [5000.0 * uniform(), 5000.0 * uniform()]).collect());
+        programs.push((0..STEPS).map(|_| [1500.0 * uniform(), 2500.0 * uniform()]).collect());
+    }
     programs
 }
 

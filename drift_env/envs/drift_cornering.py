@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import gymnasium as gym
@@ -186,9 +185,8 @@ class DriftCorneringEnv(gym.Env):
 
     def _reset_info(self) -> dict[str, Any]:
         target, steering, torques, radius = self._core.target(0)
-        x = self._core.full_state(0)
         return {
-            "state": np.array([math.hypot(x[0], x[1]), math.atan2(x[1], x[0]), x[2], x[3], x[4]]),
+            "state": self._core.state(0),
             "target": np.array(target),
             "steering": steering,
             "equilibrium_torques": np.array(torques),

@@ -236,7 +236,8 @@ const MAX_START_SIDESLIP: f64 = 80.0 * std::f64::consts::PI / 180.0;
 #[derive(Debug, Clone)]
 struct Slot {
     rng: ChaCha8Rng,
-    plant: BaseModel,
+    /// The plant; its `base` is the base model, so either model steps without a copy.
+    plant: SuspensionModel,
     target: Target,
     state: [f64; SUSPENSION_STATES],
     steps: usize,
@@ -306,7 +307,7 @@ impl BatchEnv {
             Scenario::Fixed { equilibrium, .. } => Target::of(equilibrium),
             Scenario::Random(_) => Target { state: [0.0; 5], steering: 0.0, torques: [0.0; 2], radius: 1.0 },
         };
-        let plant = BaseModel::new(config.params.clone(), placeholder.steering)?;
+        let plant = SuspensionModel { base: BaseModel::new(config.params.clone(), placeholder.steering)? };
         let slots = seeds
             .iter()
             .map(|&s| Slot { rng: ChaCha8Rng::seed_from_u64(s), plant: plant.clone(), target: placeholder, state: [0.0; SUSPENSION_STATES], steps: 0, done: true })
@@ -366,7 +367,7 @@ impl BatchEnv {
 
     /// Plant model of env `i`'s current episode (friction and mass as sampled).
     pub fn plant(&self, i: usize) -> &BaseModel {
-        &self.slots[i].plant
+        &self.slots[i].plant.base
     }
 
     /// Bytes of Rust state per env (the slot; the caller's buffers come on top).
@@ -410,7 +411,7 @@ impl BatchEnv {
                 word_pos: s.rng.get_word_pos(),
                 state: s.state,
                 target: s.target,
-                plant: s.plant.params.clone(),
+                plant: s.plant.base.params.clone(),
                 steps: s.steps,
                 done: s.done,
             })
@@ -428,7 +429,7 @@ impl BatchEnv {
             rng.set_word_pos(snap.word_pos);
             *slot = Slot {
                 rng,
-                plant: BaseModel::new(snap.plant.clone(), snap.target.steering)?,
+                plant: SuspensionModel { base: BaseModel::new(snap.plant.clone(), snap.target.steering)? },
                 target: snap.target,
                 state: snap.state,
                 steps: snap.steps,
@@ -551,7 +552,7 @@ fn reset_slot(config: &EnvConfig, slot: &mut Slot) -> Result<()> {
     let friction = sample(&mut slot.rng, config.friction_scale);
     let mass = sample(&mut slot.rng, config.mass_scale);
     let plant_params = VehicleParams { tire_d: p.tire_d * friction, mass: p.mass * mass, ..p.clone() };
-    slot.plant = BaseModel::new(plant_params, target.steering)?;
+    slot.plant = SuspensionModel { base: BaseModel::new(plant_params, target.steering)? };
     let [wf, wr] = rolling_wheel_speeds(p, target.steering, v, beta, r)?;
     slot.state = initial_state([v, beta, r, wf, wr]);
     slot.target = target;
@@ -575,17 +576,15 @@ fn write_obs(target: &Target, planar: &[f64; 5], obs: &mut [f32]) {
     }
 }
 
-fn advance(kind: ModelKind, integrator: &Integrator, plant: &BaseModel, state: &mut [f64; SUSPENSION_STATES], u: [f64; 2], dt: f64) {
+fn advance(kind: ModelKind, integrator: &Integrator, plant: &SuspensionModel, state: &mut [f64; SUSPENSION_STATES], u: [f64; 2], dt: f64) {
     match kind {
         ModelKind::Base => {
             let mut x: [f64; BASE_STATES] = std::array::from_fn(|k| state[k]);
-            integrator.advance(plant, &mut x, u, dt);
+            integrator.advance(&plant.base, &mut x, u, dt);
             state[..BASE_STATES].copy_from_slice(&x);
         }
         ModelKind::Suspension => {
-            // SuspensionModel owns its base: this copy of ~200 bytes is small next to a step.
-            let model = SuspensionModel { base: plant.clone() };
-            integrator.advance(&model, state, u, dt);
+            integrator.advance(plant, state, u, dt);
         }
     }
 }
@@ -631,8 +630,10 @@ fn step_slot(config: &EnvConfig, integrator: &Integrator, slot: &mut Slot, actio
     slot.done = terminated || truncated;
     if slot.done && autoreset {
         reset_slot(config, slot)?;
+        write_obs(&slot.target, &planar_state(&slot.state), out.obs);
+    } else {
+        out.obs.copy_from_slice(out.final_obs);
     }
-    write_obs(&slot.target, &planar_state(&slot.state), out.obs);
     Ok(())
 }
 

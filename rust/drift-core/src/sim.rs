@@ -43,9 +43,8 @@ pub fn initial_state<const N: usize>(planar: [f64; 5]) -> [f64; N] {
 
 /// Writes one output row: (V, β, r, ω_F, ω_R, then every other state as integrated).
 pub fn write_row<const N: usize>(x: &[f64; N], row: &mut [f64]) {
-    row[0] = x[0].hypot(x[1]);
-    row[1] = x[1].atan2(x[0]);
-    row[2..N].copy_from_slice(&x[2..N]);
+    row[..5].copy_from_slice(&planar_state(x));
+    row[5..N].copy_from_slice(&x[5..N]);
 }
 
 /// Integrates from `initial` = (V, β, r, ω_F, ω_R) under each torque pair held for `dt` s;

@@ -180,6 +180,12 @@ impl PyBatchEnv {
         Ok(PyArray1::from_vec(py, self.inner.full_state(index).to_vec()))
     }
 
+    /// (V, beta, r, omega_F, omega_R) of env `index`.
+    fn state<'py>(&self, py: Python<'py>, index: usize) -> PyDriftResult<Bound<'py, PyArray1<f64>>> {
+        self.check(index)?;
+        Ok(PyArray1::from_vec(py, drift_core::sim::planar_state(&self.inner.full_state(index)).to_vec()))
+    }
+
     /// The plant of env `index`'s episode (friction and mass as sampled).
     fn plant_params(&self, index: usize) -> PyDriftResult<PyVehicleParams> {
         self.check(index)?;

@@ -75,44 +75,49 @@ def single_env(env_id: str, steps: int, repeats: int, **kwargs) -> float:
     return median_rate(run, steps, repeats)
 
 
-def vector_env(n: int, steps: int, repeats: int, threads: bool) -> float:
-    """Median env steps/s of make_vec's env; each repeat a fresh env on the same seed and actions."""
-    actions = np.random.default_rng(0).uniform(-1, 1, size=(steps, n, 2)).astype(np.float32)
+def batch_actions(n: int, steps: int) -> np.ndarray:
+    """The batched workload: the same uniform random actions for every batched row."""
+    return np.random.default_rng(0).uniform(-1, 1, size=(steps, n, 2)).astype(np.float32)
+
+
+def fresh_vector_env(n: int, threads: bool):
+    venv = gym.make_vec("DriftCornering-v0", num_envs=n, threads=threads)
+    venv.reset(seed=0)
+    return venv
+
+
+def batched_rate(make_env, n: int, steps: int, repeats: int) -> float:
+    """Median env steps/s of ``make_env()``'s step; each repeat a fresh env on the same actions."""
+    actions = batch_actions(n, steps)
     rates = []
     for _ in range(repeats):
-        venv = gym.make_vec("DriftCornering-v0", num_envs=n, threads=threads)
-        venv.reset(seed=0)
+        venv = make_env()
         start = time.perf_counter()
         for a in actions:
             venv.step(a)
         rates.append(steps * n / (time.perf_counter() - start))
     return statistics.median(rates)
+
+
+def vector_env(n: int, steps: int, repeats: int, threads: bool) -> float:
+    return batched_rate(lambda: fresh_vector_env(n, threads), n, steps, repeats)
 
 
 def sb3_env(n: int, steps: int, repeats: int) -> float:
     from drift_env.sb3 import DriftVecEnv
 
-    actions = np.random.default_rng(0).uniform(-1, 1, size=(steps, n, 2)).astype(np.float32)
-    rates = []
-    for _ in range(repeats):
+    def make():
         venv = DriftVecEnv(n_envs=n, seed=0)
         venv.reset()
-        start = time.perf_counter()
-        for a in actions:
-            venv.step(a)
-        rates.append(steps * n / (time.perf_counter() - start))
-    return statistics.median(rates)
+        return venv
+
+    return batched_rate(make, n, steps, repeats)
 
 
 def kernel(n: int, steps: int, repeats: int, threads: bool) -> float:
     """The same work as ``vector_env`` (same seed, same actions) stepped inside Rust."""
-    actions = np.random.default_rng(0).uniform(-1, 1, size=(steps, n, 2)).astype(np.float32)
-    rates = []
-    for _ in range(repeats):
-        venv = gym.make_vec("DriftCornering-v0", num_envs=n, threads=threads)
-        venv.reset(seed=0)
-        rates.append(steps * n / venv.unwrapped._core.bench(actions))
-    return statistics.median(rates)
+    actions = batch_actions(n, steps)
+    return statistics.median(steps * n / fresh_vector_env(n, threads).unwrapped._core.bench(actions) for _ in range(repeats))
 
 
 def rss_bytes() -> int:

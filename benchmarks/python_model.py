@@ -2,8 +2,8 @@
 
 Independent of the Rust code: the tests compare trajectories with it (1e-9 relative), and
 ``benchmarks/run.py`` times it as the pure-Python peer. Same conventions: state
-(V_x, V_y, r, omega_F, omega_R, X, Y, psi), torques held per control step, RK4 substeps chosen
-by the same stiffness rule as the Rust integrator.
+(V_x, V_y, r, omega_F, omega_R, X, Y, psi), torques held per control step, the same adaptive
+Dormand-Prince 5(4) steps as the Rust integrator.
 """
 
 from __future__ import annotations
@@ -12,10 +12,20 @@ import math
 
 SLIP_SPEED_FLOOR = 0.1
 SMALL_SLIP = 1e-4
-SLIP_PER_STEP = 0.05
-SLIP_REFERENCE = 1.0
-MAX_STEP = 5e-3
-STIFFNESS_STEP = 0.28
+TOLERANCE = 1e-9
+FIRST_STEP = 1e-3
+MIN_STEP = 1e-8
+
+# Dormand-Prince 5(4): stage rows a_ij, fifth-order weights B, error weights E (fifth minus fourth).
+A = [
+    [1 / 5],
+    [3 / 40, 9 / 40],
+    [44 / 45, -56 / 15, 32 / 9],
+    [19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729],
+    [9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656],
+]
+B = [35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84]
+E = [71 / 57600, 0.0, -71 / 16695, 71 / 1920, -17253 / 339200, 22 / 525, -1 / 40]
 
 
 class PythonModel:
@@ -37,10 +47,6 @@ class PythonModel:
             return (c - s2 * b * b * (c / 3 + c**3 / 6)) * d * b
         s = math.sqrt(s2)
         return d * math.sin(c * math.atan(b * s)) / s
-
-    def mu_slope(self, s: float) -> float:
-        b, c, d = self.p["tire_b"], self.p["tire_c"], self.p["tire_d"]
-        return d * c * b * math.cos(c * math.atan(b * s)) / (1 + (b * s) ** 2)
 
     def friction(self, vx: float, vy: float, w: float) -> tuple[float, float]:
         den = self.denom(w)
@@ -76,40 +82,35 @@ class PythonModel:
             vx * s + vy * c,
             r,
         ]
-        return d, (fz_f, fz_r)
-
-    def step_rate(self, x, d, loads) -> float:
-        p = self.p
-        (vf, vr) = self.axles(x[0], x[1], x[2])
-        rate = 0.0
-        for vel, omega, omega_dot, radius, inertia, load in [
-            (vf, x[3], d[3], p["wheel_radius_front"], p["wheel_inertia_front"], loads[0]),
-            (vr, x[4], d[4], p["wheel_radius_rear"], p["wheel_inertia_rear"], loads[1]),
-        ]:
-            w = omega * radius
-            den = self.denom(w)
-            sx, sy = (vel[0] - w) / den, vel[1] / den
-            s = math.hypot(sx, sy)
-            per_slip = max(self.mu_over_slip(s * s), abs(self.mu_slope(s)))
-            slip_per_rim = (den + math.hypot(vel[0] - w, vel[1])) / (den * den)
-            eigen = load * radius * radius / inertia * per_slip * slip_per_rim
-            slip_rate = slip_per_rim * radius * abs(omega_dot) / max(s / SLIP_REFERENCE, 1.0)
-            rate = max(rate, eigen, slip_rate / SLIP_PER_STEP)
-        return rate
+        return d
 
     def advance(self, x: list[float], u: tuple[float, float], dt: float) -> list[float]:
+        k1 = self.rates(x, u)
+        h = min(FIRST_STEP, dt)
         remaining = dt
-        while remaining > dt * 1e-12:
-            k1, loads = self.rates(x, u)
-            h_allowed = min(MAX_STEP, STIFFNESS_STEP / max(self.step_rate(x, k1, loads), 1e-300))
-            count = max(math.ceil(remaining / h_allowed), 1)
-            h = remaining / count
-            k2, _ = self.rates([a + 0.5 * h * k for a, k in zip(x, k1)], u)
-            k3, _ = self.rates([a + 0.5 * h * k for a, k in zip(x, k2)], u)
-            k4, _ = self.rates([a + h * k for a, k in zip(x, k3)], u)
-            x = [a + h / 6 * (q1 + 2 * (q2 + q3) + q4) for a, q1, q2, q3, q4 in zip(x, k1, k2, k3, k4)]
-            remaining -= h
-        return x
+        while True:
+            last = h >= remaining * (1.0 - 1e-9)
+            if last:
+                h = remaining
+            ks = [k1]
+            for row in A:
+                stage = [x[i] + h * sum(a * k[i] for a, k in zip(row, ks)) for i in range(len(x))]
+                ks.append(self.rates(stage, u))
+            new = [x[i] + h * sum(b * k[i] for b, k in zip(B, ks)) for i in range(len(x))]
+            ks.append(self.rates(new, u))
+            err = 0.0
+            for i in range(len(x)):
+                e = h * sum(w * k[i] for w, k in zip(E, ks))
+                err = max(err, abs(e) / max(abs(x[i]), abs(new[i]), 1.0))
+            err /= TOLERANCE
+            if not err > 1.0 or h <= MIN_STEP:
+                x, k1 = new, ks[-1]
+                remaining -= h
+                if last:
+                    return x
+                h *= min(max(0.9 * err**-0.2 if err > 0 else 5.0, 0.2), 5.0)
+            else:
+                h = max(h * max(0.9 * err**-0.2, 0.2), MIN_STEP)
 
 
 def rollout(params: dict[str, float], steering: float, initial, torques, dt: float) -> list[list[float]]:

@@ -175,34 +175,7 @@ impl BaseModel {
         let [vx_dot, vy_dot, r_dot, _, _] = self.rates_with_loads([vx, vy, r, zero, zero], mu, loads, [zero, zero]);
         [vx_dot * cos_b + vy_dot * sin_b, (vy_dot * cos_b - vx_dot * sin_b) / v, r_dot]
     }
-
-    /// The fastest rate (1/s) the integrator must resolve at this state: for each wheel the
-    /// larger of its eigenvalue bound |∂ω̇_i/∂ω_i| ≤ f_iz r_i² / I_wi · |∂μ/∂s| · |∂s/∂w| and
-    /// its slip rate |ṡ_i| / ([`SLIP_PER_STEP`] · max(1, s_i / [`SLIP_REFERENCE`])). The second
-    /// keeps a wheel that is spun up or braked hard from jumping across the stiff small-slip
-    /// region in one substep.
-    pub fn step_rate(&self, vx: f64, vy: f64, r: f64, omega: [f64; 2], omega_dot: [f64; 2], loads: [f64; 2]) -> f64 {
-        let p = &self.params;
-        let v = self.axle_velocities(vx, vy, r);
-        let wheel = |vel: [f64; 2], omega: f64, omega_dot: f64, radius: f64, inertia: f64, load: f64| {
-            let (friction_per_slip, slip_per_rim, slip) = self.tire.rim_speed_sensitivity(vel[0], vel[1], omega * radius);
-            let eigen = load * radius * radius / inertia * friction_per_slip * slip_per_rim;
-            // Slip changes are limited relative to the slip itself beyond the friction peak:
-            // a locked or reversed wheel (huge slip, saturated friction) needs no tiny steps.
-            let slip_rate = slip_per_rim * radius * omega_dot.abs() / (slip / SLIP_REFERENCE).max(1.0);
-            eigen.max(slip_rate / SLIP_PER_STEP)
-        };
-        let front = wheel(v.front, omega[0], omega_dot[0], p.wheel_radius_front, p.wheel_inertia_front, loads[0]);
-        let rear = wheel(v.rear, omega[1], omega_dot[1], p.wheel_radius_rear, p.wheel_inertia_rear, loads[1]);
-        front.max(rear)
-    }
 }
-
-/// Slip change per unit of the integrator's `stiffness_step` (see [`BaseModel::step_rate`]).
-pub const SLIP_PER_STEP: f64 = 0.05;
-/// Slip beyond which the allowed slip change grows in proportion to the slip (about the
-/// friction peak, s = 0.21 for the paper's tire).
-pub const SLIP_REFERENCE: f64 = 1.0;
 
 /// Planar pose rates (Ẋ, Ẏ, ψ̇) = (V_x cos ψ − V_y sin ψ, V_x sin ψ + V_y cos ψ, r).
 fn pose_rates(vx: f64, vy: f64, r: f64, heading: f64) -> [f64; 3] {
@@ -225,10 +198,7 @@ pub fn suspension_loads(p: &VehicleParams, z: f64, z_dot: f64, pitch: f64, pitch
 
 /// A model the integrator can advance: `N` states, two torque inputs.
 pub trait Dynamics<const N: usize> {
-    /// Time derivative of `state` under `torques` (N m), and an estimate of the largest
-    /// eigenvalue magnitude there (1/s), which bounds the stable explicit step.
-    fn rates_and_stiffness(&self, state: &[f64; N], torques: [f64; 2]) -> ([f64; N], f64);
-    /// Time derivative only.
+    /// Time derivative of `state` under `torques` (N m).
     fn rates(&self, state: &[f64; N], torques: [f64; 2]) -> [f64; N];
 }
 
@@ -237,24 +207,14 @@ pub const BASE_STATES: usize = 8;
 /// Suspension-model state layout: base states then (z, ż, θ, θ̇).
 pub const SUSPENSION_STATES: usize = 12;
 
-impl BaseModel {
-    fn base_rates(&self, s: &[f64; BASE_STATES], torques: [f64; 2]) -> ([f64; BASE_STATES], [f64; 2]) {
+impl Dynamics<BASE_STATES> for BaseModel {
+    fn rates(&self, s: &[f64; BASE_STATES], torques: [f64; 2]) -> [f64; BASE_STATES] {
         let planar = [s[0], s[1], s[2], s[3], s[4]];
         let mu = self.friction(s[0], s[1], s[2], [s[3], s[4]]);
         let loads = self.transfer_loads(mu[0], mu[1]);
         let d = self.rates_with_loads(planar, mu, loads, torques);
         let pose = pose_rates(s[0], s[1], s[2], s[7]);
-        ([d[0], d[1], d[2], d[3], d[4], pose[0], pose[1], pose[2]], loads)
-    }
-}
-
-impl Dynamics<BASE_STATES> for BaseModel {
-    fn rates_and_stiffness(&self, s: &[f64; BASE_STATES], torques: [f64; 2]) -> ([f64; BASE_STATES], f64) {
-        let (d, loads) = self.base_rates(s, torques);
-        (d, self.step_rate(s[0], s[1], s[2], [s[3], s[4]], [d[3], d[4]], loads))
-    }
-    fn rates(&self, s: &[f64; BASE_STATES], torques: [f64; 2]) -> [f64; BASE_STATES] {
-        self.base_rates(s, torques).0
+        [d[0], d[1], d[2], d[3], d[4], pose[0], pose[1], pose[2]]
     }
 }
 
@@ -268,8 +228,8 @@ pub struct SuspensionModel {
     pub base: BaseModel,
 }
 
-impl SuspensionModel {
-    fn suspension_rates(&self, s: &[f64; SUSPENSION_STATES], torques: [f64; 2]) -> ([f64; SUSPENSION_STATES], [f64; 2]) {
+impl Dynamics<SUSPENSION_STATES> for SuspensionModel {
+    fn rates(&self, s: &[f64; SUSPENSION_STATES], torques: [f64; 2]) -> [f64; SUSPENSION_STATES] {
         let base = &self.base;
         let p = &base.params;
         let mu = base.friction(s[0], s[1], s[2], [s[3], s[4]]);
@@ -282,19 +242,6 @@ impl SuspensionModel {
         let pitch_ddot = ((loads[0] * p.l_front - loads[1] * p.l_rear) * s[10].cos()
             + (p.cg_height + s[8]) * body_fx)
             / p.pitch_inertia;
-        (
-            [d[0], d[1], d[2], d[3], d[4], pose[0], pose[1], pose[2], s[9], z_ddot, s[11], pitch_ddot],
-            loads,
-        )
-    }
-}
-
-impl Dynamics<SUSPENSION_STATES> for SuspensionModel {
-    fn rates_and_stiffness(&self, s: &[f64; SUSPENSION_STATES], torques: [f64; 2]) -> ([f64; SUSPENSION_STATES], f64) {
-        let (d, loads) = self.suspension_rates(s, torques);
-        (d, self.base.step_rate(s[0], s[1], s[2], [s[3], s[4]], [d[3], d[4]], loads))
-    }
-    fn rates(&self, s: &[f64; SUSPENSION_STATES], torques: [f64; 2]) -> [f64; SUSPENSION_STATES] {
-        self.suspension_rates(s, torques).0
+        [d[0], d[1], d[2], d[3], d[4], pose[0], pose[1], pose[2], s[9], z_ddot, s[11], pitch_ddot]
     }
 }

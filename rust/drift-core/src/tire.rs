@@ -90,19 +90,6 @@ impl MagicFormula {
         let [sx, sy] = Self::slips(v_x, v_y, rim_speed);
         self.friction_from_slips(sx, sy)
     }
-
-    /// Sensitivities of this tire to its rim speed w = ω r, for choosing the integration
-    /// step: (bound on |∂(μ_x, μ_y)/∂(s_x, s_y)|, bound on |∂(s_x, s_y)/∂w| in 1/(m/s), and the
-    /// slip magnitude s).
-    pub fn rim_speed_sensitivity(&self, v_x: f64, v_y: f64, rim_speed: f64) -> (f64, f64, f64) {
-        let [sx, sy] = Self::slips(v_x, v_y, rim_speed);
-        let s = sx.hypot(sy);
-        let friction_per_slip = self.mu_over_slip(s * s).max(self.mu_slope(s).abs());
-        // |∂(s_x, s_y)/∂w| ≤ 1/d + |slip velocity| |∂d/∂w| / d², and |∂d/∂w| ≤ 1.
-        let denom = slip_denominator(rim_speed);
-        let slip_per_rim_speed = (denom + (v_x - rim_speed).hypot(v_y)) / (denom * denom);
-        (friction_per_slip, slip_per_rim_speed, s)
-    }
 }
 
 #[cfg(test)]

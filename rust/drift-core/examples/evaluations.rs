@@ -1,6 +1,6 @@
-//! How many RK4 substeps the integrator takes per 10 ms control step, by regime:
+//! How many model evaluations the integrator takes per 10 ms control step, by regime:
 //!
-//!     cargo run --release -p drift-core --example substeps
+//!     cargo run --release -p drift-core --example evaluations
 
 use drift_core::sim::{initial_state, planar_state};
 use rand::{Rng, SeedableRng};
@@ -19,7 +19,7 @@ fn main() -> drift_core::Result<()> {
     // Uniform random torques in ±5 kN m (the benchmark workload), 50 episodes of up to 1 s.
     let mut rng = ChaCha8Rng::seed_from_u64(7);
     let mut uniform = || rng.random_range(-1.0..1.0);
-    let (mut substeps, mut steps) = (0, 0);
+    let (mut evaluations, mut steps) = (0, 0);
     for _ in 0..50 {
         let mut x: [f64; 8] = initial_state(paper_start);
         for _ in 0..100 {
@@ -27,26 +27,26 @@ fn main() -> drift_core::Result<()> {
             if s[0] < 1.0 || s[1].abs() >= std::f64::consts::FRAC_PI_2 {
                 break;
             }
-            substeps += integrator.advance(&model, &mut x, [5000.0 * uniform(), 5000.0 * uniform()], DT);
+            evaluations += integrator.advance(&model, &mut x, [5000.0 * uniform(), 5000.0 * uniform()], DT);
             steps += 1;
         }
     }
-    println!("random torques: {:.1} substeps per step ({steps} steps)", substeps as f64 / steps as f64);
+    println!("random torques: {:.1} evaluations per step ({steps} steps)", evaluations as f64 / steps as f64);
 
     let ctrl = SlidingModeController::new(&params, &eq, LqrWeights::default(), 1000.0, 5000.0)?;
     let mut x: [f64; 8] = initial_state(paper_start);
-    let mut substeps = 0;
+    let mut evaluations = 0;
     for _ in 0..500 {
         let u = ctrl.torques(planar_state(&x))?;
-        substeps += integrator.advance(&model, &mut x, u, DT);
+        evaluations += integrator.advance(&model, &mut x, u, DT);
     }
-    println!("sliding-mode control of (a) from the paper's start, 5 s: {:.1} substeps per step", substeps as f64 / 500.0);
+    println!("sliding-mode control of (a) from the paper's start, 5 s: {:.1} evaluations per step", evaluations as f64 / 500.0);
 
     let mut x: [f64; 8] = initial_state(eq.state());
-    let mut substeps = 0;
+    let mut evaluations = 0;
     for _ in 0..100 {
-        substeps += integrator.advance(&model, &mut x, eq.torques, DT);
+        evaluations += integrator.advance(&model, &mut x, eq.torques, DT);
     }
-    println!("at equilibrium (a), its torques held, 1 s: {:.1} substeps per step", substeps as f64 / 100.0);
+    println!("at equilibrium (a), its torques held, 1 s: {:.1} evaluations per step", evaluations as f64 / 100.0);
     Ok(())
 }

@@ -151,6 +151,11 @@ fn dopri5<M: Dynamics<N>, const N: usize>(
         );
         let next: [f64; N] =
             std::array::from_fn(|i| y[i] + h * (B1 * k1[i] + B3 * k3[i] + B4 * k4[i] + B5 * k5[i] + B6 * k6[i]));
+        if next.iter().any(|v| !v.is_finite()) {
+            // Nothing to adapt to: hand the non-finite state to the caller, which reports it.
+            *x = next;
+            return evaluations + 5;
+        }
         let k7 = model.rates(&next, u);
         evaluations += 6;
         let mut err: f64 = 0.0;
@@ -159,8 +164,7 @@ fn dopri5<M: Dynamics<N>, const N: usize>(
             err = err.max(e.abs() / (y[i].abs().max(next[i].abs()).max(1.0)));
         }
         err /= tolerance;
-        // A NaN estimate (a non-finite state) is accepted so that the caller sees it.
-        if !(err > 1.0) || h <= MIN_STEP {
+        if err <= 1.0 || h <= MIN_STEP {
             *x = next;
             k1 = k7;
             remaining -= h;

@@ -1,4 +1,5 @@
-//! How many model evaluations the integrator takes per 10 ms control step, by regime:
+//! How many model evaluations the integrator takes per 10 ms control step, by regime, and
+//! what one costs:
 //!
 //!     cargo run --release -p drift-core --example evaluations
 
@@ -16,11 +17,12 @@ fn main() -> drift_core::Result<()> {
     let integrator = Integrator::default();
     let paper_start = [8.4, 2.0 * eq.sideslip, 1.2, 25.83, 26.18];
 
-    // Uniform random torques in ±5 kN m (the benchmark workload), 50 episodes of up to 1 s.
+    // Uniform random torques in ±5 kN m (the benchmark workload), 200 episodes of up to 1 s.
     let mut rng = ChaCha8Rng::seed_from_u64(7);
     let mut uniform = || rng.random_range(-1.0..1.0);
     let (mut evaluations, mut steps) = (0, 0);
-    for _ in 0..50 {
+    let clock = std::time::Instant::now();
+    for _ in 0..200 {
         let mut x: [f64; 8] = initial_state(paper_start);
         for _ in 0..100 {
             let s = planar_state(&x);
@@ -31,7 +33,13 @@ fn main() -> drift_core::Result<()> {
             steps += 1;
         }
     }
-    println!("random torques: {:.1} evaluations per step ({steps} steps)", evaluations as f64 / steps as f64);
+    let seconds = clock.elapsed().as_secs_f64();
+    println!(
+        "random torques: {:.1} evaluations per step ({steps} steps), {:.0} ns per evaluation, {:.0} steps/s",
+        evaluations as f64 / steps as f64,
+        seconds / evaluations as f64 * 1e9,
+        steps as f64 / seconds
+    );
 
     let ctrl = SlidingModeController::new(&params, &eq, LqrWeights::default(), 1000.0, 5000.0)?;
     let mut x: [f64; 8] = initial_state(paper_start);

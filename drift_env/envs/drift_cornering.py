@@ -36,7 +36,7 @@ class DriftCorneringEnv(gym.Env):
     equilibria, fixes the front steering at that equilibrium's angle, and starts the car
     perturbed from it. The agent commands the front and rear wheel torques; every equilibrium
     here is open-loop unstable, so doing nothing is not an option. The physics runs in Rust
-    (stiffness-aware RK4, relative error below 1e-5 over 1 s).
+    (adaptive Dormand-Prince 5(4), relative error below 1e-5 over 1 s).
 
     ## Action Space
 

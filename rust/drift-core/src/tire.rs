@@ -50,7 +50,7 @@ pub struct MagicFormula {
 impl MagicFormula {
     /// Total friction coefficient μ(s) = D sin(C atan(B s)).
     pub fn mu<T: Real>(&self, s: T) -> T {
-        ((s * self.b).atan() * self.c).sin() * self.d
+        (s * self.b).sin_c_atan(self.c) * self.d
     }
 
     /// dμ/ds = D C B cos(C atan(B s)) / (1 + B² s²).

@@ -34,7 +34,7 @@ pub const OBS_LIMIT: f32 = 100.0;
 /// Most envs in one batch (2²⁰; about 1 GB with the Python buffers).
 pub const MAX_ENVS: usize = 1 << 20;
 /// Batches at least this large are stepped on all cores.
-pub const PARALLEL_MIN_BATCH: usize = 16;
+pub const PARALLEL_MIN_BATCH: usize = 256;
 
 /// Which target steady states episodes use.
 #[derive(Debug, Clone, PartialEq)]

@@ -12,8 +12,8 @@ run (``benchmarks/python_model.py``), so a noisy shared machine moves all rows t
 Rows: the pure-Python model; Gymnasium's Pendulum-v1 through ``gymnasium.make`` (the floor of
 a minimal Python env); the single env through ``gymnasium.make``; the vector env through
 ``gymnasium.make_vec`` at N = 1 ... 4096 on one thread and on all cores; the stable-baselines3
-adapter; the raw Rust kernel at the same N (random actions drawn in Rust, no Python), so that
-the Python-boundary overhead of the vector step is the ratio of the two.
+adapter; the raw Rust kernel at N = 1 and 1024 (the same actions, no Python), so that the
+Python-boundary overhead of the vector step is the ratio of the two.
 """
 
 from __future__ import annotations
@@ -156,6 +156,7 @@ def main() -> None:
         rows.append((f"vector env via make_vec, N = {n}, all cores", vector_env(n, steps(n), reps, threads=True)))
     for n in (16, 1024):
         rows.append((f"stable-baselines3 DriftVecEnv, N = {n}", sb3_env(n, steps(n), reps)))
+    rows.append(("raw Rust kernel, N = 1", kernel(1, steps(1), reps, threads=False)))
     for n in (1024,):
         rows.append((f"raw Rust kernel, N = {n}, one thread", kernel(n, steps(n), reps, threads=False)))
         rows.append((f"raw Rust kernel, N = {n}, all cores", kernel(n, steps(n), reps, threads=True)))
@@ -169,6 +170,9 @@ def main() -> None:
     one = table["vector env via make_vec, N = 1024, one thread"]
     raw = table["raw Rust kernel, N = 1024, one thread"]
     print(f"\nPython-boundary overhead of the vector step at N = 1024: {100 * (raw / one - 1):.1f} % over the raw kernel")
+    single = table["DriftCornering-v0 via gymnasium.make"]
+    print(f"Python share of a single env's step via gymnasium.make: "
+          f"{100 * (1 - single / table['raw Rust kernel, N = 1']):.0f} %")
     print(f"all cores / one thread at N = 1024: {table['vector env via make_vec, N = 1024, all cores'] / one:.2f}x")
     print(f"memory: {per_env:,.0f} bytes per env measured as RSS growth for 4096 envs ({total / 2**20:.1f} MB); "
           f"Rust state {_core.BatchEnv.bytes_per_env()} bytes per env")

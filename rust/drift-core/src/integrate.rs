@@ -16,7 +16,10 @@
 //! with V in [2, 15] m/s, |β| ≤ 60°, wheels rolling, locked or spinning, under constant and
 //! switching torques up to ±5 kN m, the relative state error
 //! max_k |x_k − x_ref,k| / max(|x_ref,k|, 1) against RK4 at 10 µs stays below 1e-5 for as long
-//! as an episode would run (until the car stalls below 1 m/s or spins past 90°).
+//! as an episode would run (until the car stalls below 1 m/s or spins past 90°). Measured
+//! worst cases: 8.4e-8 (base) and 5.2e-7 (suspension model). A car that has stalled
+//! (V ≈ 0.15 m/s, wheels turning backwards) reaches 2.4e-5, but there RK4 at 5 µs and at
+//! 10 µs differ by as much: the reference is not converged.
 
 use crate::model::Dynamics;
 

@@ -97,13 +97,15 @@ class PythonModel:
                 stage = [x[i] + h * sum(a * k[i] for a, k in zip(row, ks)) for i in range(len(x))]
                 ks.append(self.rates(stage, u))
             new = [x[i] + h * sum(b * k[i] for b, k in zip(B, ks)) for i in range(len(x))]
+            if not all(math.isfinite(v) for v in new):
+                return new
             ks.append(self.rates(new, u))
             err = 0.0
             for i in range(len(x)):
                 e = h * sum(w * k[i] for w, k in zip(E, ks))
                 err = max(err, abs(e) / max(abs(x[i]), abs(new[i]), 1.0))
             err /= TOLERANCE
-            if not err > 1.0 or h <= MIN_STEP:
+            if err <= 1.0 or h <= MIN_STEP:
                 x, k1 = new, ks[-1]
                 remaining -= h
                 if last:

@@ -16,17 +16,22 @@ TOLERANCE = 1e-9
 FIRST_STEP = 1e-3
 MIN_STEP = 1e-8
 
-# Dormand-Prince 5(4): stage rows a_ij, fifth-order weights B, error weights E (fifth minus fourth).
-A = [
-    [1 / 5],
-    [3 / 40, 9 / 40],
-    [44 / 45, -56 / 15, 32 / 9],
-    [19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729],
-    [9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656],
-]
-B = [35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84]
-E = [71 / 57600, 0.0, -71 / 16695, 71 / 1920, -17253 / 339200, 22 / 525, -1 / 40]
+MAX_LINEAR_STEP = 2.0
+WHEEL_SPEEDS = (3, 4)
 
+# Dormand-Prince 5(4) in generalized-Lawson form (as the Rust integrator): nodes C, stage rows
+# a_ij for j >= 2 (k1 = 0), fifth-order weights B and error weights E (fifth minus fourth) for
+# k3..k7.
+C = [1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0]
+A = [
+    [],
+    [9 / 40],
+    [-56 / 15, 32 / 9],
+    [-25360 / 2187, 64448 / 6561, -212 / 729],
+    [-355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656],
+]
+B = [500 / 1113, 125 / 192, -2187 / 6784, 11 / 84]
+E = [-71 / 16695, 71 / 1920, -17253 / 339200, 22 / 525, -1 / 40]
 
 class PythonModel:
     def __init__(self, p: dict[str, float], steering: float) -> None:
@@ -84,36 +89,73 @@ class PythonModel:
         ]
         return d
 
+    def wheel_self_derivatives(self, x, f, u):
+        step = [1e-6 * max(abs(x[i]), 1.0) for i in WHEEL_SPEEDS]
+        shifted = list(x)
+        for w, i in enumerate(WHEEL_SPEEDS):
+            shifted[i] += step[w]
+        g = self.rates(shifted, u)
+        return [(g[i] - f[i]) / step[w] for w, i in enumerate(WHEEL_SPEEDS)]
+
     def advance(self, x: list[float], u: tuple[float, float], dt: float) -> list[float]:
-        k1 = self.rates(x, u)
+        n = len(x)
+        f0 = self.rates(x, u)
         h = min(FIRST_STEP, dt)
         remaining = dt
+        lam0 = None
         while True:
             last = h >= remaining * (1.0 - 1e-9)
             if last:
                 h = remaining
-            ks = [k1]
-            for row in A:
-                stage = [x[i] + h * sum(a * k[i] for a, k in zip(row, ks)) for i in range(len(x))]
-                ks.append(self.rates(stage, u))
-            new = [x[i] + h * sum(b * k[i] for b, k in zip(B, ks)) for i in range(len(x))]
+            x0 = x
+            if lam0 is None:
+                lam0 = self.wheel_self_derivatives(x0, f0, u)
+            lam = [v if v < 0.0 and -v * h <= MAX_LINEAR_STEP else 0.0 for v in lam0]
+
+            def linear_at(c):
+                exp, phi1 = [1.0, 1.0], [1.0, 1.0]
+                for w in range(2):
+                    z = c * h * lam[w]
+                    if z != 0.0:
+                        m = math.expm1(z)
+                        exp[w], phi1[w] = m + 1.0, m / z
+                return exp, phi1
+
+            def stage(c, y):
+                exp, phi1 = linear_at(c)
+                at = [x0[i] + c * h * f0[i] + y[i] for i in range(n)]
+                for w, i in enumerate(WHEEL_SPEEDS):
+                    at[i] = x0[i] + c * h * phi1[w] * f0[i] + exp[w] * y[i]
+                f = self.rates(at, u)
+                k = [f[i] - f0[i] for i in range(n)]
+                for w, i in enumerate(WHEEL_SPEEDS):
+                    k[i] = (f[i] - f0[i] - lam[w] * (at[i] - x0[i])) / exp[w]
+                return k, f, at
+
+            ks = []
+            for c, row in zip(C, A):
+                y = [h * sum(a * k[i] for a, k in zip(row, ks)) for i in range(n)]
+                ks.append(stage(c, y)[0])
+            y_next = [h * sum(b * k[i] for b, k in zip(B, ks[1:])) for i in range(n)]
+            k7, f_next, new = stage(1.0, y_next)
             if not all(math.isfinite(v) for v in new):
                 return new
-            ks.append(self.rates(new, u))
+            exp_h, _ = linear_at(1.0)
             err = 0.0
-            for i in range(len(x)):
-                e = h * sum(w * k[i] for w, k in zip(E, ks))
-                err = max(err, abs(e) / max(abs(x[i]), abs(new[i]), 1.0))
+            for i in range(n):
+                e = h * sum(w * k[i] for w, k in zip(E, ks[1:] + [k7]))
+                if i in WHEEL_SPEEDS:
+                    e *= exp_h[WHEEL_SPEEDS.index(i)]
+                err = max(err, abs(e) / max(abs(x0[i]), abs(new[i]), 1.0))
             err /= TOLERANCE
             if err <= 1.0 or h <= MIN_STEP:
-                x, k1 = new, ks[-1]
+                x, f0, lam0 = new, f_next, None
                 remaining -= h
                 if last:
                     return x
                 h *= min(max(0.9 * err**-0.2 if err > 0 else 5.0, 0.2), 5.0)
             else:
                 h = max(h * max(0.9 * err**-0.2, 0.2), MIN_STEP)
-
 
 def rollout(params: dict[str, float], steering: float, initial, torques, dt: float) -> list[list[float]]:
     """Rows (V, beta, r, omega_F, omega_R, X, Y, psi) like ``drift_env.rollout``."""

@@ -21,7 +21,7 @@
 //! (V ≈ 0.15 m/s, wheels turning backwards) reaches 2.4e-5, but there RK4 at 5 µs and at
 //! 10 µs differ by as much: the reference is not converged.
 
-use crate::model::Dynamics;
+use crate::model::{Dynamics, WHEEL_SPEEDS};
 
 /// How to advance the model over one control interval.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -94,35 +94,69 @@ fn rk4_step<M: Dynamics<N>, const N: usize>(model: &M, x: &mut [f64; N], u: [f64
     }
 }
 
-// Dormand–Prince 5(4) coefficients (a_ij; the last row is also the fifth-order weights).
-const A21: f64 = 1.0 / 5.0;
-const A31: f64 = 3.0 / 40.0;
+// Dormand–Prince 5(4) coefficients: nodes c_i, a_ij, fifth-order weights b_i. The terms in
+// k₁ drop out: in Lawson form k₁ = 0.
+const C2: f64 = 1.0 / 5.0;
+const C3: f64 = 3.0 / 10.0;
+const C4: f64 = 4.0 / 5.0;
+const C5: f64 = 8.0 / 9.0;
 const A32: f64 = 9.0 / 40.0;
-const A41: f64 = 44.0 / 45.0;
 const A42: f64 = -56.0 / 15.0;
 const A43: f64 = 32.0 / 9.0;
-const A51: f64 = 19372.0 / 6561.0;
 const A52: f64 = -25360.0 / 2187.0;
 const A53: f64 = 64448.0 / 6561.0;
 const A54: f64 = -212.0 / 729.0;
-const A61: f64 = 9017.0 / 3168.0;
 const A62: f64 = -355.0 / 33.0;
 const A63: f64 = 46732.0 / 5247.0;
 const A64: f64 = 49.0 / 176.0;
 const A65: f64 = -5103.0 / 18656.0;
-const B1: f64 = 35.0 / 384.0;
 const B3: f64 = 500.0 / 1113.0;
 const B4: f64 = 125.0 / 192.0;
 const B5: f64 = -2187.0 / 6784.0;
 const B6: f64 = 11.0 / 84.0;
 // Fifth- minus fourth-order weights: the local error estimate.
-const E1: f64 = 71.0 / 57600.0;
 const E3: f64 = -71.0 / 16695.0;
 const E4: f64 = 71.0 / 1920.0;
 const E5: f64 = -17253.0 / 339200.0;
 const E6: f64 = 22.0 / 525.0;
 const E7: f64 = -1.0 / 40.0;
 
+/// Largest h |λ| a wheel's linear part may have; a faster mode (a wheel near lock, where the
+/// linearisation changes within the step) is left to the plain Dormand–Prince stages.
+const MAX_LINEAR_STEP: f64 = 2.0;
+
+/// The linear part of one step: each wheel's λ_w = ∂ω̇_w/∂ω_w (zero when not used) and, at a
+/// stage fraction c, e^{c h λ} and φ₁(c h λ) = (e^{c h λ} − 1)/(c h λ).
+struct WheelLinearPart {
+    lambda: [f64; 2],
+    h: f64,
+}
+
+impl WheelLinearPart {
+    fn new(lambda: [f64; 2], h: f64) -> Self {
+        // Only damped modes, and only as fast as the step can follow.
+        let lambda = lambda.map(|l| if l < 0.0 && -l * h <= MAX_LINEAR_STEP { l } else { 0.0 });
+        Self { lambda, h }
+    }
+
+    fn at(&self, c: f64) -> ([f64; 2], [f64; 2]) {
+        let mut exp = [1.0; 2];
+        let mut phi1 = [1.0; 2];
+        for w in 0..2 {
+            let z = c * self.h * self.lambda[w];
+            if z != 0.0 {
+                let m = z.exp_m1();
+                exp[w] = m + 1.0;
+                phi1[w] = m / z;
+            }
+        }
+        (exp, phi1)
+    }
+}
+
+/// One interval of the Dormand–Prince 5(4) pair in generalized-Lawson form (module docs):
+/// x(t) = x₀ + t φ₁(tL) f₀ + e^{tL} y(t), with y′ = e^{−tL} n(x), n(x) = f(x) − f₀ − L (x − x₀),
+/// L the wheels' self-derivatives. The stages below are those of y.
 fn dopri5<M: Dynamics<N>, const N: usize>(
     model: &M,
     x: &mut [f64; N],
@@ -131,45 +165,64 @@ fn dopri5<M: Dynamics<N>, const N: usize>(
     tolerance: f64,
     first_step: f64,
 ) -> usize {
-    let mut k1 = model.rates(x, u);
+    let mut f0 = model.rates(x, u);
     let mut evaluations = 1;
     let mut h = first_step.min(dt);
     let mut remaining = dt;
+    let mut lambda: Option<[f64; 2]> = None;
     loop {
         let last = h >= remaining * (1.0 - 1e-9);
         if last {
             h = remaining;
         }
-        let y = *x;
-        let k2 = model.rates(&std::array::from_fn(|i| y[i] + h * (A21 * k1[i])), u);
-        let k3 = model.rates(&std::array::from_fn(|i| y[i] + h * (A31 * k1[i] + A32 * k2[i])), u);
-        let k4 = model.rates(&std::array::from_fn(|i| y[i] + h * (A41 * k1[i] + A42 * k2[i] + A43 * k3[i])), u);
-        let k5 = model.rates(
-            &std::array::from_fn(|i| y[i] + h * (A51 * k1[i] + A52 * k2[i] + A53 * k3[i] + A54 * k4[i])),
-            u,
-        );
-        let k6 = model.rates(
-            &std::array::from_fn(|i| y[i] + h * (A61 * k1[i] + A62 * k2[i] + A63 * k3[i] + A64 * k4[i] + A65 * k5[i])),
-            u,
-        );
-        let next: [f64; N] =
-            std::array::from_fn(|i| y[i] + h * (B1 * k1[i] + B3 * k3[i] + B4 * k4[i] + B5 * k5[i] + B6 * k6[i]));
+        let x0 = *x;
+        let lambda_0 = *lambda.get_or_insert_with(|| {
+            evaluations += 1;
+            wheel_self_derivatives(model, &x0, &f0, u)
+        });
+        let linear = WheelLinearPart::new(lambda_0, h);
+        // Stage at fraction c from the Lawson variable y: its rate k = e^{−chL} n(X), f(X), X.
+        let stage = |c: f64, y: [f64; N]| -> ([f64; N], [f64; N], [f64; N]) {
+            let (exp, phi1) = linear.at(c);
+            let mut at: [f64; N] = std::array::from_fn(|i| x0[i] + c * h * f0[i] + y[i]);
+            for (w, &i) in WHEEL_SPEEDS.iter().enumerate() {
+                at[i] = x0[i] + c * h * phi1[w] * f0[i] + exp[w] * y[i];
+            }
+            let f = model.rates(&at, u);
+            let mut k: [f64; N] = std::array::from_fn(|i| f[i] - f0[i]);
+            for (w, &i) in WHEEL_SPEEDS.iter().enumerate() {
+                k[i] = (f[i] - f0[i] - linear.lambda[w] * (at[i] - x0[i])) / exp[w];
+            }
+            (k, f, at)
+        };
+        // k₁ = n(x₀) = 0.
+        let (k2, _, _) = stage(C2, [0.0; N]);
+        let (k3, _, _) = stage(C3, std::array::from_fn(|i| h * (A32 * k2[i])));
+        let (k4, _, _) = stage(C4, std::array::from_fn(|i| h * (A42 * k2[i] + A43 * k3[i])));
+        let (k5, _, _) = stage(C5, std::array::from_fn(|i| h * (A52 * k2[i] + A53 * k3[i] + A54 * k4[i])));
+        let (k6, _, _) = stage(1.0, std::array::from_fn(|i| h * (A62 * k2[i] + A63 * k3[i] + A64 * k4[i] + A65 * k5[i])));
+        let y_next: [f64; N] = std::array::from_fn(|i| h * (B3 * k3[i] + B4 * k4[i] + B5 * k5[i] + B6 * k6[i]));
+        let (k7, f_next, next) = stage(1.0, y_next);
+        evaluations += 6;
         if next.iter().any(|v| !v.is_finite()) {
             // Nothing to adapt to: hand the non-finite state to the caller, which reports it.
             *x = next;
-            return evaluations + 5;
+            return evaluations;
         }
-        let k7 = model.rates(&next, u);
-        evaluations += 6;
+        let (exp_h, _) = linear.at(1.0);
         let mut err: f64 = 0.0;
         for i in 0..N {
-            let e = h * (E1 * k1[i] + E3 * k3[i] + E4 * k4[i] + E5 * k5[i] + E6 * k6[i] + E7 * k7[i]);
-            err = err.max(e.abs() / (y[i].abs().max(next[i].abs()).max(1.0)));
+            let mut e = h * (E3 * k3[i] + E4 * k4[i] + E5 * k5[i] + E6 * k6[i] + E7 * k7[i]);
+            if let Some(w) = WHEEL_SPEEDS.iter().position(|&j| j == i) {
+                e *= exp_h[w];
+            }
+            err = err.max(e.abs() / (x0[i].abs().max(next[i].abs()).max(1.0)));
         }
         err /= tolerance;
         if err <= 1.0 || h <= MIN_STEP {
             *x = next;
-            k1 = k7;
+            f0 = f_next;
+            lambda = None;
             remaining -= h;
             if last {
                 return evaluations;
@@ -181,3 +234,14 @@ fn dopri5<M: Dynamics<N>, const N: usize>(
     }
 }
 
+/// ∂ω̇_w/∂ω_w for both wheels from one forward difference (both wheels perturbed at once; the
+/// cross terms through the load transfer are small, and L need not be exact).
+fn wheel_self_derivatives<M: Dynamics<N>, const N: usize>(model: &M, x: &[f64; N], f: &[f64; N], u: [f64; 2]) -> [f64; 2] {
+    let step = WHEEL_SPEEDS.map(|i| 1e-6 * x[i].abs().max(1.0));
+    let mut shifted = *x;
+    for (w, &i) in WHEEL_SPEEDS.iter().enumerate() {
+        shifted[i] += step[w];
+    }
+    let g = model.rates(&shifted, u);
+    std::array::from_fn(|w| (g[WHEEL_SPEEDS[w]] - f[WHEEL_SPEEDS[w]]) / step[w])
+}

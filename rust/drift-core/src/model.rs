@@ -204,6 +204,9 @@ pub trait Dynamics<const N: usize> {
 
 /// Base-model state layout: (V_x, V_y, r, ω_F, ω_R, X, Y, ψ).
 pub const BASE_STATES: usize = 8;
+/// Where the wheel speeds (ω_F, ω_R) sit in both models' states: the integrator treats their
+/// fast modes specially.
+pub const WHEEL_SPEEDS: [usize; 2] = [3, 4];
 /// Suspension-model state layout: base states then (z, ż, θ, θ̇).
 pub const SUSPENSION_STATES: usize = 12;
 

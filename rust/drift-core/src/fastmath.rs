@@ -1,6 +1,9 @@
 //! sin(C atan(x)) for the magic formula in the hot loop, from the Cephes polynomials
-//! (S. L. Moshier's Cephes Math Library): within a few ulp of libm's atan and sin, and about
-//! twice as fast. libm's atan and sin took 44 % of the integrator's time.
+//! (S. L. Moshier's Cephes Math Library): within a few ulp of libm's atan and sin. Sampled by
+//! perf, libm's pair took 44 % of the integrator's time and these 38 %.
+
+// The constants are written as published, with more digits than a double holds.
+#![allow(clippy::excessive_precision)]
 
 use std::f64::consts::{FRAC_PI_2, FRAC_PI_4, PI};
 

@@ -1,23 +1,29 @@
 //! The integrator: the hot loop of the project.
 //!
-//! Adaptive Dormand–Prince 5(4) with local extrapolation: each step's embedded error
-//! estimate must be at most `tolerance` · max(|x_k|, |x_k,new|, 1) in every component, the
-//! step is rescaled by 0.9 (1/err)^(1/5) (between 0.2x and 5x) after every attempt, and the
-//! last step of a control interval is cut to end exactly on its boundary. Every control
-//! interval starts afresh from `first_step` (the torques jump there), so a step depends only
-//! on the state and torques: no hidden integrator state to snapshot. Nothing is allocated.
+//! Adaptive Dormand–Prince 5(4) with local extrapolation, in generalized-Lawson form for the
+//! wheel speeds. Each step takes the wheels' self-derivatives λ_w = ∂ω̇_w/∂ω_w at its start
+//! (one forward difference) as a linear part L that is integrated exactly: with f₀ the rates
+//! there, x(t) = x₀ + t φ₁(tL) f₀ + e^{tL} y(t), φ₁(z) = (e^z − 1)/z, and the Dormand–Prince
+//! stages advance y′ = e^{−tL} n(x), where n(x) = f(x) − f₀ − L (x − x₀) is what the
+//! linearisation misses. A torque jump starts a wheel-speed transient of a few milliseconds
+//! that is nearly linear while the tire is below its friction peak; in this form it costs no
+//! small steps. Only damped modes with h |λ| ≤ 2 are used (a wheel near lock changes its
+//! linearisation within a step; there L = 0 and the step is plain Dormand–Prince); the chassis
+//! and pose components always have L = 0.
 //!
-//! Why adaptive: the wheel speeds are stiff only while a tire is in its small-slip region
-//! and the hard regimes (a wheel driven through lock or reversal) last a few milliseconds;
-//! a fixed step rule has to be small everywhere for them, an error estimate pays for them
-//! only where they happen.
+//! Each step's embedded error estimate (mapped back to x) must be at most
+//! `tolerance` · max(|x_k|, |x_k,new|, 1) in every component, the step is rescaled by
+//! 0.9 (1/err)^(1/5) (between 0.2x and 5x) after every attempt, and the last step of a control
+//! interval is cut to end exactly on its boundary. Every control interval starts afresh from
+//! `first_step` (the torques jump there), so a step depends only on the state and torques: no
+//! hidden integrator state to snapshot. Nothing is allocated.
 //!
 //! Accuracy (tested in `tests/accuracy.rs`): over 1 s at a 10 ms control step, from starts
 //! with V in [2, 15] m/s, |β| ≤ 60°, wheels rolling, locked or spinning, under constant and
 //! switching torques up to ±5 kN m, the relative state error
 //! max_k |x_k − x_ref,k| / max(|x_ref,k|, 1) against RK4 at 10 µs stays below 1e-5 for as long
 //! as an episode would run (until the car stalls below 1 m/s or spins past 90°). Measured
-//! worst cases: 8.4e-8 (base) and 5.2e-7 (suspension model). A car that has stalled
+//! worst cases: 3.5e-7 (base) and 2.5e-6 (suspension model). A car that has stalled
 //! (V ≈ 0.15 m/s, wheels turning backwards) reaches 2.4e-5, but there RK4 at 5 µs and at
 //! 10 µs differ by as much: the reference is not converged.
 

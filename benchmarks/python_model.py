@@ -121,8 +121,10 @@ class PythonModel:
                         exp[w], phi1[w] = m + 1.0, m / z
                 return exp, phi1
 
-            def stage(c, y):
-                exp, phi1 = linear_at(c)
+            end = linear_at(1.0)  # at the step's end: stages 6 and 7 and the error estimate
+
+            def stage(c, factors, y):
+                exp, phi1 = factors
                 at = [x0[i] + c * h * f0[i] + y[i] for i in range(n)]
                 for w, i in enumerate(WHEEL_SPEEDS):
                     at[i] = x0[i] + c * h * phi1[w] * f0[i] + exp[w] * y[i]
@@ -135,17 +137,16 @@ class PythonModel:
             ks = []
             for c, row in zip(C, A):
                 y = [h * sum(a * k[i] for a, k in zip(row, ks)) for i in range(n)]
-                ks.append(stage(c, y)[0])
+                ks.append(stage(c, end if c == 1.0 else linear_at(c), y)[0])
             y_next = [h * sum(b * k[i] for b, k in zip(B, ks[1:])) for i in range(n)]
-            k7, f_next, new = stage(1.0, y_next)
+            k7, f_next, new = stage(1.0, end, y_next)
             if not all(math.isfinite(v) for v in new):
                 return new
-            exp_h, _ = linear_at(1.0)
             err = 0.0
             for i in range(n):
                 e = h * sum(w * k[i] for w, k in zip(E, ks[1:] + [k7]))
                 if i in WHEEL_SPEEDS:
-                    e *= exp_h[WHEEL_SPEEDS.index(i)]
+                    e *= end[0][WHEEL_SPEEDS.index(i)]
                 err = max(err, abs(e) / max(abs(x0[i]), abs(new[i]), 1.0))
             err /= TOLERANCE
             if err <= 1.0 or h <= MIN_STEP:

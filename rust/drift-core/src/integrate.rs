@@ -187,9 +187,11 @@ fn dopri5<M: Dynamics<N>, const N: usize>(
             wheel_self_derivatives(model, &x0, &f0, u)
         });
         let linear = WheelLinearPart::new(lambda_0, h);
-        // Stage at fraction c from the Lawson variable y: its rate k = e^{−chL} n(X), f(X), X.
-        let stage = |c: f64, y: [f64; N]| -> ([f64; N], [f64; N], [f64; N]) {
-            let (exp, phi1) = linear.at(c);
+        // At the step's end (stages 6 and 7 and the error estimate).
+        let end = linear.at(1.0);
+        // Stage at fraction c (with the linear part's factors there) from the Lawson variable
+        // y: its rate k = e^{−chL} n(X), f(X), X.
+        let stage = |c: f64, (exp, phi1): ([f64; 2], [f64; 2]), y: [f64; N]| -> ([f64; N], [f64; N], [f64; N]) {
             let mut at: [f64; N] = std::array::from_fn(|i| x0[i] + c * h * f0[i] + y[i]);
             for (w, &i) in WHEEL_SPEEDS.iter().enumerate() {
                 at[i] = x0[i] + c * h * phi1[w] * f0[i] + exp[w] * y[i];
@@ -202,29 +204,29 @@ fn dopri5<M: Dynamics<N>, const N: usize>(
             (k, f, at)
         };
         // k₁ = n(x₀) = 0.
-        let (k2, _, _) = stage(C2, [0.0; N]);
-        let (k3, _, _) = stage(C3, std::array::from_fn(|i| h * (A32 * k2[i])));
-        let (k4, _, _) = stage(C4, std::array::from_fn(|i| h * (A42 * k2[i] + A43 * k3[i])));
-        let (k5, _, _) = stage(C5, std::array::from_fn(|i| h * (A52 * k2[i] + A53 * k3[i] + A54 * k4[i])));
-        let (k6, _, _) = stage(1.0, std::array::from_fn(|i| h * (A62 * k2[i] + A63 * k3[i] + A64 * k4[i] + A65 * k5[i])));
+        let (k2, _, _) = stage(C2, linear.at(C2), [0.0; N]);
+        let (k3, _, _) = stage(C3, linear.at(C3), std::array::from_fn(|i| h * (A32 * k2[i])));
+        let (k4, _, _) = stage(C4, linear.at(C4), std::array::from_fn(|i| h * (A42 * k2[i] + A43 * k3[i])));
+        let (k5, _, _) =
+            stage(C5, linear.at(C5), std::array::from_fn(|i| h * (A52 * k2[i] + A53 * k3[i] + A54 * k4[i])));
+        let (k6, _, _) =
+            stage(1.0, end, std::array::from_fn(|i| h * (A62 * k2[i] + A63 * k3[i] + A64 * k4[i] + A65 * k5[i])));
         let y_next: [f64; N] = std::array::from_fn(|i| h * (B3 * k3[i] + B4 * k4[i] + B5 * k5[i] + B6 * k6[i]));
-        let (k7, f_next, next) = stage(1.0, y_next);
+        let (k7, f_next, next) = stage(1.0, end, y_next);
         evaluations += 6;
         if next.iter().any(|v| !v.is_finite()) {
             // Nothing to adapt to: hand the non-finite state to the caller, which reports it.
             *x = next;
             return evaluations;
         }
-        let (exp_h, _) = linear.at(1.0);
-        let mut err: f64 = 0.0;
-        for i in 0..N {
-            let mut e = h * (E3 * k3[i] + E4 * k4[i] + E5 * k5[i] + E6 * k6[i] + E7 * k7[i]);
-            if let Some(w) = WHEEL_SPEEDS.iter().position(|&j| j == i) {
-                e *= exp_h[w];
-            }
-            err = err.max(e.abs() / (x0[i].abs().max(next[i].abs()).max(1.0)));
+        // The estimate is y's; x's is e^{hL} times it.
+        let mut estimate: [f64; N] =
+            std::array::from_fn(|i| h * (E3 * k3[i] + E4 * k4[i] + E5 * k5[i] + E6 * k6[i] + E7 * k7[i]));
+        for (w, &i) in WHEEL_SPEEDS.iter().enumerate() {
+            estimate[i] *= end.0[w];
         }
-        err /= tolerance;
+        let err = (0..N).map(|i| estimate[i].abs() / (x0[i].abs().max(next[i].abs()).max(1.0))).fold(0.0, f64::max)
+            / tolerance;
         if err <= 1.0 || h <= MIN_STEP {
             *x = next;
             f0 = f_next;

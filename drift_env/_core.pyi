@@ -1,5 +1,8 @@
 """Type stubs of the compiled module drift_env._core (Rust, PyO3)."""
 
+from collections.abc import Mapping
+from typing import Any
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -144,11 +147,14 @@ class SlidingModeController:
         params: VehicleParams | None = None,
     ) -> tuple[NDArray[np.float64], NDArray[np.float64]]: ...
 
-OBS_ERROR_SCALE: list[float]
-OBS_TARGET_SCALE: list[float]
-OBS_TORQUE_SCALE: float
+OBSERVATION: list[tuple[str, str, str, float]]
+REWARD_TERMS: list[tuple[str, str]]
+INFO_FIELDS: list[tuple[str, int]]
+INFO_WIDTH: int
 OBS_LIMIT: float
 PARALLEL_MIN_BATCH: int
+PAPER_CASES: list[tuple[str, tuple[float, float, float], list[float], tuple[float, float, float]]]
+SUCCESS_BAND: list[float]
 
 def drifting_equilibrium(
     radius: float, speed: float, sideslip: float, params: VehicleParams | None = None
@@ -157,28 +163,7 @@ def drifting_equilibrium(
 class BatchEnv:
     """N DriftCornering episodes stepped in one call, writing into caller-owned buffers."""
 
-    obs_dim: int
-    def __new__(
-        cls,
-        *,
-        params: VehicleParams,
-        seeds: list[int],
-        model: str,
-        control_dt: float,
-        episode_steps: int,
-        torque_limit: float,
-        start_noise: tuple[float, float, float],
-        friction_scale: tuple[float, float],
-        mass_scale: tuple[float, float],
-        reward_weights: tuple[float, float, float],
-        narrow_scale: tuple[float, float, float],
-        wide_scale: tuple[float, float, float],
-        speed_floor: float,
-        start_factors: tuple[tuple[float, float], tuple[float, float], tuple[float, float]] | None = None,
-        fixed_target: Equilibrium | None = None,
-        fixed_start: tuple[float, float, float] | None = None,
-        random_family: tuple[tuple[float, float], tuple[float, float], tuple[float, float]] | None = None,
-    ) -> BatchEnv: ...
+    def __new__(cls, config: Mapping[str, Any], seeds: list[int]) -> BatchEnv: ...
     def __len__(self) -> int: ...
     def set_threads(self, allowed: bool) -> None: ...
     def reset(self, index: int, obs: NDArray[np.float32], seed: int | None = None) -> None: ...
@@ -190,10 +175,7 @@ class BatchEnv:
         terminated: NDArray[np.bool_],
         truncated: NDArray[np.bool_],
         final_obs: NDArray[np.float32],
-        state: NDArray[np.float64],
-        target: NDArray[np.float64],
-        torques: NDArray[np.float64],
-        reward_terms: NDArray[np.float64],
+        info: NDArray[np.float64],
         autoreset: bool,
     ) -> None: ...
     def target(self, index: int) -> tuple[tuple[float, float, float, float, float], float, tuple[float, float], float]: ...

@@ -14,14 +14,18 @@ from typing import Any
 
 import numpy as np
 
-from drift_env import _core
 from drift_env._core import SlidingModeController, VehicleParams, steady_states
-from drift_env.envs.config import _params
+from drift_env.envs.config import params_of
+from drift_env.envs.core import OBS_DIM, decode, obs_indices
 from drift_env.errors import InvalidArgumentError
 
-ERROR_SCALE = np.array(_core.OBS_ERROR_SCALE)
-TARGET_SCALE = np.array(_core.OBS_TARGET_SCALE)
-OBS_DIM = _core.BatchEnv.obs_dim
+STATE_ERRORS = ("speed_error", "sideslip_error", "yaw_rate_error", "omega_front_error", "omega_rear_error")
+"""Observation entries of (V, beta, r, omega_F, omega_R) minus the target's."""
+TARGET = (
+    "target_speed", "target_sideslip", "target_yaw_rate", "target_omega_front", "target_omega_rear",
+    "steering", "target_torque_front", "target_torque_rear",
+)
+"""Observation entries that identify the target equilibrium."""
 
 
 def _batch(observation: Any) -> tuple[np.ndarray, bool]:
@@ -46,18 +50,17 @@ class SlidingModePolicy:
     """
 
     def __init__(self, params: Any = "paper", torque_limit: float = 5000.0, q=None, r=None, lam: float = 1000.0) -> None:
-        self.params: VehicleParams = _params(params)
+        self.params: VehicleParams = params_of(params)
         self.torque_limit = float(torque_limit)
         self._settings = {"q": q, "r": r, "lam": lam, "torque_limit": self.torque_limit}
         self._controllers: dict[bytes, SlidingModeController] = {}
 
-    def controller(self, target_obs: np.ndarray) -> SlidingModeController:
-        """The controller of the target described by observation entries 5-12 (cached)."""
-        key = np.asarray(target_obs, dtype=np.float32).tobytes()
+    def controller(self, observation: np.ndarray) -> SlidingModeController:
+        """The controller of the target that one observation names (cached per target)."""
+        key = np.asarray(observation[obs_indices(*TARGET)], dtype=np.float32).tobytes()
         ctrl = self._controllers.get(key)
         if ctrl is None:
-            t = np.asarray(target_obs, dtype=np.float64)
-            speed, sideslip, yaw_rate, steering = t[0] * TARGET_SCALE[0], t[1] * TARGET_SCALE[1], t[2] * TARGET_SCALE[2], t[5] * TARGET_SCALE[5]
+            speed, sideslip, yaw_rate, steering = decode(observation, ("target_speed", "target_sideslip", "target_yaw_rate", "steering"))
             equilibria = steady_states(speed / yaw_rate, speed, sideslip, self.params)
             eq = min(equilibria, key=lambda e: abs(e.steering - steering))
             ctrl = SlidingModeController(eq, **self._settings)
@@ -67,13 +70,12 @@ class SlidingModePolicy:
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
         obs, single = _batch(observation)
         actions = np.empty((len(obs), 2), dtype=np.float32)
-        keys = obs[:, 5:].astype(np.float32)
+        keys = obs[:, obs_indices(*TARGET)].astype(np.float32)
         _, first, groups = np.unique(keys, axis=0, return_index=True, return_inverse=True)
         for g, row in enumerate(first):
             members = np.flatnonzero(groups.reshape(-1) == g)
-            ctrl = self.controller(obs[row, 5:])
-            eq_state = ctrl.equilibrium.state
-            states = eq_state + obs[members, :5] * ERROR_SCALE
+            ctrl = self.controller(obs[row])
+            states = ctrl.equilibrium.state + decode(obs[members], STATE_ERRORS)
             actions[members] = np.clip(ctrl.torques(states) / self.torque_limit, -1.0, 1.0)
         return (actions[0] if single else actions), None
 
@@ -86,7 +88,8 @@ class EquilibriumTorquePolicy:
 
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
         obs, single = _batch(observation)
-        actions = np.clip(obs[:, 11:13] * _core.OBS_TORQUE_SCALE / self.torque_limit, -1.0, 1.0).astype(np.float32)
+        torques = decode(obs, ("target_torque_front", "target_torque_rear"))
+        actions = np.clip(torques / self.torque_limit, -1.0, 1.0).astype(np.float32)
         return (actions[0] if single else actions), None
 
 

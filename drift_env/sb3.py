@@ -19,8 +19,9 @@ from typing import Any
 import numpy as np
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices, VecEnvStepReturn
 
-from drift_env.envs.config import DriftConfig, make_core
-from drift_env.envs.drift_cornering import _StepBuffers, action_space, observation_space
+from drift_env.envs.config import DriftConfig
+from drift_env.envs.core import StepBuffers, make_core
+from drift_env.envs.drift_cornering import action_space, observation_space
 from drift_env.envs.vector import EnvSeeds
 from drift_env.errors import InvalidArgumentError
 
@@ -41,7 +42,7 @@ class DriftVecEnv(VecEnv):
         self.render_mode = None
         self._core = make_core(self.config, [0] * int(n_envs))
         self._core.set_threads(threads)
-        self._buffers = _StepBuffers(int(n_envs))
+        self._buffers = StepBuffers(int(n_envs))
         self._env_seeds = EnvSeeds(int(n_envs))
         self._actions = np.zeros((int(n_envs), 2), dtype=np.float32)
         self.step_seconds = 0.0  # wall time spent inside the env's steps (for throughput reports)

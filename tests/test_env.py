@@ -277,3 +277,36 @@ def test_ppo_runs_on_the_sb3_vec_env():
     model.learn(total_timesteps=256)
     action, _ = model.predict(np.zeros(13, dtype=np.float32), deterministic=True)
     assert action.shape == (2,)
+
+
+def test_rendered_forces_are_those_of_the_suspension_model():
+    """The renderer's tire forces come from the simulated model's loads (springs and dampers
+    under model="suspension"), checked against the independent pure-Python tire."""
+    from benchmarks.python_model import PythonModel
+
+    env = DriftCorneringEnv(scenario="a", model="suspension")
+    env.reset(seed=0)
+    for _ in range(30):
+        env.step(np.array([0.0, 0.5], dtype=np.float32))
+    core = env._core
+    x = core.full_state(0)
+    p = core.plant_params(0).to_dict()
+    model = PythonModel(p, core.target(0)[1])
+    vx, vy, r, wf, wr = x[:5]
+    z, z_dot, pitch, pitch_rate = x[8:12]
+    static_front = p["mass"] * p["gravity"] * p["l_rear"] / (p["l_front"] + p["l_rear"])
+    static_rear = p["mass"] * p["gravity"] * p["l_front"] / (p["l_front"] + p["l_rear"])
+    s, c = math.sin(pitch), math.cos(pitch)
+    load_front = static_front - p["spring_front"] * (z + p["l_front"] * s) - p["damper_front"] * (z_dot + p["l_front"] * c * pitch_rate)
+    load_rear = static_rear - p["spring_rear"] * (z - p["l_rear"] * s) - p["damper_rear"] * (z_dot - p["l_rear"] * c * pitch_rate)
+    (vfx, vfy), (vrx, vry) = model.axles(vx, vy, r)
+    mfx, mfy = model.friction(vfx, vfy, wf * p["wheel_radius_front"])
+    mrx, mry = model.friction(vrx, vry, wr * p["wheel_radius_rear"])
+    front = (mfx * load_front * model.cos_d - mfy * load_front * model.sin_d, mfx * load_front * model.sin_d + mfy * load_front * model.cos_d)
+    want = np.array([front, (mrx * load_rear, mry * load_rear)])
+    got = np.array(core.body_forces(0))
+    np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-6)
+    base = DriftCorneringEnv(scenario="a")
+    base.reset(seed=0)
+    base._core.restore(core.snapshot())
+    assert np.abs(np.array(base._core.body_forces(0)) - got).max() > 10.0, "static transfer would give other forces"

@@ -1,45 +1,51 @@
-"""The keyword arguments of DriftCornering, checked and turned into the Rust core's settings.
+"""The keyword arguments of DriftCornering: their defaults, parsing and documentation.
 
-One place for every env flavour: the single env, the Gymnasium vector env and the
-stable-baselines3 VecEnv all build their core through :func:`make_core`.
+:class:`DriftConfig` is the one home of the env's keywords. Every env flavour (the single env,
+the Gymnasium vector env, the stable-baselines3 VecEnv) builds one and hands
+:meth:`DriftConfig.core_settings` to the Rust core, which reads it by field name
+(``drift_core::env::EnvConfig``). The env's docstring table of arguments is generated from the
+fields' ``doc`` metadata.
+
+Adding a keyword: a field here (with its ``doc``) and its entry in ``core_settings``, the
+field of ``EnvConfig`` in ``rust/drift-core/src/env/config.rs`` and its use in
+``rust/drift-core/src/env/task.rs``.
 """
 
 from __future__ import annotations
 
 import math
 import numbers
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from typing import Any, Union
 
-import numpy as np
-
-from drift_env._core import BatchEnv, VehicleParams, drifting_equilibrium, steady_states
+from drift_env._core import VehicleParams
 from drift_env.errors import InvalidArgumentError
 from drift_env.scenarios import PAPER_CASES
 
 ScenarioArg = Union[str, tuple]
+Range = tuple[float, float]
 
-SPEED_FLOOR = 1.0
-"""Speed (m/s) below which the car has stalled: the episode terminates."""
-
+START_NOISE_KEYS = ("speed", "sideslip", "yaw_rate")
 DEFAULT_START_NOISE = {"speed": 0.5, "sideslip": math.radians(5.0), "yaw_rate": 0.1}
-"""Half-widths of the uniform start distribution: m/s, rad, rad/s."""
-
 DEFAULT_RANDOM_FAMILY = {"radius": (5.0, 20.0), "speed": (4.0, 12.0), "sideslip": (math.radians(-55.0), math.radians(-5.0))}
-"""Ranges of the ``"random"`` scenario's (R, V, beta): m, m/s, rad."""
-
-NARROW_SCALE = (0.5, math.radians(5.0), 0.2)
-"""Default sigma (m/s, rad, rad/s) of the narrow Gaussian (twice the evaluation's success band;
-a Gaussian at the band itself trained worse: see the README)."""
-WIDE_SCALE = (2.0, math.radians(20.0), 0.5)
-"""Default sigma of the wide Gaussian: a signal far from the target."""
 
 
-def _range(name: str, value: Any, default: tuple[float, float]) -> tuple[float, float]:
+def _keyword(default: Any, doc: str, shown: str | None = None) -> Any:
+    """A dataclass field with its documentation (``shown``: the default as the table prints it)."""
+    return field(default=default, metadata={"doc": doc, "shown": repr(default) if shown is None else shown})
+
+
+def _real(name: str, value: Any) -> float:
+    if not isinstance(value, numbers.Real) or isinstance(value, bool) or not math.isfinite(value):
+        raise InvalidArgumentError(f"{name} must be a finite real number, got {value!r}")
+    return float(value)
+
+
+def _range(name: str, value: Any, default: Range) -> Range:
     """A (low, high) range; a single number means the fixed value (x, x); None the default."""
     if value is None:
         return default
-    if isinstance(value, numbers.Real):
+    if isinstance(value, numbers.Real) and not isinstance(value, bool):
         return (float(value), float(value))
     try:
         lo, hi = (float(v) for v in value)
@@ -48,23 +54,16 @@ def _range(name: str, value: Any, default: tuple[float, float]) -> tuple[float, 
     return (lo, hi)
 
 
-def _triple(name: str, value: Any) -> tuple[float, float, float]:
+def _triple(name: str, value: Any) -> list[float]:
     try:
         a, b, c = (float(v) for v in value)
     except (TypeError, ValueError):
         raise InvalidArgumentError(f"{name} must be three numbers (m/s, rad, rad/s), got {value!r}") from None
-    return (a, b, c)
+    return [a, b, c]
 
 
-def _start_factors(value: Any) -> tuple | None:
-    if value is None:
-        return None
-    if not isinstance(value, dict) or set(value) - {"speed", "sideslip", "yaw_rate"}:
-        raise InvalidArgumentError(f"start_factors must be a dict with keys among speed, sideslip, yaw_rate, got {value!r}")
-    return tuple(_range(f"start_factors[{k!r}]", value.get(k), (1.0, 1.0)) for k in ("speed", "sideslip", "yaw_rate"))
-
-
-def _params(value: Any) -> VehicleParams:
+def params_of(value: Any) -> VehicleParams:
+    """A ``VehicleParams`` from a preset name ("paper", "physical") or itself."""
     if value is None or value == "paper":
         return VehicleParams.paper()
     if value == "physical":
@@ -74,126 +73,177 @@ def _params(value: Any) -> VehicleParams:
     raise InvalidArgumentError(f"params must be a VehicleParams or one of 'paper', 'physical', got {value!r}")
 
 
-def _start_noise(value: Any) -> tuple[float, float, float]:
+def _start_noise(value: Any) -> dict[str, float]:
     if value is None:
         value = DEFAULT_START_NOISE
     if isinstance(value, numbers.Real) and value == 0:
-        return (0.0, 0.0, 0.0)
+        return dict.fromkeys(START_NOISE_KEYS, 0.0)
     if isinstance(value, dict):
-        unknown = set(value) - set(DEFAULT_START_NOISE)
+        unknown = set(value) - set(START_NOISE_KEYS)
         if unknown:
             raise InvalidArgumentError(f"start_noise has unknown keys {sorted(unknown)}; allowed: speed, sideslip, yaw_rate")
         merged = {**DEFAULT_START_NOISE, **value}
-        return (float(merged["speed"]), float(merged["sideslip"]), float(merged["yaw_rate"]))
+        return {k: float(merged[k]) for k in START_NOISE_KEYS}
     try:
-        speed, sideslip, yaw_rate = (float(v) for v in value)
+        values = [float(v) for v in value]
     except (TypeError, ValueError):
-        raise InvalidArgumentError(
-            f"start_noise must be 0, a dict with keys speed, sideslip, yaw_rate or a 3-tuple, got {value!r}"
-        ) from None
-    return (speed, sideslip, yaw_rate)
+        values = []
+    if len(values) != 3:
+        raise InvalidArgumentError(f"start_noise must be 0, a dict with keys speed, sideslip, yaw_rate or a 3-tuple, got {value!r}")
+    return dict(zip(START_NOISE_KEYS, values))
+
+
+def _start_factors(value: Any) -> dict[str, Range] | None:
+    if value is None:
+        return None
+    if not isinstance(value, dict) or set(value) - set(START_NOISE_KEYS):
+        raise InvalidArgumentError(f"start_factors must be a dict with keys among speed, sideslip, yaw_rate, got {value!r}")
+    return {k: _range(f"start_factors[{k!r}]", value.get(k), (1.0, 1.0)) for k in START_NOISE_KEYS}
 
 
 @dataclass(frozen=True)
 class DriftConfig:
     """Checked settings of one DriftCornering env (see the env's docstring for each)."""
 
-    scenario: ScenarioArg = "random"
-    control_hz: float = 100.0
-    episode_seconds: float = 5.0
-    torque_limit: float = 5000.0
-    model: str = "base"
-    params: Any = "paper"
-    start_noise: Any = None
-    start_factors: Any = None
-    friction_scale: Any = None
-    mass_scale: Any = None
-    random_family: Any = None
-    reward_narrow: float = 0.45
-    reward_wide: float = 0.45
-    reward_effort: float = 0.1
-    reward_narrow_scale: Any = NARROW_SCALE
-    reward_wide_scale: Any = WIDE_SCALE
-    speed_floor: float = SPEED_FLOOR
-    # Derived in __post_init__.
-    vehicle: VehicleParams = field(init=False, repr=False)
-    core_kwargs: dict = field(init=False, repr=False)
+    scenario: ScenarioArg = _keyword(
+        "random",
+        '"a", "b" (the paper\'s cases), (R, V, beta) (its drifting equilibrium: T_R > 0, abs(delta) < 45 deg, '
+        "open-loop unstable, LQR-designable, smallest abs(delta)), (R, V, beta, branch) (index into "
+        '``steady_states``; may be any equilibrium, stable ones included), or "random": per episode, (R, V, beta) '
+        "uniform in R 5-20 m, V 4-12 m/s, beta -55 to -5 deg (so the paper's (b) lies inside), kept when it has a "
+        "drifting equilibrium",
+    )
+    random_family: Any = _keyword(
+        None, 'override of the "random" ranges: dict with keys among radius, speed, sideslip (m, m/s, rad), each a (low, high) range'
+    )
+    control_hz: float = _keyword(100.0, "control rate, Hz; torques are held between steps", "100")
+    episode_seconds: float = _keyword(5.0, "episode length, s", "5")
+    torque_limit: float = _keyword(5000.0, "N m at abs(action) = 1", "5000")
+    model: str = _keyword("base", '"base" or "suspension" (heave and pitch; the targets stay those of the base model)')
+    params: Any = _keyword(
+        "paper",
+        'a ``VehicleParams`` or "paper" (g = 10, the paper\'s Table II) or "physical" (g = 9.81); the nominal car whose '
+        "equilibria are the targets",
+    )
+    start_noise: Any = _keyword(
+        None,
+        "half-widths (m/s, rad, rad/s) of the uniform start distribution; dict, 3-tuple, or 0 for none",
+        "dict(speed=0.5, sideslip=5 deg, yaw_rate=0.1)",
+    )
+    start_factors: Any = _keyword(
+        None,
+        "dict with keys among speed, sideslip, yaw_rate, each a factor or (low, high) range: the start centre becomes "
+        "(f_V V*, f_beta beta*, f_r r*), factors drawn per episode (the paper's starts are (1.2, 2, 1.2) and "
+        "(1.2, 0.5, 1.2)); start sideslips are clamped to 80 deg",
+    )
+    friction_scale: Any = _keyword(
+        None,
+        "factor on the plant's tire friction D, a number or a (low, high) range sampled per episode (domain "
+        "randomisation); the targets keep the nominal D",
+    )
+    mass_scale: Any = _keyword(None, "the same for the plant's mass")
+    reward_narrow: float = _keyword(0.45, "weight of the narrow Gaussian")
+    reward_wide: float = _keyword(0.45, "weight of the wide Gaussian")
+    reward_effort: float = _keyword(0.1, "weight of the effort term")
+    reward_narrow_scale: Any = _keyword(
+        (0.5, math.radians(5.0), 0.2),
+        "sigmas (m/s, rad, rad/s) of the narrow Gaussian (twice the evaluation's success band: a Gaussian at the band "
+        "itself trained worse)",
+        "(0.5, 5 deg, 0.2)",
+    )
+    reward_wide_scale: Any = _keyword((2.0, math.radians(20.0), 0.5), "sigmas of the wide Gaussian", "(2, 20 deg, 0.5)")
+    speed_floor: float = _keyword(1.0, "stall speed, m/s: below it the episode terminates", "1.0")
 
     def __post_init__(self) -> None:
         for name in ("control_hz", "episode_seconds", "torque_limit", "reward_narrow", "reward_wide", "reward_effort", "speed_floor"):
-            value = getattr(self, name)
-            if not isinstance(value, numbers.Real) or isinstance(value, bool) or not math.isfinite(value):
-                raise InvalidArgumentError(f"{name} must be a finite real number, got {value!r}")
+            _real(name, getattr(self, name))
         if self.control_hz <= 0:
             raise InvalidArgumentError(f"control_hz must be > 0, got {self.control_hz}")
         if self.episode_seconds <= 0:
             raise InvalidArgumentError(f"episode_seconds must be > 0, got {self.episode_seconds}")
         if self.model not in ("base", "suspension"):
             raise InvalidArgumentError(f"model must be 'base' or 'suspension', got {self.model!r}")
-        vehicle = _params(self.params)
-        object.__setattr__(self, "vehicle", vehicle)
-        kwargs: dict[str, Any] = {
-            "params": vehicle,
-            "model": self.model,
-            "control_dt": 1.0 / self.control_hz,
-            "episode_steps": self.episode_steps,
-            "torque_limit": float(self.torque_limit),
-            "start_noise": _start_noise(self.start_noise),
-            "friction_scale": _range("friction_scale", self.friction_scale, (1.0, 1.0)),
-            "mass_scale": _range("mass_scale", self.mass_scale, (1.0, 1.0)),
-            "reward_weights": (float(self.reward_narrow), float(self.reward_wide), float(self.reward_effort)),
-            "narrow_scale": _triple("reward_narrow_scale", self.reward_narrow_scale),
-            "wide_scale": _triple("reward_wide_scale", self.reward_wide_scale),
-            "speed_floor": float(self.speed_floor),
-            "start_factors": _start_factors(self.start_factors),
-        }
-        kwargs.update(self._scenario_kwargs(vehicle))
-        object.__setattr__(self, "core_kwargs", kwargs)
+        self.core_settings()  # parses every keyword, so that a bad one fails here
+
+    @property
+    def vehicle(self) -> VehicleParams:
+        """The nominal car."""
+        return params_of(self.params)
+
+    @property
+    def control_dt(self) -> float:
+        """Control step, s."""
+        return 1.0 / self.control_hz
 
     @property
     def episode_steps(self) -> int:
+        """Control steps before truncation."""
         return max(1, int(round(self.episode_seconds * self.control_hz)))
 
-    def _scenario_kwargs(self, vehicle: VehicleParams) -> dict[str, Any]:
+    def core_settings(self) -> dict[str, Any]:
+        """The mapping the Rust core reads by field name (``drift_core::env::EnvConfig``)."""
+        return {
+            "params": self.vehicle.to_dict(),
+            "scenario": self._scenario(),
+            "model": self.model,
+            "control_dt": self.control_dt,
+            "episode_steps": self.episode_steps,
+            "torque_limit": float(self.torque_limit),
+            "start_noise": _start_noise(self.start_noise),
+            "start_factors": _start_factors(self.start_factors),
+            "friction_scale": _range("friction_scale", self.friction_scale, (1.0, 1.0)),
+            "mass_scale": _range("mass_scale", self.mass_scale, (1.0, 1.0)),
+            "reward": {
+                "narrow": float(self.reward_narrow),
+                "wide": float(self.reward_wide),
+                "effort": float(self.reward_effort),
+                "narrow_scale": _triple("reward_narrow_scale", self.reward_narrow_scale),
+                "wide_scale": _triple("reward_wide_scale", self.reward_wide_scale),
+            },
+            "speed_floor": float(self.speed_floor),
+        }
+
+    def _scenario(self) -> dict[str, Any]:
         scenario = self.scenario
+        allowed = f"scenario must be 'a', 'b', 'random' or (R, V, beta[, branch]), got {scenario!r}"
+        if self.random_family is not None and scenario != "random":
+            raise InvalidArgumentError(f"random_family applies only to scenario='random', got scenario={scenario!r}")
         if isinstance(scenario, str):
             if scenario == "random":
-                family = dict(DEFAULT_RANDOM_FAMILY)
-                if self.random_family is not None:
-                    unknown = set(self.random_family) - set(family)
-                    if unknown:
-                        raise InvalidArgumentError(f"random_family has unknown keys {sorted(unknown)}; allowed: radius, speed, sideslip")
-                    family.update({k: _range(f"random_family[{k!r}]", v, family[k]) for k, v in self.random_family.items()})
-                return {"random_family": (family["radius"], family["speed"], family["sideslip"])}
+                return {"random": self._random_family()}
             if scenario in PAPER_CASES:
                 case = PAPER_CASES[scenario]
-                eq = case.equilibrium(vehicle)
-                start = case.start(eq)
-                return {"fixed_target": eq, "fixed_start": (float(start[0]), float(start[1]), float(start[2]))}
-            raise InvalidArgumentError(f"scenario must be 'a', 'b', 'random' or (R, V, beta[, branch]), got {scenario!r}")
+                radius, speed, sideslip = case.triple
+                return {"fixed": {"radius": radius, "speed": speed, "sideslip": sideslip, "branch": None, "start": list(case.start_centre())}}
+            raise InvalidArgumentError(allowed)
         try:
             values = [float(v) for v in scenario]
         except (TypeError, ValueError):
-            raise InvalidArgumentError(f"scenario must be 'a', 'b', 'random' or (R, V, beta[, branch]), got {scenario!r}") from None
+            raise InvalidArgumentError(allowed) from None
         if len(values) not in (3, 4):
             raise InvalidArgumentError(f"an explicit scenario is (R, V, beta) or (R, V, beta, branch), got {scenario!r}")
         radius, speed, sideslip = values[:3]
-        if len(values) == 3:
-            eq = drifting_equilibrium(radius, speed, sideslip, vehicle)
-        else:
-            equilibria = steady_states(radius, speed, sideslip, vehicle)
+        branch = None
+        if len(values) == 4:
             branch = int(values[3])
-            if branch != values[3] or not 0 <= branch < len(equilibria):
-                raise InvalidArgumentError(f"branch must be an index in [0, {len(equilibria) - 1}] into steady_states(R, V, beta), got {values[3]}")
-            eq = equilibria[branch]
-        return {"fixed_target": eq, "fixed_start": (eq.speed, eq.sideslip, eq.yaw_rate)}
+            if branch != values[3] or branch < 0:
+                raise InvalidArgumentError(f"branch must be an index >= 0 into steady_states(R, V, beta), got {values[3]}")
+        start = [speed, sideslip, speed / radius] if radius > 0 else [speed, sideslip, math.nan]
+        return {"fixed": {"radius": radius, "speed": speed, "sideslip": sideslip, "branch": branch, "start": start}}
+
+    def _random_family(self) -> dict[str, Range]:
+        family = dict(DEFAULT_RANDOM_FAMILY)
+        if self.random_family is not None:
+            if not isinstance(self.random_family, dict):
+                raise InvalidArgumentError(f"random_family must be a dict with keys among radius, speed, sideslip, got {self.random_family!r}")
+            unknown = set(self.random_family) - set(family)
+            if unknown:
+                raise InvalidArgumentError(f"random_family has unknown keys {sorted(unknown)}; allowed: radius, speed, sideslip")
+            family.update({k: _range(f"random_family[{k!r}]", v, family[k]) for k, v in self.random_family.items()})
+        return family
 
 
-def seed_from(rng: np.random.Generator) -> int:
-    """The core's episode-stream seed drawn from a Gymnasium ``np_random``."""
-    return int(rng.integers(0, 2**63 - 1, dtype=np.int64))
-
-
-def make_core(config: DriftConfig, seeds: list[int]) -> BatchEnv:
-    """The Rust batch of ``len(seeds)`` envs for ``config``."""
-    return BatchEnv(seeds=seeds, **config.core_kwargs)
+def arguments_table() -> str:
+    """The Markdown table of every keyword, its default and meaning (for the env's docstring)."""
+    rows = [f"| {f.name} | {f.metadata['shown']} | {f.metadata['doc']} |" for f in fields(DriftConfig)]
+    return "\n".join(["| argument | default | meaning |", "|---|---|---|", *rows])

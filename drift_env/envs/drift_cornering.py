@@ -9,10 +9,9 @@ import numpy as np
 from gymnasium import spaces
 
 from drift_env import _core
-from drift_env.envs.config import DriftConfig, make_core, seed_from
+from drift_env.envs.config import DriftConfig, arguments_table
+from drift_env.envs.core import OBS_DIM, OBS_INDEX, StepBuffers, make_core, observation_table, reward_table, seed_from
 from drift_env.errors import InvalidArgumentError
-
-OBS_DIM = _core.BatchEnv.obs_dim
 
 
 def observation_space() -> spaces.Box:
@@ -24,7 +23,7 @@ def action_space() -> spaces.Box:
 
 
 class DriftCorneringEnv(gym.Env):
-    """Hold a steady drift of a rear-driven single-track car by commanding its wheel torques.
+    """Hold a steady drift of a single-track car by commanding its front and rear wheel torques.
 
     ## Description
 
@@ -34,9 +33,12 @@ class DriftCorneringEnv(gym.Env):
     heave and pitch springs), front and rear wheel-speed dynamics. An episode picks a target
     steady state - a circle of radius R driven at speed V with sideslip beta - and one of its
     equilibria, fixes the front steering at that equilibrium's angle, and starts the car
-    perturbed from it. The agent commands the front and rear wheel torques; every equilibrium
-    here is open-loop unstable, so doing nothing is not an option. The physics runs in Rust
-    (adaptive Dormand-Prince 5(4), relative error below 1e-5 over 1 s).
+    perturbed from it. The agent commands the front and rear wheel torques (some targets need
+    front drive as well as rear drive). The targets picked by ``drifting_equilibrium`` (the
+    paper's cases, explicit triples, the random family) are open-loop unstable, so doing nothing
+    is not an option; an explicit ``(R, V, beta, branch)`` may pick any equilibrium, stable ones
+    included. The physics runs in Rust (adaptive Dormand-Prince 5(4), relative error below 1e-5
+    over 1 s); docs/model.md states every equation.
 
     ## Action Space
 
@@ -46,39 +48,26 @@ class DriftCorneringEnv(gym.Env):
 
     ## Observation Space
 
-    ``Box(-100, 100, (13,), float32)``, roughly unit-scaled (values are clipped to +-100, which
-    only a car far past spinning out reaches):
+    ``Box(-100, 100, (13,), float32)``, roughly unit-scaled (values are clipped to +-100):
 
-    | index | observation | unit / scale |
-    |---|---|---|
-    | 0 | V - V* | 1 m/s |
-    | 1 | beta - beta* | 0.1 rad |
-    | 2 | r - r* | 0.2 rad/s |
-    | 3 | omega_F - omega_F* | 10 rad/s |
-    | 4 | omega_R - omega_R* | 10 rad/s |
-    | 5 | V* | 10 m/s |
-    | 6 | beta* | 1 rad |
-    | 7 | r* = V*/R | 1 rad/s |
-    | 8 | omega_F* | 30 rad/s |
-    | 9 | omega_R* | 30 rad/s |
-    | 10 | steering delta (held) | 1 rad |
-    | 11 | T_F* (equilibrium torque) | 5000 N m |
-    | 12 | T_R* | 5000 N m |
+    <observation table>
 
-    The target part (5-12) identifies the equilibrium, so a policy - or the sliding-mode
-    controller, see ``drift_env.baselines.SlidingModePolicy`` - can act on the observation
-    alone. ``info`` carries ``"state"`` (V, beta, r, omega_F, omega_R) and ``"target"`` (the same
+    The target part (from ``target_speed`` on) identifies the equilibrium, so a policy - or the
+    sliding-mode controller, see ``drift_env.baselines.SlidingModePolicy`` - can act on the
+    observation alone. ``observation_structure`` maps each name to its index. ``info`` carries ``"state"`` (V, beta, r, omega_F, omega_R) and ``"target"`` (the same
     five at the equilibrium) as float64 arrays, ``"torques"`` (the applied T_F, T_R in N m) and
     each reward term (``"reward_narrow"``, ``"reward_wide"``, ``"reward_effort"``).
 
     ## Rewards
 
-    Per step, in [0, 1]: ``reward_narrow * G(reward_narrow_scale) + reward_wide *
-    G(reward_wide_scale) + reward_effort * (1 - |a|^2 / 2)``, where
-    G(s) = exp(-((dV/s_V)^2 + (dbeta/s_beta)^2 + (dr/s_r)^2) / 2). The narrow Gaussian
-    (default s = 0.5 m/s, 5 deg, 0.2 rad/s) rewards holding the drift tightly, the wide one (2 m/s, 20 deg, 0.5 rad/s) gives a signal far from the target,
-    the effort term prefers small actions. Weights default to 0.45, 0.45, 0.1 and must be >= 0
-    with a sum of at most 1. The terminating step earns 0 and nothing follows it.
+    Per step, in [0, 1]: the sum of the weighted terms
+
+    <reward table>
+
+    where G(s) = exp(-((dV/s_V)^2 + (dbeta/s_beta)^2 + (dr/s_r)^2) / 2) of the errors of V, beta
+    and r. The narrow Gaussian rewards holding the drift tightly, the wide one gives a signal far
+    from the target, the effort term prefers small actions. Weights must be >= 0 with a sum of
+    at most 1. The terminating step earns 0 and nothing follows it.
 
     ## Starting State
 
@@ -99,23 +88,9 @@ class DriftCorneringEnv(gym.Env):
 
     ## Arguments
 
-    | argument | default | meaning |
-    |---|---|---|
-    | scenario | "random" | "a", "b" (the paper's cases), (R, V, beta) (its drifting equilibrium: T_R > 0, abs(delta) < 45 deg, open-loop unstable, LQR-designable, smallest abs(delta)), (R, V, beta, branch) (index into ``steady_states``), or "random": per episode, (R, V, beta) uniform in R 5-20 m, V 4-12 m/s, beta -55 to -5 deg (so the paper's (b) lies inside), kept when it has a drifting equilibrium |
-    | random_family | None | override of the "random" ranges: dict with keys radius, speed, sideslip (m, m/s, rad) |
-    | control_hz | 100 | control rate; torques are held between steps |
-    | episode_seconds | 5 | episode length |
-    | torque_limit | 5000 | N m at abs(action) = 1 |
-    | model | "base" | "base" or "suspension" (heave and pitch; the targets stay those of the base model) |
-    | params | "paper" | a ``VehicleParams`` or "paper" (g = 10, the paper's Table II) or "physical" (g = 9.81); the nominal car whose equilibria are the targets |
-    | start_noise | dict(speed=0.5, sideslip=5 deg, yaw_rate=0.1) | half-widths (m/s, rad, rad/s) of the uniform start distribution; dict, 3-tuple, or 0 for none |
-    | start_factors | None | dict with keys among speed, sideslip, yaw_rate, each a factor or (low, high) range: the start centre becomes (f_V V*, f_beta beta*, f_r r*), factors drawn per episode (the paper's starts are (1.2, 2, 1.2) and (1.2, 0.5, 1.2)); start sideslips are clamped to 80 deg |
-    | friction_scale | None | factor on the plant's tire friction D, a number or a (low, high) range sampled per episode (domain randomisation); the targets keep the nominal D |
-    | mass_scale | None | the same for the plant's mass |
-    | reward_narrow, reward_wide, reward_effort | 0.45, 0.45, 0.1 | reward weights |
-    | reward_narrow_scale, reward_wide_scale | (0.5, 5 deg, 0.2), (2, 20 deg, 0.5) | sigmas (m/s, rad, rad/s) of the two Gaussians |
-    | speed_floor | 1.0 | stall speed, m/s |
-    | render_mode | None | "rgb_array" (top-down frame) or "human" (a matplotlib window) |
+    <arguments table>
+
+    ``render_mode``: None, "rgb_array" (top-down frame) or "human" (a matplotlib window).
 
     The default scenario is "random", so a learned policy is goal-conditioned: one policy for
     every equilibrium, compared with the sliding-mode controller on each.
@@ -137,14 +112,20 @@ class DriftCorneringEnv(gym.Env):
         self.observation_space = observation_space()
         self.action_space = action_space()
         self._core = make_core(self.config, [0])
-        self._buffers = _StepBuffers(1)
+        self._buffers = StepBuffers(1)
         self._action = np.zeros((1, 2), dtype=np.float32)
         self._core_seeded = False
+        self.applied_torques = np.zeros(2)  # (T_F, T_R) of the last step, N m (for rendering)
         self._renderer = None
 
     @property
     def episode_steps(self) -> int:
         return self.config.episode_steps
+
+    @property
+    def observation_structure(self) -> dict[str, int]:
+        """Index of each named observation entry (see the Observation Space table)."""
+        return dict(OBS_INDEX)
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
@@ -154,7 +135,7 @@ class DriftCorneringEnv(gym.Env):
         self._core_seeded = True
         obs = self._buffers.obs[0]
         self._core.reset(0, obs, seed=core_seed)
-        self._buffers.torques[0] = 0.0
+        self.applied_torques = np.zeros(2)
         info = self._reset_info()
         if self.render_mode is not None:
             self._ensure_renderer().start(self)
@@ -169,14 +150,8 @@ class DriftCorneringEnv(gym.Env):
         self._action[0] = a
         b = self._buffers
         b.step(self._core, self._action, autoreset=False)
-        info = {
-            "state": b.state[0].copy(),
-            "target": b.target[0].copy(),
-            "torques": b.torques[0].copy(),
-            "reward_narrow": float(b.reward_terms[0, 0]),
-            "reward_wide": float(b.reward_terms[0, 1]),
-            "reward_effort": float(b.reward_terms[0, 2]),
-        }
+        info = b.info_of(0)
+        self.applied_torques = info["torques"]
         if self._renderer is not None:
             self._renderer.record(self)
         if self.render_mode == "human":
@@ -231,20 +206,9 @@ class DriftCorneringEnv(gym.Env):
         self._core.restore(snapshot)
 
 
-class _StepBuffers:
-    """Preallocated outputs of one batched core step (N envs)."""
-
-    def __init__(self, n: int) -> None:
-        self.obs = np.zeros((n, OBS_DIM), dtype=np.float32)
-        self.final_obs = np.zeros((n, OBS_DIM), dtype=np.float32)
-        self.reward = np.zeros(n, dtype=np.float64)
-        self.terminated = np.zeros(n, dtype=np.bool_)
-        self.truncated = np.zeros(n, dtype=np.bool_)
-        self.state = np.zeros((n, 5), dtype=np.float64)
-        self.target = np.zeros((n, 5), dtype=np.float64)
-        self.torques = np.zeros((n, 2), dtype=np.float64)
-        self.reward_terms = np.zeros((n, 3), dtype=np.float64)
-
-    def step(self, core, actions: np.ndarray, autoreset: bool) -> None:
-        core.step(actions, self.obs, self.reward, self.terminated, self.truncated, self.final_obs, self.state,
-                  self.target, self.torques, self.reward_terms, autoreset)
+if DriftCorneringEnv.__doc__ is not None:  # None under python -OO
+    DriftCorneringEnv.__doc__ = (
+        DriftCorneringEnv.__doc__.replace("<observation table>", observation_table().replace("\n", "\n    "))
+        .replace("<reward table>", reward_table().replace("\n", "\n    "))
+        .replace("<arguments table>", arguments_table().replace("\n", "\n    "))
+    )

@@ -81,7 +81,7 @@ class Renderer:
         ax.set_aspect("equal")
         ax.set_xlabel("X (m)")
         ax.set_ylabel("Y (m)")
-        torques = env._buffers.torques[0]
+        torques = env.applied_torques
         ax.text(0.02, 0.98, f"V {speed:5.2f} m/s\nbeta {math.degrees(beta):6.1f} deg\nr {r:5.2f} rad/s\n"
                 f"T_F {torques[0]:6.0f} N m\nT_R {torques[1]:6.0f} N m", transform=ax.transAxes, va="top",
                 family="monospace", fontsize=8, bbox={"facecolor": "white", "alpha": 0.8, "edgecolor": "0.7"})

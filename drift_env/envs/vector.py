@@ -9,11 +9,12 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from drift_env.envs.config import DriftConfig, make_core, seed_from
-from drift_env.envs.drift_cornering import _StepBuffers, action_space, observation_space
+from drift_env.envs.config import DriftConfig
+from drift_env.envs.core import INFO_FIELDS, StepBuffers, make_core, seed_from
+from drift_env.envs.drift_cornering import action_space, observation_space
 from drift_env.errors import InvalidArgumentError
 
-INFO_KEYS = ("state", "target", "torques", "reward_narrow", "reward_wide", "reward_effort")
+INFO_KEYS = tuple(key for key, _ in INFO_FIELDS)
 
 
 def per_env_seeds(seed: int | list[int | None] | None, num_envs: int) -> list[int | None]:
@@ -53,7 +54,7 @@ class DriftCorneringVectorEnv(VectorEnv):
     ``drift_env._core.PARALLEL_MIN_BATCH`` envs on all cores; default True). Autoreset is
     same-step (``metadata["autoreset_mode"]``): when env i ends, the returned observation is
     the first of its next episode, ``info["final_obs"][i]`` the last of the ended one, and the
-    other info entries (``state``, ``target``, ``torques``, reward terms) describe the step that
+    other info entries (those of the single env's ``step``) describe the step that
     ended it. Buffers are preallocated; a step does no per-env Python work.
     """
 
@@ -76,7 +77,7 @@ class DriftCorneringVectorEnv(VectorEnv):
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self._core = make_core(self.config, [0] * self.num_envs)
         self._core.set_threads(threads)
-        self._buffers = _StepBuffers(self.num_envs)
+        self._buffers = StepBuffers(self.num_envs)
         self._seeds = EnvSeeds(self.num_envs)
         self._all = np.ones(self.num_envs, dtype=np.bool_)
 
@@ -93,14 +94,7 @@ class DriftCorneringVectorEnv(VectorEnv):
             raise InvalidArgumentError(f"actions must have shape ({self.num_envs}, 2), got {a.shape}")
         b = self._buffers
         b.step(self._core, a, autoreset=True)
-        info: dict[str, Any] = {
-            "state": b.state.copy(),
-            "target": b.target.copy(),
-            "torques": b.torques.copy(),
-            "reward_narrow": b.reward_terms[:, 0].copy(),
-            "reward_wide": b.reward_terms[:, 1].copy(),
-            "reward_effort": b.reward_terms[:, 2].copy(),
-        }
+        info = b.info_of()
         for key in INFO_KEYS:
             info["_" + key] = self._all
         done = b.terminated | b.truncated

@@ -6,36 +6,20 @@
 // criterion_group! and criterion_main! generate undocumented functions.
 #![allow(missing_docs)]
 
+#[path = "../tests/common/mod.rs"]
+mod common;
+
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
-use drift_core::env::{BatchEnv, EnvConfig, RandomFamily, RewardWeights, Scenario, StartNoise};
-use drift_core::sim::ModelKind;
-use drift_core::VehicleParams;
+use drift_core::env::BatchEnv;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-
-fn config() -> EnvConfig {
-    EnvConfig {
-        params: VehicleParams::paper(),
-        scenario: Scenario::Random(RandomFamily::default()),
-        model: ModelKind::Base,
-        control_dt: 0.01,
-        episode_steps: 500,
-        torque_limit: 5000.0,
-        start_noise: StartNoise { speed: 0.5, sideslip: 5f64.to_radians(), yaw_rate: 0.1 },
-        start_factors: None,
-        friction_scale: (1.0, 1.0),
-        mass_scale: (1.0, 1.0),
-        reward: RewardWeights::default(),
-        speed_floor: 1.0,
-    }
-}
 
 fn batch_step(c: &mut Criterion) {
     let mut group = c.benchmark_group("batch_step_random_actions");
     group.sample_size(10);
     for n in [1usize, 16, 256, 1024] {
         let seeds: Vec<u64> = (0..n as u64).collect();
-        let mut env = BatchEnv::new(config(), &seeds).expect("valid config");
+        let mut env = BatchEnv::new(common::env_config(common::random_family()), &seeds).expect("valid config");
         env.set_threads(false);
         group.throughput(Throughput::Elements(n as u64));
         // Uniform random actions in [-1, 1]^2 from a fixed stream.

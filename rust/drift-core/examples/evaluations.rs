@@ -12,7 +12,7 @@ const DT: f64 = 0.01;
 
 fn main() -> drift_core::Result<()> {
     let params = VehicleParams::paper();
-    let eq = steady_states(&params, 7.0, 7.0, (-10.4f64).to_radians())?.remove(0);
+    let eq = steady_states(7.0, 7.0, (-10.4f64).to_radians(), &params)?.remove(0);
     let model = BaseModel::new(params.clone(), eq.steering)?;
     let integrator = Integrator::default();
     let paper_start = [8.4, 2.0 * eq.sideslip, 1.2, 25.83, 26.18];

@@ -9,6 +9,7 @@
 use nalgebra::{Complex, SVector};
 use num_dual::{jacobian, DualSVec64};
 
+use crate::control::{LqrWeights, SlipLqr};
 use crate::error::{require_positive, DriftError, Result};
 use crate::model::BaseModel;
 use crate::params::VehicleParams;
@@ -84,6 +85,25 @@ impl Equilibrium {
     }
 }
 
+/// The drifting equilibrium of the triple (R, V, β): of its [`steady_states`] those with
+/// T_R > 0, |δ| < 45°, open-loop unstable and LQR-designable (default weights), the one with
+/// the smallest |δ|. The paper's cases (a) and (b) are such picks, and so are the targets of
+/// the env's random family.
+pub fn drifting_equilibrium(radius: f64, speed: f64, sideslip: f64, params: &VehicleParams) -> Result<Equilibrium> {
+    let mut candidates: Vec<Equilibrium> = steady_states(radius, speed, sideslip, params)?
+        .into_iter()
+        .filter(|e| e.torques[1] > 0.0 && e.steering.abs() < 45f64.to_radians() && !e.is_stable())
+        .filter(|e| SlipLqr::new(params, e, LqrWeights::default()).is_ok())
+        .collect();
+    candidates.sort_by(|a, b| a.steering.abs().total_cmp(&b.steering.abs()));
+    candidates.into_iter().next().ok_or_else(|| DriftError::NoSteadyState {
+        radius,
+        speed,
+        sideslip_deg: sideslip.to_degrees(),
+        reason: "no drifting equilibrium (T_R > 0, |steering| < 45 deg, open-loop unstable, LQR-designable)".into(),
+    })
+}
+
 /// Grid points of the scalar root scans (spacing 0.002 in ln(1 + s_Rx), 0.06° in δ).
 const REAR_GRID: usize = 6000;
 const STEERING_GRID: usize = 3000;
@@ -96,7 +116,7 @@ const REAR_LOG_RANGE: f64 = 6.0;
 /// Errors: [`DriftError::InvalidArgument`] for R or V not positive or |β| ≥ π/2,
 /// [`DriftError::InvalidParameter`] for bad parameters, [`DriftError::NoSteadyState`] naming
 /// the condition that failed.
-pub fn steady_states(params: &VehicleParams, radius: f64, speed: f64, sideslip: f64) -> Result<Vec<Equilibrium>> {
+pub fn steady_states(radius: f64, speed: f64, sideslip: f64, params: &VehicleParams) -> Result<Vec<Equilibrium>> {
     require_positive("radius", radius)?;
     require_positive("speed", speed)?;
     if !(sideslip.is_finite() && sideslip.abs() < std::f64::consts::FRAC_PI_2) {

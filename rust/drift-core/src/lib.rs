@@ -14,13 +14,14 @@ pub mod error;
 mod fastmath;
 pub mod integrate;
 pub mod model;
+pub mod paper;
 pub mod params;
 mod roots;
 pub mod sim;
 pub mod tire;
 
 pub use control::{LqrWeights, SlidingModeController, SlipLqr};
-pub use equilibrium::{steady_states, Drivetrain, Equilibrium};
+pub use equilibrium::{drifting_equilibrium, steady_states, Drivetrain, Equilibrium};
 pub use error::{DriftError, Result};
 pub use integrate::Integrator;
 pub use model::{BaseModel, Dynamics, Steering, SuspensionModel};

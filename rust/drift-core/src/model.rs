@@ -134,6 +134,14 @@ impl BaseModel {
         ]
     }
 
+    /// Tire forces in the body frame, N: `[front (x, y), rear (x, y)]`, from the wheel-frame
+    /// friction coefficients `mu` and the normal loads.
+    pub fn body_forces_with_loads(&self, mu: [[f64; 2]; 2], loads: [f64; 2]) -> [[f64; 2]; 2] {
+        let Steering { sin, cos, .. } = self.steering;
+        let (fx, fy) = (mu[0][0] * loads[0], mu[0][1] * loads[0]);
+        [[fx * cos - fy * sin, fx * sin + fy * cos], [mu[1][0] * loads[1], mu[1][1] * loads[1]]]
+    }
+
     /// Rates of the planar state (V_x, V_y, r, ω_F, ω_R) under torques (T_F, T_R), N m.
     pub fn rates<T: Real>(&self, state: [T; 5], torques: [T; 2]) -> [T; 5] {
         let [vx, vy, r, wf, wr] = state;
@@ -200,6 +208,10 @@ pub fn suspension_loads(p: &VehicleParams, z: f64, z_dot: f64, pitch: f64, pitch
 pub trait Dynamics<const N: usize> {
     /// Time derivative of `state` under `torques` (N m).
     fn rates(&self, state: &[f64; N], torques: [f64; 2]) -> [f64; N];
+
+    /// Tire forces at `state` in the body frame, N: `[front (x, y), rear (x, y)]`, with the
+    /// normal loads of this model.
+    fn body_forces(&self, state: &[f64; N]) -> [[f64; 2]; 2];
 }
 
 /// Base-model state layout: (V_x, V_y, r, ω_F, ω_R, X, Y, ψ).
@@ -218,6 +230,11 @@ impl Dynamics<BASE_STATES> for BaseModel {
         let d = self.rates_with_loads(planar, mu, loads, torques);
         let pose = pose_rates(s[0], s[1], s[2], s[7]);
         [d[0], d[1], d[2], d[3], d[4], pose[0], pose[1], pose[2]]
+    }
+
+    fn body_forces(&self, s: &[f64; BASE_STATES]) -> [[f64; 2]; 2] {
+        let mu = self.friction(s[0], s[1], s[2], [s[3], s[4]]);
+        self.body_forces_with_loads(mu, self.transfer_loads(mu[0], mu[1]))
     }
 }
 
@@ -246,5 +263,10 @@ impl Dynamics<SUSPENSION_STATES> for SuspensionModel {
             + (p.cg_height + s[8]) * body_fx)
             / p.pitch_inertia;
         [d[0], d[1], d[2], d[3], d[4], pose[0], pose[1], pose[2], s[9], z_ddot, s[11], pitch_ddot]
+    }
+
+    fn body_forces(&self, s: &[f64; SUSPENSION_STATES]) -> [[f64; 2]; 2] {
+        let mu = self.base.friction(s[0], s[1], s[2], [s[3], s[4]]);
+        self.base.body_forces_with_loads(mu, suspension_loads(&self.base.params, s[8], s[9], s[10], s[11]))
     }
 }

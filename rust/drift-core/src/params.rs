@@ -7,7 +7,8 @@ use crate::error::{DriftError, Result};
 /// Two presets: [`VehicleParams::paper`] (Velenis, Frazzoli and Tsiotras, CDC 2009, Table I,
 /// with g = 10 m/s², which reproduces their Table II) and [`VehicleParams::physical`]
 /// (the same car with g = 9.81 m/s²; also `Default`).
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct VehicleParams {
     /// Vehicle mass m, kg (paper: 1450).
     pub mass: f64,

@@ -6,7 +6,8 @@ use crate::model::{BaseModel, Dynamics, SuspensionModel, BASE_STATES, SUSPENSION
 use crate::params::VehicleParams;
 
 /// Which equations of motion to integrate.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
 pub enum ModelKind {
     /// Static load transfer (SPEC §4–5): output columns (V, β, r, ω_F, ω_R, X, Y, ψ).
     Base,

@@ -8,7 +8,7 @@ const RICCATI_TOL: f64 = 1e-9;
 fn paper_case(name: char) -> Equilibrium {
     let params = VehicleParams::paper();
     let beta = if name == 'a' { -10.4_f64 } else { -51.0 };
-    steady_states(&params, 7.0, 7.0, beta.to_radians())
+    steady_states(7.0, 7.0, beta.to_radians(), &params)
         .unwrap()
         .into_iter()
         .find(|e| if name == 'a' { e.steering.abs() < 0.17 && e.torques[1] > 0.0 } else { e.steering < 0.0 && e.torques[1] > 0.0 })
@@ -37,7 +37,7 @@ fn lqr_solves_the_riccati_equation_and_stabilises_a_sweep() {
     for radius in [5.0, 7.0, 10.0, 15.0, 20.0] {
         for speed in [5.0, 7.0, 10.0] {
             for beta_deg in [-5.0_f64, -15.0, -30.0, -45.0] {
-                let Ok(all) = steady_states(&params, radius, speed, beta_deg.to_radians()) else { continue };
+                let Ok(all) = steady_states(radius, speed, beta_deg.to_radians(), &params) else { continue };
                 for eq in all {
                     match SlipLqr::new(&params, &eq, LqrWeights::default()) {
                         Ok(lqr) => {

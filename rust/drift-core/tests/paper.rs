@@ -7,7 +7,7 @@ const TORQUE_TOL_REL: f64 = 0.01;
 const RESIDUAL_TOL: f64 = 1e-8;
 
 fn case(beta_deg: f64) -> Vec<Equilibrium> {
-    steady_states(&VehicleParams::paper(), 7.0, 7.0, beta_deg.to_radians()).unwrap()
+    steady_states(7.0, 7.0, beta_deg.to_radians(), &VehicleParams::paper()).unwrap()
 }
 
 fn assert_table_row(eq: &Equilibrium, delta_deg: f64, tf: f64, tr: f64) {
@@ -54,7 +54,7 @@ fn every_equilibrium_of_a_sweep_is_a_fixed_point() {
     for radius in [5.0, 7.0, 10.0, 15.0, 20.0] {
         for speed in [4.0, 7.0, 10.0, 13.0] {
             for beta_deg in [-5.0, -10.0, -20.0, -30.0, -45.0, -60.0] {
-                match steady_states(&params, radius, speed, f64::to_radians(beta_deg)) {
+                match steady_states(radius, speed, f64::to_radians(beta_deg), &params) {
                     Ok(all) => {
                         for eq in &all {
                             let res = relative_residual(&params, eq);
@@ -75,10 +75,10 @@ fn every_equilibrium_of_a_sweep_is_a_fixed_point() {
 fn infeasible_triples_say_which_condition_failed() {
     let p = VehicleParams::paper();
     // 20 m/s on a 5 m circle needs 80 m/s² of lateral acceleration: far beyond D g.
-    let err = steady_states(&p, 5.0, 20.0, -0.2).unwrap_err();
+    let err = steady_states(5.0, 20.0, -0.2, &p).unwrap_err();
     let DriftError::NoSteadyState { reason, .. } = &err else { panic!("{err}") };
     assert!(reason.contains("mu"), "{reason}");
-    assert!(matches!(steady_states(&p, 0.0, 7.0, 0.1), Err(DriftError::InvalidArgument { ref name, .. }) if name == "radius"));
-    assert!(matches!(steady_states(&p, 7.0, -1.0, 0.1), Err(DriftError::InvalidArgument { ref name, .. }) if name == "speed"));
-    assert!(matches!(steady_states(&p, 7.0, 7.0, 2.0), Err(DriftError::InvalidArgument { ref name, .. }) if name == "sideslip"));
+    assert!(matches!(steady_states(0.0, 7.0, 0.1, &p), Err(DriftError::InvalidArgument { ref name, .. }) if name == "radius"));
+    assert!(matches!(steady_states(7.0, -1.0, 0.1, &p), Err(DriftError::InvalidArgument { ref name, .. }) if name == "speed"));
+    assert!(matches!(steady_states(7.0, 7.0, 2.0, &p), Err(DriftError::InvalidArgument { ref name, .. }) if name == "sideslip"));
 }

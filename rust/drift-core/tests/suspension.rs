@@ -34,7 +34,7 @@ fn settle(model: &SuspensionModel, planar: [f64; 5], torques: [f64; 2]) -> [f64;
 fn settled_suspension_loads_match_static_load_transfer() {
     let params = VehicleParams::paper();
     for beta_deg in [-10.4_f64, -51.0] {
-        for eq in steady_states(&params, 7.0, 7.0, beta_deg.to_radians()).unwrap() {
+        for eq in steady_states(7.0, 7.0, beta_deg.to_radians(), &params).unwrap() {
             let base = BaseModel::new(params.clone(), eq.steering).unwrap();
             let model = SuspensionModel { base: base.clone() };
             let [z, pitch] = settle(&model, eq.state(), eq.torques);

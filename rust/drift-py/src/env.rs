@@ -1,14 +1,12 @@
 //! The batched DriftCornering core (`drift_core::env::BatchEnv`) for the Python envs.
 
-use drift_core::env::{BatchEnv, EnvConfig, RandomFamily, RewardWeights, Scenario, SlotSnapshot, StartNoise, Target, OBS_DIM};
-use drift_core::sim::ModelKind;
+use drift_core::env::{BatchEnv, EnvConfig, SlotSnapshot, Target, INFO_WIDTH, OBS_DIM};
 use numpy::{PyArray1, PyReadonlyArray2, PyReadwriteArray1, PyReadwriteArray2, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 
 use crate::errors::{invalid, PyDriftResult};
-use crate::{PyEquilibrium, PyVehicleParams};
+use crate::PyVehicleParams;
 
-type Range = (f64, f64);
 /// A target as Python sees it: ((V*, beta*, r*, omega_F*, omega_R*), steering, (T_F*, T_R*), R).
 type TargetTuple = ((f64, f64, f64, f64, f64), f64, (f64, f64), f64);
 /// One env's snapshot: (seed, stream, word position, state, target, plant, steps, done).
@@ -36,57 +34,12 @@ fn vec_of<T: numpy::Element>(name: &str, a: &PyReadwriteArray1<'_, T>, n: usize)
 
 #[pymethods]
 impl PyBatchEnv {
-    /// Exactly one of `fixed_target` (with `fixed_start` = (V, beta, r)) and `random_family`
-    /// = ((R_lo, R_hi), (V_lo, V_hi), (beta_lo, beta_hi)) sets the scenario.
+    /// A batch of `len(seeds)` envs. `config` is the mapping that
+    /// `drift_env.envs.config.DriftConfig.core_settings()` builds; it is read by field name
+    /// (`drift_core::env::EnvConfig`), so a missing or unknown key is an error that names it.
     #[new]
-    #[pyo3(signature = (*, params, seeds, model, control_dt, episode_steps, torque_limit, start_noise, friction_scale,
-                        mass_scale, reward_weights, narrow_scale, wide_scale, speed_floor, start_factors=None, fixed_target=None,
-                        fixed_start=None, random_family=None))]
-    #[allow(clippy::too_many_arguments)]
-    fn new(
-        params: PyVehicleParams,
-        seeds: Vec<u64>,
-        model: &str,
-        control_dt: f64,
-        episode_steps: usize,
-        torque_limit: f64,
-        start_noise: (f64, f64, f64),
-        friction_scale: Range,
-        mass_scale: Range,
-        reward_weights: (f64, f64, f64),
-        narrow_scale: (f64, f64, f64),
-        wide_scale: (f64, f64, f64),
-        speed_floor: f64,
-        start_factors: Option<(Range, Range, Range)>,
-        fixed_target: Option<PyRef<'_, PyEquilibrium>>,
-        fixed_start: Option<(f64, f64, f64)>,
-        random_family: Option<(Range, Range, Range)>,
-    ) -> PyDriftResult<Self> {
-        let scenario = match (fixed_target, fixed_start, random_family) {
-            (Some(eq), Some(start), None) => Scenario::Fixed { equilibrium: Box::new(eq.inner.clone()), start: start.into() },
-            (None, None, Some((radius, speed, sideslip))) => Scenario::Random(RandomFamily { radius, speed, sideslip }),
-            _ => return Err(invalid("scenario", "give fixed_target with fixed_start, or random_family")),
-        };
-        let config = EnvConfig {
-            params: params.inner,
-            scenario,
-            model: ModelKind::parse(model)?,
-            control_dt,
-            episode_steps,
-            torque_limit,
-            start_noise: StartNoise { speed: start_noise.0, sideslip: start_noise.1, yaw_rate: start_noise.2 },
-            start_factors: start_factors.map(|(v, b, r)| [v, b, r]),
-            friction_scale,
-            mass_scale,
-            reward: RewardWeights {
-                narrow: reward_weights.0,
-                wide: reward_weights.1,
-                effort: reward_weights.2,
-                narrow_scale: narrow_scale.into(),
-                wide_scale: wide_scale.into(),
-            },
-            speed_floor,
-        };
+    fn new(config: &Bound<'_, PyAny>, seeds: Vec<u64>) -> PyDriftResult<Self> {
+        let config: EnvConfig = pythonize::depythonize(config).map_err(|e| invalid("config", e.to_string()))?;
         Ok(Self { inner: BatchEnv::new(config, &seeds)? })
     }
 
@@ -105,19 +58,16 @@ impl PyBatchEnv {
     #[pyo3(signature = (index, obs, seed=None))]
     fn reset(&mut self, index: usize, mut obs: PyReadwriteArray1<'_, f32>, seed: Option<u64>) -> PyDriftResult<()> {
         vec_of("obs", &obs, OBS_DIM)?;
-        if index >= self.inner.len() {
-            return Err(invalid("index", format!("{index} out of range for {} envs", self.inner.len())));
-        }
         self.inner.reset(index, seed)?;
-        self.inner.observe(index, obs.as_slice_mut().expect("contiguous"));
+        self.inner.observe(index, obs.as_slice_mut().expect("checked contiguous"))?;
         Ok(())
     }
 
     /// Steps every env; see `drift_core::env::BatchEnv::step`. Buffers: obs and final_obs
-    /// (N, OBS_DIM) float32; reward (N,) float64; terminated, truncated (N,) bool; state and
-    /// target (N, 5), torques (N, 2), reward_terms (N, 3) float64.
+    /// (N, OBS_DIM) float32; reward (N,) float64; terminated, truncated (N,) bool; info
+    /// (N, INFO_WIDTH) float64, its fields as `INFO_FIELDS` lists them.
     #[allow(clippy::too_many_arguments)]
-    #[pyo3(signature = (actions, obs, reward, terminated, truncated, final_obs, state, target, torques, reward_terms, autoreset))]
+    #[pyo3(signature = (actions, obs, reward, terminated, truncated, final_obs, info, autoreset))]
     fn step(
         &mut self,
         py: Python<'_>,
@@ -127,10 +77,7 @@ impl PyBatchEnv {
         mut terminated: PyReadwriteArray1<'_, bool>,
         mut truncated: PyReadwriteArray1<'_, bool>,
         mut final_obs: PyReadwriteArray2<'_, f32>,
-        mut state: PyReadwriteArray2<'_, f64>,
-        mut target: PyReadwriteArray2<'_, f64>,
-        mut torques: PyReadwriteArray2<'_, f64>,
-        mut reward_terms: PyReadwriteArray2<'_, f64>,
+        mut info: PyReadwriteArray2<'_, f64>,
         autoreset: bool,
     ) -> PyDriftResult<()> {
         let n = self.inner.len();
@@ -139,10 +86,7 @@ impl PyBatchEnv {
         }
         rows_of("obs", &obs, n, OBS_DIM)?;
         rows_of("final_obs", &final_obs, n, OBS_DIM)?;
-        rows_of("state", &state, n, 5)?;
-        rows_of("target", &target, n, 5)?;
-        rows_of("torques", &torques, n, 2)?;
-        rows_of("reward_terms", &reward_terms, n, 3)?;
+        rows_of("info", &info, n, INFO_WIDTH)?;
         vec_of("reward", &reward, n)?;
         vec_of("terminated", &terminated, n)?;
         vec_of("truncated", &truncated, n)?;
@@ -156,10 +100,7 @@ impl PyBatchEnv {
             terminated: terminated.as_slice_mut().expect("checked contiguous"),
             truncated: truncated.as_slice_mut().expect("checked contiguous"),
             final_obs: final_obs.as_slice_mut().expect("checked contiguous"),
-            state: state.as_slice_mut().expect("checked contiguous"),
-            target: target.as_slice_mut().expect("checked contiguous"),
-            torques: torques.as_slice_mut().expect("checked contiguous"),
-            reward_terms: reward_terms.as_slice_mut().expect("checked contiguous"),
+            info: info.as_slice_mut().expect("checked contiguous"),
         };
         let inner = &mut self.inner;
         py.detach(move || inner.step(&actions, buffers, autoreset))?;
@@ -168,40 +109,31 @@ impl PyBatchEnv {
 
     /// Target of env `index`: ((V*, beta*, r*, omega_F*, omega_R*), steering, (T_F*, T_R*), R).
     fn target(&self, index: usize) -> PyDriftResult<TargetTuple> {
-        self.check(index)?;
-        let t = self.inner.target(index);
+        let t = self.inner.target(index)?;
         let s = t.state;
         Ok(((s[0], s[1], s[2], s[3], s[4]), t.steering, t.torques.into(), t.radius))
     }
 
     /// Full integrator state of env `index`: (V_x, V_y, r, omega_F, omega_R, X, Y, psi, z, z_dot, theta, theta_dot).
     fn full_state<'py>(&self, py: Python<'py>, index: usize) -> PyDriftResult<Bound<'py, PyArray1<f64>>> {
-        self.check(index)?;
-        Ok(PyArray1::from_vec(py, self.inner.full_state(index).to_vec()))
+        Ok(PyArray1::from_vec(py, self.inner.full_state(index)?.to_vec()))
     }
 
     /// (V, beta, r, omega_F, omega_R) of env `index`.
     fn state<'py>(&self, py: Python<'py>, index: usize) -> PyDriftResult<Bound<'py, PyArray1<f64>>> {
-        self.check(index)?;
-        Ok(PyArray1::from_vec(py, drift_core::sim::planar_state(&self.inner.full_state(index)).to_vec()))
+        Ok(PyArray1::from_vec(py, drift_core::sim::planar_state(&self.inner.full_state(index)?).to_vec()))
     }
 
     /// The plant of env `index`'s episode (friction and mass as sampled).
     fn plant_params(&self, index: usize) -> PyDriftResult<PyVehicleParams> {
-        self.check(index)?;
-        Ok(PyVehicleParams { inner: self.inner.plant(index).params.clone() })
+        Ok(PyVehicleParams { inner: self.inner.plant(index)?.params.clone() })
     }
 
-    /// Tire forces of env `index` in the body frame, N: ((front x, y), (rear x, y)), for rendering.
+    /// Tire forces of env `index` in the body frame, N: ((front x, y), (rear x, y)), with the
+    /// normal loads of the env's model (for rendering).
     fn body_forces(&self, index: usize) -> PyDriftResult<((f64, f64), (f64, f64))> {
-        self.check(index)?;
-        let x = self.inner.full_state(index);
-        let plant = self.inner.plant(index);
-        let mu = plant.friction(x[0], x[1], x[2], [x[3], x[4]]);
-        let loads = plant.transfer_loads(mu[0], mu[1]);
-        let (s, c) = (plant.steering.sin, plant.steering.cos);
-        let (fx, fy) = (mu[0][0] * loads[0], mu[0][1] * loads[0]);
-        Ok(((fx * c - fy * s, fx * s + fy * c), (mu[1][0] * loads[1], mu[1][1] * loads[1])))
+        let [front, rear] = self.inner.body_forces(index)?;
+        Ok((front.into(), rear.into()))
     }
 
     /// The raw Rust kernel for benchmarks: one autoresetting step per row of `actions`
@@ -262,14 +194,5 @@ impl PyBatchEnv {
     #[classattr]
     fn obs_dim() -> usize {
         OBS_DIM
-    }
-}
-
-impl PyBatchEnv {
-    fn check(&self, index: usize) -> PyDriftResult<()> {
-        if index >= self.inner.len() {
-            return Err(invalid("index", format!("{index} out of range for {} envs", self.inner.len())));
-        }
-        Ok(())
     }
 }

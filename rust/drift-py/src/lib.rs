@@ -257,7 +257,7 @@ impl PyEquilibrium {
 #[pyo3(signature = (radius, speed, sideslip, params=None))]
 fn steady_states(radius: f64, speed: f64, sideslip: f64, params: Option<PyVehicleParams>) -> PyDriftResult<Vec<PyEquilibrium>> {
     let params = params_or_default(params.as_ref());
-    Ok(core_steady_states(&params, radius, speed, sideslip)?
+    Ok(core_steady_states(radius, speed, sideslip, &params)?
         .into_iter()
         .map(|inner| PyEquilibrium { inner, params: params.clone() })
         .collect())
@@ -270,7 +270,7 @@ fn steady_states(radius: f64, speed: f64, sideslip: f64, params: Option<PyVehicl
 #[pyo3(signature = (radius, speed, sideslip, params=None))]
 fn drifting_equilibrium(radius: f64, speed: f64, sideslip: f64, params: Option<PyVehicleParams>) -> PyDriftResult<PyEquilibrium> {
     let params = params_or_default(params.as_ref());
-    let inner = drift_core::env::drifting_equilibrium(&params, radius, speed, sideslip)?;
+    let inner = drift_core::drifting_equilibrium(radius, speed, sideslip, &params)?;
     Ok(PyEquilibrium { inner, params })
 }
 
@@ -481,10 +481,22 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PySlidingModeController>()?;
     m.add_class::<env::PyBatchEnv>()?;
     m.add("SLIP_SPEED_FLOOR", drift_core::tire::SLIP_SPEED_FLOOR)?;
-    m.add("OBS_ERROR_SCALE", drift_core::env::ERROR_SCALE.to_vec())?;
-    m.add("OBS_TARGET_SCALE", drift_core::env::TARGET_SCALE.to_vec())?;
-    m.add("OBS_TORQUE_SCALE", drift_core::env::TORQUE_SCALE)?;
+    let observation: Vec<_> = drift_core::env::OBSERVATION.iter().map(|f| (f.name, f.meaning, f.unit, f.scale)).collect();
+    m.add("OBSERVATION", observation)?;
+    let reward_terms: Vec<_> = drift_core::env::REWARD_TERMS.iter().map(|t| (t.name, t.formula)).collect();
+    m.add("REWARD_TERMS", reward_terms)?;
+    m.add("INFO_FIELDS", drift_core::env::info_fields())?;
+    m.add("INFO_WIDTH", drift_core::env::INFO_WIDTH)?;
     m.add("OBS_LIMIT", drift_core::env::OBS_LIMIT)?;
+    let cases: Vec<_> = drift_core::paper::PAPER_CASES
+        .iter()
+        .map(|c| {
+            let t = c.table_ii;
+            (c.name, (c.radius, c.speed, c.sideslip_deg), c.start_factors.to_vec(), (t.steering_deg, t.torque_front, t.torque_rear))
+        })
+        .collect();
+    m.add("PAPER_CASES", cases)?;
+    m.add("SUCCESS_BAND", drift_core::paper::SUCCESS_BAND.to_vec())?;
     m.add("PARALLEL_MIN_BATCH", drift_core::env::PARALLEL_MIN_BATCH)?;
     Ok(())
 }

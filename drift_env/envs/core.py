@@ -1,0 +1,103 @@
+"""The Rust core's interface for the envs: its output layout, the step buffers, its seeding.
+
+Data flows one way: ``DriftConfig.core_settings()`` -> ``_core.BatchEnv`` -> the buffers here
+-> observations, rewards and ``info``. The layout (observation entries, reward terms, info
+fields) is published by the core (``drift_core::env::task``); nothing here hard-codes an index.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from drift_env import _core
+from drift_env.envs.config import DriftConfig
+
+
+@dataclass(frozen=True)
+class ObservationField:
+    """One observation entry: observation = value / scale."""
+
+    index: int
+    name: str
+    meaning: str
+    unit: str
+    scale: float
+
+
+OBSERVATION = tuple(ObservationField(i, *entry) for i, entry in enumerate(_core.OBSERVATION))
+OBS_DIM = len(OBSERVATION)
+OBS_INDEX = {f.name: f.index for f in OBSERVATION}
+OBS_SCALE = np.array([f.scale for f in OBSERVATION])
+REWARD_TERMS: tuple[tuple[str, str], ...] = tuple(_core.REWARD_TERMS)
+"""(name, formula) of each reward term; its weight is the keyword ``reward_<name>``."""
+INFO_FIELDS: tuple[tuple[str, int], ...] = tuple(_core.INFO_FIELDS)
+"""(key, width) of each per-step ``info`` entry, in the core's buffer order."""
+
+
+def obs_indices(*names: str) -> NDArray[np.intp]:
+    """Indices of the named observation entries, in the order given."""
+    unknown = [n for n in names if n not in OBS_INDEX]
+    if unknown:
+        raise KeyError(f"no observation entries {unknown}; the entries are {list(OBS_INDEX)}")
+    return np.array([OBS_INDEX[n] for n in names], dtype=np.intp)
+
+
+def decode(observation: NDArray[Any], names: tuple[str, ...]) -> NDArray[np.float64]:
+    """The physical values (SI units) of the named entries: observation * scale, float64."""
+    idx = obs_indices(*names)
+    return np.asarray(observation, dtype=np.float64)[..., idx] * OBS_SCALE[idx]
+
+
+def observation_table() -> str:
+    """The Markdown table of the observation (for the env's docstring)."""
+    rows = [f"| {f.index} | {f.name} | {f.meaning} | {f.scale:g} {f.unit} |" for f in OBSERVATION]
+    return "\n".join(["| index | name | value | scale |", "|---|---|---|---|", *rows])
+
+
+def reward_table() -> str:
+    """The Markdown table of the reward terms (for the env's docstring)."""
+    rows = [f"| {name} | reward_{name} | {formula} |" for name, formula in REWARD_TERMS]
+    return "\n".join(["| term | weight | value before weighting |", "|---|---|---|", *rows])
+
+
+def seed_from(rng: np.random.Generator) -> int:
+    """The core's episode-stream seed drawn from a Gymnasium ``np_random``."""
+    return int(rng.integers(0, 2**63 - 1, dtype=np.int64))
+
+
+def make_core(config: DriftConfig, seeds: list[int]) -> _core.BatchEnv:
+    """The Rust batch of ``len(seeds)`` envs for ``config``."""
+    return _core.BatchEnv(config.core_settings(), seeds)
+
+
+class StepBuffers:
+    """Preallocated outputs of one batched core step (N envs)."""
+
+    def __init__(self, n: int) -> None:
+        self.obs = np.zeros((n, OBS_DIM), dtype=np.float32)
+        self.final_obs = np.zeros((n, OBS_DIM), dtype=np.float32)
+        self.reward = np.zeros(n, dtype=np.float64)
+        self.terminated = np.zeros(n, dtype=np.bool_)
+        self.truncated = np.zeros(n, dtype=np.bool_)
+        self.info = np.zeros((n, _core.INFO_WIDTH), dtype=np.float64)
+
+    def step(self, core: _core.BatchEnv, actions: NDArray[np.float32], autoreset: bool) -> None:
+        core.step(actions, self.obs, self.reward, self.terminated, self.truncated, self.final_obs, self.info, autoreset)
+
+    def info_of(self, index: int | None = None) -> dict[str, Any]:
+        """The step's ``info`` entries: of env ``index`` (width-1 entries as floats), or of all
+        envs as arrays with one row per env (``index=None``)."""
+        out: dict[str, Any] = {}
+        at = 0
+        for key, width in INFO_FIELDS:
+            columns = self.info[:, at] if width == 1 else self.info[:, at : at + width]
+            if index is None:
+                out[key] = columns.copy()
+            else:
+                out[key] = float(columns[index]) if width == 1 else columns[index].copy()
+            at += width
+        return out

@@ -1,0 +1,358 @@
+//! N episodes of the task in one batch: slots, caller-owned buffers, snapshot and restore,
+//! threads. All randomness of an episode comes from that env's own ChaCha8 stream, seeded
+//! from Python's `np_random`.
+
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+
+use crate::error::{DriftError, Result};
+use crate::integrate::Integrator;
+use crate::model::{BaseModel, Dynamics, SuspensionModel, BASE_STATES, SUSPENSION_STATES};
+use crate::params::VehicleParams;
+use crate::sim::{initial_state, planar_state, ModelKind};
+
+use super::config::EnvConfig;
+use super::task::{self, StepInfo, Target, INFO_WIDTH, OBS_DIM};
+
+/// Most envs in one batch (2²⁰; about 1 GB with the Python buffers).
+pub const MAX_ENVS: usize = 1 << 20;
+/// Batches at least this large are stepped on all cores (smaller ones lose more to thread
+/// hand-offs, and during training PyTorch's threads compete for the cores).
+pub const PARALLEL_MIN_BATCH: usize = 256;
+
+/// One episode's slot in a batch.
+#[derive(Debug, Clone)]
+struct Slot {
+    rng: ChaCha8Rng,
+    /// The plant; its `base` is the base model, so either model steps without a copy.
+    plant: SuspensionModel,
+    target: Target,
+    state: [f64; SUSPENSION_STATES],
+    steps: usize,
+    done: bool,
+}
+
+/// Everything of one env that a pickle must carry: its episode and its random stream.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SlotSnapshot {
+    /// ChaCha8 seed.
+    pub seed: [u8; 32],
+    /// ChaCha8 stream.
+    pub stream: u64,
+    /// ChaCha8 word position.
+    pub word_pos: u128,
+    /// Integrator state.
+    pub state: [f64; SUSPENSION_STATES],
+    /// Target.
+    pub target: Target,
+    /// Plant parameters of the episode.
+    pub plant: VehicleParams,
+    /// Steps taken in the episode.
+    pub steps: usize,
+    /// Whether the episode has ended.
+    pub done: bool,
+}
+
+/// Per-step outputs of a batch, caller-owned (row-major, one row per env).
+pub struct StepBuffers<'a> {
+    /// Observations after the step (after the reset, for envs that were reset), N × OBS_DIM.
+    pub obs: &'a mut [f32],
+    /// Rewards, N.
+    pub reward: &'a mut [f64],
+    /// Terminated flags, N.
+    pub terminated: &'a mut [bool],
+    /// Truncated flags, N.
+    pub truncated: &'a mut [bool],
+    /// Observations at the end of the step, before any reset, N × OBS_DIM.
+    pub final_obs: &'a mut [f32],
+    /// The step's [`StepInfo`], N × INFO_WIDTH (fields as [`task::info_fields`] lists them).
+    pub info: &'a mut [f64],
+}
+
+/// N episodes of the DriftCornering task.
+#[derive(Debug, Clone)]
+pub struct BatchEnv {
+    config: EnvConfig,
+    /// The fixed scenario's target, solved once.
+    fixed: Option<Target>,
+    integrator: Integrator,
+    slots: Vec<Slot>,
+    threads: bool,
+}
+
+impl BatchEnv {
+    /// A batch of `n` envs, each seeded with `seeds[i]` (all reset once).
+    pub fn new(config: EnvConfig, seeds: &[u64]) -> Result<Self> {
+        config.validate()?;
+        if seeds.is_empty() || seeds.len() > MAX_ENVS {
+            return Err(DriftError::invalid("num_envs", format!("got {}, must be in [1, {MAX_ENVS}]", seeds.len())));
+        }
+        let fixed = config.fixed_target()?.as_ref().map(Target::of);
+        let placeholder = fixed.unwrap_or(Target { state: [0.0; 5], steering: 0.0, torques: [0.0; 2], radius: 1.0 });
+        let plant = SuspensionModel { base: BaseModel::new(config.params.clone(), placeholder.steering)? };
+        let slots = seeds
+            .iter()
+            .map(|&s| Slot {
+                rng: ChaCha8Rng::seed_from_u64(s),
+                plant: plant.clone(),
+                target: placeholder,
+                state: [0.0; SUSPENSION_STATES],
+                steps: 0,
+                done: true,
+            })
+            .collect();
+        let mut env = Self { config, fixed, integrator: Integrator::default(), slots, threads: true };
+        for i in 0..seeds.len() {
+            env.reset(i, None)?;
+        }
+        Ok(env)
+    }
+
+    /// Number of envs.
+    pub fn len(&self) -> usize {
+        self.slots.len()
+    }
+
+    /// Always false (a batch has at least one env).
+    pub fn is_empty(&self) -> bool {
+        self.slots.is_empty()
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &EnvConfig {
+        &self.config
+    }
+
+    /// Allow (default) or forbid stepping large batches on several threads.
+    pub fn set_threads(&mut self, allowed: bool) {
+        self.threads = allowed;
+    }
+
+    fn slot(&self, i: usize) -> Result<&Slot> {
+        self.slots.get(i).ok_or_else(|| DriftError::invalid("index", format!("{i} out of range for {} envs", self.slots.len())))
+    }
+
+    /// Starts a new episode in env `i`, reseeding its stream first if `seed` is given.
+    pub fn reset(&mut self, i: usize, seed: Option<u64>) -> Result<()> {
+        self.slot(i)?;
+        let slot = &mut self.slots[i];
+        if let Some(s) = seed {
+            slot.rng = ChaCha8Rng::seed_from_u64(s);
+        }
+        reset_slot(&self.config, self.fixed.as_ref(), slot)
+    }
+
+    /// Writes env `i`'s observation into `obs` (OBS_DIM values).
+    pub fn observe(&self, i: usize, obs: &mut [f32]) -> Result<()> {
+        let slot = self.slot(i)?;
+        task::write_observation(&slot.target, &planar_state(&slot.state), obs);
+        Ok(())
+    }
+
+    /// Full integrator state of env `i`: (V_x, V_y, r, ω_F, ω_R, X, Y, ψ, z, ż, θ, θ̇).
+    pub fn full_state(&self, i: usize) -> Result<[f64; SUSPENSION_STATES]> {
+        Ok(self.slot(i)?.state)
+    }
+
+    /// Target of env `i`.
+    pub fn target(&self, i: usize) -> Result<Target> {
+        Ok(self.slot(i)?.target)
+    }
+
+    /// Plant model of env `i`'s current episode (friction and mass as sampled).
+    pub fn plant(&self, i: usize) -> Result<&BaseModel> {
+        Ok(&self.slot(i)?.plant.base)
+    }
+
+    /// Tire forces of env `i` in the body frame, N: [front (x, y), rear (x, y)], as the
+    /// configured model computes them (its own normal loads).
+    pub fn body_forces(&self, i: usize) -> Result<[[f64; 2]; 2]> {
+        let slot = self.slot(i)?;
+        Ok(match self.config.model {
+            ModelKind::Base => slot.plant.base.body_forces(&std::array::from_fn::<f64, BASE_STATES, _>(|k| slot.state[k])),
+            ModelKind::Suspension => slot.plant.body_forces(&slot.state),
+        })
+    }
+
+    /// Bytes of Rust state per env (the slot; the caller's buffers come on top).
+    pub fn bytes_per_env() -> usize {
+        std::mem::size_of::<Slot>()
+    }
+
+    /// Steps the batch once per row of `actions` (each N × 2, row-major, all rows concatenated),
+    /// autoresetting, into internal buffers: the raw kernel that the Python envs wrap, for
+    /// benchmarks. Returns the seconds spent stepping.
+    pub fn bench(&mut self, actions: &[f32]) -> Result<f64> {
+        let n = self.slots.len();
+        let (mut obs, mut final_obs) = (vec![0f32; n * OBS_DIM], vec![0f32; n * OBS_DIM]);
+        let (mut reward, mut terminated, mut truncated) = (vec![0.0; n], vec![false; n], vec![false; n]);
+        let mut info = vec![0.0; n * INFO_WIDTH];
+        let start = std::time::Instant::now();
+        for step_actions in actions.chunks_exact(2 * n) {
+            let buffers = StepBuffers {
+                obs: &mut obs,
+                reward: &mut reward,
+                terminated: &mut terminated,
+                truncated: &mut truncated,
+                final_obs: &mut final_obs,
+                info: &mut info,
+            };
+            self.step(step_actions, buffers, true)?;
+        }
+        Ok(start.elapsed().as_secs_f64())
+    }
+
+    /// Snapshots of every env (see [`SlotSnapshot`]).
+    pub fn snapshot(&self) -> Vec<SlotSnapshot> {
+        self.slots
+            .iter()
+            .map(|s| SlotSnapshot {
+                seed: s.rng.get_seed(),
+                stream: s.rng.get_stream(),
+                word_pos: s.rng.get_word_pos(),
+                state: s.state,
+                target: s.target,
+                plant: s.plant.base.params.clone(),
+                steps: s.steps,
+                done: s.done,
+            })
+            .collect()
+    }
+
+    /// Restores every env from `snapshots` (one per env).
+    pub fn restore(&mut self, snapshots: &[SlotSnapshot]) -> Result<()> {
+        if snapshots.len() != self.slots.len() {
+            return Err(DriftError::invalid("snapshot", format!("holds {} envs, the batch has {}", snapshots.len(), self.slots.len())));
+        }
+        for (slot, snap) in self.slots.iter_mut().zip(snapshots) {
+            let mut rng = ChaCha8Rng::from_seed(snap.seed);
+            rng.set_stream(snap.stream);
+            rng.set_word_pos(snap.word_pos);
+            *slot = Slot {
+                rng,
+                plant: SuspensionModel { base: BaseModel::new(snap.plant.clone(), snap.target.steering)? },
+                target: snap.target,
+                state: snap.state,
+                steps: snap.steps,
+                done: snap.done,
+            };
+        }
+        Ok(())
+    }
+
+    /// Steps every env with `actions` (N × 2, in [−1, 1]; clipped). With `autoreset`, envs
+    /// that end are reset at once and `obs` holds the new episode's first observation
+    /// (`final_obs` the last one of the ended episode); without it an ended env must be reset
+    /// before its next step.
+    pub fn step(&mut self, actions: &[f32], out: StepBuffers<'_>, autoreset: bool) -> Result<()> {
+        let n = self.slots.len();
+        if actions.len() != 2 * n {
+            return Err(DriftError::invalid("actions", format!("must have shape ({n}, 2), got {} values", actions.len())));
+        }
+        if let Some(bad) = actions.iter().find(|a| !a.is_finite()) {
+            return Err(DriftError::invalid_argument("actions", f64::from(*bad), "must be finite (NaN and inf are rejected)"));
+        }
+        if !autoreset {
+            if let Some(i) = self.slots.iter().position(|s| s.done) {
+                return Err(DriftError::invalid("step", format!("env {i} has ended: call reset() first")));
+            }
+        }
+        let (config, fixed, integrator) = (&self.config, self.fixed.as_ref(), &self.integrator);
+        let work = |(i, slot): (usize, &mut Slot), row: OutRow<'_>| {
+            step_slot(config, fixed, integrator, slot, [actions[2 * i], actions[2 * i + 1]], row, autoreset)
+        };
+        let rows = OutRow::split(out);
+        if self.threads && n >= PARALLEL_MIN_BATCH {
+            self.slots.par_iter_mut().enumerate().zip(rows.into_par_iter()).try_for_each(|(s, r)| work(s, r))
+        } else {
+            self.slots.iter_mut().enumerate().zip(rows).try_for_each(|(s, r)| work(s, r))
+        }
+    }
+}
+
+/// One env's row of every output buffer.
+struct OutRow<'a> {
+    obs: &'a mut [f32],
+    reward: &'a mut f64,
+    terminated: &'a mut bool,
+    truncated: &'a mut bool,
+    final_obs: &'a mut [f32],
+    info: &'a mut [f64],
+}
+
+impl<'a> OutRow<'a> {
+    fn split(b: StepBuffers<'a>) -> Vec<OutRow<'a>> {
+        b.obs
+            .chunks_exact_mut(OBS_DIM)
+            .zip(b.reward.iter_mut())
+            .zip(b.terminated.iter_mut())
+            .zip(b.truncated.iter_mut())
+            .zip(b.final_obs.chunks_exact_mut(OBS_DIM))
+            .zip(b.info.chunks_exact_mut(INFO_WIDTH))
+            .map(|(((((obs, reward), terminated), truncated), final_obs), info)| OutRow { obs, reward, terminated, truncated, final_obs, info })
+            .collect()
+    }
+}
+
+fn reset_slot(config: &EnvConfig, fixed: Option<&Target>, slot: &mut Slot) -> Result<()> {
+    let episode = task::new_episode(config, fixed, &mut slot.rng)?;
+    slot.plant = SuspensionModel { base: BaseModel::new(episode.plant, episode.target.steering)? };
+    slot.state = initial_state(episode.start);
+    slot.target = episode.target;
+    slot.steps = 0;
+    slot.done = false;
+    Ok(())
+}
+
+fn advance(kind: ModelKind, integrator: &Integrator, plant: &SuspensionModel, state: &mut [f64; SUSPENSION_STATES], u: [f64; 2], dt: f64) {
+    match kind {
+        ModelKind::Base => {
+            let mut x: [f64; BASE_STATES] = std::array::from_fn(|k| state[k]);
+            integrator.advance(&plant.base, &mut x, u, dt);
+            state[..BASE_STATES].copy_from_slice(&x);
+        }
+        ModelKind::Suspension => {
+            integrator.advance(plant, state, u, dt);
+        }
+    }
+}
+
+fn step_slot(
+    config: &EnvConfig,
+    fixed: Option<&Target>,
+    integrator: &Integrator,
+    slot: &mut Slot,
+    action: [f32; 2],
+    out: OutRow<'_>,
+    autoreset: bool,
+) -> Result<()> {
+    let a = action.map(|v| f64::from(v).clamp(-1.0, 1.0));
+    let u = [a[0] * config.torque_limit, a[1] * config.torque_limit];
+    let before = slot.state;
+    advance(config.model, integrator, &slot.plant, &mut slot.state, u, config.control_dt);
+    slot.steps += 1;
+    let finite = slot.state.iter().all(|v| v.is_finite());
+    if !finite {
+        slot.state = before;
+    }
+    let planar = planar_state(&slot.state);
+    let target = slot.target;
+    let terminated = task::terminated(config, &planar, finite);
+    let truncated = !terminated && slot.steps >= config.episode_steps;
+    let err = [planar[0] - target.state[0], planar[1] - target.state[1], planar[2] - target.state[2]];
+    let reward_terms = if terminated { [0.0; task::N_REWARD_TERMS] } else { task::reward_terms(&config.reward, err, a) };
+    *out.reward = reward_terms.iter().sum();
+    *out.terminated = terminated;
+    *out.truncated = truncated;
+    StepInfo { state: planar, target: target.state, torques: u, reward_terms }.write(out.info);
+    task::write_observation(&target, &planar, out.final_obs);
+    slot.done = terminated || truncated;
+    if slot.done && autoreset {
+        reset_slot(config, fixed, slot)?;
+        task::write_observation(&slot.target, &planar_state(&slot.state), out.obs);
+    } else {
+        out.obs.copy_from_slice(out.final_obs);
+    }
+    Ok(())
+}

@@ -1,0 +1,186 @@
+//! What is fixed across the episodes of a batch, read by field name.
+//!
+//! The Python `drift_env.envs.config.DriftConfig` is the one home of the env's keywords, their
+//! defaults and their documentation; it hands the core a nested mapping whose keys are the
+//! field names below (serde, `deny_unknown_fields`), so a misspelt or missing setting is an
+//! error that names it. Nothing here has a default.
+
+use serde::Deserialize;
+
+use crate::equilibrium::{drifting_equilibrium, steady_states, Equilibrium};
+use crate::error::{require_positive, DriftError, Result};
+use crate::params::VehicleParams;
+use crate::sim::ModelKind;
+
+use super::task::RewardWeights;
+
+/// Everything fixed across the episodes of a batch.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EnvConfig {
+    /// Nominal vehicle: targets are its equilibria.
+    pub params: VehicleParams,
+    /// Targets.
+    pub scenario: Scenario,
+    /// Equations of motion of the plant.
+    pub model: ModelKind,
+    /// Control step, s.
+    pub control_dt: f64,
+    /// Steps before truncation.
+    pub episode_steps: usize,
+    /// Torque at |action| = 1, N m.
+    pub torque_limit: f64,
+    /// Half-widths of the uniform start distribution around its centre.
+    pub start_noise: StartNoise,
+    /// If set, the start distribution's centre is (f_V V*, f_β β*, f_r r*) with each factor
+    /// uniform in its range, instead of the scenario's centre.
+    pub start_factors: Option<StartFactors>,
+    /// Per-episode factor on the plant's D (uniform in the range); (1, 1) for none.
+    pub friction_scale: (f64, f64),
+    /// Per-episode factor on the plant's mass (uniform in the range); (1, 1) for none.
+    pub mass_scale: (f64, f64),
+    /// Reward weights and scales.
+    pub reward: RewardWeights,
+    /// Speed below which the car has stalled (terminates), m/s.
+    pub speed_floor: f64,
+}
+
+/// Which target steady states episodes use.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum Scenario {
+    /// One equilibrium of the triple (R, V, β): its drifting equilibrium, or the `branch`-th
+    /// of [`steady_states`]. Episodes start around `start` = (V, β, r), wheels rolling freely.
+    Fixed {
+        /// Radius R, m.
+        radius: f64,
+        /// Speed V, m/s.
+        speed: f64,
+        /// Sideslip β, rad.
+        sideslip: f64,
+        /// Index into [`steady_states`]; `None` for [`drifting_equilibrium`].
+        branch: Option<usize>,
+        /// Centre of the start distribution (V, β, r).
+        start: [f64; 3],
+    },
+    /// A new equilibrium each episode, from [`RandomFamily`], started around itself.
+    Random(RandomFamily),
+}
+
+/// The random family of targets: (R, V, β) uniform in these ranges, kept when the triple
+/// has a drifting equilibrium ([`drifting_equilibrium`]).
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RandomFamily {
+    /// Radius range, m.
+    pub radius: (f64, f64),
+    /// Speed range, m/s.
+    pub speed: (f64, f64),
+    /// Sideslip range, rad.
+    pub sideslip: (f64, f64),
+}
+
+/// Half-widths of the uniform start distribution around its centre.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StartNoise {
+    /// Speed, m/s.
+    pub speed: f64,
+    /// Sideslip, rad.
+    pub sideslip: f64,
+    /// Yaw rate, rad/s.
+    pub yaw_rate: f64,
+}
+
+/// Ranges of the factors on (V*, β*, r*) that place the start distribution's centre.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StartFactors {
+    /// Factor on V*.
+    pub speed: (f64, f64),
+    /// Factor on β*.
+    pub sideslip: (f64, f64),
+    /// Factor on r*.
+    pub yaw_rate: (f64, f64),
+}
+
+impl StartFactors {
+    /// The ranges in the order (V, β, r).
+    pub fn ranges(&self) -> [(f64, f64); 3] {
+        [self.speed, self.sideslip, self.yaw_rate]
+    }
+}
+
+/// The lower end a range's low may take.
+#[derive(Clone, Copy)]
+enum Low {
+    Positive,
+    NonNegative,
+    Any,
+}
+
+fn require_range(name: &str, (lo, hi): (f64, f64), low: Low) -> Result<()> {
+    let (ok, rule) = match low {
+        Low::Positive => (lo > 0.0, "0 < low <= high"),
+        Low::NonNegative => (lo >= 0.0, "0 <= low <= high"),
+        Low::Any => (true, "low <= high"),
+    };
+    if ok && lo.is_finite() && hi.is_finite() && lo <= hi {
+        Ok(())
+    } else {
+        Err(DriftError::invalid(name, format!("got ({lo}, {hi}), must be a finite range {rule}")))
+    }
+}
+
+impl EnvConfig {
+    /// Checks every range; `Err` names the offending setting.
+    pub fn validate(&self) -> Result<()> {
+        self.params.validate()?;
+        require_positive("control_dt", self.control_dt)?;
+        require_positive("torque_limit", self.torque_limit)?;
+        if self.episode_steps == 0 {
+            return Err(DriftError::invalid("episode_seconds", "must give at least one control step"));
+        }
+        let n = &self.start_noise;
+        for (name, v) in [("start_noise.speed", n.speed), ("start_noise.sideslip", n.sideslip), ("start_noise.yaw_rate", n.yaw_rate)] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(DriftError::invalid_argument(name, v, "must be finite and >= 0"));
+            }
+        }
+        for (name, range) in [("friction_scale", self.friction_scale), ("mass_scale", self.mass_scale)] {
+            require_range(name, range, Low::Positive)?;
+        }
+        if let Some(factors) = &self.start_factors {
+            let names = ["start_factors.speed", "start_factors.sideslip", "start_factors.yaw_rate"];
+            for (name, range) in names.iter().zip(factors.ranges()) {
+                require_range(name, range, Low::NonNegative)?;
+            }
+        }
+        self.reward.validate()?;
+        require_positive("speed_floor", self.speed_floor)?;
+        if let Scenario::Random(f) = &self.scenario {
+            for (name, range) in [("radius range", f.radius), ("speed range", f.speed), ("sideslip range", f.sideslip)] {
+                require_range(name, range, Low::Any)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// The fixed scenario's target equilibrium, or `None` for the random family.
+    pub fn fixed_target(&self) -> Result<Option<Equilibrium>> {
+        let Scenario::Fixed { radius, speed, sideslip, branch, .. } = self.scenario else {
+            return Ok(None);
+        };
+        let eq = match branch {
+            None => drifting_equilibrium(radius, speed, sideslip, &self.params)?,
+            Some(k) => {
+                let mut all = steady_states(radius, speed, sideslip, &self.params)?;
+                if k >= all.len() {
+                    return Err(DriftError::invalid("branch", format!("got {k}, the triple has {} steady states", all.len())));
+                }
+                all.swap_remove(k)
+            }
+        };
+        Ok(Some(eq))
+    }
+}

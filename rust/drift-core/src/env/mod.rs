@@ -1,0 +1,15 @@
+//! The DriftCornering task, batched: N independent episodes stepped in one call, writing into
+//! caller-owned buffers. The Python `DriftCorneringEnv` is a batch of one, the vector envs a
+//! batch of N: one code path.
+//!
+//! - [`config`]: the settings fixed across a batch's episodes, read by field name;
+//! - [`task`]: targets, starts, observation, reward and termination (what a researcher edits);
+//! - [`batch`]: slots, buffers, snapshot and restore, threads.
+
+pub mod batch;
+pub mod config;
+pub mod task;
+
+pub use batch::{BatchEnv, SlotSnapshot, StepBuffers, MAX_ENVS, PARALLEL_MIN_BATCH};
+pub use config::{EnvConfig, RandomFamily, Scenario, StartFactors, StartNoise};
+pub use task::{info_fields, RewardWeights, Target, INFO_WIDTH, OBSERVATION, OBS_DIM, OBS_LIMIT, REWARD_TERMS};

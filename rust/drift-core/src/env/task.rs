@@ -1,0 +1,279 @@
+//! The DriftCornering task: what an episode aims for, how it starts, what the agent sees, how
+//! it is rewarded and when it ends ([model.md §10](../../../../docs/model.md#10-the-task)).
+//!
+//! This is the file to edit for a new observation entry or reward term: the tables here
+//! ([`OBSERVATION`], [`REWARD_TERMS`], [`info_fields`]) are what the Python side builds its
+//! buffers, `info` dicts, named observation slices and docstrings from.
+
+use rand::Rng;
+use rand_chacha::ChaCha8Rng;
+use serde::Deserialize;
+
+use crate::equilibrium::{drifting_equilibrium, Equilibrium};
+use crate::error::{DriftError, Result};
+use crate::params::VehicleParams;
+use crate::sim::rolling_wheel_speeds;
+
+use super::config::{EnvConfig, Scenario};
+
+/// The target of an episode, as the observation and `info["target"]` report it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Target {
+    /// (V*, β*, r*, ω_F*, ω_R*).
+    pub state: [f64; 5],
+    /// Steering angle δ (held), rad.
+    pub steering: f64,
+    /// Equilibrium torques (T_F*, T_R*), N m.
+    pub torques: [f64; 2],
+    /// Radius R, m.
+    pub radius: f64,
+}
+
+impl Target {
+    /// The target of equilibrium `eq`.
+    pub fn of(eq: &Equilibrium) -> Self {
+        Self { state: eq.state(), steering: eq.steering, torques: eq.torques, radius: eq.radius }
+    }
+}
+
+/// One entry of the observation vector: observation = value / scale, as float32.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ObservationField {
+    /// Name (the key of `observation_structure` in Python).
+    pub name: &'static str,
+    /// What it is, in symbols.
+    pub meaning: &'static str,
+    /// Unit of the value before scaling.
+    pub unit: &'static str,
+    /// The value is divided by this.
+    pub scale: f64,
+}
+
+const fn obs(name: &'static str, meaning: &'static str, unit: &'static str, scale: f64) -> ObservationField {
+    ObservationField { name, meaning, unit, scale }
+}
+
+/// Length of the observation vector.
+pub const OBS_DIM: usize = 13;
+
+/// The observation, entry by entry: the errors from the target, then the target itself, so a
+/// policy (or the sliding-mode controller) can act on the observation alone. The equilibrium
+/// torques have a fixed scale so that the observation does not depend on `torque_limit`.
+pub const OBSERVATION: [ObservationField; OBS_DIM] = [
+    obs("speed_error", "V - V*", "m/s", 1.0),
+    obs("sideslip_error", "beta - beta*", "rad", 0.1),
+    obs("yaw_rate_error", "r - r*", "rad/s", 0.2),
+    obs("omega_front_error", "omega_F - omega_F*", "rad/s", 10.0),
+    obs("omega_rear_error", "omega_R - omega_R*", "rad/s", 10.0),
+    obs("target_speed", "V*", "m/s", 10.0),
+    obs("target_sideslip", "beta*", "rad", 1.0),
+    obs("target_yaw_rate", "r* = V*/R", "rad/s", 1.0),
+    obs("target_omega_front", "omega_F*", "rad/s", 30.0),
+    obs("target_omega_rear", "omega_R*", "rad/s", 30.0),
+    obs("steering", "delta (held)", "rad", 1.0),
+    obs("target_torque_front", "T_F* (equilibrium torque)", "N m", 5000.0),
+    obs("target_torque_rear", "T_R*", "N m", 5000.0),
+];
+
+/// The unscaled values of [`OBSERVATION`], in its order.
+fn observation_values(target: &Target, planar: &[f64; 5]) -> [f64; OBS_DIM] {
+    let [v, beta, r, wf, wr] = std::array::from_fn(|k| planar[k] - target.state[k]);
+    let [v_t, beta_t, r_t, wf_t, wr_t] = target.state;
+    let [tf, tr] = target.torques;
+    [v, beta, r, wf, wr, v_t, beta_t, r_t, wf_t, wr_t, target.steering, tf, tr]
+}
+
+/// Every observation is clipped to ±OBS_LIMIT (the observation space's bounds).
+pub const OBS_LIMIT: f32 = 100.0;
+
+/// Writes the observation of a car at `planar` = (V, β, r, ω_F, ω_R) aiming for `target`.
+pub fn write_observation(target: &Target, planar: &[f64; 5], out: &mut [f32]) {
+    for ((o, value), field) in out.iter_mut().zip(observation_values(target, planar)).zip(&OBSERVATION) {
+        *o = ((value / field.scale) as f32).clamp(-OBS_LIMIT, OBS_LIMIT);
+    }
+}
+
+/// Reward weights and scales (each weight ≥ 0, summing to at most 1).
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RewardWeights {
+    /// Weight of the narrow Gaussian.
+    pub narrow: f64,
+    /// Weight of the wide Gaussian.
+    pub wide: f64,
+    /// Weight of the effort bonus.
+    pub effort: f64,
+    /// σ of the narrow Gaussian (m/s, rad, rad/s).
+    pub narrow_scale: [f64; 3],
+    /// σ of the wide Gaussian (m/s, rad, rad/s).
+    pub wide_scale: [f64; 3],
+}
+
+impl RewardWeights {
+    /// Checks the weights and scales; `Err` names the Python keyword.
+    pub fn validate(&self) -> Result<()> {
+        for (name, v) in [("reward_narrow", self.narrow), ("reward_wide", self.wide), ("reward_effort", self.effort)] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(DriftError::invalid_argument(name, v, "must be finite and >= 0"));
+            }
+        }
+        let sum = self.narrow + self.wide + self.effort;
+        if sum > 1.0 + 1e-12 {
+            return Err(DriftError::invalid("reward weights", format!("sum to {sum}, must sum to at most 1 so that rewards stay in [0, 1]")));
+        }
+        for (name, scale) in [("reward_narrow_scale", self.narrow_scale), ("reward_wide_scale", self.wide_scale)] {
+            if scale.iter().any(|s| !(s.is_finite() && *s > 0.0)) {
+                return Err(DriftError::invalid(name, format!("got {scale:?}, must be finite and > 0")));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// One term of the reward; its weight is the keyword `reward_<name>`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RewardTerm {
+    /// Name.
+    pub name: &'static str,
+    /// Its formula before weighting.
+    pub formula: &'static str,
+}
+
+/// Number of reward terms.
+pub const N_REWARD_TERMS: usize = 3;
+
+/// The reward's terms, in the order [`reward_terms`] computes them.
+pub const REWARD_TERMS: [RewardTerm; N_REWARD_TERMS] = [
+    RewardTerm { name: "narrow", formula: "G(reward_narrow_scale)" },
+    RewardTerm { name: "wide", formula: "G(reward_wide_scale)" },
+    RewardTerm { name: "effort", formula: "1 - |a|^2 / 2" },
+];
+
+/// G(σ) = exp(−½ Σ (e_k / σ_k)²) of the (V, β, r) errors.
+fn gaussian(err: [f64; 3], scale: [f64; 3]) -> f64 {
+    let q: f64 = (0..3).map(|k| (err[k] / scale[k]).powi(2)).sum();
+    (-0.5 * q).exp()
+}
+
+/// The weighted reward terms of a step that did not terminate, for the (V, β, r) errors and
+/// the clipped action `a`; the reward is their sum, in [0, 1].
+pub fn reward_terms(w: &RewardWeights, err: [f64; 3], a: [f64; 2]) -> [f64; N_REWARD_TERMS] {
+    [
+        w.narrow * gaussian(err, w.narrow_scale),
+        w.wide * gaussian(err, w.wide_scale),
+        w.effort * (1.0 - 0.5 * (a[0] * a[0] + a[1] * a[1])),
+    ]
+}
+
+/// What a step reports besides observation, reward and flags (Python's `info`).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct StepInfo {
+    /// (V, β, r, ω_F, ω_R) at the end of the step.
+    pub state: [f64; 5],
+    /// (V*, β*, r*, ω_F*, ω_R*) of the step's target.
+    pub target: [f64; 5],
+    /// Applied torques (T_F, T_R), N m.
+    pub torques: [f64; 2],
+    /// [`REWARD_TERMS`], weighted.
+    pub reward_terms: [f64; N_REWARD_TERMS],
+}
+
+/// Values per env in one row of the info buffer.
+pub const INFO_WIDTH: usize = 5 + 5 + 2 + N_REWARD_TERMS;
+
+impl StepInfo {
+    /// The row's fields in buffer order; each reward term is its own field `reward_<name>`.
+    fn fields(&self) -> impl Iterator<Item = (String, &[f64])> {
+        let named = [("state", &self.state[..]), ("target", &self.target[..]), ("torques", &self.torques[..])];
+        let terms = REWARD_TERMS.iter().zip(&self.reward_terms).map(|(t, v)| (format!("reward_{}", t.name), std::slice::from_ref(v)));
+        named.into_iter().map(|(n, v)| (n.to_owned(), v)).chain(terms)
+    }
+
+    /// Writes the row (INFO_WIDTH values).
+    pub fn write(&self, row: &mut [f64]) {
+        let mut at = 0;
+        for (_, values) in self.fields() {
+            row[at..at + values.len()].copy_from_slice(values);
+            at += values.len();
+        }
+    }
+}
+
+/// (name, width) of each info field, in buffer order.
+pub fn info_fields() -> Vec<(String, usize)> {
+    StepInfo::default().fields().map(|(name, values)| (name, values.len())).collect()
+}
+
+const RANDOM_TRIES: usize = 10_000;
+/// Starts are clamped to |β| ≤ 80°, short of the spin-out termination at 90°.
+const MAX_START_SIDESLIP: f64 = 80.0 * std::f64::consts::PI / 180.0;
+
+/// A new episode: its target, the plant's parameters and the start (V, β, r, ω_F, ω_R).
+pub struct Episode {
+    /// What the car should hold.
+    pub target: Target,
+    /// The plant (the nominal car with the episode's friction and mass factors).
+    pub plant: VehicleParams,
+    /// Initial (V, β, r, ω_F, ω_R), wheels rolling freely.
+    pub start: [f64; 5],
+}
+
+fn sample(rng: &mut ChaCha8Rng, (lo, hi): (f64, f64)) -> f64 {
+    if hi > lo {
+        rng.random_range(lo..hi)
+    } else {
+        lo
+    }
+}
+
+fn symmetric(rng: &mut ChaCha8Rng, half_width: f64) -> f64 {
+    if half_width > 0.0 {
+        rng.random_range(-half_width..half_width)
+    } else {
+        0.0
+    }
+}
+
+/// Draws an episode from `rng`; `fixed` is the fixed scenario's target (see
+/// [`EnvConfig::fixed_target`]).
+pub fn new_episode(config: &EnvConfig, fixed: Option<&Target>, rng: &mut ChaCha8Rng) -> Result<Episode> {
+    let p = &config.params;
+    let (target, centre) = match (&config.scenario, fixed) {
+        (Scenario::Fixed { start, .. }, Some(target)) => (*target, *start),
+        (Scenario::Random(family), _) => {
+            let mut found = None;
+            for _ in 0..RANDOM_TRIES {
+                let (r, v, b) = (sample(rng, family.radius), sample(rng, family.speed), sample(rng, family.sideslip));
+                if let Ok(eq) = drifting_equilibrium(r, v, b, p) {
+                    found = Some(Target::of(&eq));
+                    break;
+                }
+            }
+            let t = found.ok_or_else(|| DriftError::invalid("scenario", "the random family's ranges hold no drifting equilibrium"))?;
+            (t, [t.state[0], t.state[1], t.state[2]])
+        }
+        (Scenario::Fixed { .. }, None) => return Err(DriftError::invalid("scenario", "a fixed scenario needs its target")),
+    };
+    let centre = match &config.start_factors {
+        Some(factors) => {
+            let ranges = factors.ranges();
+            std::array::from_fn(|k| target.state[k] * sample(rng, ranges[k]))
+        }
+        None => centre,
+    };
+    let noise = &config.start_noise;
+    let v = centre[0] + symmetric(rng, noise.speed);
+    let beta = (centre[1] + symmetric(rng, noise.sideslip)).clamp(-MAX_START_SIDESLIP, MAX_START_SIDESLIP);
+    let r = centre[2] + symmetric(rng, noise.yaw_rate);
+    let friction = sample(rng, config.friction_scale);
+    let mass = sample(rng, config.mass_scale);
+    let plant = VehicleParams { tire_d: p.tire_d * friction, mass: p.mass * mass, ..p.clone() };
+    let [wf, wr] = rolling_wheel_speeds(p, target.steering, v, beta, r)?;
+    Ok(Episode { target, plant, start: [v, beta, r, wf, wr] })
+}
+
+/// Whether a car at `planar` = (V, β, r, ω_F, ω_R) ends its episode: spun out
+/// (|β| ≥ 90°), stalled (V below `speed_floor`) or its state is not `finite`.
+pub fn terminated(config: &EnvConfig, planar: &[f64; 5], finite: bool) -> bool {
+    !finite || planar[1].abs() >= std::f64::consts::FRAC_PI_2 || planar[0] < config.speed_floor
+}

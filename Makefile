@@ -1,12 +1,14 @@
-# Two entry points (see README): `make run` (main job) and `make test` (every test).
-# Both create the virtual environment at .venv and build the Rust extension in release mode.
+# Entry points (see README): `make run` (the main job), `make test-all` (every test),
+# `make test` (the fast tier), `make lint`, and `make results` / `make paper` / `make bench`
+# (regenerate the measured pages under docs/ and results/).
+# All create the virtual environment at .venv and build the Rust extension in release mode.
 
 VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.maturin-installed
 export VIRTUAL_ENV := $(abspath $(VENV))
 
-.PHONY: setup run test test-rust test-python
+.PHONY: setup run test test-all test-rust test-python lint lint-rust lint-python results paper bench
 
 $(STAMP):
 	python3 -m venv $(VENV)
@@ -14,18 +16,44 @@ $(STAMP):
 	$(PY) -m pip install --quiet "maturin>=1.7,<2"
 	touch $(STAMP)
 
-# Builds drift_env._core (release) and installs the package with its test and training extras.
+# Builds drift_env._core (release) and installs the package with its test, training and lint extras.
 setup: $(STAMP)
-	$(VENV)/bin/maturin develop --release --extras test,train
+	$(VENV)/bin/maturin develop --release --extras test,train,lint
 
 # The main job: shipped PPO policies vs the sliding-mode controller on the evaluation suite.
 run: setup
 	$(PY) -m training.evaluate
 
-test-rust:
+# The fast tier (under 2 minutes on a set-up machine): no slow pytest, no ignored Rust tests.
+test: setup
 	cargo test --release -p drift-core
+	$(PY) -m pytest -m "not slow"
 
-test-python: setup
+# Every test, the slow tier included (what CI runs).
+test-all: setup
+	cargo test --release -p drift-core -- --include-ignored
 	$(PY) -m pytest
 
-test: test-rust test-python
+lint: lint-rust lint-python
+
+lint-rust:
+	cargo fmt --all --check
+	cargo clippy --workspace --release --all-targets -- -D warnings
+	RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps --quiet
+
+lint-python: setup
+	$(VENV)/bin/ruff check .
+	$(VENV)/bin/ruff format --check .
+	$(VENV)/bin/mypy
+	$(PY) -m mypy.stubtest drift_env._core --allowlist .mypy-stubtest-allowlist
+
+# The measured pages: evaluation (results/, docs/results.md), the paper's experiment
+# (docs/paper/), the speed table (docs/speed.md).
+results: setup
+	$(PY) -m training.evaluate
+
+paper: setup
+	$(PY) -m training.reproduce_paper
+
+bench: setup
+	$(PY) -m benchmarks.run

@@ -33,6 +33,7 @@ A = [
 B = [500 / 1113, 125 / 192, -2187 / 6784, 11 / 84]
 E = [-71 / 16695, 71 / 1920, -17253 / 339200, 22 / 525, -1 / 40]
 
+
 class PythonModel:
     def __init__(self, p: dict[str, float], steering: float) -> None:
         self.p = p
@@ -135,16 +136,16 @@ class PythonModel:
                 return k, f, at
 
             ks = []
-            for c, row in zip(C, A):
-                y = [h * sum(a * k[i] for a, k in zip(row, ks)) for i in range(n)]
+            for c, row in zip(C, A, strict=True):
+                y = [h * sum(a * k[i] for a, k in zip(row, ks, strict=True)) for i in range(n)]
                 ks.append(stage(c, end if c == 1.0 else linear_at(c), y)[0])
-            y_next = [h * sum(b * k[i] for b, k in zip(B, ks[1:])) for i in range(n)]
+            y_next = [h * sum(b * k[i] for b, k in zip(B, ks[1:], strict=True)) for i in range(n)]
             k7, f_next, new = stage(1.0, end, y_next)
             if not all(math.isfinite(v) for v in new):
                 return new
             err = 0.0
             for i in range(n):
-                e = h * sum(w * k[i] for w, k in zip(E, ks[1:] + [k7]))
+                e = h * sum(w * k[i] for w, k in zip(E, [*ks[1:], k7], strict=True))
                 if i in WHEEL_SPEEDS:
                     e *= end[0][WHEEL_SPEEDS.index(i)]
                 err = max(err, abs(e) / max(abs(x0[i]), abs(new[i]), 1.0))
@@ -157,6 +158,7 @@ class PythonModel:
                 h *= min(max(0.9 * err**-0.2 if err > 0 else 5.0, 0.2), 5.0)
             else:
                 h = max(h * max(0.9 * err**-0.2, 0.2), MIN_STEP)
+
 
 def rollout(params: dict[str, float], steering: float, initial, torques, dt: float) -> list[list[float]]:
     """Rows (V, beta, r, omega_F, omega_R, X, Y, psi) like ``drift_env.rollout``."""

@@ -117,7 +117,9 @@ def sb3_env(n: int, steps: int, repeats: int) -> float:
 def kernel(n: int, steps: int, repeats: int, threads: bool) -> float:
     """The same work as ``vector_env`` (same seed, same actions) stepped inside Rust."""
     actions = batch_actions(n, steps)
-    return statistics.median(steps * n / fresh_vector_env(n, threads).unwrapped._core.bench(actions) for _ in range(repeats))
+    return statistics.median(
+        steps * n / fresh_vector_env(n, threads).unwrapped._core.bench(actions) for _ in range(repeats)
+    )
 
 
 def rss_bytes() -> int:
@@ -169,13 +171,19 @@ def main() -> None:
     table = dict(rows)
     one = table["vector env via make_vec, N = 1024, one thread"]
     raw = table["raw Rust kernel, N = 1024, one thread"]
-    print(f"\nPython-boundary overhead of the vector step at N = 1024: {100 * (raw / one - 1):.1f} % over the raw kernel")
+    print(
+        f"\nPython-boundary overhead of the vector step at N = 1024: {100 * (raw / one - 1):.1f} % over the raw kernel"
+    )
     single = table["DriftCornering-v0 via gymnasium.make"]
-    print(f"Python share of a single env's step via gymnasium.make: "
-          f"{100 * (1 - single / table['raw Rust kernel, N = 1']):.0f} %")
+    print(
+        f"Python share of a single env's step via gymnasium.make: "
+        f"{100 * (1 - single / table['raw Rust kernel, N = 1']):.0f} %"
+    )
     print(f"all cores / one thread at N = 1024: {table['vector env via make_vec, N = 1024, all cores'] / one:.2f}x")
-    print(f"memory: {per_env:,.0f} bytes per env measured as RSS growth for 4096 envs ({total / 2**20:.1f} MB); "
-          f"Rust state {_core.BatchEnv.bytes_per_env()} bytes per env")
+    print(
+        f"memory: {per_env:,.0f} bytes per env measured as RSS growth for 4096 envs ({total / 2**20:.1f} MB); "
+        f"Rust state {_core.BatchEnv.bytes_per_env()} bytes per env"
+    )
     print(f"cores: {os.cpu_count()}")
 
 

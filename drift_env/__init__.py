@@ -26,7 +26,6 @@ from drift_env.errors import (
     NoSteadyStateError,
     SimulationError,
 )
-
 from drift_env.registration import register as _register
 
 _register()

@@ -1,13 +1,14 @@
 """Type stubs of the compiled module drift_env._core (Rust, PyO3)."""
 
 from collections.abc import Mapping
-from typing import Any
+from typing import Any, final
 
 import numpy as np
 from numpy.typing import NDArray
 
 SLIP_SPEED_FLOOR: float
 
+@final
 class VehicleParams:
     """Vehicle parameters (SI units); the physical default has g = 9.81 m/s^2."""
 
@@ -38,6 +39,7 @@ class VehicleParams:
     def replace(self, **overrides: float) -> VehicleParams: ...
     def to_dict(self) -> dict[str, float]: ...
 
+@final
 class Equilibrium:
     """One steady drifting state of a triple (R, V, beta)."""
 
@@ -103,6 +105,7 @@ def rolling_wheel_speeds(
     params: VehicleParams, steering: float, speed: float, sideslip: float, yaw_rate: float
 ) -> tuple[float, float]: ...
 
+@final
 class SlidingModeController:
     """The paper's sliding-mode wheel-torque controller on the slip-input LQR."""
 
@@ -160,6 +163,7 @@ def drifting_equilibrium(
     radius: float, speed: float, sideslip: float, params: VehicleParams | None = None
 ) -> Equilibrium: ...
 
+@final
 class BatchEnv:
     """N DriftCornering episodes stepped in one call, writing into caller-owned buffers."""
 
@@ -178,7 +182,9 @@ class BatchEnv:
         info: NDArray[np.float64],
         autoreset: bool,
     ) -> None: ...
-    def target(self, index: int) -> tuple[tuple[float, float, float, float, float], float, tuple[float, float], float]: ...
+    def target(
+        self, index: int
+    ) -> tuple[tuple[float, float, float, float, float], float, tuple[float, float], float]: ...
     def full_state(self, index: int) -> NDArray[np.float64]: ...
     def state(self, index: int) -> NDArray[np.float64]: ...
     def plant_params(self, index: int) -> VehicleParams: ...

@@ -22,8 +22,14 @@ from drift_env.errors import InvalidArgumentError
 STATE_ERRORS = ("speed_error", "sideslip_error", "yaw_rate_error", "omega_front_error", "omega_rear_error")
 """Observation entries of (V, beta, r, omega_F, omega_R) minus the target's."""
 TARGET = (
-    "target_speed", "target_sideslip", "target_yaw_rate", "target_omega_front", "target_omega_rear",
-    "steering", "target_torque_front", "target_torque_rear",
+    "target_speed",
+    "target_sideslip",
+    "target_yaw_rate",
+    "target_omega_front",
+    "target_omega_rear",
+    "steering",
+    "target_torque_front",
+    "target_torque_rear",
 )
 """Observation entries that identify the target equilibrium."""
 
@@ -33,7 +39,9 @@ def _batch(observation: Any) -> tuple[np.ndarray, bool]:
     single = obs.ndim == 1
     obs = obs.reshape(1, -1) if single else obs
     if obs.ndim != 2 or obs.shape[1] != OBS_DIM:
-        raise InvalidArgumentError(f"observation must have shape ({OBS_DIM},) or (n, {OBS_DIM}), got {np.shape(observation)}")
+        raise InvalidArgumentError(
+            f"observation must have shape ({OBS_DIM},) or (n, {OBS_DIM}), got {np.shape(observation)}"
+        )
     if not np.all(np.isfinite(obs)):
         raise InvalidArgumentError("observation must be finite")
     return obs, single
@@ -49,7 +57,9 @@ class SlidingModePolicy:
         q, r, lam: controller settings (see ``SlidingModeController``).
     """
 
-    def __init__(self, params: Any = "paper", torque_limit: float = 5000.0, q=None, r=None, lam: float = 1000.0) -> None:
+    def __init__(
+        self, params: Any = "paper", torque_limit: float = 5000.0, q=None, r=None, lam: float = 1000.0
+    ) -> None:
         self.params: VehicleParams = params_of(params)
         self.torque_limit = float(torque_limit)
         self._settings = {"q": q, "r": r, "lam": lam, "torque_limit": self.torque_limit}
@@ -60,7 +70,9 @@ class SlidingModePolicy:
         key = np.asarray(observation[obs_indices(*TARGET)], dtype=np.float32).tobytes()
         ctrl = self._controllers.get(key)
         if ctrl is None:
-            speed, sideslip, yaw_rate, steering = decode(observation, ("target_speed", "target_sideslip", "target_yaw_rate", "steering"))
+            speed, sideslip, yaw_rate, steering = decode(
+                observation, ("target_speed", "target_sideslip", "target_yaw_rate", "steering")
+            )
             equilibria = steady_states(speed / yaw_rate, speed, sideslip, self.params)
             eq = min(equilibria, key=lambda e: abs(e.steering - steering))
             ctrl = SlidingModeController(eq, **self._settings)
@@ -133,5 +145,7 @@ def load_ppo(variant: str = "nominal") -> PPOPolicy:
         raise InvalidArgumentError(f"variant must be one of {PPO_VARIANTS}, got {variant!r}")
     model_path = POLICY_DIR / f"ppo_{variant}.zip"
     if not model_path.exists():
-        raise FileNotFoundError(f"no shipped policy at {model_path}; train one with: python -m training.train --config {variant} --ship")
+        raise FileNotFoundError(
+            f"no shipped policy at {model_path}; train one with: python -m training.train --config {variant} --ship"
+        )
     return PPOPolicy.load(model_path, POLICY_DIR / f"ppo_{variant}_obs_norm.npz")

@@ -56,7 +56,8 @@ class PaperCase:
 
 
 PAPER_CASES = {
-    name: PaperCase(name, *triple, tuple(factors), table) for name, triple, factors, table in _core.PAPER_CASES
+    name: PaperCase(name, *triple, (factors[0], factors[1], factors[2]), table)
+    for name, triple, factors, table in _core.PAPER_CASES
 }
 
 SUCCESS_BAND = tuple(_core.SUCCESS_BAND)

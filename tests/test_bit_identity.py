@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 sys.path.insert(0, str(Path(__file__).with_name("data")))
-import record_reference  # noqa: E402
+import record_reference
 
 
 @pytest.fixture(scope="module")

@@ -27,7 +27,9 @@ def test_riccati_solution_agrees_with_scipy(case):
     np.testing.assert_allclose(ctrl.riccati_solution, p_ref, rtol=1e-8, atol=1e-10)
     np.testing.assert_allclose(ctrl.gains, np.diag(1 / np.array(ctrl.r)) @ ctrl.b.T @ p_ref, rtol=1e-8, atol=1e-10)
     eig = ctrl.closed_loop_eigenvalues
-    np.testing.assert_allclose(np.sort(eig.real), np.sort(np.linalg.eigvals(ctrl.a - ctrl.b @ ctrl.gains).real), rtol=1e-9)
+    np.testing.assert_allclose(
+        np.sort(eig.real), np.sort(np.linalg.eigvals(ctrl.a - ctrl.b @ ctrl.gains).real), rtol=1e-9
+    )
     assert np.all(eig.real < 0)
 
 
@@ -120,7 +122,9 @@ def test_without_feedback_both_cases_fail():
     for name in "ab":
         case = PAPER_CASES[name]
         eq = case.equilibrium()
-        rows = rollout(eq.params, eq.steering, case.start(eq), np.tile([eq.torque_front, eq.torque_rear], (500, 1)), 0.01)
+        rows = rollout(
+            eq.params, eq.steering, case.start(eq), np.tile([eq.torque_front, eq.torque_rear], (500, 1)), 0.01
+        )
         if name == "b":
             assert np.degrees(np.abs(rows[:, 1])).max() > 90
         else:

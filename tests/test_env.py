@@ -12,13 +12,14 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
-import drift_env
 from drift_env.baselines import EquilibriumTorquePolicy, SlidingModePolicy
 from drift_env.envs import DriftCorneringEnv, DriftCorneringVectorEnv
 from drift_env.sb3 import DriftVecEnv
 
 
-@pytest.mark.parametrize("kwargs", [{"scenario": "a"}, {"scenario": "b"}, {"scenario": "random"}, {"model": "suspension"}])
+@pytest.mark.parametrize(
+    "kwargs", [{"scenario": "a"}, {"scenario": "b"}, {"scenario": "random"}, {"model": "suspension"}]
+)
 def test_checkers_pass_without_warnings(kwargs):
     with warnings.catch_warnings():
         warnings.simplefilter("error")
@@ -53,7 +54,7 @@ def test_same_seed_same_actions_same_trajectory():
     first = rollout_single(DriftCorneringEnv(scenario="random"), 3, actions)
     second = rollout_single(DriftCorneringEnv(scenario="random"), 3, actions)
     assert len(first) == len(second)
-    for x, y in zip(first, second):
+    for x, y in zip(first, second, strict=True):
         np.testing.assert_array_equal(x, y)
     other = rollout_single(DriftCorneringEnv(scenario="random"), 4, actions)
     assert not np.array_equal(first[0], other[0])
@@ -117,9 +118,10 @@ def evaluate(policy, n=200, scenario="random", **kwargs):
     return survived.mean(), returns.mean()
 
 
+@pytest.mark.slow
 def test_sliding_mode_keeps_95_percent_and_beats_equilibrium_torques():
     smc_survival, smc_return = evaluate(SlidingModePolicy())
-    eq_survival, eq_return = evaluate(EquilibriumTorquePolicy())
+    _eq_survival, eq_return = evaluate(EquilibriumTorquePolicy())
     assert smc_survival >= 0.95
     assert smc_return > 2 * eq_return and smc_return > eq_return + 100
 
@@ -153,7 +155,7 @@ def test_termination_gives_no_reward_and_requires_reset():
     env = DriftCorneringEnv(scenario="b")
     env.reset(seed=0)
     for _ in range(500):
-        _, reward, terminated, truncated, info = env.step(np.array([0.0, 1.0]))
+        _, reward, terminated, _truncated, info = env.step(np.array([0.0, 1.0]))
         if terminated:
             break
     assert terminated and reward == 0.0
@@ -230,6 +232,7 @@ def test_bad_actions_raise():
         venv.step(np.zeros((2, 2)))
 
 
+@pytest.mark.slow
 def test_batch_sizes_are_bounded():
     for n in (0, 2**21):
         with pytest.raises(ValueError, match="num_envs"):
@@ -253,7 +256,7 @@ def test_sb3_vec_env_infos_and_methods():
     for _ in range(20):
         obs, rewards, dones, infos = venv.step(np.zeros((3, 2), dtype=np.float32))
         assert rewards.dtype == np.float32
-        for done, info in zip(dones, infos):
+        for done, info in zip(dones, infos, strict=True):
             if done:
                 assert info["terminal_observation"].shape == (13,)
                 saw_truncation |= info["TimeLimit.truncated"]
@@ -270,6 +273,7 @@ def test_sb3_vec_env_matches_gymnasium_vector_env():
     np.testing.assert_array_equal(a.reset(), b.reset(seed=3)[0])
 
 
+@pytest.mark.slow
 def test_ppo_runs_on_the_sb3_vec_env():
     from stable_baselines3 import PPO
 
@@ -297,12 +301,23 @@ def test_rendered_forces_are_those_of_the_suspension_model():
     static_front = p["mass"] * p["gravity"] * p["l_rear"] / (p["l_front"] + p["l_rear"])
     static_rear = p["mass"] * p["gravity"] * p["l_front"] / (p["l_front"] + p["l_rear"])
     s, c = math.sin(pitch), math.cos(pitch)
-    load_front = static_front - p["spring_front"] * (z + p["l_front"] * s) - p["damper_front"] * (z_dot + p["l_front"] * c * pitch_rate)
-    load_rear = static_rear - p["spring_rear"] * (z - p["l_rear"] * s) - p["damper_rear"] * (z_dot - p["l_rear"] * c * pitch_rate)
+    load_front = (
+        static_front
+        - p["spring_front"] * (z + p["l_front"] * s)
+        - p["damper_front"] * (z_dot + p["l_front"] * c * pitch_rate)
+    )
+    load_rear = (
+        static_rear
+        - p["spring_rear"] * (z - p["l_rear"] * s)
+        - p["damper_rear"] * (z_dot - p["l_rear"] * c * pitch_rate)
+    )
     (vfx, vfy), (vrx, vry) = model.axles(vx, vy, r)
     mfx, mfy = model.friction(vfx, vfy, wf * p["wheel_radius_front"])
     mrx, mry = model.friction(vrx, vry, wr * p["wheel_radius_rear"])
-    front = (mfx * load_front * model.cos_d - mfy * load_front * model.sin_d, mfx * load_front * model.sin_d + mfy * load_front * model.cos_d)
+    front = (
+        mfx * load_front * model.cos_d - mfy * load_front * model.sin_d,
+        mfx * load_front * model.sin_d + mfy * load_front * model.cos_d,
+    )
     want = np.array([front, (mrx * load_rear, mry * load_rear)])
     got = np.array(core.body_forces(0))
     np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-6)

@@ -87,7 +87,13 @@ def test_presets_and_overrides():
 
 @pytest.mark.parametrize(
     ("overrides", "name"),
-    [({"mass": -1.0}, "mass"), ({"l_rear": 0.3}, "l_rear"), ({"tire_c": 2.5}, "tire_c"), ({"gravity": math.nan}, "gravity"), ({"masss": 1.0}, "masss")],
+    [
+        ({"mass": -1.0}, "mass"),
+        ({"l_rear": 0.3}, "l_rear"),
+        ({"tire_c": 2.5}, "tire_c"),
+        ({"gravity": math.nan}, "gravity"),
+        ({"masss": 1.0}, "masss"),
+    ],
 )
 def test_bad_parameters_name_the_parameter(overrides, name):
     with pytest.raises(InvalidParameterError, match=name) as info:
@@ -139,7 +145,13 @@ def test_rollout_shapes_and_suspension_columns():
     ],
 )
 def test_rollout_rejects_bad_input(kwargs, match):
-    args = {"params": PAPER, "steering": 0.05, "initial_state": [7.0, -0.18, 1.0, 22.0, 32.0], "torques": np.zeros((5, 2)), "dt": 0.01}
+    args = {
+        "params": PAPER,
+        "steering": 0.05,
+        "initial_state": [7.0, -0.18, 1.0, 22.0, 32.0],
+        "torques": np.zeros((5, 2)),
+        "dt": 0.01,
+    }
     args.update(kwargs)
     with pytest.raises(ValueError, match=match):
         rollout(**args)
@@ -155,8 +167,14 @@ def test_nothing_panics_on_random_input():
             steady_states(R, V, beta, PAPER)
             state = rng.uniform(-50, 50, size=5)
             torques = rng.uniform(-2e4, 2e4, size=(rng.integers(0, 4), 2))
-            rows = rollout(PAPER, rng.uniform(-1.7, 1.7), state, torques, rng.uniform(-0.01, 0.05),
-                           model=rng.choice(["base", "suspension"]))
+            rows = rollout(
+                PAPER,
+                rng.uniform(-1.7, 1.7),
+                state,
+                torques,
+                rng.uniform(-0.01, 0.05),
+                model=rng.choice(["base", "suspension"]),
+            )
             assert np.all(np.isfinite(rows))
             outcomes["ok"] += 1
         except DriftError:

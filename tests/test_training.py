@@ -13,10 +13,20 @@ from drift_env.envs import DriftCorneringEnv
 from training import evaluate, train
 
 
+@pytest.mark.slow
 def test_train_a_few_thousand_steps_then_evaluate_one_episode_per_policy(tmp_path):
     run_dir = train.main(["--config", "smoke", "--out", str(tmp_path / "runs"), "--no-progress"])
-    for name in ("config.json", "command.txt", "best_model.zip", "final_model.zip", "obs_norm.npz", "learning_curve.csv",
-                 "learning_curve.png", "throughput.json", "evaluations.npz"):
+    for name in (
+        "config.json",
+        "command.txt",
+        "best_model.zip",
+        "final_model.zip",
+        "obs_norm.npz",
+        "learning_curve.csv",
+        "learning_curve.png",
+        "throughput.json",
+        "evaluations.npz",
+    ):
         assert (run_dir / name).exists(), name
     config = json.loads((run_dir / "config.json").read_text())
     assert config["seed"] == 0 and config["total_timesteps"] == 4096
@@ -25,7 +35,9 @@ def test_train_a_few_thousand_steps_then_evaluate_one_episode_per_policy(tmp_pat
     assert any((run_dir / "tb").iterdir())
 
     out = tmp_path / "results"
-    evaluate.main(["--episodes", "1", "--out", str(out), "--ppo", str(run_dir), "--suites", "a_paper", "random_friction_0.8"])
+    evaluate.main(
+        ["--episodes", "1", "--out", str(out), "--ppo", str(run_dir), "--suites", "a_paper", "random_friction_0.8"]
+    )
     with open(out / "metrics.csv") as f:
         rows = list(csv.DictReader(f))
     policies = {r["policy"] for r in rows}
@@ -33,7 +45,11 @@ def test_train_a_few_thousand_steps_then_evaluate_one_episode_per_policy(tmp_pat
     assert {r["suite"] for r in rows} == {"a_paper", "random_friction_0.8"}
     sliding = next(r for r in rows if r["policy"] == "sliding_mode" and r["suite"] == "a_paper")
     assert float(sliding["success_rate"]) == 1.0
-    assert (out / "summary.md").exists() and (out / "fig_trajectories.png").exists() and (out / "fig_states_a.png").exists()
+    assert (
+        (out / "summary.md").exists()
+        and (out / "fig_trajectories.png").exists()
+        and (out / "fig_states_a.png").exists()
+    )
 
 
 @pytest.mark.parametrize("variant", PPO_VARIANTS)

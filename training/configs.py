@@ -39,7 +39,11 @@ class TrainConfig:
     seed: int = 0
     n_envs: int = 16
     env_kwargs: dict[str, Any] = field(
-        default_factory=lambda: {"scenario": "random", "start_factors": PAPER_LIKE_START_FACTORS, "start_noise": TRAIN_START_NOISE}
+        default_factory=lambda: {
+            "scenario": "random",
+            "start_factors": PAPER_LIKE_START_FACTORS,
+            "start_noise": TRAIN_START_NOISE,
+        }
     )
     ppo: PPOSettings = PPOSettings()
     normalize_reward: bool = True
@@ -59,7 +63,13 @@ DOMAIN_RANDOMISED = TrainConfig(
     name="domain_randomised",
     env_kwargs={**NOMINAL.env_kwargs, "friction_scale": (0.75, 1.05), "mass_scale": (0.9, 1.3)},
 )
-SMOKE = TrainConfig(name="smoke", total_timesteps=4096, n_envs=4, ppo=PPOSettings(n_steps=256, batch_size=256, n_epochs=1),
-                    eval_every_timesteps=2048, eval_episodes=2)
+SMOKE = TrainConfig(
+    name="smoke",
+    total_timesteps=4096,
+    n_envs=4,
+    ppo=PPOSettings(n_steps=256, batch_size=256, n_epochs=1),
+    eval_every_timesteps=2048,
+    eval_episodes=2,
+)
 
 CONFIGS = {c.name: c for c in (NOMINAL, DOMAIN_RANDOMISED, SMOKE)}

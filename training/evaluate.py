@@ -37,7 +37,7 @@ from typing import Any
 
 import numpy as np
 
-from drift_env.baselines import EquilibriumTorquePolicy, SlidingModePolicy, load_ppo, PPOPolicy, POLICY_DIR
+from drift_env.baselines import POLICY_DIR, EquilibriumTorquePolicy, PPOPolicy, SlidingModePolicy, load_ppo
 from drift_env.envs import DriftCorneringEnv, DriftCorneringVectorEnv
 
 BAND = np.array([0.25, math.radians(2.0), 0.1])
@@ -122,7 +122,7 @@ def metrics(ep: Episodes) -> dict[str, float]:
         settle.append(0.0 if len(outside) == 0 else (outside[-1] + 1) / CONTROL_HZ)
     alive_mask = np.arange(steps)[:, None] < ep.length[None, :]
     return {
-        "episodes": int(len(ep.length)),
+        "episodes": len(ep.length),
         "success_rate": float(success.mean()),
         "survival_rate": float(survived.mean()),
         "mean_return": float(ep.rewards.sum(axis=0).mean()),
@@ -151,14 +151,28 @@ def fmt(v: float, digits: int) -> str:
 
 
 def write_tables(rows: list[dict[str, Any]], out: Path) -> str:
-    keys = ["suite", "group", "policy", "episodes", "success_rate", "survival_rate", "mean_return", "rms_dV", "rms_dbeta_deg",
-            "rms_dr", "settling_time", "mean_abs_torque"]
+    keys = [
+        "suite",
+        "group",
+        "policy",
+        "episodes",
+        "success_rate",
+        "survival_rate",
+        "mean_return",
+        "rms_dV",
+        "rms_dbeta_deg",
+        "rms_dr",
+        "settling_time",
+        "mean_abs_torque",
+    ]
     with open(out / "metrics.csv", "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=keys)
         w.writeheader()
         w.writerows(rows)
-    header = ("| suite | policy | episodes | success | survival | mean return | RMS dV (m/s) | RMS dbeta (deg) | "
-              "RMS dr (rad/s) | settling (s) | mean abs T (N m) |\n|---|---|---|---|---|---|---|---|---|---|---|\n")
+    header = (
+        "| suite | policy | episodes | success | survival | mean return | RMS dV (m/s) | RMS dbeta (deg) | "
+        "RMS dr (rad/s) | settling (s) | mean abs T (N m) |\n|---|---|---|---|---|---|---|---|---|---|---|\n"
+    )
     lines = []
     for group in ("nominal", "robustness"):
         lines.append(f"\n### {group}\n\n" + header)
@@ -169,7 +183,9 @@ def write_tables(rows: list[dict[str, Any]], out: Path) -> str:
                 f"{fmt(r['settling_time'], 2)} | {r['mean_abs_torque']:.0f} |\n"
             )
     text = "".join(lines)
-    (out / "summary.md").write_text("# Evaluation\n\nWritten by `python -m training.evaluate`; see its docstring for the suite.\n" + text)
+    (out / "summary.md").write_text(
+        "# Evaluation\n\nWritten by `python -m training.evaluate`; see its docstring for the suite.\n" + text
+    )
     return text
 
 
@@ -186,8 +202,13 @@ def single_episode(policy, env_kwargs: dict[str, Any], seed: int) -> dict[str, n
         torques.append(info["torques"])
         if terminated or truncated:
             break
-    return {"full": np.array(full), "states": np.array(states), "torques": np.array(torques), "target": target,
-            "radius": env._core.target(0)[3]}
+    return {
+        "full": np.array(full),
+        "states": np.array(states),
+        "torques": np.array(torques),
+        "target": target,
+        "radius": env._core.target(0)[3],
+    }
 
 
 def plot_figures(policies: dict[str, Any], out: Path) -> list[Path]:
@@ -198,17 +219,36 @@ def plot_figures(policies: dict[str, Any], out: Path) -> list[Path]:
 
     compared = {k: v for k, v in policies.items() if k.startswith("ppo") or k == "sliding_mode"}
     written = []
-    runs = {(case, name): single_episode(p, {"scenario": case, "start_noise": 0}, EVAL_SEED) for case in "ab" for name, p in compared.items()}
+    runs = {
+        (case, name): single_episode(p, {"scenario": case, "start_noise": 0}, EVAL_SEED)
+        for case in "ab"
+        for name, p in compared.items()
+    }
     fig, axes = plt.subplots(1, 2, figsize=(12, 6))
-    for ax, case in zip(axes, "ab"):
+    for ax, case in zip(axes, "ab", strict=True):
         for name in compared:
             run = runs[(case, name)]
             ax.plot(run["full"][:, 5], run["full"][:, 6], label=name)
         ref = runs[(case, "sliding_mode")]
-        x, y, psi, vx, vy = ref["full"][-1, 5], ref["full"][-1, 6], ref["full"][-1, 7], ref["full"][-1, 0], ref["full"][-1, 1]
+        x, y, psi, vx, vy = (
+            ref["full"][-1, 5],
+            ref["full"][-1, 6],
+            ref["full"][-1, 7],
+            ref["full"][-1, 0],
+            ref["full"][-1, 1],
+        )
         course = psi + math.atan2(vy, vx)
         radius = ref["radius"]
-        ax.add_patch(plt.Circle((x - radius * math.sin(course), y + radius * math.cos(course)), radius, fill=False, ls=":", color="grey", label="target circle"))
+        ax.add_patch(
+            plt.Circle(
+                (x - radius * math.sin(course), y + radius * math.cos(course)),
+                radius,
+                fill=False,
+                ls=":",
+                color="grey",
+                label="target circle",
+            )
+        )
         ax.set_aspect("equal")
         ax.set_xlabel("X (m)")
         ax.set_ylabel("Y (m)")
@@ -228,14 +268,16 @@ def plot_figures(policies: dict[str, Any], out: Path) -> list[Path]:
             run = runs[(case, name)]
             t = np.arange(len(run["states"])) / CONTROL_HZ
             series = [run["states"][:, 0], np.degrees(run["states"][:, 1]), run["states"][:, 2]]
-            for ax, y in zip(axes[:3], series):
+            for ax, y in zip(axes[:3], series, strict=True):
                 ax.plot(t, y, label=name)
             # The sliding-mode torques chatter at 100 Hz: draw them behind the others.
             look = {"alpha": 0.45, "zorder": 1} if name == "sliding_mode" else {"alpha": 0.9, "zorder": 3}
-            for ax, y in zip(axes[3:], run["torques"].T):
+            for ax, y in zip(axes[3:], run["torques"].T, strict=True):
                 ax.step(t[1:], y, where="pre", label=name, lw=0.9, **look)
         target = runs[(case, "sliding_mode")]["target"]
-        for ax, label, value in zip(axes, labels, [target[0], math.degrees(target[1]), target[2], None, None]):
+        for ax, label, value in zip(
+            axes, labels, [target[0], math.degrees(target[1]), target[2], None, None], strict=True
+        ):
             if value is not None:
                 ax.axhline(value, color="grey", ls=":", lw=1, label="target")
             ax.set_ylabel(label)
@@ -273,9 +315,13 @@ def plot_figures(policies: dict[str, Any], out: Path) -> list[Path]:
 
 def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--episodes", type=int, default=100, help="episodes per suite with a start distribution (default 100)")
+    parser.add_argument(
+        "--episodes", type=int, default=100, help="episodes per suite with a start distribution (default 100)"
+    )
     parser.add_argument("--out", type=Path, default=Path("results"), help="output folder (default: results/)")
-    parser.add_argument("--ppo", type=Path, action="append", default=[], help="also evaluate the PPO of this run folder")
+    parser.add_argument(
+        "--ppo", type=Path, action="append", default=[], help="also evaluate the PPO of this run folder"
+    )
     parser.add_argument("--suites", nargs="*", help="only these suites (default: all)")
     parser.add_argument("--no-figures", action="store_true")
     args = parser.parse_args(argv)
@@ -289,8 +335,11 @@ def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
             n = suite.episodes or args.episodes
             m = metrics(run_batch(policy, suite.env_kwargs, n, EVAL_SEED))
             rows.append({"suite": suite.name, "group": suite.group, "policy": name, **m})
-            print(f"{suite.name:24s} {name:22s} success {100 * m['success_rate']:5.1f} %  survival {100 * m['survival_rate']:5.1f} %  "
-                  f"return {m['mean_return']:6.1f}", flush=True)
+            print(
+                f"{suite.name:24s} {name:22s} success {100 * m['success_rate']:5.1f} %  survival {100 * m['survival_rate']:5.1f} %  "
+                f"return {m['mean_return']:6.1f}",
+                flush=True,
+            )
     print(write_tables(rows, args.out))
     if not args.no_figures:
         for path in plot_figures(policies, args.out):

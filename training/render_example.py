@@ -1,6 +1,6 @@
 """Write an example frame of DriftCornering-v0 (case (b), sliding-mode control, after 1.5 s).
 
-    python -m training.render_example [--out docs/frame.png]
+python -m training.render_example [--out docs/frame.png]
 """
 
 from __future__ import annotations
@@ -11,10 +11,10 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.pyplot as plt
 
-from drift_env.baselines import SlidingModePolicy  # noqa: E402
-from drift_env.envs import DriftCorneringEnv  # noqa: E402
+from drift_env.baselines import SlidingModePolicy
+from drift_env.envs import DriftCorneringEnv
 
 
 def main() -> None:

@@ -58,7 +58,7 @@ class Run:
         return math.nan if last == len(inside) - 1 else self.time[last + 1]
 
     def final_second_max_errors(self) -> np.ndarray:
-        tail = self.errors()[-int(round(self.control_hz)) :]
+        tail = self.errors()[-round(self.control_hz) :]
         return np.abs(tail).max(axis=0)
 
 
@@ -66,7 +66,7 @@ def simulate(case: str, model: str, control_hz: float, feedback: bool, seconds: 
     spec = PAPER_CASES[case]
     eq = spec.equilibrium()
     start = spec.start(eq)
-    steps = int(round(seconds * control_hz))
+    steps = round(seconds * control_hz)
     dt = 1.0 / control_hz
     if feedback:
         states, torques = SlidingModeController(eq).simulate(start, steps, dt, model=model)
@@ -85,34 +85,72 @@ def write_table(path: Path, header: list[str], rows: list[list[str]]) -> None:
 
 
 def closed_loop_table(runs: list[Run]) -> tuple[list[str], list[list[str]]]:
-    header = ["case", "model", "control", "delta (deg)", "T_F* (N m)", "T_R* (N m)", "paper delta / T_F / T_R",
-              "settling time (s)", "final-second max |dV| (m/s)", "max |dbeta| (deg)", "max |dr| (rad/s)", "peak |T| (N m)"]
+    header = [
+        "case",
+        "model",
+        "control",
+        "delta (deg)",
+        "T_F* (N m)",
+        "T_R* (N m)",
+        "paper delta / T_F / T_R",
+        "settling time (s)",
+        "final-second max |dV| (m/s)",
+        "max |dbeta| (deg)",
+        "max |dr| (rad/s)",
+        "peak |T| (N m)",
+    ]
     rows = []
     for r in runs:
         dv, db, dr = r.final_second_max_errors()
         paper = PAPER_TABLE_II[r.case]
-        rows.append([
-            f"({r.case})", r.model, f"{r.control_hz:.0f} Hz", f"{math.degrees(r.eq.steering):.2f}",
-            f"{r.eq.torque_front:.0f}", f"{r.eq.torque_rear:.0f}", f"{paper[0]} / {paper[1]:.0f} / {paper[2]:.0f}",
-            f"{r.settling_time():.2f}", f"{dv:.4f}", f"{math.degrees(db):.3f}", f"{dr:.4f}", f"{np.abs(r.torques).max():.0f}",
-        ])
+        rows.append(
+            [
+                f"({r.case})",
+                r.model,
+                f"{r.control_hz:.0f} Hz",
+                f"{math.degrees(r.eq.steering):.2f}",
+                f"{r.eq.torque_front:.0f}",
+                f"{r.eq.torque_rear:.0f}",
+                f"{paper[0]} / {paper[1]:.0f} / {paper[2]:.0f}",
+                f"{r.settling_time():.2f}",
+                f"{dv:.4f}",
+                f"{math.degrees(db):.3f}",
+                f"{dr:.4f}",
+                f"{np.abs(r.torques).max():.0f}",
+            ]
+        )
     return header, rows
 
 
 def open_loop_table(runs: list[Run]) -> tuple[list[str], list[list[str]]]:
-    header = ["case", "model", "max |beta| (deg)", "spun (|beta| > 90 deg)", "time out of band (s)",
-              "final V (m/s)", "final beta (deg)", "final r (rad/s)"]
+    header = [
+        "case",
+        "model",
+        "max |beta| (deg)",
+        "spun (|beta| > 90 deg)",
+        "time out of band (s)",
+        "final V (m/s)",
+        "final beta (deg)",
+        "final r (rad/s)",
+    ]
     rows = []
     for r in runs:
         inside = np.all(np.abs(r.errors()) <= BAND, axis=1)
         # The starts are outside the band; report the last time the run was inside it, if ever.
         leaves = r.time[np.flatnonzero(inside)[-1] + 1] if inside.any() else 0.0
         final = r.states[-1]
-        rows.append([
-            f"({r.case})", r.model, f"{np.degrees(np.abs(r.states[:, 1])).max():.1f}",
-            "yes" if np.degrees(np.abs(r.states[:, 1])).max() > 90 else "no",
-            f"{leaves:.2f}", f"{final[0]:.2f}", f"{math.degrees(final[1]):.1f}", f"{final[2]:.3f}",
-        ])
+        rows.append(
+            [
+                f"({r.case})",
+                r.model,
+                f"{np.degrees(np.abs(r.states[:, 1])).max():.1f}",
+                "yes" if np.degrees(np.abs(r.states[:, 1])).max() > 90 else "no",
+                f"{leaves:.2f}",
+                f"{final[0]:.2f}",
+                f"{math.degrees(final[1]):.1f}",
+                f"{final[2]:.3f}",
+            ]
+        )
     return header, rows
 
 
@@ -123,7 +161,7 @@ def plot_trajectories(runs: list[Run], open_loop: list[Run], path: Path) -> None
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(1, 2, figsize=(12, 6))
-    for ax, case in zip(axes, "ab"):
+    for ax, case in zip(axes, "ab", strict=True):
         for r in [x for x in runs if x.case == case and x.control_hz == 1000]:
             style = "-" if r.model == "base" else "--"
             ax.plot(r.states[:, 5], r.states[:, 6], style, label=f"sliding mode, {r.model} model")
@@ -131,11 +169,30 @@ def plot_trajectories(runs: list[Run], open_loop: list[Run], path: Path) -> None
         # The target circle through the settled state: centre R to the left of the velocity.
         x, y, course = base.states[-1, 5], base.states[-1, 6], base.states[-1, 7] + base.states[-1, 1]
         centre = (x - base.eq.radius * math.sin(course), y + base.eq.radius * math.cos(course))
-        ax.add_patch(plt.Circle(centre, base.eq.radius, fill=False, color="grey", linestyle=":", label=f"target circle R = {base.eq.radius:g} m"))
+        ax.add_patch(
+            plt.Circle(
+                centre,
+                base.eq.radius,
+                fill=False,
+                color="grey",
+                linestyle=":",
+                label=f"target circle R = {base.eq.radius:g} m",
+            )
+        )
         # Car heading every 0.25 s along the base run.
         every = int(0.25 * base.control_hz)
         s = base.states[::every]
-        ax.quiver(s[:, 5], s[:, 6], np.cos(s[:, 7]), np.sin(s[:, 7]), angles="xy", scale=12, width=0.004, color="C0", alpha=0.6)
+        ax.quiver(
+            s[:, 5],
+            s[:, 6],
+            np.cos(s[:, 7]),
+            np.sin(s[:, 7]),
+            angles="xy",
+            scale=12,
+            width=0.004,
+            color="C0",
+            alpha=0.6,
+        )
         ol = next(x for x in open_loop if x.case == case and x.model == "base")
         ax.plot(ol.states[:, 5], ol.states[:, 6], ":", color="C3", label="equilibrium torques, no feedback")
         ax.set_aspect("equal")
@@ -163,17 +220,19 @@ def plot_states(runs: list[Run], case: str, path: Path) -> None:
     targets = [eq.speed, math.degrees(eq.sideslip), eq.yaw_rate, eq.torque_front, eq.torque_rear]
     for r in selected:
         name = f"{r.model} model, {r.control_hz:.0f} Hz"
-        style = {("base", 1000): "-", ("suspension", 1000): "--", ("base", 100): "-", ("suspension", 100): "--"}[(r.model, int(r.control_hz))]
+        style = {("base", 1000): "-", ("suspension", 1000): "--", ("base", 100): "-", ("suspension", 100): "--"}[
+            (r.model, int(r.control_hz))
+        ]
         fast = r.control_hz == 1000
         # 100 Hz runs in the background: their zero-order-hold chatter would hide the rest.
         look = {"lw": 1.6 if fast else 0.7, "alpha": 1.0 if fast else 0.45, "zorder": 3 if fast else 1, "label": name}
         t = r.time
         series = [r.states[:, 0], np.degrees(r.states[:, 1]), r.states[:, 2]]
-        for ax, y in zip(axes[:3], series):
+        for ax, y in zip(axes[:3], series, strict=True):
             ax.plot(t, y, style, **look)
-        for ax, y in zip(axes[3:], r.torques.T):
+        for ax, y in zip(axes[3:], r.torques.T, strict=True):
             ax.step(t[:-1], y, style, where="post", **look)
-    for ax, label, target in zip(axes, labels, targets):
+    for ax, label, target in zip(axes, labels, targets, strict=True):
         ax.axhline(target, color="grey", ls=":", lw=1, label="equilibrium")
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
@@ -192,7 +251,9 @@ def main() -> None:
     args = parser.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
 
-    closed = [simulate(c, m, hz, True, args.seconds) for c in "ab" for hz in (1000.0, 100.0) for m in ("base", "suspension")]
+    closed = [
+        simulate(c, m, hz, True, args.seconds) for c in "ab" for hz in (1000.0, 100.0) for m in ("base", "suspension")
+    ]
     opened = [simulate(c, m, 100.0, False, args.seconds) for c in "ab" for m in ("base", "suspension")]
 
     header, rows = closed_loop_table(closed)

@@ -35,7 +35,7 @@ def save_obs_norm(vec_normalize, path: Path) -> None:
 
 def learning_curve(run_dir: Path) -> list[tuple[int, float, float]]:
     data = np.load(run_dir / "evaluations.npz")
-    return [(int(t), float(r.mean()), float(r.std())) for t, r in zip(data["timesteps"], data["results"])]
+    return [(int(t), float(r.mean()), float(r.std())) for t, r in zip(data["timesteps"], data["results"], strict=True)]
 
 
 def plot_learning_curve(rows: list[tuple[int, float, float]], path: Path, title: str) -> None:
@@ -44,7 +44,7 @@ def plot_learning_curve(rows: list[tuple[int, float, float]], path: Path, title:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    t, mean, std = (np.array(c) for c in zip(*rows))
+    t, mean, std = (np.array(c) for c in zip(*rows, strict=True))
     fig, ax = plt.subplots(figsize=(7, 4))
     ax.plot(t, mean, marker="o", label="evaluation return (mean over episodes)")
     ax.fill_between(t, mean - std, mean + std, alpha=0.2, label="+- 1 std")
@@ -71,13 +71,23 @@ def train(config: TrainConfig, out: Path, ship: bool = False, progress_bar: bool
     run_dir = out / f"{config.name}-{config.seed}-{time.strftime('%Y%m%d-%H%M%S')}"
     run_dir.mkdir(parents=True, exist_ok=False)
     (run_dir / "config.json").write_text(json.dumps(config.to_dict(), indent=2))
-    (run_dir / "command.txt").write_text(" ".join(shlex.quote(a) for a in [sys.executable, "-m", "training.train", *sys.argv[1:]]) + "\n")
+    (run_dir / "command.txt").write_text(
+        " ".join(shlex.quote(a) for a in [sys.executable, "-m", "training.train", *sys.argv[1:]]) + "\n"
+    )
 
     raw_env = DriftVecEnv(n_envs=config.n_envs, seed=config.seed, **config.env_kwargs)
-    env = VecNormalize(VecMonitor(raw_env, str(run_dir / "monitor")), norm_obs=True, norm_reward=config.normalize_reward,
-                       gamma=config.ppo.gamma)
-    eval_env = VecNormalize(VecMonitor(DriftVecEnv(n_envs=8, seed=10_000 + config.seed, **config.env_kwargs)),
-                            norm_obs=True, norm_reward=False, training=False)
+    env = VecNormalize(
+        VecMonitor(raw_env, str(run_dir / "monitor")),
+        norm_obs=True,
+        norm_reward=config.normalize_reward,
+        gamma=config.ppo.gamma,
+    )
+    eval_env = VecNormalize(
+        VecMonitor(DriftVecEnv(n_envs=8, seed=10_000 + config.seed, **config.env_kwargs)),
+        norm_obs=True,
+        norm_reward=False,
+        training=False,
+    )
     ppo = config.ppo
     model = PPO(
         "MlpPolicy",
@@ -143,8 +153,10 @@ def train(config: TrainConfig, out: Path, ship: bool = False, progress_bar: bool
         f.writelines(f"{t},{m:.3f},{s:.3f}\n" for t, m, s in rows)
     plot_learning_curve(rows, run_dir / "learning_curve.png", f"PPO learning curve ({config.name}, seed {config.seed})")
     print(f"run folder: {run_dir}")
-    print(f"training throughput: {throughput['env_steps_per_second']:.0f} env steps/s; "
-          f"env share of wall time {100 * throughput['env_share_of_wall_time']:.1f} %")
+    print(
+        f"training throughput: {throughput['env_steps_per_second']:.0f} env steps/s; "
+        f"env share of wall time {100 * throughput['env_share_of_wall_time']:.1f} %"
+    )
     print(f"best evaluation return {eval_callback.best_mean_reward:.1f}")
     if ship:
         ship_policy(run_dir, config.name)
@@ -165,10 +177,14 @@ def ship_policy(run_dir: Path, name: str) -> None:
 
 def main(argv: list[str] | None = None) -> Path:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--config", choices=sorted(CONFIGS), default="nominal", help="training preset (training/configs.py)")
+    parser.add_argument(
+        "--config", choices=sorted(CONFIGS), default="nominal", help="training preset (training/configs.py)"
+    )
     parser.add_argument("--timesteps", type=int, help="override total_timesteps")
     parser.add_argument("--seed", type=int, help="override the seed")
-    parser.add_argument("--out", type=Path, default=Path("runs"), help="parent folder of the run folder (default: runs/)")
+    parser.add_argument(
+        "--out", type=Path, default=Path("runs"), help="parent folder of the run folder (default: runs/)"
+    )
     parser.add_argument("--ship", action="store_true", help="copy the best model into drift_env/policies/")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     args = parser.parse_args(argv)

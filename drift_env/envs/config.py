@@ -16,18 +16,22 @@ from __future__ import annotations
 import math
 import numbers
 from dataclasses import dataclass, field, fields
-from typing import Any, Union
+from typing import Any
 
 from drift_env._core import VehicleParams
 from drift_env.errors import InvalidArgumentError
 from drift_env.scenarios import PAPER_CASES
 
-ScenarioArg = Union[str, tuple]
+ScenarioArg = str | tuple
 Range = tuple[float, float]
 
 START_NOISE_KEYS = ("speed", "sideslip", "yaw_rate")
 DEFAULT_START_NOISE = {"speed": 0.5, "sideslip": math.radians(5.0), "yaw_rate": 0.1}
-DEFAULT_RANDOM_FAMILY = {"radius": (5.0, 20.0), "speed": (4.0, 12.0), "sideslip": (math.radians(-55.0), math.radians(-5.0))}
+DEFAULT_RANDOM_FAMILY = {
+    "radius": (5.0, 20.0),
+    "speed": (4.0, 12.0),
+    "sideslip": (math.radians(-55.0), math.radians(-5.0)),
+}
 
 
 def _keyword(default: Any, doc: str, shown: str | None = None) -> Any:
@@ -81,7 +85,9 @@ def _start_noise(value: Any) -> dict[str, float]:
     if isinstance(value, dict):
         unknown = set(value) - set(START_NOISE_KEYS)
         if unknown:
-            raise InvalidArgumentError(f"start_noise has unknown keys {sorted(unknown)}; allowed: speed, sideslip, yaw_rate")
+            raise InvalidArgumentError(
+                f"start_noise has unknown keys {sorted(unknown)}; allowed: speed, sideslip, yaw_rate"
+            )
         merged = {**DEFAULT_START_NOISE, **value}
         return {k: float(merged[k]) for k in START_NOISE_KEYS}
     try:
@@ -89,15 +95,19 @@ def _start_noise(value: Any) -> dict[str, float]:
     except (TypeError, ValueError):
         values = []
     if len(values) != 3:
-        raise InvalidArgumentError(f"start_noise must be 0, a dict with keys speed, sideslip, yaw_rate or a 3-tuple, got {value!r}")
-    return dict(zip(START_NOISE_KEYS, values))
+        raise InvalidArgumentError(
+            f"start_noise must be 0, a dict with keys speed, sideslip, yaw_rate or a 3-tuple, got {value!r}"
+        )
+    return dict(zip(START_NOISE_KEYS, values, strict=True))
 
 
 def _start_factors(value: Any) -> dict[str, Range] | None:
     if value is None:
         return None
     if not isinstance(value, dict) or set(value) - set(START_NOISE_KEYS):
-        raise InvalidArgumentError(f"start_factors must be a dict with keys among speed, sideslip, yaw_rate, got {value!r}")
+        raise InvalidArgumentError(
+            f"start_factors must be a dict with keys among speed, sideslip, yaw_rate, got {value!r}"
+        )
     return {k: _range(f"start_factors[{k!r}]", value.get(k), (1.0, 1.0)) for k in START_NOISE_KEYS}
 
 
@@ -114,7 +124,8 @@ class DriftConfig:
         "drifting equilibrium",
     )
     random_family: Any = _keyword(
-        None, 'override of the "random" ranges: dict with keys among radius, speed, sideslip (m, m/s, rad), each a (low, high) range'
+        None,
+        'override of the "random" ranges: dict with keys among radius, speed, sideslip (m, m/s, rad), each a (low, high) range',
     )
     control_hz: float = _keyword(100.0, "control rate, Hz; torques are held between steps", "100")
     episode_seconds: float = _keyword(5.0, "episode length, s", "5")
@@ -155,7 +166,15 @@ class DriftConfig:
     speed_floor: float = _keyword(1.0, "stall speed, m/s: below it the episode terminates", "1.0")
 
     def __post_init__(self) -> None:
-        for name in ("control_hz", "episode_seconds", "torque_limit", "reward_narrow", "reward_wide", "reward_effort", "speed_floor"):
+        for name in (
+            "control_hz",
+            "episode_seconds",
+            "torque_limit",
+            "reward_narrow",
+            "reward_wide",
+            "reward_effort",
+            "speed_floor",
+        ):
             _real(name, getattr(self, name))
         if self.control_hz <= 0:
             raise InvalidArgumentError(f"control_hz must be > 0, got {self.control_hz}")
@@ -178,7 +197,7 @@ class DriftConfig:
     @property
     def episode_steps(self) -> int:
         """Control steps before truncation."""
-        return max(1, int(round(self.episode_seconds * self.control_hz)))
+        return max(1, round(self.episode_seconds * self.control_hz))
 
     def core_settings(self) -> dict[str, Any]:
         """The mapping the Rust core reads by field name (``drift_core::env::EnvConfig``)."""
@@ -214,20 +233,32 @@ class DriftConfig:
             if scenario in PAPER_CASES:
                 case = PAPER_CASES[scenario]
                 radius, speed, sideslip = case.triple
-                return {"fixed": {"radius": radius, "speed": speed, "sideslip": sideslip, "branch": None, "start": list(case.start_centre())}}
+                return {
+                    "fixed": {
+                        "radius": radius,
+                        "speed": speed,
+                        "sideslip": sideslip,
+                        "branch": None,
+                        "start": list(case.start_centre()),
+                    }
+                }
             raise InvalidArgumentError(allowed)
         try:
             values = [float(v) for v in scenario]
         except (TypeError, ValueError):
             raise InvalidArgumentError(allowed) from None
         if len(values) not in (3, 4):
-            raise InvalidArgumentError(f"an explicit scenario is (R, V, beta) or (R, V, beta, branch), got {scenario!r}")
+            raise InvalidArgumentError(
+                f"an explicit scenario is (R, V, beta) or (R, V, beta, branch), got {scenario!r}"
+            )
         radius, speed, sideslip = values[:3]
         branch = None
         if len(values) == 4:
             branch = int(values[3])
             if branch != values[3] or branch < 0:
-                raise InvalidArgumentError(f"branch must be an index >= 0 into steady_states(R, V, beta), got {values[3]}")
+                raise InvalidArgumentError(
+                    f"branch must be an index >= 0 into steady_states(R, V, beta), got {values[3]}"
+                )
         start = [speed, sideslip, speed / radius] if radius > 0 else [speed, sideslip, math.nan]
         return {"fixed": {"radius": radius, "speed": speed, "sideslip": sideslip, "branch": branch, "start": start}}
 
@@ -235,10 +266,14 @@ class DriftConfig:
         family = dict(DEFAULT_RANDOM_FAMILY)
         if self.random_family is not None:
             if not isinstance(self.random_family, dict):
-                raise InvalidArgumentError(f"random_family must be a dict with keys among radius, speed, sideslip, got {self.random_family!r}")
+                raise InvalidArgumentError(
+                    f"random_family must be a dict with keys among radius, speed, sideslip, got {self.random_family!r}"
+                )
             unknown = set(self.random_family) - set(family)
             if unknown:
-                raise InvalidArgumentError(f"random_family has unknown keys {sorted(unknown)}; allowed: radius, speed, sideslip")
+                raise InvalidArgumentError(
+                    f"random_family has unknown keys {sorted(unknown)}; allowed: radius, speed, sideslip"
+                )
             family.update({k: _range(f"random_family[{k!r}]", v, family[k]) for k, v in self.random_family.items()})
         return family
 

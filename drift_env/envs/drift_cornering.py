@@ -100,15 +100,17 @@ class DriftCorneringEnv(gym.Env):
     - v0: first release.
     """
 
-    metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 100}
+    metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 100}  # noqa: RUF012 (Gymnasium declares it a plain attribute)
 
     def __init__(self, render_mode: str | None = None, **kwargs: Any) -> None:
         self.config = DriftConfig(**kwargs)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise InvalidArgumentError(f"render_mode must be None or one of {self.metadata['render_modes']}, got {render_mode!r}")
+            raise InvalidArgumentError(
+                f"render_mode must be None or one of {self.metadata['render_modes']}, got {render_mode!r}"
+            )
         self.render_mode = render_mode
         # One frame per control step: the honest frame rate is the control rate.
-        self.metadata = {**type(self).metadata, "render_fps": int(round(self.config.control_hz))}
+        self.metadata = {**type(self).metadata, "render_fps": round(self.config.control_hz)}
         self.observation_space = observation_space()
         self.action_space = action_space()
         self._core = make_core(self.config, [0])

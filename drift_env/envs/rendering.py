@@ -14,7 +14,9 @@ TRAIL_LENGTH = 2000  # samples kept
 
 def _box(cx: float, cy: float, heading: float, length: float, width: float) -> np.ndarray:
     c, s = math.cos(heading), math.sin(heading)
-    corners = np.array([[length / 2, width / 2], [-length / 2, width / 2], [-length / 2, -width / 2], [length / 2, -width / 2]])
+    corners = np.array(
+        [[length / 2, width / 2], [-length / 2, width / 2], [-length / 2, -width / 2], [length / 2, -width / 2]]
+    )
     return corners @ np.array([[c, s], [-s, c]]) + [cx, cy]
 
 
@@ -50,7 +52,7 @@ class Renderer:
         x = core.full_state(0)
         _, steering, _, radius = core.target(0)
         p = core.plant_params(0)
-        vx, vy, r, wf, wr, px, py, heading = x[:8]
+        vx, vy, r, _wf, _wr, px, py, heading = x[:8]
         speed, beta = math.hypot(vx, vy), math.atan2(vy, vx)
         ax = self.ax
         ax.cla()
@@ -61,8 +63,13 @@ class Renderer:
         if len(self.trail) > 1:
             trail = np.array(self.trail)
             ax.plot(trail[:, 0], trail[:, 1], color="C1", lw=1.2)
-        body = _box(px + 0.5 * (p.l_front - p.l_rear) * math.cos(heading), py + 0.5 * (p.l_front - p.l_rear) * math.sin(heading),
-                    heading, p.l_front + p.l_rear + 1.4, 1.7)
+        body = _box(
+            px + 0.5 * (p.l_front - p.l_rear) * math.cos(heading),
+            py + 0.5 * (p.l_front - p.l_rear) * math.sin(heading),
+            heading,
+            p.l_front + p.l_rear + 1.4,
+            1.7,
+        )
         ax.fill(body[:, 0], body[:, 1], color="C0", alpha=0.85)
         front = (px + p.l_front * math.cos(heading), py + p.l_front * math.sin(heading))
         rear = (px - p.l_rear * math.cos(heading), py - p.l_rear * math.sin(heading))
@@ -82,13 +89,22 @@ class Renderer:
         ax.set_xlabel("X (m)")
         ax.set_ylabel("Y (m)")
         torques = env.applied_torques
-        ax.text(0.02, 0.98, f"V {speed:5.2f} m/s\nbeta {math.degrees(beta):6.1f} deg\nr {r:5.2f} rad/s\n"
-                f"T_F {torques[0]:6.0f} N m\nT_R {torques[1]:6.0f} N m", transform=ax.transAxes, va="top",
-                family="monospace", fontsize=8, bbox={"facecolor": "white", "alpha": 0.8, "edgecolor": "0.7"})
+        ax.text(
+            0.02,
+            0.98,
+            f"V {speed:5.2f} m/s\nbeta {math.degrees(beta):6.1f} deg\nr {r:5.2f} rad/s\n"
+            f"T_F {torques[0]:6.0f} N m\nT_R {torques[1]:6.0f} N m",
+            transform=ax.transAxes,
+            va="top",
+            family="monospace",
+            fontsize=8,
+            bbox={"facecolor": "white", "alpha": 0.8, "edgecolor": "0.7"},
+        )
         ax.set_title(f"DriftCornering  R = {radius:.1f} m, target dashed, forces red", fontsize=9)
         self.fig.tight_layout()
         self.fig.canvas.draw()
-        frame = np.asarray(self.fig.canvas.buffer_rgba())[:, :, :3].copy()
+        # The Agg canvas has buffer_rgba; FigureCanvasBase does not declare it.
+        frame = np.asarray(self.fig.canvas.buffer_rgba())[:, :, :3].copy()  # type: ignore[attr-defined]
         if self.human:
             self._plt.pause(1.0 / env.metadata["render_fps"])
         return frame

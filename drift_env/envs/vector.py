@@ -58,9 +58,11 @@ class DriftCorneringVectorEnv(VectorEnv):
     ended it. Buffers are preallocated; a step does no per-env Python work.
     """
 
-    metadata = {"autoreset_mode": AutoresetMode.SAME_STEP, "render_modes": []}
+    metadata = {"autoreset_mode": AutoresetMode.SAME_STEP, "render_modes": []}  # noqa: RUF012 (Gymnasium declares it a plain attribute)
 
-    def __init__(self, num_envs: int = 1, *, max_episode_steps: int | None = None, threads: bool = True, **kwargs: Any) -> None:
+    def __init__(
+        self, num_envs: int = 1, *, max_episode_steps: int | None = None, threads: bool = True, **kwargs: Any
+    ) -> None:
         if not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
             raise InvalidArgumentError(f"num_envs must be an int >= 1, got {num_envs!r}")
         self.config = DriftConfig(**kwargs)
@@ -85,7 +87,10 @@ class DriftCorneringVectorEnv(VectorEnv):
         super().reset(seed=seed if isinstance(seed, (int, np.integer)) else None)
         self._seeds.reset(self._core, self._buffers.obs, seed)
         b = self._buffers
-        info = {"target": np.array([self._core.target(i)[0] for i in range(self.num_envs)]), "_target": self._all.copy()}
+        info = {
+            "target": np.array([self._core.target(i)[0] for i in range(self.num_envs)]),
+            "_target": self._all.copy(),
+        }
         return b.obs.copy(), info
 
     def step(self, actions):

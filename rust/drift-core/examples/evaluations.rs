@@ -4,9 +4,9 @@
 //!     cargo run --release -p drift-core --example evaluations
 
 use drift_core::sim::{initial_state, planar_state};
+use drift_core::{steady_states, BaseModel, Integrator, LqrWeights, SlidingModeController, VehicleParams};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use drift_core::{steady_states, BaseModel, Integrator, LqrWeights, SlidingModeController, VehicleParams};
 
 const DT: f64 = 0.01;
 
@@ -48,7 +48,10 @@ fn main() -> drift_core::Result<()> {
         let u = ctrl.torques(planar_state(&x))?;
         evaluations += integrator.advance(&model, &mut x, u, DT);
     }
-    println!("sliding-mode control of (a) from the paper's start, 5 s: {:.1} evaluations per step", evaluations as f64 / 500.0);
+    println!(
+        "sliding-mode control of (a) from the paper's start, 5 s: {:.1} evaluations per step",
+        evaluations as f64 / 500.0
+    );
 
     let mut x: [f64; 8] = initial_state(eq.state());
     let mut evaluations = 0;

@@ -123,12 +123,8 @@ pub fn steady_states(radius: f64, speed: f64, sideslip: f64, params: &VehiclePar
         return Err(DriftError::invalid_argument("sideslip", sideslip, "must be in (-pi/2, pi/2) rad"));
     }
     params.validate()?;
-    let fail = |reason: String| DriftError::NoSteadyState {
-        radius,
-        speed,
-        sideslip_deg: sideslip.to_degrees(),
-        reason,
-    };
+    let fail =
+        |reason: String| DriftError::NoSteadyState { radius, speed, sideslip_deg: sideslip.to_degrees(), reason };
     let p = params;
     let tire = crate::tire::MagicFormula { b: p.tire_b, c: p.tire_c, d: p.tire_d };
     let yaw_rate = speed / radius;

@@ -244,7 +244,12 @@ fn dopri5<M: Dynamics<N>, const N: usize>(
 
 /// ∂ω̇_w/∂ω_w for both wheels from one forward difference (both wheels perturbed at once; the
 /// cross terms through the load transfer are small, and L need not be exact).
-fn wheel_self_derivatives<M: Dynamics<N>, const N: usize>(model: &M, x: &[f64; N], f: &[f64; N], u: [f64; 2]) -> [f64; 2] {
+fn wheel_self_derivatives<M: Dynamics<N>, const N: usize>(
+    model: &M,
+    x: &[f64; N],
+    f: &[f64; N],
+    u: [f64; 2],
+) -> [f64; 2] {
     let step = WHEEL_SPEEDS.map(|i| 1e-6 * x[i].abs().max(1.0));
     let mut shifted = *x;
     for (w, &i) in WHEEL_SPEEDS.iter().enumerate() {

@@ -25,8 +25,8 @@ pub use equilibrium::{drifting_equilibrium, steady_states, Drivetrain, Equilibri
 pub use error::{DriftError, Result};
 pub use integrate::Integrator;
 pub use model::{BaseModel, Dynamics, Steering, SuspensionModel};
-pub use params::VehicleParams;
 pub use num_dual::DualStruct;
+pub use params::VehicleParams;
 
 /// The scalar the physics is written in: `f64` in the hot loop, a dual number where exact
 /// derivatives are needed (Jacobians for eigenvalues and the LQR).

@@ -114,13 +114,7 @@ impl BaseModel {
     }
 
     /// Rates of (V_x, V_y, r, ω_F, ω_R) for friction coefficients `mu`, normal loads and torques.
-    pub fn rates_with_loads<T: Real>(
-        &self,
-        state: [T; 5],
-        mu: [[T; 2]; 2],
-        loads: [T; 2],
-        torques: [T; 2],
-    ) -> [T; 5] {
+    pub fn rates_with_loads<T: Real>(&self, state: [T; 5], mu: [[T; 2]; 2], loads: [T; 2], torques: [T; 2]) -> [T; 5] {
         let p = &self.params;
         let front = [mu[0][0] * loads[0], mu[0][1] * loads[0]];
         let rear = [mu[1][0] * loads[1], mu[1][1] * loads[1]];
@@ -156,13 +150,7 @@ impl BaseModel {
         let (sin_b, cos_b) = beta.sin_cos();
         let (vx, vy) = (v * cos_b, v * sin_b);
         let [vx_dot, vy_dot, r_dot, wf_dot, wr_dot] = self.rates([vx, vy, r, wf, wr], torques);
-        [
-            vx_dot * cos_b + vy_dot * sin_b,
-            (vy_dot * cos_b - vx_dot * sin_b) / v,
-            r_dot,
-            wf_dot,
-            wr_dot,
-        ]
+        [vx_dot * cos_b + vy_dot * sin_b, (vy_dot * cos_b - vx_dot * sin_b) / v, r_dot, wf_dot, wr_dot]
     }
 
     /// The slip-input model (SPEC §8): rates of (V, β, r) when the longitudinal slips
@@ -197,9 +185,8 @@ fn pose_rates(vx: f64, vy: f64, r: f64, heading: f64) -> [f64; 3] {
 pub fn suspension_loads(p: &VehicleParams, z: f64, z_dot: f64, pitch: f64, pitch_rate: f64) -> [f64; 2] {
     let (s, c) = pitch.sin_cos();
     let (static_front, static_rear) = p.static_loads();
-    let front = static_front
-        - p.spring_front * (z + p.l_front * s)
-        - p.damper_front * (z_dot + p.l_front * c * pitch_rate);
+    let front =
+        static_front - p.spring_front * (z + p.l_front * s) - p.damper_front * (z_dot + p.l_front * c * pitch_rate);
     let rear = static_rear - p.spring_rear * (z - p.l_rear * s) - p.damper_rear * (z_dot - p.l_rear * c * pitch_rate);
     [front.max(0.0), rear.max(0.0)]
 }
@@ -259,8 +246,7 @@ impl Dynamics<SUSPENSION_STATES> for SuspensionModel {
         let Steering { sin, cos, .. } = base.steering;
         let body_fx = (mu[0][0] * cos - mu[0][1] * sin) * loads[0] + mu[1][0] * loads[1];
         let z_ddot = (loads[0] + loads[1]) / p.mass - p.gravity;
-        let pitch_ddot = ((loads[0] * p.l_front - loads[1] * p.l_rear) * s[10].cos()
-            + (p.cg_height + s[8]) * body_fx)
+        let pitch_ddot = ((loads[0] * p.l_front - loads[1] * p.l_rear) * s[10].cos() + (p.cg_height + s[8]) * body_fx)
             / p.pitch_inertia;
         [d[0], d[1], d[2], d[3], d[4], pose[0], pose[1], pose[2], s[9], z_ddot, s[11], pitch_ddot]
     }

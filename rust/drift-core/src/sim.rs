@@ -85,12 +85,17 @@ pub fn closed_loop(
         return Err(DriftError::invalid_argument("initial_state", *bad, "must be finite"));
     }
     if steps > MAX_STEPS {
-        return Err(DriftError::invalid("steps", format!("got {steps}, at most {MAX_STEPS} per call (the rows are kept in memory)")));
+        return Err(DriftError::invalid(
+            "steps",
+            format!("got {steps}, at most {MAX_STEPS} per call (the rows are kept in memory)"),
+        ));
     }
     let base = BaseModel::new(params.clone(), steering)?;
     match kind {
         ModelKind::Base => run::<BASE_STATES, _>(&base, initial, dt, steps, integrator, policy),
-        ModelKind::Suspension => run::<SUSPENSION_STATES, _>(&SuspensionModel { base }, initial, dt, steps, integrator, policy),
+        ModelKind::Suspension => {
+            run::<SUSPENSION_STATES, _>(&SuspensionModel { base }, initial, dt, steps, integrator, policy)
+        }
     }
 }
 

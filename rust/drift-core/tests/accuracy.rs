@@ -5,9 +5,9 @@
 //! (V < 1 m/s, the env's speed floor) or spun out (|β| ≥ 90°), that row included.
 
 use drift_core::sim::{rollout, ModelKind};
+use drift_core::{Integrator, VehicleParams};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use drift_core::{Integrator, VehicleParams};
 
 const CONTROL_DT: f64 = 0.01;
 const STEPS: usize = 100;
@@ -103,6 +103,7 @@ fn worst_error(kind: ModelKind) -> (f64, String) {
 }
 
 #[test]
+#[ignore = "slow tier (make test-all, CI)"]
 fn base_model_meets_the_accuracy_bound() {
     let (err, case) = worst_error(ModelKind::Base);
     eprintln!("base: worst relative error {err:.2e} at {case}");
@@ -110,6 +111,7 @@ fn base_model_meets_the_accuracy_bound() {
 }
 
 #[test]
+#[ignore = "slow tier (make test-all, CI)"]
 fn suspension_model_meets_the_accuracy_bound() {
     let (err, case) = worst_error(ModelKind::Suspension);
     eprintln!("suspension: worst relative error {err:.2e} at {case}");

@@ -1,7 +1,9 @@
 //! The paper's controllers: the LQR design and the closed loop from the paper's starts.
 
 use drift_core::sim::{closed_loop, rolling_wheel_speeds, ModelKind};
-use drift_core::{steady_states, DriftError, Equilibrium, Integrator, LqrWeights, SlidingModeController, SlipLqr, VehicleParams};
+use drift_core::{
+    steady_states, DriftError, Equilibrium, Integrator, LqrWeights, SlidingModeController, SlipLqr, VehicleParams,
+};
 
 const RICCATI_TOL: f64 = 1e-9;
 
@@ -11,7 +13,13 @@ fn paper_case(name: char) -> Equilibrium {
     steady_states(7.0, 7.0, beta.to_radians(), &params)
         .unwrap()
         .into_iter()
-        .find(|e| if name == 'a' { e.steering.abs() < 0.17 && e.torques[1] > 0.0 } else { e.steering < 0.0 && e.torques[1] > 0.0 })
+        .find(|e| {
+            if name == 'a' {
+                e.steering.abs() < 0.17 && e.torques[1] > 0.0
+            } else {
+                e.steering < 0.0 && e.torques[1] > 0.0
+            }
+        })
         .unwrap()
 }
 
@@ -68,10 +76,15 @@ fn simulate(name: char, kind: ModelKind, control_hz: f64, feedback: bool) -> (Eq
     let ctrl = SlidingModeController::new(&params, &eq, LqrWeights::default(), 1000.0, 5000.0).unwrap();
     let dt = 1.0 / control_hz;
     let steps = (5.0 * control_hz).round() as usize;
-    let (rows, torques) = closed_loop(&params, eq.steering, paper_start(name, &eq), kind, dt, steps, &Integrator::default(), |_, s| {
-        if feedback { ctrl.torques(s) } else { Ok(eq.torques) }
-    })
-    .unwrap();
+    let (rows, torques) =
+        closed_loop(&params, eq.steering, paper_start(name, &eq), kind, dt, steps, &Integrator::default(), |_, s| {
+            if feedback {
+                ctrl.torques(s)
+            } else {
+                Ok(eq.torques)
+            }
+        })
+        .unwrap();
     (eq, Run { rows, torques, columns: kind.columns() })
 }
 
@@ -112,7 +125,10 @@ fn sliding_mode_holds_both_cases_at_100hz() {
         for kind in [ModelKind::Base, ModelKind::Suspension] {
             let (eq, run) = simulate(name, kind, 100.0, true);
             let [dv, db, dr] = final_errors(&eq, &run, 100.0, 1.0);
-            eprintln!("case {name} {kind:?} 100 Hz: |dV| {dv:.4}, |dbeta| {db:.4} deg, |dr| {dr:.4}, max |beta| {:.1}", max_abs_beta_deg(&run));
+            eprintln!(
+                "case {name} {kind:?} 100 Hz: |dV| {dv:.4}, |dbeta| {db:.4} deg, |dr| {dr:.4}, max |beta| {:.1}",
+                max_abs_beta_deg(&run)
+            );
             assert!(db < 1.5, "case {name} {kind:?}: |dbeta| {db} deg");
             assert!(max_abs_beta_deg(&run) < 90.0, "spun");
         }

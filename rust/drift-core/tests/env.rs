@@ -48,7 +48,14 @@ fn info_row_follows_its_fields() {
     let mut env = BatchEnv::new(env_config(random_family()), &[3]).unwrap();
     let (mut obs, mut final_obs) = ([0f32; OBS_DIM], [0f32; OBS_DIM]);
     let (mut reward, mut terminated, mut truncated, mut info) = ([0.0], [false], [false], [0.0; INFO_WIDTH]);
-    let buffers = StepBuffers { obs: &mut obs, reward: &mut reward, terminated: &mut terminated, truncated: &mut truncated, final_obs: &mut final_obs, info: &mut info };
+    let buffers = StepBuffers {
+        obs: &mut obs,
+        reward: &mut reward,
+        terminated: &mut terminated,
+        truncated: &mut truncated,
+        final_obs: &mut final_obs,
+        info: &mut info,
+    };
     env.step(&[0.5, -0.25], buffers, false).unwrap();
     let mut at = 0;
     for (name, width) in info_fields() {
@@ -74,7 +81,14 @@ fn body_forces_are_those_of_the_configured_model() {
     let (mut obs, mut final_obs) = ([0f32; OBS_DIM], [0f32; OBS_DIM]);
     let (mut reward, mut terminated, mut truncated, mut info) = ([0.0], [false], [false], [0.0; INFO_WIDTH]);
     for _ in 0..20 {
-        let buffers = StepBuffers { obs: &mut obs, reward: &mut reward, terminated: &mut terminated, truncated: &mut truncated, final_obs: &mut final_obs, info: &mut info };
+        let buffers = StepBuffers {
+            obs: &mut obs,
+            reward: &mut reward,
+            terminated: &mut terminated,
+            truncated: &mut truncated,
+            final_obs: &mut final_obs,
+            info: &mut info,
+        };
         env.step(&[0.0, 0.4], buffers, false).unwrap();
     }
     let state = env.full_state(0).unwrap();

@@ -21,7 +21,14 @@ fn assert_table_row(eq: &Equilibrium, delta_deg: f64, tf: f64, tr: f64) {
 fn table_ii_case_a() {
     let all = case(-10.4);
     for e in &all {
-        eprintln!("delta {:.3} TF {:.1} TR {:.1} eig {:?} slip-eig {:?}", e.steering.to_degrees(), e.torques[0], e.torques[1], e.eigenvalues, e.slip_model_eigenvalues);
+        eprintln!(
+            "delta {:.3} TF {:.1} TR {:.1} eig {:?} slip-eig {:?}",
+            e.steering.to_degrees(),
+            e.torques[0],
+            e.torques[1],
+            e.eigenvalues,
+            e.slip_model_eigenvalues
+        );
     }
     let a = all.iter().find(|e| e.steering.to_degrees().abs() < 10.0 && e.torques[1] > 0.0).unwrap();
     assert_table_row(a, 3.2, -543.0, 1194.0);
@@ -33,7 +40,14 @@ fn table_ii_case_a() {
 fn table_ii_case_b() {
     let all = case(-51.0);
     for e in &all {
-        eprintln!("delta {:.3} TF {:.1} TR {:.1} eig {:?} slip-eig {:?}", e.steering.to_degrees(), e.torques[0], e.torques[1], e.eigenvalues, e.slip_model_eigenvalues);
+        eprintln!(
+            "delta {:.3} TF {:.1} TR {:.1} eig {:?} slip-eig {:?}",
+            e.steering.to_degrees(),
+            e.torques[0],
+            e.torques[1],
+            e.eigenvalues,
+            e.slip_model_eigenvalues
+        );
     }
     let b = all.iter().find(|e| e.steering < 0.0 && e.torques[1] > 0.0).unwrap();
     assert_table_row(b, -40.7, -56.0, 1471.0);
@@ -78,7 +92,13 @@ fn infeasible_triples_say_which_condition_failed() {
     let err = steady_states(5.0, 20.0, -0.2, &p).unwrap_err();
     let DriftError::NoSteadyState { reason, .. } = &err else { panic!("{err}") };
     assert!(reason.contains("mu"), "{reason}");
-    assert!(matches!(steady_states(0.0, 7.0, 0.1, &p), Err(DriftError::InvalidArgument { ref name, .. }) if name == "radius"));
-    assert!(matches!(steady_states(7.0, -1.0, 0.1, &p), Err(DriftError::InvalidArgument { ref name, .. }) if name == "speed"));
-    assert!(matches!(steady_states(7.0, 7.0, 2.0, &p), Err(DriftError::InvalidArgument { ref name, .. }) if name == "sideslip"));
+    assert!(
+        matches!(steady_states(0.0, 7.0, 0.1, &p), Err(DriftError::InvalidArgument { ref name, .. }) if name == "radius")
+    );
+    assert!(
+        matches!(steady_states(7.0, -1.0, 0.1, &p), Err(DriftError::InvalidArgument { ref name, .. }) if name == "speed")
+    );
+    assert!(
+        matches!(steady_states(7.0, 7.0, 2.0, &p), Err(DriftError::InvalidArgument { ref name, .. }) if name == "sideslip")
+    );
 }

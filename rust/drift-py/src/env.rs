@@ -20,7 +20,10 @@ pub struct PyBatchEnv {
 
 fn rows_of<T: numpy::Element>(name: &str, a: &PyReadwriteArray2<'_, T>, n: usize, cols: usize) -> PyDriftResult<()> {
     if a.shape() != [n, cols] || !a.is_c_contiguous() {
-        return Err(invalid(name, format!("buffer must be C-contiguous with shape ({n}, {cols}), got {:?}", a.shape())));
+        return Err(invalid(
+            name,
+            format!("buffer must be C-contiguous with shape ({n}, {cols}), got {:?}", a.shape()),
+        ));
     }
     Ok(())
 }
@@ -163,7 +166,16 @@ impl PyBatchEnv {
             .into_iter()
             .map(|s| {
                 let t = s.target;
-                (s.seed.to_vec(), s.stream, s.word_pos, s.state.to_vec(), (t.state.to_vec(), t.steering, t.torques.into(), t.radius), PyVehicleParams { inner: s.plant }, s.steps, s.done)
+                (
+                    s.seed.to_vec(),
+                    s.stream,
+                    s.word_pos,
+                    s.state.to_vec(),
+                    (t.state.to_vec(), t.steering, t.torques.into(), t.radius),
+                    PyVehicleParams { inner: s.plant },
+                    s.steps,
+                    s.done,
+                )
             })
             .collect()
     }
@@ -179,7 +191,12 @@ impl PyBatchEnv {
                     stream,
                     word_pos,
                     state: state.try_into().map_err(|_| bad("state"))?,
-                    target: Target { state: ts.try_into().map_err(|_| bad("target"))?, steering, torques: torques.into(), radius },
+                    target: Target {
+                        state: ts.try_into().map_err(|_| bad("target"))?,
+                        steering,
+                        torques: torques.into(),
+                        radius,
+                    },
                     plant: plant.inner,
                     steps,
                     done,
@@ -188,11 +205,5 @@ impl PyBatchEnv {
             .collect::<PyDriftResult<Vec<_>>>()?;
         self.inner.restore(&snaps)?;
         Ok(())
-    }
-
-    /// Length of the observation vector.
-    #[classattr]
-    fn obs_dim() -> usize {
-        OBS_DIM
     }
 }

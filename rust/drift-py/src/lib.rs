@@ -3,7 +3,7 @@
 mod env;
 mod errors;
 
-use drift_core::sim::{closed_loop, rollout as core_rollout, rolling_wheel_speeds as core_rolling, ModelKind};
+use drift_core::sim::{closed_loop, rolling_wheel_speeds as core_rolling, rollout as core_rollout, ModelKind};
 use drift_core::{
     steady_states as core_steady_states, Equilibrium as CoreEquilibrium, Integrator, LqrWeights, SlidingModeController,
 };
@@ -23,7 +23,10 @@ pub struct PyVehicleParams {
     pub(crate) inner: drift_core::VehicleParams,
 }
 
-fn with_overrides(mut p: drift_core::VehicleParams, overrides: Option<&Bound<'_, PyDict>>) -> PyResult<PyVehicleParams> {
+fn with_overrides(
+    mut p: drift_core::VehicleParams,
+    overrides: Option<&Bound<'_, PyDict>>,
+) -> PyResult<PyVehicleParams> {
     if let Some(kw) = overrides {
         for (key, value) in kw.iter() {
             let name: String = key.extract()?;
@@ -81,9 +84,9 @@ impl PyVehicleParams {
     }
 
     fn __getattr__(&self, name: &str) -> PyResult<f64> {
-        self.inner
-            .get(name)
-            .ok_or_else(|| pyo3::exceptions::PyAttributeError::new_err(format!("VehicleParams has no attribute {name:?}")))
+        self.inner.get(name).ok_or_else(|| {
+            pyo3::exceptions::PyAttributeError::new_err(format!("VehicleParams has no attribute {name:?}"))
+        })
     }
 
     fn __dir__(&self) -> Vec<&'static str> {
@@ -255,7 +258,12 @@ impl PyEquilibrium {
 /// Every equilibrium of (radius m, speed m/s, sideslip rad), ordered by steering angle.
 #[pyfunction]
 #[pyo3(signature = (radius, speed, sideslip, params=None))]
-fn steady_states(radius: f64, speed: f64, sideslip: f64, params: Option<PyVehicleParams>) -> PyDriftResult<Vec<PyEquilibrium>> {
+fn steady_states(
+    radius: f64,
+    speed: f64,
+    sideslip: f64,
+    params: Option<PyVehicleParams>,
+) -> PyDriftResult<Vec<PyEquilibrium>> {
     let params = params_or_default(params.as_ref());
     Ok(core_steady_states(radius, speed, sideslip, &params)?
         .into_iter()
@@ -268,7 +276,12 @@ fn steady_states(radius: f64, speed: f64, sideslip: f64, params: Option<PyVehicl
 /// paper's cases (a) and (b) and the targets of the "random" scenario.
 #[pyfunction]
 #[pyo3(signature = (radius, speed, sideslip, params=None))]
-fn drifting_equilibrium(radius: f64, speed: f64, sideslip: f64, params: Option<PyVehicleParams>) -> PyDriftResult<PyEquilibrium> {
+fn drifting_equilibrium(
+    radius: f64,
+    speed: f64,
+    sideslip: f64,
+    params: Option<PyVehicleParams>,
+) -> PyDriftResult<PyEquilibrium> {
     let params = params_or_default(params.as_ref());
     let inner = drift_core::drifting_equilibrium(radius, speed, sideslip, &params)?;
     Ok(PyEquilibrium { inner, params })
@@ -302,12 +315,21 @@ fn rollout<'py>(
 
 /// Free-rolling wheel speeds (omega_F, omega_R) = (V_Fx / r_F, V_Rx / r_R) at (V, beta, r), rad/s.
 #[pyfunction]
-fn rolling_wheel_speeds(params: PyVehicleParams, steering: f64, speed: f64, sideslip: f64, yaw_rate: f64) -> PyDriftResult<(f64, f64)> {
+fn rolling_wheel_speeds(
+    params: PyVehicleParams,
+    steering: f64,
+    speed: f64,
+    sideslip: f64,
+    yaw_rate: f64,
+) -> PyDriftResult<(f64, f64)> {
     let [wf, wr] = core_rolling(&params.inner, steering, speed, sideslip, yaw_rate)?;
     Ok((wf, wr))
 }
 
-fn matrix<'py, const R: usize, const C: usize>(py: Python<'py>, m: &nalgebra::SMatrix<f64, R, C>) -> Bound<'py, PyArray2<f64>> {
+fn matrix<'py, const R: usize, const C: usize>(
+    py: Python<'py>,
+    m: &nalgebra::SMatrix<f64, R, C>,
+) -> Bound<'py, PyArray2<f64>> {
     let rows: Vec<Vec<f64>> = (0..R).map(|i| (0..C).map(|j| m[(i, j)]).collect()).collect();
     PyArray2::from_vec2(py, &rows).expect("rows of equal length")
 }
@@ -412,7 +434,10 @@ impl PySlidingModeController {
         let shape = state.shape().to_vec();
         let single = shape == [5];
         if !(single || (shape.len() == 2 && shape[1] == 5)) {
-            return Err(invalid("state", format!("must have shape (5,) or (n, 5) = (V, beta, r, omega_F, omega_R), got {shape:?}")));
+            return Err(invalid(
+                "state",
+                format!("must have shape (5,) or (n, 5) = (V, beta, r, omega_F, omega_R), got {shape:?}"),
+            ));
         }
         let flat: Vec<f64> = state.as_array().iter().copied().collect();
         let ctrl = &self.inner;
@@ -425,7 +450,11 @@ impl PySlidingModeController {
         })?;
         let n = out.len() / 2;
         let array = PyArray1::from_vec(py, out);
-        Ok(if single { array.into_any() } else { array.reshape([n, 2]).map_err(|e| invalid("state", e.to_string()))?.into_any() })
+        Ok(if single {
+            array.into_any()
+        } else {
+            array.reshape([n, 2]).map_err(|e| invalid("state", e.to_string()))?.into_any()
+        })
     }
 
     /// Closed loop from `initial_state` for `steps` control steps of `control_dt` s, the
@@ -448,10 +477,13 @@ impl PySlidingModeController {
         let ctrl = &self.inner;
         let steering = ctrl.model.steering.angle;
         let (rows, torques) = py.detach(|| {
-            closed_loop(&plant, steering, start, kind, control_dt, steps, &Integrator::default(), |_, s| ctrl.torques(s))
+            closed_loop(&plant, steering, start, kind, control_dt, steps, &Integrator::default(), |_, s| {
+                ctrl.torques(s)
+            })
         })?;
         let columns = kind.columns();
-        let states = PyArray1::from_vec(py, rows).reshape([steps + 1, columns]).map_err(|e| invalid("steps", e.to_string()))?;
+        let states =
+            PyArray1::from_vec(py, rows).reshape([steps + 1, columns]).map_err(|e| invalid("steps", e.to_string()))?;
         let flat: Vec<f64> = torques.into_iter().flatten().collect();
         let torques = PyArray1::from_vec(py, flat).reshape([steps, 2]).map_err(|e| invalid("steps", e.to_string()))?;
         Ok((states, torques))
@@ -459,13 +491,21 @@ impl PySlidingModeController {
 
     fn __repr__(&self) -> String {
         let e = self.equilibrium.get();
-        format!("SlidingModeController(lam={}, torque_limit={}, equilibrium={})", self.inner.lambda[0], self.inner.torque_limit, e.__repr__())
+        format!(
+            "SlidingModeController(lam={}, torque_limit={}, equilibrium={})",
+            self.inner.lambda[0],
+            self.inner.torque_limit,
+            e.__repr__()
+        )
     }
 }
 
 fn state5(name: &str, a: &PyReadonlyArrayDyn<'_, f64>) -> PyDriftResult<[f64; 5]> {
     if a.shape() != [5] {
-        return Err(invalid(name, format!("must have shape (5,) = (V, beta, r, omega_F, omega_R), got {:?}", a.shape())));
+        return Err(invalid(
+            name,
+            format!("must have shape (5,) = (V, beta, r, omega_F, omega_R), got {:?}", a.shape()),
+        ));
     }
     Ok(std::array::from_fn(|i| a.as_array()[[i]]))
 }
@@ -481,7 +521,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PySlidingModeController>()?;
     m.add_class::<env::PyBatchEnv>()?;
     m.add("SLIP_SPEED_FLOOR", drift_core::tire::SLIP_SPEED_FLOOR)?;
-    let observation: Vec<_> = drift_core::env::OBSERVATION.iter().map(|f| (f.name, f.meaning, f.unit, f.scale)).collect();
+    let observation: Vec<_> =
+        drift_core::env::OBSERVATION.iter().map(|f| (f.name, f.meaning, f.unit, f.scale)).collect();
     m.add("OBSERVATION", observation)?;
     let reward_terms: Vec<_> = drift_core::env::REWARD_TERMS.iter().map(|t| (t.name, t.formula)).collect();
     m.add("REWARD_TERMS", reward_terms)?;
@@ -492,7 +533,12 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
         .iter()
         .map(|c| {
             let t = c.table_ii;
-            (c.name, (c.radius, c.speed, c.sideslip_deg), c.start_factors.to_vec(), (t.steering_deg, t.torque_front, t.torque_rear))
+            (
+                c.name,
+                (c.radius, c.speed, c.sideslip_deg),
+                c.start_factors.to_vec(),
+                (t.steering_deg, t.torque_front, t.torque_rear),
+            )
         })
         .collect();
     m.add("PAPER_CASES", cases)?;

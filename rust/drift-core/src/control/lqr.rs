@@ -61,7 +61,8 @@ impl SlipLqr {
     pub fn new(params: &VehicleParams, eq: &Equilibrium, weights: LqrWeights) -> Result<Self> {
         weights.validate()?;
         let model = BaseModel::new(params.clone(), eq.steering)?;
-        let (a, b) = slip_model_jacobians(&model, [eq.speed, eq.sideslip, eq.yaw_rate], [eq.slip_front[0], eq.slip_rear[0]]);
+        let (a, b) =
+            slip_model_jacobians(&model, [eq.speed, eq.sideslip, eq.yaw_rate], [eq.slip_front[0], eq.slip_rear[0]]);
         let q = SMatrix::<f64, 3, 3>::from_diagonal(&weights.q.into());
         let r = SMatrix::<f64, 2, 2>::from_diagonal(&weights.r.into());
         let p_dyn = care(&dyn_of(&a), &dyn_of(&b), &dyn_of(&q), &dyn_of(&r))?;
@@ -91,7 +92,13 @@ fn dyn_of<const R: usize, const C: usize>(m: &SMatrix<f64, R, C>) -> DMatrix<f64
 }
 
 /// Relative residual of the continuous algebraic Riccati equation at `p`.
-pub fn riccati_residual(a: &DMatrix<f64>, b: &DMatrix<f64>, q: &DMatrix<f64>, r: &DMatrix<f64>, p: &DMatrix<f64>) -> f64 {
+pub fn riccati_residual(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+    p: &DMatrix<f64>,
+) -> f64 {
     let Some(r_inv) = r.clone().try_inverse() else { return f64::INFINITY };
     let at_p = a.transpose() * p;
     let p_a = p * a;
@@ -117,7 +124,9 @@ pub fn care(a: &DMatrix<f64>, b: &DMatrix<f64>, q: &DMatrix<f64>, r: &DMatrix<f6
     let mut converged = false;
     for _ in 0..100 {
         let det = w.determinant().abs();
-        let inv = w.clone().try_inverse().ok_or_else(|| fail("the Hamiltonian has eigenvalues on the imaginary axis (not stabilisable or not detectable)"))?;
+        let inv = w.clone().try_inverse().ok_or_else(|| {
+            fail("the Hamiltonian has eigenvalues on the imaginary axis (not stabilisable or not detectable)")
+        })?;
         let c = if det > 0.0 && det.is_finite() { det.powf(-1.0 / (2 * n) as f64) } else { 1.0 };
         let next = (&w * c + inv / c) * 0.5;
         let change = (&next - &w).norm() / next.norm();
@@ -180,7 +189,13 @@ mod tests {
     fn scalar_riccati_has_the_closed_form() {
         // a p + p a − p² b²/r + q = 0 → p = r (a + sqrt(a² + b² q / r)) / b².
         let (a, b, q, r) = (0.7, 2.0, 3.0, 0.5);
-        let p = care(&DMatrix::from_element(1, 1, a), &DMatrix::from_element(1, 1, b), &DMatrix::from_element(1, 1, q), &DMatrix::from_element(1, 1, r)).unwrap();
+        let p = care(
+            &DMatrix::from_element(1, 1, a),
+            &DMatrix::from_element(1, 1, b),
+            &DMatrix::from_element(1, 1, q),
+            &DMatrix::from_element(1, 1, r),
+        )
+        .unwrap();
         let want = r * (a + (a * a + b * b * q / r).sqrt()) / (b * b);
         assert!((p[(0, 0)] - want).abs() < 1e-13 * want);
     }

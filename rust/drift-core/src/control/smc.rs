@@ -46,7 +46,13 @@ pub struct SlidingModeController {
 impl SlidingModeController {
     /// The controller of `eq` with nominal `params`, LQR `weights`, sliding gain `lambda`
     /// (1/s, the same for both wheels) and `torque_limit` (N m).
-    pub fn new(params: &VehicleParams, eq: &Equilibrium, weights: LqrWeights, lambda: f64, torque_limit: f64) -> Result<Self> {
+    pub fn new(
+        params: &VehicleParams,
+        eq: &Equilibrium,
+        weights: LqrWeights,
+        lambda: f64,
+        torque_limit: f64,
+    ) -> Result<Self> {
         crate::error::require_positive("lam", lambda)?;
         crate::error::require_positive("torque_limit", torque_limit)?;
         let lqr = SlipLqr::new(params, eq, weights)?;
@@ -60,7 +66,7 @@ impl SlidingModeController {
         })
     }
 
-    /// LQR slip commands (s_Fx, s_Rx) at (V, β, r), within [`SLIP_COMMAND_RANGE`].
+    /// LQR slip commands (s_Fx, s_Rx) at (V, β, r), within `SLIP_COMMAND_RANGE`.
     pub fn slip_commands<T: Real>(&self, vbr: [T; 3]) -> [T; 2] {
         let err = [vbr[0] - self.target[0], vbr[1] - self.target[1], vbr[2] - self.target[2]];
         let k = &self.lqr.k;

@@ -130,7 +130,9 @@ impl BatchEnv {
     }
 
     fn slot(&self, i: usize) -> Result<&Slot> {
-        self.slots.get(i).ok_or_else(|| DriftError::invalid("index", format!("{i} out of range for {} envs", self.slots.len())))
+        self.slots
+            .get(i)
+            .ok_or_else(|| DriftError::invalid("index", format!("{i} out of range for {} envs", self.slots.len())))
     }
 
     /// Starts a new episode in env `i`, reseeding its stream first if `seed` is given.
@@ -170,7 +172,9 @@ impl BatchEnv {
     pub fn body_forces(&self, i: usize) -> Result<[[f64; 2]; 2]> {
         let slot = self.slot(i)?;
         Ok(match self.config.model {
-            ModelKind::Base => slot.plant.base.body_forces(&std::array::from_fn::<f64, BASE_STATES, _>(|k| slot.state[k])),
+            ModelKind::Base => {
+                slot.plant.base.body_forces(&std::array::from_fn::<f64, BASE_STATES, _>(|k| slot.state[k]))
+            }
             ModelKind::Suspension => slot.plant.body_forces(&slot.state),
         })
     }
@@ -223,7 +227,10 @@ impl BatchEnv {
     /// Restores every env from `snapshots` (one per env).
     pub fn restore(&mut self, snapshots: &[SlotSnapshot]) -> Result<()> {
         if snapshots.len() != self.slots.len() {
-            return Err(DriftError::invalid("snapshot", format!("holds {} envs, the batch has {}", snapshots.len(), self.slots.len())));
+            return Err(DriftError::invalid(
+                "snapshot",
+                format!("holds {} envs, the batch has {}", snapshots.len(), self.slots.len()),
+            ));
         }
         for (slot, snap) in self.slots.iter_mut().zip(snapshots) {
             let mut rng = ChaCha8Rng::from_seed(snap.seed);
@@ -248,10 +255,17 @@ impl BatchEnv {
     pub fn step(&mut self, actions: &[f32], out: StepBuffers<'_>, autoreset: bool) -> Result<()> {
         let n = self.slots.len();
         if actions.len() != 2 * n {
-            return Err(DriftError::invalid("actions", format!("must have shape ({n}, 2), got {} values", actions.len())));
+            return Err(DriftError::invalid(
+                "actions",
+                format!("must have shape ({n}, 2), got {} values", actions.len()),
+            ));
         }
         if let Some(bad) = actions.iter().find(|a| !a.is_finite()) {
-            return Err(DriftError::invalid_argument("actions", f64::from(*bad), "must be finite (NaN and inf are rejected)"));
+            return Err(DriftError::invalid_argument(
+                "actions",
+                f64::from(*bad),
+                "must be finite (NaN and inf are rejected)",
+            ));
         }
         if !autoreset {
             if let Some(i) = self.slots.iter().position(|s| s.done) {
@@ -290,7 +304,14 @@ impl<'a> OutRow<'a> {
             .zip(b.truncated.iter_mut())
             .zip(b.final_obs.chunks_exact_mut(OBS_DIM))
             .zip(b.info.chunks_exact_mut(INFO_WIDTH))
-            .map(|(((((obs, reward), terminated), truncated), final_obs), info)| OutRow { obs, reward, terminated, truncated, final_obs, info })
+            .map(|(((((obs, reward), terminated), truncated), final_obs), info)| OutRow {
+                obs,
+                reward,
+                terminated,
+                truncated,
+                final_obs,
+                info,
+            })
             .collect()
     }
 }
@@ -305,7 +326,14 @@ fn reset_slot(config: &EnvConfig, fixed: Option<&Target>, slot: &mut Slot) -> Re
     Ok(())
 }
 
-fn advance(kind: ModelKind, integrator: &Integrator, plant: &SuspensionModel, state: &mut [f64; SUSPENSION_STATES], u: [f64; 2], dt: f64) {
+fn advance(
+    kind: ModelKind,
+    integrator: &Integrator,
+    plant: &SuspensionModel,
+    state: &mut [f64; SUSPENSION_STATES],
+    u: [f64; 2],
+    dt: f64,
+) {
     match kind {
         ModelKind::Base => {
             let mut x: [f64; BASE_STATES] = std::array::from_fn(|k| state[k]);
@@ -341,7 +369,8 @@ fn step_slot(
     let terminated = task::terminated(config, &planar, finite);
     let truncated = !terminated && slot.steps >= config.episode_steps;
     let err = [planar[0] - target.state[0], planar[1] - target.state[1], planar[2] - target.state[2]];
-    let reward_terms = if terminated { [0.0; task::N_REWARD_TERMS] } else { task::reward_terms(&config.reward, err, a) };
+    let reward_terms =
+        if terminated { [0.0; task::N_REWARD_TERMS] } else { task::reward_terms(&config.reward, err, a) };
     *out.reward = reward_terms.iter().sum();
     *out.terminated = terminated;
     *out.truncated = truncated;

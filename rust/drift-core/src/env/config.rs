@@ -142,7 +142,9 @@ impl EnvConfig {
             return Err(DriftError::invalid("episode_seconds", "must give at least one control step"));
         }
         let n = &self.start_noise;
-        for (name, v) in [("start_noise.speed", n.speed), ("start_noise.sideslip", n.sideslip), ("start_noise.yaw_rate", n.yaw_rate)] {
+        for (name, v) in
+            [("start_noise.speed", n.speed), ("start_noise.sideslip", n.sideslip), ("start_noise.yaw_rate", n.yaw_rate)]
+        {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(DriftError::invalid_argument(name, v, "must be finite and >= 0"));
             }
@@ -159,7 +161,8 @@ impl EnvConfig {
         self.reward.validate()?;
         require_positive("speed_floor", self.speed_floor)?;
         if let Scenario::Random(f) = &self.scenario {
-            for (name, range) in [("radius range", f.radius), ("speed range", f.speed), ("sideslip range", f.sideslip)] {
+            for (name, range) in [("radius range", f.radius), ("speed range", f.speed), ("sideslip range", f.sideslip)]
+            {
                 require_range(name, range, Low::Any)?;
             }
         }
@@ -176,7 +179,10 @@ impl EnvConfig {
             Some(k) => {
                 let mut all = steady_states(radius, speed, sideslip, &self.params)?;
                 if k >= all.len() {
-                    return Err(DriftError::invalid("branch", format!("got {k}, the triple has {} steady states", all.len())));
+                    return Err(DriftError::invalid(
+                        "branch",
+                        format!("got {k}, the triple has {} steady states", all.len()),
+                    ));
                 }
                 all.swap_remove(k)
             }

@@ -119,7 +119,10 @@ impl RewardWeights {
         }
         let sum = self.narrow + self.wide + self.effort;
         if sum > 1.0 + 1e-12 {
-            return Err(DriftError::invalid("reward weights", format!("sum to {sum}, must sum to at most 1 so that rewards stay in [0, 1]")));
+            return Err(DriftError::invalid(
+                "reward weights",
+                format!("sum to {sum}, must sum to at most 1 so that rewards stay in [0, 1]"),
+            ));
         }
         for (name, scale) in [("reward_narrow_scale", self.narrow_scale), ("reward_wide_scale", self.wide_scale)] {
             if scale.iter().any(|s| !(s.is_finite() && *s > 0.0)) {
@@ -185,7 +188,10 @@ impl StepInfo {
     /// The row's fields in buffer order; each reward term is its own field `reward_<name>`.
     fn fields(&self) -> impl Iterator<Item = (String, &[f64])> {
         let named = [("state", &self.state[..]), ("target", &self.target[..]), ("torques", &self.torques[..])];
-        let terms = REWARD_TERMS.iter().zip(&self.reward_terms).map(|(t, v)| (format!("reward_{}", t.name), std::slice::from_ref(v)));
+        let terms = REWARD_TERMS
+            .iter()
+            .zip(&self.reward_terms)
+            .map(|(t, v)| (format!("reward_{}", t.name), std::slice::from_ref(v)));
         named.into_iter().map(|(n, v)| (n.to_owned(), v)).chain(terms)
     }
 
@@ -249,10 +255,14 @@ pub fn new_episode(config: &EnvConfig, fixed: Option<&Target>, rng: &mut ChaCha8
                     break;
                 }
             }
-            let t = found.ok_or_else(|| DriftError::invalid("scenario", "the random family's ranges hold no drifting equilibrium"))?;
+            let t = found.ok_or_else(|| {
+                DriftError::invalid("scenario", "the random family's ranges hold no drifting equilibrium")
+            })?;
             (t, [t.state[0], t.state[1], t.state[2]])
         }
-        (Scenario::Fixed { .. }, None) => return Err(DriftError::invalid("scenario", "a fixed scenario needs its target")),
+        (Scenario::Fixed { .. }, None) => {
+            return Err(DriftError::invalid("scenario", "a fixed scenario needs its target"))
+        }
     };
     let centre = match &config.start_factors {
         Some(factors) => {

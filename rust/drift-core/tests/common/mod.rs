@@ -9,7 +9,11 @@ use drift_core::VehicleParams;
 
 /// The random family of (R, V, β) targets: 5-20 m, 4-12 m/s, -55° to -5°.
 pub fn random_family() -> Scenario {
-    Scenario::Random(RandomFamily { radius: (5.0, 20.0), speed: (4.0, 12.0), sideslip: ((-55f64).to_radians(), (-5f64).to_radians()) })
+    Scenario::Random(RandomFamily {
+        radius: (5.0, 20.0),
+        speed: (4.0, 12.0),
+        sideslip: ((-55f64).to_radians(), (-5f64).to_radians()),
+    })
 }
 
 /// A 100 Hz, 5 s, ±5 kN m configuration of the paper preset on `scenario`.

@@ -1,4 +1,4 @@
-"""A pure-NumPy/Python implementation of the same model (SPEC §2-5) and integrator.
+"""A pure-NumPy/Python implementation of the same model (docs/model.md §2-5) and integrator.
 
 Independent of the Rust code: the tests compare trajectories with it (1e-9 relative), and
 ``benchmarks/run.py`` times it as the pure-Python peer. Same conventions: state
@@ -39,7 +39,7 @@ class PythonModel:
         self.p = p
         self.sin_d, self.cos_d = math.sin(steering), math.cos(steering)
 
-    # Tire (SPEC §3, with the Rust code's smooth slip denominator).
+    # Tire (docs/model.md §3, with the Rust code's smooth slip denominator).
     def denom(self, w: float) -> float:
         eps = SLIP_SPEED_FLOOR
         if abs(w) >= eps:

@@ -1,4 +1,4 @@
-//! Steady drifting states (SPEC §6): every equilibrium of a triple (R, V, β).
+//! Steady drifting states (docs/model.md §6): every equilibrium of a triple (R, V, β).
 //!
 //! Constant speed V on a circle of radius R (counter-clockwise, so drifting has β < 0), yaw
 //! rate r = V/R. The balance of forces fixes the rear lateral force and both loads; the rear

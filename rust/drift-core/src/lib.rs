@@ -5,7 +5,7 @@
 //! magic-formula tires with a friction circle ([`tire`]), static longitudinal load transfer
 //! and the torque-driven equations of motion ([`model`]), a suspension extension, an
 //! adaptive integrator ([`integrate`]) and the steady-state solver ([`equilibrium`]).
-//! Equations and conventions follow the project's SPEC; units are SI, angles radians.
+//! Equations and conventions follow docs/model.md; units are SI, angles radians.
 
 pub mod control;
 pub mod env;

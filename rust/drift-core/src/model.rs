@@ -1,8 +1,8 @@
-//! Equations of motion (SPEC §2, §4, §5, §7): the torque-driven base model, its slip-input
+//! Equations of motion (docs/model.md §2, §4, §5, §7): the torque-driven base model, its slip-input
 //! reduction, and the suspension (heave/pitch) model.
 //!
 //! Internally the chassis velocity is integrated as (V_x, V_y) to avoid the 1/V of β̇
-//! (SPEC §2, choice); [`BaseModel::rates_polar`] gives the (V, β) form.
+//! (docs/model.md §2, choice); [`BaseModel::rates_polar`] gives the (V, β) form.
 
 use crate::error::{DriftError, Result};
 use crate::params::VehicleParams;
@@ -31,7 +31,7 @@ impl Steering {
     }
 }
 
-/// Contact-point velocities of both axles, each in its own wheel frame (SPEC §2):
+/// Contact-point velocities of both axles, each in its own wheel frame (docs/model.md §2):
 /// `[[V_Fx, V_Fy], [V_Rx, V_Ry]]`, from the body-frame velocity (V_x, V_y) and yaw rate r.
 #[derive(Debug, Clone, Copy)]
 pub struct AxleVelocities<T> {
@@ -75,7 +75,7 @@ impl BaseModel {
         }
     }
 
-    /// Normal loads (f_Fz, f_Rz) with static longitudinal load transfer (SPEC §4), from the
+    /// Normal loads (f_Fz, f_Rz) with static longitudinal load transfer (docs/model.md §4), from the
     /// friction coefficients of both axles in their wheel frames:
     ///
     /// f_Fz = m g (l_R − h μ_Rx) / (L + h (μ_Fx cos δ − μ_Fy sin δ − μ_Rx)), f_Rz = m g − f_Fz.
@@ -90,7 +90,7 @@ impl BaseModel {
         [front, -front + weight]
     }
 
-    /// Body-frame accelerations (V̇_x, V̇_y, ṙ) from the wheel-frame axle forces (SPEC §5).
+    /// Body-frame accelerations (V̇_x, V̇_y, ṙ) from the wheel-frame axle forces (docs/model.md §5).
     pub fn chassis_accelerations<T: Real>(&self, vx: T, vy: T, r: T, front: [T; 2], rear: [T; 2]) -> [T; 3] {
         let p = &self.params;
         let Steering { sin, cos, .. } = self.steering;
@@ -153,7 +153,7 @@ impl BaseModel {
         [vx_dot * cos_b + vy_dot * sin_b, (vy_dot * cos_b - vx_dot * sin_b) / v, r_dot, wf_dot, wr_dot]
     }
 
-    /// The slip-input model (SPEC §8): rates of (V, β, r) when the longitudinal slips
+    /// The slip-input model (docs/model.md §8): rates of (V, β, r) when the longitudinal slips
     /// (s_Fx, s_Rx) are the inputs; the lateral slips follow from kinematics,
     /// s_iy = (1 + s_ix) V_iy / V_ix.
     pub fn slip_model_rates<T: Real>(&self, state: [T; 3], slips: [T; 2]) -> [T; 3] {
@@ -179,7 +179,7 @@ fn pose_rates(vx: f64, vy: f64, r: f64, heading: f64) -> [f64; 3] {
     [vx * c - vy * s, vx * s + vy * c, r]
 }
 
-/// Loads of the suspension model (SPEC §7) from heave z, pitch θ and their rates:
+/// Loads of the suspension model (docs/model.md §7) from heave z, pitch θ and their rates:
 /// f_iz = f⁰_iz − K_i Δz_i − C_i Δż_i, with Δz_F = z + l_F sin θ, Δz_R = z − l_R sin θ.
 /// A tire cannot pull the road: loads are floored at zero (a lifted wheel).
 pub fn suspension_loads(p: &VehicleParams, z: f64, z_dot: f64, pitch: f64, pitch_rate: f64) -> [f64; 2] {
@@ -225,7 +225,7 @@ impl Dynamics<BASE_STATES> for BaseModel {
     }
 }
 
-/// The base model with heave and pitch (SPEC §7): the normal loads come from a spring and a
+/// The base model with heave and pitch (docs/model.md §7): the normal loads come from a spring and a
 /// damper per axle instead of static load transfer.
 ///
 /// m z̈ = f_Fz + f_Rz − m g, I_y θ̈ = (f_Fz l_F − f_Rz l_R) cos θ + (h + z) Σ f_x^body.

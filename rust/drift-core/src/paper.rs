@@ -1,5 +1,5 @@
 //! The paper's experiment, defined once: its cases (a) and (b) with their starts and Table II,
-//! and the success band the evaluations use ([model.md §11](../../../docs/model.md#11-the-papers-cases)).
+//! and the success band the evaluations use (docs/model.md §11).
 
 /// The values the paper prints for a case in its Table II.
 #[derive(Debug, Clone, Copy, PartialEq)]

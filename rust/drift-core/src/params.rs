@@ -1,4 +1,4 @@
-//! Vehicle parameters (SPEC §1) and their validation.
+//! Vehicle parameters (docs/model.md §1) and their validation.
 
 use crate::error::{DriftError, Result};
 
@@ -77,7 +77,7 @@ pub const FIELD_NAMES: [&str; 18] = [
 ];
 
 impl VehicleParams {
-    /// The paper's Table I with g = 10 m/s² (reproduces its Table II; SPEC §1).
+    /// The paper's Table I with g = 10 m/s² (reproduces its Table II; docs/model.md §1).
     pub fn paper() -> Self {
         Self {
             mass: 1450.0,
@@ -182,7 +182,7 @@ impl VehicleParams {
 
     /// Checks every field's range and that the normal loads stay positive.
     ///
-    /// The loads of SPEC §4 are positive for every slip iff l_F > h D and l_R > h D:
+    /// The loads of docs/model.md §4 are positive for every slip iff l_F > h D and l_R > h D:
     /// the friction coefficients are bounded by D, so the numerator l_R − h μ_Rx and the
     /// denominator L + h(…) ≥ L − 2hD of the closed form never reach zero.
     pub fn validate(&self) -> Result<()> {

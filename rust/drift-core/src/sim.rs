@@ -9,9 +9,9 @@ use crate::params::VehicleParams;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum ModelKind {
-    /// Static load transfer (SPEC §4–5): output columns (V, β, r, ω_F, ω_R, X, Y, ψ).
+    /// Static load transfer (docs/model.md §4–5): output columns (V, β, r, ω_F, ω_R, X, Y, ψ).
     Base,
-    /// Heave and pitch (SPEC §7): the base columns then (z, ż, θ, θ̇).
+    /// Heave and pitch (docs/model.md §7): the base columns then (z, ż, θ, θ̇).
     Suspension,
 }
 

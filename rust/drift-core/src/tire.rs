@@ -1,8 +1,8 @@
-//! Magic-formula tires with a friction circle (SPEC §3).
+//! Magic-formula tires with a friction circle (docs/model.md §3).
 //!
 //! The force direction comes from the slip velocity (V_x − ω r, V_y) and the slip magnitude
 //! from |slip velocity| / d(ω r), d = max(|ω r|, ε) smoothed below ε ([`slip_denominator`];
-//! SPEC §3, choice). For ω r ≥ ε these are exactly the
+//! docs/model.md §3, choice). For ω r ≥ ε these are exactly the
 //! theoretical slips s_x = (V_x − ω r)/(ω r), s_y = V_y/(ω r). The edge cases:
 //!
 //! * s → 0: μ(s)/s → D C B, so μ_x = −s_x μ(s)/s → 0 smoothly (no direction is needed);

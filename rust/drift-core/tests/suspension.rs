@@ -1,4 +1,4 @@
-//! The suspension model at a steady state carries the loads of static load transfer (SPEC §4),
+//! The suspension model at a steady state carries the loads of static load transfer (docs/model.md §4),
 //! up to the cos θ geometry: its pitch balance is §4's with h replaced by (h + z) / cos θ.
 
 use drift_core::model::{suspension_loads, SUSPENSION_STATES};
@@ -49,7 +49,7 @@ fn settled_suspension_loads_match_static_load_transfer() {
             for (got, want) in loads.iter().zip(want) {
                 assert!((got - want).abs() < 1e-8 * want, "{loads:?} vs {want:?}");
             }
-            // And §4 itself (rigid h) up to that geometric correction: with the soft SPEC
+            // And §4 itself (rigid h) up to that geometric correction: with the soft
             // springs (5 kN/m) case (b) pitches by 0.20 rad and heaves 5 cm, moving the loads
             // by 2.4 %.
             for (got, rigid) in loads.iter().zip(eq.loads) {

@@ -1,4 +1,4 @@
-//! Slip-input LQR (SPEC §8): linearise the 3-state model (V, β, r) with the longitudinal slips
+//! Slip-input LQR (docs/model.md §8): linearise the 3-state model (V, β, r) with the longitudinal slips
 //! as inputs, exactly (dual numbers), and solve the continuous algebraic Riccati equation
 //! AᵀP + PA − PBR⁻¹BᵀP + Q = 0 for the gain K = R⁻¹BᵀP.
 //!
@@ -16,9 +16,9 @@ use crate::params::VehicleParams;
 /// Diagonal LQR weights on the state errors (V, β, r) and on the slip inputs (s_Fx, s_Rx).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LqrWeights {
-    /// Q = diag(q): weights of (V − V*, β − β*, r − r*) (SPEC default 1, 10, 10).
+    /// Q = diag(q): weights of (V − V*, β − β*, r − r*) (default 1, 10, 10, docs/model.md §8).
     pub q: [f64; 3],
-    /// R = diag(r): weights of (s_Fx − s_Fx*, s_Rx − s_Rx*) (SPEC default 10, 10).
+    /// R = diag(r): weights of (s_Fx − s_Fx*, s_Rx − s_Rx*) (default 10, 10, docs/model.md §8).
     pub r: [f64; 2],
 }
 

@@ -1,5 +1,5 @@
-//! The paper's controllers: the slip-input LQR (SPEC §8) and the sliding-mode wheel-torque
-//! controller built on it (SPEC §9).
+//! The paper's controllers: the slip-input LQR (docs/model.md §8) and the sliding-mode wheel-torque
+//! controller built on it (docs/model.md §9).
 
 pub mod lqr;
 pub mod smc;

@@ -1,4 +1,4 @@
-//! The sliding-mode wheel-torque controller (SPEC §9).
+//! The sliding-mode wheel-torque controller (docs/model.md §9).
 //!
 //! Target wheel speeds come from the LQR slips: φ_i(V, β, r) = V_ix / (r_i (1 + s_ix)) with
 //! s_ix = s_ix* + u_i, u = −K (V − V*, β − β*, r − r*). With z_i = ω_i − φ_i:

@@ -1,5 +1,5 @@
 //! The DriftCornering task: what an episode aims for, how it starts, what the agent sees, how
-//! it is rewarded and when it ends ([model.md §10](../../../../docs/model.md#10-the-task)).
+//! it is rewarded and when it ends (docs/model.md §10).
 //!
 //! This is the file to edit for a new observation entry or reward term: the tables here
 //! ([`OBSERVATION`], [`REWARD_TERMS`], [`info_fields`]) are what the Python side builds its

@@ -1,0 +1,60 @@
+"""The output layout and the keywords have one definition each, and the docs follow them."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from drift_env import _core
+from drift_env.baselines import STATE_ERRORS, TARGET
+from drift_env.envs import DriftCorneringEnv, DriftCorneringVectorEnv
+from drift_env.envs.config import DriftConfig
+from drift_env.envs.core import INFO_FIELDS, OBS_DIM, OBSERVATION, REWARD_TERMS, make_core
+from drift_env.errors import InvalidArgumentError
+
+DOC = DriftCorneringEnv.__doc__ or ""
+
+
+def test_docstring_tables_follow_the_core_and_the_config():
+    for f in OBSERVATION:
+        assert f"| {f.index} | {f.name} | {f.meaning} |" in DOC, f.name
+    for name, formula in REWARD_TERMS:
+        assert f"| {name} | reward_{name} | {formula} |" in DOC, name
+    keywords = [f.name for f in dataclasses.fields(DriftConfig)]
+    for name in keywords:
+        assert f"| {name} |" in DOC, name
+    for name, _ in REWARD_TERMS:
+        assert f"reward_{name}" in keywords, f"reward term {name} has no weight keyword"
+
+
+def test_info_and_observation_structure_follow_the_core():
+    env = DriftCorneringEnv(scenario="a")
+    obs, _ = env.reset(seed=0)
+    assert obs.shape == (OBS_DIM,) == env.observation_space.shape
+    _, _, _, _, info = env.step(np.zeros(2, dtype=np.float32))
+    assert list(info) == [key for key, _ in INFO_FIELDS]
+    for key, width in INFO_FIELDS:
+        assert np.shape(info[key]) == (() if width == 1 else (width,)), key
+    assert env.observation_structure == {f.name: f.index for f in OBSERVATION}
+    for name in STATE_ERRORS + TARGET:
+        assert name in env.observation_structure
+    venv = DriftCorneringVectorEnv(num_envs=3, scenario="a")
+    venv.reset(seed=0)
+    _, _, _, _, vinfo = venv.step(np.zeros((3, 2), dtype=np.float32))
+    for key, width in INFO_FIELDS:
+        assert vinfo[key].shape == ((3,) if width == 1 else (3, width)), key
+
+
+def test_the_core_reads_settings_by_name_and_names_what_is_wrong():
+    settings = DriftConfig().core_settings()
+    _core.BatchEnv(settings, [0])
+    with pytest.raises(InvalidArgumentError, match="torque_limt"):
+        _core.BatchEnv({**settings, "torque_limt": 1.0}, [0])
+    missing = dict(settings)
+    del missing["speed_floor"]
+    with pytest.raises(InvalidArgumentError, match="speed_floor"):
+        _core.BatchEnv(missing, [0])
+    with pytest.raises(InvalidArgumentError, match="friction_scale"):
+        make_core(DriftConfig(friction_scale=(1.1, 0.9)), [0])

@@ -15,6 +15,7 @@ from drift_env._core import (
     SlidingModeController,
     VehicleParams,
     drifting_equilibrium,
+    rates,
     rolling_wheel_speeds,
     steady_states,
 )
@@ -41,6 +42,7 @@ __all__ = [
     "SlidingModeController",
     "VehicleParams",
     "drifting_equilibrium",
+    "rates",
     "rolling_wheel_speeds",
     "rollout",
     "steady_states",

@@ -101,6 +101,13 @@ def rollout(
     dt: float,
     model: str = "base",
 ) -> NDArray[np.float64]: ...
+def rates(
+    params: VehicleParams,
+    steering: float,
+    state: NDArray[np.float64],
+    torques: tuple[float, float],
+    model: str = "base",
+) -> NDArray[np.float64]: ...
 def rolling_wheel_speeds(
     params: VehicleParams, steering: float, speed: float, sideslip: float, yaw_rate: float
 ) -> tuple[float, float]: ...

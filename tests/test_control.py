@@ -87,8 +87,13 @@ def test_simulate_rejects_absurd_step_counts(case):
         SlidingModeController(eq).simulate(paper_case.start(eq), 10**12, 0.01)
 
 
-def test_controller_design_error_is_typed():
-    assert issubclass(ControllerDesignError, drift_env.DriftError)
+def test_controller_design_failure_reaches_python_typed(case):
+    """A design the Riccati solver cannot do raises ControllerDesignError (a DriftError), not
+    a bare RuntimeError, through the bindings' one error mapping."""
+    _, eq = case
+    with pytest.raises(ControllerDesignError, match="R is singular") as failure:
+        SlidingModeController(eq, r=[1e-300, 1e-300])
+    assert isinstance(failure.value, drift_env.DriftError)
 
 
 def final_second_errors(rows, eq, rate_hz):

@@ -18,6 +18,7 @@ from drift_env import (
     rollout,
     steady_states,
 )
+from drift_env.scenarios import PAPER_CASES
 
 PAPER = VehicleParams.paper()
 STEERING_TOL_DEG = 0.1
@@ -25,20 +26,19 @@ TORQUE_TOL_REL = 0.01
 
 
 def paper_case(name: str) -> drift_env.Equilibrium:
-    """The paper's Table II case: (a) small steering with T_R > 0, (b) the counter-steer one."""
-    beta_deg = {"a": -10.4, "b": -51.0}[name]
-    candidates = steady_states(7.0, 7.0, math.radians(beta_deg), PAPER)
+    """The paper's Table II case, picked by its description (independently of the
+    drifting-equilibrium rule): (a) small steering with T_R > 0, (b) the counter-steer one."""
+    candidates = steady_states(*PAPER_CASES[name].triple, PAPER)
     if name == "a":
         return next(e for e in candidates if abs(e.steering) < math.radians(10) and e.torque_rear > 0)
     return next(e for e in candidates if e.steering < 0 and e.torque_rear > 0)
 
 
-@pytest.mark.parametrize(
-    ("name", "delta_deg", "tf", "tr"),
-    [("a", 3.2, -543.0, 1194.0), ("b", -40.7, -56.0, 1471.0)],
-)
-def test_table_ii(name, delta_deg, tf, tr):
+@pytest.mark.parametrize("name", sorted(PAPER_CASES))
+def test_table_ii(name):
+    delta_deg, tf, tr = PAPER_CASES[name].table_ii
     eq = paper_case(name)
+    assert drift_env.drifting_equilibrium(*PAPER_CASES[name].triple, PAPER).steering == eq.steering
     assert abs(math.degrees(eq.steering) - delta_deg) < STEERING_TOL_DEG
     assert abs(eq.torque_front - tf) < TORQUE_TOL_REL * abs(tf)
     assert abs(eq.torque_rear - tr) < TORQUE_TOL_REL * abs(tr)
@@ -83,6 +83,23 @@ def test_presets_and_overrides():
     assert pickle.loads(pickle.dumps(heavy)) == heavy
     with pytest.raises(AttributeError):
         PAPER.not_a_field  # noqa: B018
+
+
+def test_every_field_round_trips_under_its_own_name():
+    """Distinct values for every field: a swapped pair (front/rear, or two neighbours in the
+    field list) in replace, to_dict, attribute access, pickle or the core's settings reader
+    would show."""
+    paper = PAPER.to_dict()
+    distinct = {name: paper[name] * (1.0 + 0.003 * k) for k, name in enumerate(VehicleParams.field_names)}
+    p = PAPER.replace(**distinct)
+    assert p.to_dict() == distinct
+    for name, value in distinct.items():
+        assert getattr(p, name) == value, name
+    assert pickle.loads(pickle.dumps(p)).to_dict() == distinct
+    from drift_env.envs import DriftCorneringEnv
+
+    env = DriftCorneringEnv(scenario="b", params=p)
+    assert env._core.plant_params(0).to_dict() == distinct
 
 
 @pytest.mark.parametrize(

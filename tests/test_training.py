@@ -10,6 +10,7 @@ import pytest
 
 from drift_env.baselines import POLICY_DIR, PPO_VARIANTS, load_ppo
 from drift_env.envs import DriftCorneringEnv
+from drift_env.scenarios import SUCCESS_BAND
 from training import evaluate, train
 
 
@@ -19,6 +20,7 @@ def test_train_a_few_thousand_steps_then_evaluate_one_episode_per_policy(tmp_pat
     for name in (
         "config.json",
         "command.txt",
+        "versions.json",
         "best_model.zip",
         "final_model.zip",
         "obs_norm.npz",
@@ -33,6 +35,8 @@ def test_train_a_few_thousand_steps_then_evaluate_one_episode_per_policy(tmp_pat
     throughput = json.loads((run_dir / "throughput.json").read_text())
     assert throughput["env_steps_per_second"] > 0 and 0 < throughput["env_share_of_wall_time"] < 1
     assert any((run_dir / "tb").iterdir())
+    recorded = json.loads((run_dir / "versions.json").read_text())
+    assert len(recorded["git_commit"]) == 40 and recorded["packages"]["torch"]
 
     out = tmp_path / "results"
     evaluate.main(
@@ -64,6 +68,21 @@ def test_shipped_policy_loads_and_acts_on_raw_observations(variant):
     batch, _ = policy.predict(np.stack([obs, obs]))
     # A batched float32 forward pass may differ from a single one in the last bit.
     np.testing.assert_allclose(batch[0], action, rtol=1e-5, atol=1e-6)
+
+
+@pytest.mark.parametrize("variant", PPO_VARIANTS)
+def test_shipped_policy_holds_case_b_from_the_papers_start(variant):
+    """Both shipped policies hold (b) in the success band for the whole last second."""
+    policy = load_ppo(variant)
+    env = DriftCorneringEnv(scenario="b", start_noise=0)
+    obs, _ = env.reset(seed=0)
+    errors = []
+    for _ in range(env.episode_steps):
+        obs, _, terminated, truncated, info = env.step(policy.predict(obs)[0])
+        assert not terminated
+        errors.append(np.abs(info["state"][:3] - info["target"][:3]))
+    assert truncated
+    assert np.all(np.array(errors[-100:]) <= np.array(SUCCESS_BAND))
 
 
 def test_load_ppo_rejects_unknown_variants():

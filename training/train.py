@@ -25,7 +25,32 @@ import numpy as np
 
 from training.configs import CONFIGS, TrainConfig
 
-POLICY_DIR = Path(__file__).resolve().parent.parent / "drift_env" / "policies"
+ROOT = Path(__file__).resolve().parent.parent
+POLICY_DIR = ROOT / "drift_env" / "policies"
+RECORDED_PACKAGES = ("drift-env", "numpy", "torch", "gymnasium", "stable-baselines3")
+
+
+def versions() -> dict[str, object]:
+    """What a rerun needs to match: the git commit (and whether the tree had changes), Python
+    and the packages that shape the result."""
+    import importlib.metadata
+    import platform
+    import subprocess
+
+    def git(*args: str) -> str | None:
+        try:
+            done = subprocess.run(["git", *args], cwd=ROOT, capture_output=True, text=True, check=True)
+        except (OSError, subprocess.CalledProcessError):
+            return None
+        return done.stdout.strip()
+
+    status = git("status", "--porcelain")
+    return {
+        "git_commit": git("rev-parse", "HEAD"),
+        "git_uncommitted_changes": None if status is None else bool(status),
+        "python": platform.python_version(),
+        "packages": {name: importlib.metadata.version(name) for name in RECORDED_PACKAGES},
+    }
 
 
 def save_obs_norm(vec_normalize, path: Path) -> None:
@@ -71,6 +96,7 @@ def train(config: TrainConfig, out: Path, ship: bool = False, progress_bar: bool
     run_dir = out / f"{config.name}-{config.seed}-{time.strftime('%Y%m%d-%H%M%S')}"
     run_dir.mkdir(parents=True, exist_ok=False)
     (run_dir / "config.json").write_text(json.dumps(config.to_dict(), indent=2))
+    (run_dir / "versions.json").write_text(json.dumps(versions(), indent=2))
     (run_dir / "command.txt").write_text(
         " ".join(shlex.quote(a) for a in [sys.executable, "-m", "training.train", *sys.argv[1:]]) + "\n"
     )
@@ -170,7 +196,14 @@ def ship_policy(run_dir: Path, name: str) -> None:
     POLICY_DIR.mkdir(exist_ok=True)
     shutil.copy(run_dir / "best_model.zip", POLICY_DIR / f"ppo_{name}.zip")
     shutil.copy(run_dir / "obs_norm.npz", POLICY_DIR / f"ppo_{name}_obs_norm.npz")
-    for extra in ("learning_curve.csv", "learning_curve.png", "config.json", "command.txt", "throughput.json"):
+    for extra in (
+        "learning_curve.csv",
+        "learning_curve.png",
+        "config.json",
+        "command.txt",
+        "versions.json",
+        "throughput.json",
+    ):
         shutil.copy(run_dir / extra, POLICY_DIR / f"ppo_{name}_{extra}")
     print(f"shipped {run_dir / 'best_model.zip'} as {POLICY_DIR / f'ppo_{name}.zip'}")
 

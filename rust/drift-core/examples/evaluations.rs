@@ -3,8 +3,10 @@
 //!
 //!     cargo run --release -p drift-core --example evaluations
 
-use drift_core::sim::{initial_state, planar_state};
-use drift_core::{steady_states, BaseModel, Integrator, LqrWeights, SlidingModeController, VehicleParams};
+use drift_core::sim::{initial_state, planar_state, rolling_wheel_speeds};
+use drift_core::{
+    drifting_equilibrium, paper, BaseModel, Integrator, LqrWeights, SlidingModeController, VehicleParams,
+};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -12,10 +14,14 @@ const DT: f64 = 0.01;
 
 fn main() -> drift_core::Result<()> {
     let params = VehicleParams::paper();
-    let eq = steady_states(7.0, 7.0, (-10.4f64).to_radians(), &params)?.remove(0);
+    let case = paper::case("a").expect("the paper's case (a)");
+    let eq = drifting_equilibrium(case.radius, case.speed, case.sideslip(), &params)?;
     let model = BaseModel::new(params.clone(), eq.steering)?;
     let integrator = Integrator::default();
-    let paper_start = [8.4, 2.0 * eq.sideslip, 1.2, 25.83, 26.18];
+    let [fv, fb, fr] = case.start_factors;
+    let (v, beta, r) = (fv * eq.speed, fb * eq.sideslip, fr * eq.yaw_rate);
+    let [wf, wr] = rolling_wheel_speeds(&params, eq.steering, v, beta, r)?;
+    let paper_start = [v, beta, r, wf, wr];
 
     // Uniform random torques in ±5 kN m (the benchmark workload), 200 episodes of up to 1 s.
     let mut rng = ChaCha8Rng::seed_from_u64(7);

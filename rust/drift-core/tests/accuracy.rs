@@ -4,6 +4,7 @@
 //! long as an episode would run: up to the first row where the reference has stalled
 //! (V < 1 m/s, the env's speed floor) or spun out (|β| ≥ 90°), that row included.
 
+use drift_core::paper::PAPER_CASES;
 use drift_core::sim::{rollout, ModelKind};
 use drift_core::{Integrator, VehicleParams};
 use rand::{Rng, SeedableRng};
@@ -65,15 +66,14 @@ fn torque_programs() -> Vec<Vec<[f64; 2]>> {
 /// locked or spinning.
 fn starts() -> Vec<(f64, [f64; 5])> {
     let mut starts = Vec::new();
-    for (speed, beta_deg, radius, delta_deg) in [
-        (7.0, -10.4, 7.0, 3.2),
-        (7.0, -51.0, 7.0, -40.7),
+    let paper_starts = PAPER_CASES.map(|c| (c.speed, c.sideslip_deg, c.radius, c.table_ii.steering_deg));
+    for (speed, beta_deg, radius, delta_deg) in paper_starts.into_iter().chain([
         (2.0, -60.0, 5.0, -30.0),
         (2.0, 0.0, 5.0, 10.0),
         (3.0, 45.0, 5.0, 20.0),
         (12.0, -30.0, 20.0, -15.0),
         (15.0, -5.0, 20.0, 2.0),
-    ] {
+    ]) {
         let beta: f64 = f64::to_radians(beta_deg);
         let rim = speed * beta.cos();
         for wheel_factor in [1.0, 0.0, 2.0] {

@@ -2,31 +2,21 @@
 
 use drift_core::sim::{closed_loop, rolling_wheel_speeds, ModelKind};
 use drift_core::{
-    steady_states, DriftError, Equilibrium, Integrator, LqrWeights, SlidingModeController, SlipLqr, VehicleParams,
+    drifting_equilibrium, paper, steady_states, DriftError, Equilibrium, Integrator, LqrWeights, SlidingModeController,
+    SlipLqr, VehicleParams,
 };
 
 const RICCATI_TOL: f64 = 1e-9;
 
-fn paper_case(name: char) -> Equilibrium {
-    let params = VehicleParams::paper();
-    let beta = if name == 'a' { -10.4_f64 } else { -51.0 };
-    steady_states(7.0, 7.0, beta.to_radians(), &params)
-        .unwrap()
-        .into_iter()
-        .find(|e| {
-            if name == 'a' {
-                e.steering.abs() < 0.17 && e.torques[1] > 0.0
-            } else {
-                e.steering < 0.0 && e.torques[1] > 0.0
-            }
-        })
-        .unwrap()
+fn paper_case(name: &str) -> Equilibrium {
+    let case = paper::case(name).unwrap();
+    drifting_equilibrium(case.radius, case.speed, case.sideslip(), &VehicleParams::paper()).unwrap()
 }
 
-/// The paper's start: V = 1.2 V*, β = 2β* (a) or β*/2 (b), r = 1.2 r*, wheels rolling freely.
-fn paper_start(name: char, eq: &Equilibrium) -> [f64; 5] {
-    let beta = if name == 'a' { 2.0 * eq.sideslip } else { 0.5 * eq.sideslip };
-    let (v, r) = (1.2 * eq.speed, 1.2 * eq.yaw_rate);
+/// The paper's start: its factors times (V*, β*, r*), wheels rolling freely.
+fn paper_start(name: &str, eq: &Equilibrium) -> [f64; 5] {
+    let [fv, fb, fr] = paper::case(name).unwrap().start_factors;
+    let (v, beta, r) = (fv * eq.speed, fb * eq.sideslip, fr * eq.yaw_rate);
     let [wf, wr] = rolling_wheel_speeds(&VehicleParams::paper(), eq.steering, v, beta, r).unwrap();
     [v, beta, r, wf, wr]
 }
@@ -35,7 +25,7 @@ fn paper_start(name: char, eq: &Equilibrium) -> [f64; 5] {
 fn lqr_solves_the_riccati_equation_and_stabilises_a_sweep() {
     let params = VehicleParams::paper();
     let mut designs = 0;
-    for eq in [paper_case('a'), paper_case('b')] {
+    for eq in [paper_case("a"), paper_case("b")] {
         let lqr = SlipLqr::new(&params, &eq, LqrWeights::default()).unwrap();
         assert!(lqr.riccati_residual() < RICCATI_TOL, "residual {}", lqr.riccati_residual());
         let eig = lqr.closed_loop_eigenvalues();
@@ -70,7 +60,7 @@ struct Run {
     columns: usize,
 }
 
-fn simulate(name: char, kind: ModelKind, control_hz: f64, feedback: bool) -> (Equilibrium, Run) {
+fn simulate(name: &str, kind: ModelKind, control_hz: f64, feedback: bool) -> (Equilibrium, Run) {
     let params = VehicleParams::paper();
     let eq = paper_case(name);
     let ctrl = SlidingModeController::new(&params, &eq, LqrWeights::default(), 1000.0, 5000.0).unwrap();
@@ -108,7 +98,7 @@ fn max_abs_beta_deg(run: &Run) -> f64 {
 
 #[test]
 fn sliding_mode_settles_both_cases_at_1khz_on_both_models() {
-    for name in ['a', 'b'] {
+    for name in ["a", "b"] {
         for kind in [ModelKind::Base, ModelKind::Suspension] {
             let (eq, run) = simulate(name, kind, 1000.0, true);
             let [dv, db, dr] = final_errors(&eq, &run, 1000.0, 1.0);
@@ -121,7 +111,7 @@ fn sliding_mode_settles_both_cases_at_1khz_on_both_models() {
 
 #[test]
 fn sliding_mode_holds_both_cases_at_100hz() {
-    for name in ['a', 'b'] {
+    for name in ["a", "b"] {
         for kind in [ModelKind::Base, ModelKind::Suspension] {
             let (eq, run) = simulate(name, kind, 100.0, true);
             let [dv, db, dr] = final_errors(&eq, &run, 100.0, 1.0);
@@ -137,10 +127,11 @@ fn sliding_mode_holds_both_cases_at_100hz() {
 
 #[test]
 fn equilibrium_torques_without_feedback_fail() {
-    let (_, run) = simulate('b', ModelKind::Base, 100.0, false);
+    let (_, run) = simulate("b", ModelKind::Base, 100.0, false);
     assert!(max_abs_beta_deg(&run) > 90.0, "(b) should spin: max |beta| {}", max_abs_beta_deg(&run));
-    let (eq, run) = simulate('a', ModelKind::Base, 100.0, false);
+    let (eq, run) = simulate("a", ModelKind::Base, 100.0, false);
     let [dv, db, dr] = final_errors(&eq, &run, 100.0, 1.0);
     eprintln!("(a) open loop: {dv} {db} {dr}");
-    assert!(dv > 0.25 || db > 2.0 || dr > 0.1, "(a) should leave the band");
+    let [band_v, band_beta, band_r] = paper::SUCCESS_BAND;
+    assert!(dv > band_v || db > band_beta.to_degrees() || dr > band_r, "(a) should leave the band");
 }

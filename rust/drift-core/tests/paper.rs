@@ -1,16 +1,19 @@
 //! The paper's Table II cases (a) and (b), and the equilibrium residual over a sweep.
 
-use drift_core::{steady_states, BaseModel, DriftError, Equilibrium, VehicleParams};
+use drift_core::paper::{self, TableRow};
+use drift_core::{drifting_equilibrium, steady_states, BaseModel, DriftError, Equilibrium, VehicleParams};
 
 const STEERING_TOL_DEG: f64 = 0.1;
 const TORQUE_TOL_REL: f64 = 0.01;
 const RESIDUAL_TOL: f64 = 1e-8;
 
-fn case(beta_deg: f64) -> Vec<Equilibrium> {
-    steady_states(7.0, 7.0, beta_deg.to_radians(), &VehicleParams::paper()).unwrap()
+fn case(name: &str) -> Vec<Equilibrium> {
+    let c = paper::case(name).unwrap();
+    steady_states(c.radius, c.speed, c.sideslip(), &VehicleParams::paper()).unwrap()
 }
 
-fn assert_table_row(eq: &Equilibrium, delta_deg: f64, tf: f64, tr: f64) {
+fn assert_table_row(eq: &Equilibrium, name: &str) {
+    let TableRow { steering_deg: delta_deg, torque_front: tf, torque_rear: tr } = paper::case(name).unwrap().table_ii;
     assert!((eq.steering.to_degrees() - delta_deg).abs() < STEERING_TOL_DEG, "delta {}", eq.steering.to_degrees());
     assert!((eq.torques[0] - tf).abs() < TORQUE_TOL_REL * tf.abs(), "T_F {}", eq.torques[0]);
     assert!((eq.torques[1] - tr).abs() < TORQUE_TOL_REL * tr.abs(), "T_R {}", eq.torques[1]);
@@ -19,7 +22,7 @@ fn assert_table_row(eq: &Equilibrium, delta_deg: f64, tf: f64, tr: f64) {
 
 #[test]
 fn table_ii_case_a() {
-    let all = case(-10.4);
+    let all = case("a");
     for e in &all {
         eprintln!(
             "delta {:.3} TF {:.1} TR {:.1} eig {:?} slip-eig {:?}",
@@ -31,14 +34,14 @@ fn table_ii_case_a() {
         );
     }
     let a = all.iter().find(|e| e.steering.to_degrees().abs() < 10.0 && e.torques[1] > 0.0).unwrap();
-    assert_table_row(a, 3.2, -543.0, 1194.0);
+    assert_table_row(a, "a");
     let real_positive: Vec<f64> = a.eigenvalues.iter().filter(|e| e.re > 0.0).map(|e| e.re).collect();
     assert_eq!(real_positive.len(), 2, "{:?}", a.eigenvalues);
 }
 
 #[test]
 fn table_ii_case_b() {
-    let all = case(-51.0);
+    let all = case("b");
     for e in &all {
         eprintln!(
             "delta {:.3} TF {:.1} TR {:.1} eig {:?} slip-eig {:?}",
@@ -50,7 +53,7 @@ fn table_ii_case_b() {
         );
     }
     let b = all.iter().find(|e| e.steering < 0.0 && e.torques[1] > 0.0).unwrap();
-    assert_table_row(b, -40.7, -56.0, 1471.0);
+    assert_table_row(b, "b");
 }
 
 /// max_k |ẋ_k| / max(|x_k|, 1) at the equilibrium, in the (V, β, r, ω_F, ω_R) form.
@@ -101,4 +104,13 @@ fn infeasible_triples_say_which_condition_failed() {
     assert!(
         matches!(steady_states(7.0, 7.0, 2.0, &p), Err(DriftError::InvalidArgument { ref name, .. }) if name == "sideslip")
     );
+}
+
+/// The drifting-equilibrium rule picks exactly the table's equilibria.
+#[test]
+fn drifting_equilibrium_picks_the_paper_cases() {
+    for c in paper::PAPER_CASES {
+        let eq = drifting_equilibrium(c.radius, c.speed, c.sideslip(), &VehicleParams::paper()).unwrap();
+        assert_table_row(&eq, c.name);
+    }
 }

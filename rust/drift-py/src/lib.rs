@@ -3,9 +3,11 @@
 mod env;
 mod errors;
 
+use drift_core::model::{BASE_STATES, SUSPENSION_STATES};
 use drift_core::sim::{closed_loop, rolling_wheel_speeds as core_rolling, rollout as core_rollout, ModelKind};
 use drift_core::{
-    steady_states as core_steady_states, Equilibrium as CoreEquilibrium, Integrator, LqrWeights, SlidingModeController,
+    steady_states as core_steady_states, BaseModel, Dynamics, Equilibrium as CoreEquilibrium, Integrator, LqrWeights,
+    SlidingModeController, SuspensionModel,
 };
 use numpy::{Complex64, PyArray1, PyArray2, PyArrayMethods, PyReadonlyArrayDyn, PyUntypedArrayMethods};
 use pyo3::prelude::*;
@@ -313,6 +315,42 @@ fn rollout<'py>(
     PyArray1::from_vec(py, rows).reshape([n, columns]).map_err(|e| invalid("torques", e.to_string()))
 }
 
+/// Time derivative of the integrator's state under torques (T_F, T_R): the model's right-hand
+/// side, for cross-checks and model-based control. `state` is (V_x, V_y, r, omega_F, omega_R,
+/// X, Y, psi) for "base" and that then (z, z_dot, theta, theta_dot) for "suspension".
+#[pyfunction]
+#[pyo3(signature = (params, steering, state, torques, model="base"))]
+fn rates<'py>(
+    py: Python<'py>,
+    params: PyVehicleParams,
+    steering: f64,
+    state: PyReadonlyArrayDyn<'py, f64>,
+    torques: (f64, f64),
+    model: &str,
+) -> PyDriftResult<Bound<'py, PyArray1<f64>>> {
+    let kind = ModelKind::parse(model)?;
+    let columns = kind.columns();
+    if state.shape() != [columns] {
+        return Err(invalid(
+            "state",
+            format!("must have shape ({columns},) for model {model:?}, got {:?}", state.shape()),
+        ));
+    }
+    let x: Vec<f64> = state.as_array().iter().copied().collect();
+    if let Some(bad) = x.iter().chain([&torques.0, &torques.1]).find(|v| !v.is_finite()) {
+        return Err(invalid("state", format!("state and torques must be finite, got {bad}")));
+    }
+    let base = BaseModel::new(params.inner, steering)?;
+    let u = [torques.0, torques.1];
+    let out = match kind {
+        ModelKind::Base => Dynamics::rates(&base, &std::array::from_fn::<f64, BASE_STATES, _>(|k| x[k]), u).to_vec(),
+        ModelKind::Suspension => {
+            SuspensionModel { base }.rates(&std::array::from_fn::<f64, SUSPENSION_STATES, _>(|k| x[k]), u).to_vec()
+        }
+    };
+    Ok(PyArray1::from_vec(py, out))
+}
+
 /// Free-rolling wheel speeds (omega_F, omega_R) = (V_Fx / r_F, V_Rx / r_R) at (V, beta, r), rad/s.
 #[pyfunction]
 fn rolling_wheel_speeds(
@@ -518,6 +556,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(rollout, m)?)?;
     m.add_function(wrap_pyfunction!(drifting_equilibrium, m)?)?;
     m.add_function(wrap_pyfunction!(rolling_wheel_speeds, m)?)?;
+    m.add_function(wrap_pyfunction!(rates, m)?)?;
     m.add_class::<PySlidingModeController>()?;
     m.add_class::<env::PyBatchEnv>()?;
     m.add("SLIP_SPEED_FLOOR", drift_core::tire::SLIP_SPEED_FLOOR)?;

@@ -47,7 +47,7 @@ fn main() -> drift_core::Result<()> {
         steps as f64 / seconds
     );
 
-    let ctrl = SlidingModeController::new(&params, &eq, LqrWeights::default(), 1000.0, 5000.0)?;
+    let ctrl = SlidingModeController::new(&eq, &params, LqrWeights::default(), 1000.0, 5000.0)?;
     let mut x: [f64; 8] = initial_state(paper_start);
     let mut evaluations = 0;
     for _ in 0..500 {
@@ -62,7 +62,7 @@ fn main() -> drift_core::Result<()> {
     let mut x: [f64; 8] = initial_state(eq.state());
     let mut evaluations = 0;
     for _ in 0..100 {
-        evaluations += integrator.advance(&model, &mut x, eq.torques, DT);
+        evaluations += integrator.advance(&model, &mut x, eq.torques(), DT);
     }
     println!("at equilibrium (a), its torques held, 1 s: {:.1} evaluations per step", evaluations as f64 / 100.0);
     Ok(())

@@ -51,20 +51,30 @@ pub struct Equilibrium {
     pub yaw_rate: f64,
     /// Front steering angle δ, rad.
     pub steering: f64,
-    /// Front theoretical slips (s_Fx, s_Fy).
-    pub slip_front: [f64; 2],
-    /// Rear theoretical slips (s_Rx, s_Ry).
-    pub slip_rear: [f64; 2],
+    /// Front longitudinal slip s_Fx.
+    pub slip_front: f64,
+    /// Rear longitudinal slip s_Rx.
+    pub slip_rear: f64,
+    /// Front lateral slip s_Fy.
+    pub lateral_slip_front: f64,
+    /// Rear lateral slip s_Ry.
+    pub lateral_slip_rear: f64,
     /// Front tire force (f_Fx, f_Fy) in the wheel frame, N.
     pub force_front: [f64; 2],
     /// Rear tire force (f_Rx, f_Ry) in the wheel frame, N.
     pub force_rear: [f64; 2],
-    /// Normal loads (f_Fz, f_Rz), N.
-    pub loads: [f64; 2],
-    /// Wheel speeds (ω_F, ω_R), rad/s.
-    pub omega: [f64; 2],
-    /// Wheel torques (T_F, T_R), N m.
-    pub torques: [f64; 2],
+    /// Front normal load f_Fz, N.
+    pub load_front: f64,
+    /// Rear normal load f_Rz, N.
+    pub load_rear: f64,
+    /// Front wheel speed ω_F, rad/s.
+    pub omega_front: f64,
+    /// Rear wheel speed ω_R, rad/s.
+    pub omega_rear: f64,
+    /// Front wheel torque T_F, N m.
+    pub torque_front: f64,
+    /// Rear wheel torque T_R, N m.
+    pub torque_rear: f64,
     /// Eigenvalues of the torque-driven 5-state model at constant torques, 1/s.
     pub eigenvalues: [Complex<f64>; 5],
     /// Eigenvalues of the 3-state slip-input model at constant slips, 1/s.
@@ -76,7 +86,12 @@ pub struct Equilibrium {
 impl Equilibrium {
     /// The state (V, β, r, ω_F, ω_R).
     pub fn state(&self) -> [f64; 5] {
-        [self.speed, self.sideslip, self.yaw_rate, self.omega[0], self.omega[1]]
+        [self.speed, self.sideslip, self.yaw_rate, self.omega_front, self.omega_rear]
+    }
+
+    /// The torques (T_F, T_R) that hold it, N m.
+    pub fn torques(&self) -> [f64; 2] {
+        [self.torque_front, self.torque_rear]
     }
 
     /// Whether the torque-driven model is open-loop stable here.
@@ -92,8 +107,8 @@ impl Equilibrium {
 pub fn drifting_equilibrium(radius: f64, speed: f64, sideslip: f64, params: &VehicleParams) -> Result<Equilibrium> {
     let mut candidates: Vec<Equilibrium> = steady_states(radius, speed, sideslip, params)?
         .into_iter()
-        .filter(|e| e.torques[1] > 0.0 && e.steering.abs() < 45f64.to_radians() && !e.is_stable())
-        .filter(|e| SlipLqr::new(params, e, LqrWeights::default()).is_ok())
+        .filter(|e| e.torque_rear > 0.0 && e.steering.abs() < 45f64.to_radians() && !e.is_stable())
+        .filter(|e| SlipLqr::new(e, params, LqrWeights::default()).is_ok())
         .collect();
     candidates.sort_by(|a, b| a.steering.abs().total_cmp(&b.steering.abs()));
     candidates.into_iter().next().ok_or_else(|| DriftError::NoSteadyState {
@@ -228,13 +243,18 @@ pub fn steady_states(radius: f64, speed: f64, sideslip: f64, params: &VehiclePar
                     sideslip,
                     yaw_rate,
                     steering: delta,
-                    slip_front,
-                    slip_rear,
+                    slip_front: slip_front[0],
+                    slip_rear: slip_rear[0],
+                    lateral_slip_front: slip_front[1],
+                    lateral_slip_rear: slip_rear[1],
                     force_front,
                     force_rear,
-                    loads: [front_fz, rear_fz],
-                    omega,
-                    torques,
+                    load_front: front_fz,
+                    load_rear: rear_fz,
+                    omega_front: omega[0],
+                    omega_rear: omega[1],
+                    torque_front: torques[0],
+                    torque_rear: torques[1],
                     eigenvalues: torque_model_eigenvalues(&model, state, torques),
                     slip_model_eigenvalues: slip_model_eigenvalues(
                         &model,
@@ -256,7 +276,7 @@ pub fn steady_states(radius: f64, speed: f64, sideslip: f64, params: &VehiclePar
         };
         return Err(fail(reason));
     }
-    found.sort_by(|a, b| a.steering.total_cmp(&b.steering).then(a.slip_rear[0].total_cmp(&b.slip_rear[0])));
+    found.sort_by(|a, b| a.steering.total_cmp(&b.steering).then(a.slip_rear.total_cmp(&b.slip_rear)));
     Ok(found)
 }
 

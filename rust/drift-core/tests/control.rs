@@ -26,7 +26,7 @@ fn lqr_solves_the_riccati_equation_and_stabilises_a_sweep() {
     let params = VehicleParams::paper();
     let mut designs = 0;
     for eq in [paper_case("a"), paper_case("b")] {
-        let lqr = SlipLqr::new(&params, &eq, LqrWeights::default()).unwrap();
+        let lqr = SlipLqr::new(&eq, &params, LqrWeights::default()).unwrap();
         assert!(lqr.riccati_residual() < RICCATI_TOL, "residual {}", lqr.riccati_residual());
         let eig = lqr.closed_loop_eigenvalues();
         assert!(eig.iter().all(|e| e.re < 0.0), "{eig:?}");
@@ -37,7 +37,7 @@ fn lqr_solves_the_riccati_equation_and_stabilises_a_sweep() {
             for beta_deg in [-5.0_f64, -15.0, -30.0, -45.0] {
                 let Ok(all) = steady_states(radius, speed, beta_deg.to_radians(), &params) else { continue };
                 for eq in all {
-                    match SlipLqr::new(&params, &eq, LqrWeights::default()) {
+                    match SlipLqr::new(&eq, &params, LqrWeights::default()) {
                         Ok(lqr) => {
                             assert!(lqr.riccati_residual() < RICCATI_TOL);
                             assert!(lqr.closed_loop_eigenvalues().iter().all(|e| e.re < 0.0));
@@ -63,7 +63,7 @@ struct Run {
 fn simulate(name: &str, kind: ModelKind, control_hz: f64, feedback: bool) -> (Equilibrium, Run) {
     let params = VehicleParams::paper();
     let eq = paper_case(name);
-    let ctrl = SlidingModeController::new(&params, &eq, LqrWeights::default(), 1000.0, 5000.0).unwrap();
+    let ctrl = SlidingModeController::new(&eq, &params, LqrWeights::default(), 1000.0, 5000.0).unwrap();
     let dt = 1.0 / control_hz;
     let steps = (5.0 * control_hz).round() as usize;
     let (rows, torques) =
@@ -71,7 +71,7 @@ fn simulate(name: &str, kind: ModelKind, control_hz: f64, feedback: bool) -> (Eq
             if feedback {
                 ctrl.torques(s)
             } else {
-                Ok(eq.torques)
+                Ok(eq.torques())
             }
         })
         .unwrap();

@@ -15,8 +15,8 @@ fn case(name: &str) -> Vec<Equilibrium> {
 fn assert_table_row(eq: &Equilibrium, name: &str) {
     let TableRow { steering_deg: delta_deg, torque_front: tf, torque_rear: tr } = paper::case(name).unwrap().table_ii;
     assert!((eq.steering.to_degrees() - delta_deg).abs() < STEERING_TOL_DEG, "delta {}", eq.steering.to_degrees());
-    assert!((eq.torques[0] - tf).abs() < TORQUE_TOL_REL * tf.abs(), "T_F {}", eq.torques[0]);
-    assert!((eq.torques[1] - tr).abs() < TORQUE_TOL_REL * tr.abs(), "T_R {}", eq.torques[1]);
+    assert!((eq.torque_front - tf).abs() < TORQUE_TOL_REL * tf.abs(), "T_F {}", eq.torque_front);
+    assert!((eq.torque_rear - tr).abs() < TORQUE_TOL_REL * tr.abs(), "T_R {}", eq.torque_rear);
     assert!(!eq.is_stable(), "the paper's cases are open-loop unstable");
 }
 
@@ -27,13 +27,13 @@ fn table_ii_case_a() {
         eprintln!(
             "delta {:.3} TF {:.1} TR {:.1} eig {:?} slip-eig {:?}",
             e.steering.to_degrees(),
-            e.torques[0],
-            e.torques[1],
+            e.torque_front,
+            e.torque_rear,
             e.eigenvalues,
             e.slip_model_eigenvalues
         );
     }
-    let a = all.iter().find(|e| e.steering.to_degrees().abs() < 10.0 && e.torques[1] > 0.0).unwrap();
+    let a = all.iter().find(|e| e.steering.to_degrees().abs() < 10.0 && e.torque_rear > 0.0).unwrap();
     assert_table_row(a, "a");
     let real_positive: Vec<f64> = a.eigenvalues.iter().filter(|e| e.re > 0.0).map(|e| e.re).collect();
     assert_eq!(real_positive.len(), 2, "{:?}", a.eigenvalues);
@@ -46,13 +46,13 @@ fn table_ii_case_b() {
         eprintln!(
             "delta {:.3} TF {:.1} TR {:.1} eig {:?} slip-eig {:?}",
             e.steering.to_degrees(),
-            e.torques[0],
-            e.torques[1],
+            e.torque_front,
+            e.torque_rear,
             e.eigenvalues,
             e.slip_model_eigenvalues
         );
     }
-    let b = all.iter().find(|e| e.steering < 0.0 && e.torques[1] > 0.0).unwrap();
+    let b = all.iter().find(|e| e.steering < 0.0 && e.torque_rear > 0.0).unwrap();
     assert_table_row(b, "b");
 }
 
@@ -60,7 +60,7 @@ fn table_ii_case_b() {
 fn relative_residual(params: &VehicleParams, eq: &Equilibrium) -> f64 {
     let model = BaseModel::new(params.clone(), eq.steering).unwrap();
     let state = eq.state();
-    let rates = model.rates_polar(state, eq.torques);
+    let rates = model.rates_polar(state, eq.torques());
     rates.iter().zip(state).map(|(d, x)| d.abs() / x.abs().max(1.0)).fold(0.0, f64::max)
 }
 

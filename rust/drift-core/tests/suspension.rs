@@ -37,14 +37,14 @@ fn settled_suspension_loads_match_static_load_transfer() {
         for eq in steady_states(7.0, 7.0, beta_deg.to_radians(), &params).unwrap() {
             let base = BaseModel::new(params.clone(), eq.steering).unwrap();
             let model = SuspensionModel { base: base.clone() };
-            let [z, pitch] = settle(&model, eq.state(), eq.torques);
+            let [z, pitch] = settle(&model, eq.state(), eq.torques());
             let loads = suspension_loads(&params, z, 0.0, pitch, 0.0);
 
             // §4 with the effective lever arm (h + z) / cos θ: equal to rounding.
             let lever = VehicleParams { cg_height: (params.cg_height + z) / pitch.cos(), ..params.clone() };
             let geometric = BaseModel::new(lever, eq.steering).unwrap();
             let [vx, vy] = [eq.speed * eq.sideslip.cos(), eq.speed * eq.sideslip.sin()];
-            let mu = base.friction(vx, vy, eq.yaw_rate, eq.omega);
+            let mu = base.friction(vx, vy, eq.yaw_rate, [eq.omega_front, eq.omega_rear]);
             let want = geometric.transfer_loads(mu[0], mu[1]);
             for (got, want) in loads.iter().zip(want) {
                 assert!((got - want).abs() < 1e-8 * want, "{loads:?} vs {want:?}");
@@ -52,7 +52,7 @@ fn settled_suspension_loads_match_static_load_transfer() {
             // And §4 itself (rigid h) up to that geometric correction: with the soft
             // springs (5 kN/m) case (b) pitches by 0.20 rad and heaves 5 cm, moving the loads
             // by 2.4 %.
-            for (got, rigid) in loads.iter().zip(eq.loads) {
+            for (got, rigid) in loads.iter().zip([eq.load_front, eq.load_rear]) {
                 let rel = (got - rigid).abs() / rigid;
                 assert!(rel < 0.05, "beta {beta_deg}: load differs by {rel:.2e} (z {z}, theta {pitch})");
             }

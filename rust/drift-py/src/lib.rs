@@ -154,32 +154,32 @@ impl PyEquilibrium {
     /// Front wheel torque T_F, N m.
     #[getter]
     fn torque_front(&self) -> f64 {
-        self.inner.torques[0]
+        self.inner.torque_front
     }
     /// Rear wheel torque T_R, N m.
     #[getter]
     fn torque_rear(&self) -> f64 {
-        self.inner.torques[1]
+        self.inner.torque_rear
     }
     /// Front longitudinal slip s_Fx.
     #[getter]
     fn slip_front(&self) -> f64 {
-        self.inner.slip_front[0]
+        self.inner.slip_front
     }
     /// Rear longitudinal slip s_Rx.
     #[getter]
     fn slip_rear(&self) -> f64 {
-        self.inner.slip_rear[0]
+        self.inner.slip_rear
     }
     /// Front lateral slip s_Fy.
     #[getter]
     fn lateral_slip_front(&self) -> f64 {
-        self.inner.slip_front[1]
+        self.inner.lateral_slip_front
     }
     /// Rear lateral slip s_Ry.
     #[getter]
     fn lateral_slip_rear(&self) -> f64 {
-        self.inner.slip_rear[1]
+        self.inner.lateral_slip_rear
     }
     /// Front tire force (f_Fx, f_Fy) in the wheel frame, N.
     #[getter]
@@ -194,22 +194,22 @@ impl PyEquilibrium {
     /// Front normal load f_Fz, N.
     #[getter]
     fn load_front(&self) -> f64 {
-        self.inner.loads[0]
+        self.inner.load_front
     }
     /// Rear normal load f_Rz, N.
     #[getter]
     fn load_rear(&self) -> f64 {
-        self.inner.loads[1]
+        self.inner.load_rear
     }
     /// Front wheel speed ω_F, rad/s.
     #[getter]
     fn omega_front(&self) -> f64 {
-        self.inner.omega[0]
+        self.inner.omega_front
     }
     /// Rear wheel speed ω_R, rad/s.
     #[getter]
     fn omega_rear(&self) -> f64 {
-        self.inner.omega[1]
+        self.inner.omega_rear
     }
     /// Open-loop eigenvalues of the torque-driven 5-state model (complex array, 1/s).
     #[getter]
@@ -250,8 +250,8 @@ impl PyEquilibrium {
             e.speed,
             e.sideslip.to_degrees(),
             e.steering.to_degrees(),
-            e.torques[0],
-            e.torques[1],
+            e.torque_front,
+            e.torque_rear,
             if e.is_stable() { "stable" } else { "unstable" }
         )
     }
@@ -406,7 +406,7 @@ impl PySlidingModeController {
         let nominal = params.map(|p| p.inner).unwrap_or_else(|| eq.params.clone());
         let defaults = LqrWeights::default();
         let w = LqrWeights { q: weights("q", q, defaults.q)?, r: weights("r", r, defaults.r)? };
-        let inner = SlidingModeController::new(&nominal, &eq.inner, w, lam, torque_limit)?;
+        let inner = SlidingModeController::new(&eq.inner, &nominal, w, lam, torque_limit)?;
         Ok(Self { inner, equilibrium: equilibrium.unbind() })
     }
 

@@ -57,12 +57,11 @@ pub struct SlipLqr {
 }
 
 impl SlipLqr {
-    /// Designs the LQR at `eq` (solved for `params`) with `weights`.
-    pub fn new(params: &VehicleParams, eq: &Equilibrium, weights: LqrWeights) -> Result<Self> {
+    /// Designs the LQR at `eq` on the model of `params` with `weights`.
+    pub fn new(eq: &Equilibrium, params: &VehicleParams, weights: LqrWeights) -> Result<Self> {
         weights.validate()?;
         let model = BaseModel::new(params.clone(), eq.steering)?;
-        let (a, b) =
-            slip_model_jacobians(&model, [eq.speed, eq.sideslip, eq.yaw_rate], [eq.slip_front[0], eq.slip_rear[0]]);
+        let (a, b) = slip_model_jacobians(&model, [eq.speed, eq.sideslip, eq.yaw_rate], [eq.slip_front, eq.slip_rear]);
         let q = SMatrix::<f64, 3, 3>::from_diagonal(&weights.q.into());
         let r = SMatrix::<f64, 2, 2>::from_diagonal(&weights.r.into());
         let p_dyn = care(&dyn_of(&a), &dyn_of(&b), &dyn_of(&q), &dyn_of(&r))?;

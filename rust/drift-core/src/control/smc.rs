@@ -45,22 +45,23 @@ pub struct SlidingModeController {
 
 impl SlidingModeController {
     /// The controller of `eq` with nominal `params`, LQR `weights`, sliding gain `lambda`
-    /// (1/s, the same for both wheels) and `torque_limit` (N m).
+    /// (1/s, the same for both wheels) and `torque_limit` (N m): the order of the Python
+    /// constructor `SlidingModeController(equilibrium, params, q, r, lam, torque_limit)`.
     pub fn new(
-        params: &VehicleParams,
         eq: &Equilibrium,
+        params: &VehicleParams,
         weights: LqrWeights,
         lambda: f64,
         torque_limit: f64,
     ) -> Result<Self> {
         crate::error::require_positive("lam", lambda)?;
         crate::error::require_positive("torque_limit", torque_limit)?;
-        let lqr = SlipLqr::new(params, eq, weights)?;
+        let lqr = SlipLqr::new(eq, params, weights)?;
         Ok(Self {
             model: BaseModel::new(params.clone(), eq.steering)?,
             lqr,
             target: [eq.speed, eq.sideslip, eq.yaw_rate],
-            target_slips: [eq.slip_front[0], eq.slip_rear[0]],
+            target_slips: [eq.slip_front, eq.slip_rear],
             lambda: [lambda, lambda],
             torque_limit,
         })

@@ -32,7 +32,7 @@ pub struct Target {
 impl Target {
     /// The target of equilibrium `eq`.
     pub fn of(eq: &Equilibrium) -> Self {
-        Self { state: eq.state(), steering: eq.steering, torques: eq.torques, radius: eq.radius }
+        Self { state: eq.state(), steering: eq.steering, torques: eq.torques(), radius: eq.radius }
     }
 }
 

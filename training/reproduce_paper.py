@@ -252,6 +252,7 @@ def table_ii() -> tuple[list[str], list[list[str]]]:
         "T_R paper / ours (N m)",
         "unstable eigenvalues, torque model (1/s)",
         "slip-input model (1/s)",
+        "closed loop A - BK, default LQR (1/s)",
     ]
     rows = []
     for name, spec in PAPER_CASES.items():
@@ -259,6 +260,7 @@ def table_ii() -> tuple[list[str], list[list[str]]]:
         delta, tf, tr = spec.table_ii
         unstable = sorted(e.real for e in eq.eigenvalues if e.real > 0)
         slip = [e for e in eq.slip_model_eigenvalues if e.real > 0 and e.imag > 0]
+        closed_loop = SlidingModeController(eq).closed_loop_eigenvalues
         rows.append(
             [
                 f"({name})",
@@ -270,6 +272,7 @@ def table_ii() -> tuple[list[str], list[list[str]]]:
                 f"{tr:.0f} / {eq.torque_rear:.1f}",
                 ", ".join(f"{v:.2f}" for v in unstable),
                 ", ".join(f"{e.real:.2f} ± {e.imag:.2f}i" for e in slip),
+                ", ".join(f"{e.real:.1f}" if e.imag == 0 else f"{e.real:.1f} ± {abs(e.imag):.1f}i" for e in closed_loop),
             ]
         )
     return header, rows
@@ -287,7 +290,9 @@ The steady states of the paper's cases (docs/model.md §6, §11), the paper's va
 {table_ii}
 
 Both are open-loop unstable: at constant equilibrium torques the torque-driven model has two
-real positive eigenvalues, the slip-input model a complex pair with positive real part.
+real positive eigenvalues, the slip-input model a complex pair with positive real part. The
+last column is the closed loop A - BK of the slip-input LQR with the default weights
+(docs/model.md §8).
 
 ## Sliding-mode control from the paper's starts
 

@@ -23,7 +23,8 @@ fn main() -> drift_core::Result<()> {
     let [wf, wr] = rolling_wheel_speeds(&params, eq.steering, v, beta, r)?;
     let paper_start = [v, beta, r, wf, wr];
 
-    // Uniform random torques in ±5 kN m (the benchmark workload), 200 episodes of up to 1 s.
+    // Uniform random torques in ±5 kN m (the benchmark's kind of action) from the paper's start
+    // of (a), 200 episodes of up to 1 s (the benchmark itself runs the random family).
     let mut rng = ChaCha8Rng::seed_from_u64(7);
     let mut uniform = || rng.random_range(-1.0..1.0);
     let (mut evaluations, mut steps) = (0, 0);
@@ -41,7 +42,7 @@ fn main() -> drift_core::Result<()> {
     }
     let seconds = clock.elapsed().as_secs_f64();
     println!(
-        "random torques: {:.1} evaluations per step ({steps} steps), {:.0} ns per evaluation, {:.0} steps/s",
+        "uniform random torques from the paper's start of (a), 1 s: {:.1} evaluations per step ({steps} steps), {:.0} ns per evaluation, {:.0} steps/s",
         evaluations as f64 / steps as f64,
         seconds / evaluations as f64 * 1e9,
         steps as f64 / seconds

@@ -20,7 +20,7 @@ import numpy as np
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices, VecEnvStepReturn
 
 from drift_env.envs.config import DriftConfig
-from drift_env.envs.core import StepBuffers, make_core
+from drift_env.envs.core import StepBuffers, checked_actions, make_core
 from drift_env.envs.drift_cornering import action_space, observation_space
 from drift_env.envs.vector import EnvSeeds
 from drift_env.errors import InvalidArgumentError
@@ -52,27 +52,24 @@ class DriftVecEnv(VecEnv):
 
     def reset(self):
         seeds = self._seeds if any(s is not None for s in self._seeds) else None
-        self._env_seeds.reset(self._core, self._buffers.obs, seeds)
+        obs = self._env_seeds.reset(self._core, self._buffers, seeds)
         self._reset_seeds()
         self._reset_options()
-        return self._buffers.obs.copy()
+        return obs
 
     def step_async(self, actions: np.ndarray) -> None:
-        a = np.ascontiguousarray(actions, dtype=np.float32).reshape(self.num_envs, -1)
-        if a.shape != (self.num_envs, 2):
-            raise InvalidArgumentError(f"actions must have shape ({self.num_envs}, 2), got {np.shape(actions)}")
-        self._actions = a
+        # Exactly (n_envs, 2): a (2, n_envs) or (2 n_envs,) array is an error, never reshaped.
+        self._actions = checked_actions(actions, (self.num_envs, 2))
 
     def step_wait(self) -> VecEnvStepReturn:
         start = time.perf_counter()
-        b = self._buffers
-        b.step(self._core, self._actions, autoreset=True)
-        dones = b.terminated | b.truncated
+        r = self._buffers.step(self._core, self._actions, autoreset=True)
+        dones = r.terminated | r.truncated
         infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
         for i in np.flatnonzero(dones):
-            infos[i]["terminal_observation"] = b.final_obs[i].copy()
-            infos[i]["TimeLimit.truncated"] = bool(b.truncated[i] and not b.terminated[i])
-        out = (b.obs.copy(), b.reward.astype(np.float32), dones, infos)
+            infos[i]["terminal_observation"] = r.final_obs[i]
+            infos[i]["TimeLimit.truncated"] = bool(r.truncated[i] and not r.terminated[i])
+        out = (r.obs, r.reward.astype(np.float32), dones, infos)
         self.step_seconds += time.perf_counter() - start
         return out
 

@@ -7,6 +7,7 @@ fields) is published by the core (``drift_core::env::task``); nothing here hard-
 
 from __future__ import annotations
 
+import threading
 from dataclasses import dataclass
 from typing import Any
 
@@ -15,6 +16,7 @@ from numpy.typing import NDArray
 
 from drift_env import _core
 from drift_env.envs.config import DriftConfig
+from drift_env.errors import InvalidArgumentError
 
 
 @dataclass(frozen=True)
@@ -74,8 +76,42 @@ def make_core(config: DriftConfig, seeds: list[int]) -> _core.BatchEnv:
     return _core.BatchEnv(config.core_settings(), seeds)
 
 
+def checked_actions(actions: Any, shape: tuple[int, ...]) -> NDArray[np.float32]:
+    """Actions as the core takes them: real numbers of exactly ``shape`` (nothing is reshaped),
+    finite, clipped to [-1, 1] before the cast to float32 (so a huge finite value clips instead
+    of overflowing to inf)."""
+    a = np.asarray(actions)
+    if a.dtype.kind not in "iuf":
+        raise InvalidArgumentError(f"actions must be real numbers (integer or float), got dtype {a.dtype}")
+    if a.shape != shape:
+        raise InvalidArgumentError(
+            f"actions must have shape {shape} = (T_F, T_R) / torque_limit per env, got shape {a.shape}"
+        )
+    wide = a.astype(np.float64)
+    if not np.all(np.isfinite(wide)):
+        raise InvalidArgumentError("actions must be finite (NaN and inf are rejected)")
+    return np.ascontiguousarray(np.clip(wide, -1.0, 1.0), dtype=np.float32)
+
+
+@dataclass(frozen=True)
+class StepResult:
+    """One step's outputs, copied out of the buffers."""
+
+    obs: NDArray[np.float32]
+    reward: NDArray[np.float64]
+    terminated: NDArray[np.bool_]
+    truncated: NDArray[np.bool_]
+    final_obs: NDArray[np.float32]
+    info: dict[str, Any]
+
+
 class StepBuffers:
-    """Preallocated outputs of one batched core step (N envs)."""
+    """Preallocated outputs of one batched core step (N envs).
+
+    Every call into the core that writes these buffers, and the copies out of them, run under
+    one lock: an env used from several threads at once serialises their calls instead of
+    handing one thread another's results.
+    """
 
     def __init__(self, n: int) -> None:
         self.obs = np.zeros((n, OBS_DIM), dtype=np.float32)
@@ -84,13 +120,43 @@ class StepBuffers:
         self.terminated = np.zeros(n, dtype=np.bool_)
         self.truncated = np.zeros(n, dtype=np.bool_)
         self.info = np.zeros((n, _core.INFO_WIDTH), dtype=np.float64)
+        self._lock = threading.Lock()
 
-    def step(self, core: _core.BatchEnv, actions: NDArray[np.float32], autoreset: bool) -> None:
-        core.step(actions, self.obs, self.reward, self.terminated, self.truncated, self.final_obs, self.info, autoreset)
+    def __getstate__(self) -> dict[str, Any]:
+        state = self.__dict__.copy()
+        del state["_lock"]
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        self._lock = threading.Lock()
+
+    def step(
+        self, core: _core.BatchEnv, actions: NDArray[np.float32], autoreset: bool, index: int | None = None
+    ) -> StepResult:
+        """Steps every env; ``info`` is of env ``index``, or of all envs (see ``info_of``)."""
+        with self._lock:
+            core.step(
+                actions, self.obs, self.reward, self.terminated, self.truncated, self.final_obs, self.info, autoreset
+            )
+            return StepResult(
+                self.obs.copy(),
+                self.reward.copy(),
+                self.terminated.copy(),
+                self.truncated.copy(),
+                self.final_obs.copy(),
+                self.info_of(index),
+            )
+
+    def reset(self, core: _core.BatchEnv, index: int, seed: int | None) -> NDArray[np.float32]:
+        """Starts a new episode in env ``index``; returns its first observation."""
+        with self._lock:
+            core.reset(index, self.obs[index], seed=seed)
+            return self.obs[index].copy()
 
     def info_of(self, index: int | None = None) -> dict[str, Any]:
-        """The step's ``info`` entries: of env ``index`` (width-1 entries as floats), or of all
-        envs as arrays with one row per env (``index=None``)."""
+        """The last step's ``info`` entries: of env ``index`` (width-1 entries as floats), or of
+        all envs as arrays with one row per env (``index=None``)."""
         out: dict[str, Any] = {}
         at = 0
         for key, width in INFO_FIELDS:

@@ -10,7 +10,16 @@ from gymnasium import spaces
 
 from drift_env import _core
 from drift_env.envs.config import DriftConfig, arguments_table
-from drift_env.envs.core import OBS_DIM, OBS_INDEX, StepBuffers, make_core, observation_table, reward_table, seed_from
+from drift_env.envs.core import (
+    OBS_DIM,
+    OBS_INDEX,
+    StepBuffers,
+    checked_actions,
+    make_core,
+    observation_table,
+    reward_table,
+    seed_from,
+)
 from drift_env.errors import InvalidArgumentError
 
 
@@ -43,8 +52,8 @@ class DriftCorneringEnv(gym.Env):
     ## Action Space
 
     ``Box(-1, 1, (2,), float32)``: (T_F, T_R) / ``torque_limit``; positive drives, negative
-    brakes. Values outside [-1, 1] are clipped; NaN, inf or a shape other than (2,) raise
-    ``ValueError``.
+    brakes. Values outside [-1, 1] are clipped (however large); NaN, inf, a shape other than
+    (2,) or anything but real numbers raise ``InvalidArgumentError`` (a ``ValueError``).
 
     ## Observation Space
 
@@ -115,7 +124,6 @@ class DriftCorneringEnv(gym.Env):
         self.action_space = action_space()
         self._core = make_core(self.config, [0])
         self._buffers = StepBuffers(1)
-        self._action = np.zeros((1, 2), dtype=np.float32)
         self._core_seeded = False
         self.applied_torques = np.zeros(2)  # (T_F, T_R) of the last step, N m (for rendering)
         self._renderer = None
@@ -135,30 +143,25 @@ class DriftCorneringEnv(gym.Env):
         # first reset) and then continues, as a vector env's autoresets do.
         core_seed = seed_from(self.np_random) if (seed is not None or not self._core_seeded) else None
         self._core_seeded = True
-        obs = self._buffers.obs[0]
-        self._core.reset(0, obs, seed=core_seed)
+        obs = self._buffers.reset(self._core, 0, core_seed)
         self.applied_torques = np.zeros(2)
         info = self._reset_info()
         if self.render_mode is not None:
             self._ensure_renderer().start(self)
         if self.render_mode == "human":
             self.render()
-        return obs.copy(), info
+        return obs, info
 
     def step(self, action):
-        a = np.asarray(action, dtype=np.float32)
-        if a.shape != (2,):
-            raise InvalidArgumentError(f"action must have shape (2,) = (T_F, T_R) / torque_limit, got shape {a.shape}")
-        self._action[0] = a
-        b = self._buffers
-        b.step(self._core, self._action, autoreset=False)
-        info = b.info_of(0)
+        a = checked_actions(action, (2,))
+        r = self._buffers.step(self._core, a[None], autoreset=False, index=0)
+        info = r.info
         self.applied_torques = info["torques"]
         if self._renderer is not None:
             self._renderer.record(self)
         if self.render_mode == "human":
             self.render()
-        return b.obs[0].copy(), float(b.reward[0]), bool(b.terminated[0]), bool(b.truncated[0]), info
+        return r.obs[0], float(r.reward[0]), bool(r.terminated[0]), bool(r.truncated[0]), info
 
     def _reset_info(self) -> dict[str, Any]:
         target, steering, torques, radius = self._core.target(0)

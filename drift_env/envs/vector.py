@@ -10,7 +10,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from drift_env.envs.config import DriftConfig
-from drift_env.envs.core import INFO_FIELDS, StepBuffers, make_core, seed_from
+from drift_env.envs.core import INFO_FIELDS, StepBuffers, checked_actions, make_core, seed_from
 from drift_env.envs.drift_cornering import action_space, observation_space
 from drift_env.errors import InvalidArgumentError
 
@@ -36,14 +36,17 @@ class EnvSeeds:
     def __init__(self, num_envs: int) -> None:
         self.seeded = [False] * num_envs
 
-    def reset(self, core, obs: np.ndarray, seed: int | list[int | None] | None) -> None:
+    def reset(self, core, buffers: StepBuffers, seed: int | list[int | None] | None) -> np.ndarray:
+        """Resets every env; returns the first observations (N, OBS_DIM)."""
+        obs = []
         for i, s in enumerate(per_env_seeds(seed, len(self.seeded))):
             core_seed = None
             if s is not None or not self.seeded[i]:
                 rng, _ = seeding.np_random(s)
                 core_seed = seed_from(rng)
             self.seeded[i] = True
-            core.reset(i, obs[i], seed=core_seed)
+            obs.append(buffers.reset(core, i, core_seed))
+        return np.stack(obs)
 
 
 class DriftCorneringVectorEnv(VectorEnv):
@@ -85,30 +88,25 @@ class DriftCorneringVectorEnv(VectorEnv):
 
     def reset(self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed if isinstance(seed, (int, np.integer)) else None)
-        self._seeds.reset(self._core, self._buffers.obs, seed)
-        b = self._buffers
+        obs = self._seeds.reset(self._core, self._buffers, seed)
         info = {
             "target": np.array([self._core.target(i)[0] for i in range(self.num_envs)]),
             "_target": self._all.copy(),
         }
-        return b.obs.copy(), info
+        return obs, info
 
     def step(self, actions):
-        a = np.ascontiguousarray(actions, dtype=np.float32)
-        if a.shape != (self.num_envs, 2):
-            raise InvalidArgumentError(f"actions must have shape ({self.num_envs}, 2), got {a.shape}")
-        b = self._buffers
-        b.step(self._core, a, autoreset=True)
-        info = b.info_of()
+        r = self._buffers.step(self._core, checked_actions(actions, (self.num_envs, 2)), autoreset=True)
+        info = r.info
         for key in INFO_KEYS:
             info["_" + key] = self._all
-        done = b.terminated | b.truncated
+        done = r.terminated | r.truncated
         if done.any():
             final_obs = np.full(self.num_envs, None, dtype=object)
             for i in np.flatnonzero(done):
-                final_obs[i] = b.final_obs[i].copy()
+                final_obs[i] = r.final_obs[i]
             info["final_obs"] = final_obs
             info["_final_obs"] = done
             info["final_info"] = {**{k: info[k] for k in INFO_KEYS}, **{"_" + k: done for k in INFO_KEYS}}
             info["_final_info"] = done
-        return b.obs.copy(), b.reward.copy(), b.terminated.copy(), b.truncated.copy(), info
+        return r.obs, r.reward, r.terminated, r.truncated, info

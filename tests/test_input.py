@@ -1,0 +1,75 @@
+"""Bad actions are refused, never reshaped or coerced; one env used from two threads never
+mixes their results."""
+
+from __future__ import annotations
+
+import threading
+
+import numpy as np
+import pytest
+
+from drift_env.envs import DriftCorneringEnv, DriftCorneringVectorEnv
+from drift_env.errors import InvalidArgumentError
+from drift_env.sb3 import DriftVecEnv
+
+N = 3
+
+
+@pytest.mark.parametrize("shape", [(2, N), (2 * N,), (N, 2, 1), (1, N, 2)])
+def test_sb3_vec_env_refuses_other_shapes_instead_of_reshaping(shape):
+    venv = DriftVecEnv(n_envs=N, seed=0)
+    venv.reset()
+    with pytest.raises(InvalidArgumentError, match=r"shape \(3, 2\)"):
+        venv.step(np.zeros(shape, dtype=np.float32))
+
+
+@pytest.mark.parametrize("bad", [np.array(["0.5", "0.5"]), np.array([0.5 + 1j, 0.5]), np.array([True, False])])
+def test_non_real_actions_are_refused_by_every_env(bad):
+    env = DriftCorneringEnv(scenario="a")
+    env.reset(seed=0)
+    with pytest.raises(InvalidArgumentError, match="real numbers"):
+        env.step(bad)
+    venv = DriftCorneringVectorEnv(num_envs=N, scenario="a")
+    venv.reset(seed=0)
+    with pytest.raises(InvalidArgumentError, match="real numbers"):
+        venv.step(np.stack([bad] * N))
+    sb3 = DriftVecEnv(n_envs=N, seed=0, scenario="a")
+    sb3.reset()
+    with pytest.raises(InvalidArgumentError, match="real numbers"):
+        sb3.step(np.stack([bad] * N))
+
+
+@pytest.mark.parametrize("huge", [1e39, 1e300, -1e300])
+def test_huge_finite_actions_clip_as_documented(huge):
+    env = DriftCorneringEnv(scenario="a")
+    env.reset(seed=0)
+    _, _, _, _, info = env.step(np.array([huge, -huge]))
+    np.testing.assert_array_equal(info["torques"], [np.sign(huge) * 5000.0, -np.sign(huge) * 5000.0])
+    for bad in (np.inf, np.nan):
+        with pytest.raises(InvalidArgumentError, match="finite"):
+            env.step(np.array([bad, 0.0]))
+
+
+def test_one_vector_env_stepped_from_two_threads_keeps_each_threads_results():
+    venv = DriftCorneringVectorEnv(num_envs=4, scenario="random")
+    venv.reset(seed=0)
+    errors: list[BaseException] = []
+    mixed: list[str] = []
+
+    def drive(value: float) -> None:
+        actions = np.full((4, 2), value, dtype=np.float32)
+        try:
+            for _ in range(300):
+                _, _, _, _, info = venv.step(actions)
+                if not np.all(info["torques"] == value * 5000.0):
+                    mixed.append(f"thread {value} got torques {info['torques'][0]}")
+        except BaseException as e:
+            errors.append(e)
+
+    threads = [threading.Thread(target=drive, args=(v,)) for v in (0.75, -0.25)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert not errors, errors
+    assert not mixed, mixed[:3]

@@ -272,7 +272,9 @@ def table_ii() -> tuple[list[str], list[list[str]]]:
                 f"{tr:.0f} / {eq.torque_rear:.1f}",
                 ", ".join(f"{v:.2f}" for v in unstable),
                 ", ".join(f"{e.real:.2f} ± {e.imag:.2f}i" for e in slip),
-                ", ".join(f"{e.real:.1f}" if e.imag == 0 else f"{e.real:.1f} ± {abs(e.imag):.1f}i" for e in closed_loop),
+                ", ".join(
+                    f"{e.real:.1f}" if e.imag == 0 else f"{e.real:.1f} ± {abs(e.imag):.1f}i" for e in closed_loop
+                ),
             ]
         )
     return header, rows

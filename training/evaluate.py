@@ -234,7 +234,8 @@ def robustness_table(rows: list[dict[str, Any]]) -> str:
         for p in policies:
             r = cell[(suite, p)]
             entries.append(
-                f"{100 * r['survival_rate']:.0f} % / {100 * r['success_rate']:.0f} % / {fmt(r['rms_dbeta_deg'], 2)}°"
+                f"{100 * r['survival_rate']:.0f} % / {100 * r['success_rate']:.0f} % / "
+                + (f"{r['rms_dbeta_deg']:.2f}°" if np.isfinite(r["rms_dbeta_deg"]) else "–")
             )
         lines.append(f"| {suite} | " + " | ".join(entries) + " |")
     return "\n".join(lines)

@@ -163,6 +163,7 @@ INFO_FIELDS: list[tuple[str, int]]
 INFO_WIDTH: int
 OBS_LIMIT: float
 PARALLEL_MIN_BATCH: int
+MAX_ENVS: int
 PAPER_CASES: list[tuple[str, tuple[float, float, float], list[float], tuple[float, float, float]]]
 SUCCESS_BAND: list[float]
 

@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices, VecEnvStepReturn
 
-from drift_env.envs.config import DriftConfig
+from drift_env.envs.config import DriftConfig, env_count, seed_value
 from drift_env.envs.core import StepBuffers, checked_actions, make_core
 from drift_env.envs.drift_cornering import action_space, observation_space
 from drift_env.envs.vector import EnvSeeds
@@ -36,8 +36,8 @@ class DriftVecEnv(VecEnv):
     """
 
     def __init__(self, n_envs: int = 16, seed: int | None = None, threads: bool = True, **env_kwargs: Any) -> None:
-        if not isinstance(n_envs, (int, np.integer)) or n_envs < 1:
-            raise InvalidArgumentError(f"n_envs must be an int >= 1, got {n_envs!r}")
+        n_envs = env_count("n_envs", n_envs)
+        seed = seed_value("seed", seed)
         self.config = DriftConfig(**env_kwargs)
         self.render_mode = None
         self._core = make_core(self.config, [0] * int(n_envs))

@@ -3,11 +3,14 @@ mixes their results."""
 
 from __future__ import annotations
 
+import math
+import sys
 import threading
 
 import numpy as np
 import pytest
 
+from drift_env import VehicleParams, rolling_wheel_speeds
 from drift_env.envs import DriftCorneringEnv, DriftCorneringVectorEnv
 from drift_env.errors import InvalidArgumentError
 from drift_env.sb3 import DriftVecEnv
@@ -67,9 +70,41 @@ def test_one_vector_env_stepped_from_two_threads_keeps_each_threads_results():
             errors.append(e)
 
     threads = [threading.Thread(target=drive, args=(v,)) for v in (0.75, -0.25)]
-    for t in threads:
-        t.start()
-    for t in threads:
-        t.join()
+    interval = sys.getswitchinterval()
+    sys.setswitchinterval(1e-6)  # switch threads as often as the interpreter can
+    try:
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join()
+    finally:
+        sys.setswitchinterval(interval)
     assert not errors, errors
     assert not mixed, mixed[:3]
+
+
+@pytest.mark.parametrize(
+    ("build", "name"),
+    [
+        (lambda: DriftCorneringEnv(episode_seconds=1e20), "episode_seconds"),
+        (lambda: DriftCorneringEnv(control_hz=1e-3), "control_hz"),
+        (lambda: DriftCorneringVectorEnv(num_envs=True), "num_envs"),
+        (lambda: DriftCorneringVectorEnv(num_envs=10**9), "num_envs"),
+        (lambda: DriftVecEnv(n_envs=10**8), "n_envs"),
+        (lambda: DriftCorneringEnv(friction_scale=3.0), "friction_scale"),
+        (lambda: DriftCorneringEnv(friction_scale=(1.0, 3.0)), "friction_scale"),
+        (lambda: DriftCorneringEnv(scenario="a", random_family={"radius": (6.0, 8.0)}), "random_family"),
+        (lambda: DriftVecEnv(n_envs=2, seed="x"), "seed"),
+        (lambda: DriftCorneringEnv().reset(seed=1.5), "seed"),
+        (lambda: DriftCorneringEnv().reset(options={"target": (7, 7, -0.2)}), "options"),
+        (lambda: rolling_wheel_speeds(VehicleParams.paper(), 0.05, math.nan, -0.2, 1.0), "speed"),
+    ],
+)
+def test_bad_configuration_gets_a_typed_error_naming_it(build, name):
+    with pytest.raises(InvalidArgumentError, match=name):
+        build()
+
+
+def test_vehicle_parameters_refuse_booleans():
+    with pytest.raises(TypeError, match="mass must be a real number"):
+        VehicleParams(mass=True)

@@ -18,7 +18,7 @@ import numbers
 from dataclasses import dataclass, field, fields
 from typing import Any
 
-from drift_env._core import VehicleParams
+from drift_env._core import MAX_ENVS, VehicleParams
 from drift_env.errors import InvalidArgumentError
 from drift_env.scenarios import PAPER_CASES
 
@@ -27,6 +27,10 @@ Range = tuple[float, float]
 
 START_NOISE_KEYS = ("speed", "sideslip", "yaw_rate")
 DEFAULT_START_NOISE = {"speed": 0.5, "sideslip": math.radians(5.0), "yaw_rate": 0.1}
+CONTROL_HZ_RANGE = (1.0, 10_000.0)
+"""Allowed control rates, Hz: a step longer than 1 s is not a control step, one shorter than
+0.1 ms is below the integrator's first trial step."""
+MAX_EPISODE_STEPS = 10**9
 DEFAULT_RANDOM_FAMILY = {
     "radius": (5.0, 20.0),
     "speed": (4.0, 12.0),
@@ -64,6 +68,22 @@ def _triple(name: str, value: Any) -> list[float]:
     except (TypeError, ValueError):
         raise InvalidArgumentError(f"{name} must be three numbers (m/s, rad, rad/s), got {value!r}") from None
     return [a, b, c]
+
+
+def env_count(name: str, value: Any) -> int:
+    """A number of envs: an int in [1, MAX_ENVS] (checked before anything is allocated)."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or not 1 <= value <= MAX_ENVS:
+        raise InvalidArgumentError(f"{name} must be an int in [1, {MAX_ENVS}], got {value!r}")
+    return int(value)
+
+
+def seed_value(name: str, value: Any) -> int | None:
+    """A seed: None or an int >= 0 (as Gymnasium takes it)."""
+    if value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < 0:
+        raise InvalidArgumentError(f"{name} must be None or an int >= 0, got {value!r}")
+    return int(value)
 
 
 def params_of(value: Any) -> VehicleParams:
@@ -176,10 +196,14 @@ class DriftConfig:
             "speed_floor",
         ):
             _real(name, getattr(self, name))
-        if self.control_hz <= 0:
-            raise InvalidArgumentError(f"control_hz must be > 0, got {self.control_hz}")
-        if self.episode_seconds <= 0:
-            raise InvalidArgumentError(f"episode_seconds must be > 0, got {self.episode_seconds}")
+        lo, hi = CONTROL_HZ_RANGE
+        if not lo <= self.control_hz <= hi:
+            raise InvalidArgumentError(f"control_hz must be in [{lo:g}, {hi:g}] Hz, got {self.control_hz}")
+        if not 0 < self.episode_seconds * self.control_hz <= MAX_EPISODE_STEPS:
+            raise InvalidArgumentError(
+                f"episode_seconds must be > 0 and give at most {MAX_EPISODE_STEPS} control steps "
+                f"(episode_seconds * control_hz), got {self.episode_seconds}"
+            )
         if self.model not in ("base", "suspension"):
             raise InvalidArgumentError(f"model must be 'base' or 'suspension', got {self.model!r}")
         self.core_settings()  # parses every keyword, so that a bad one fails here

@@ -9,7 +9,7 @@ import numpy as np
 from gymnasium import spaces
 
 from drift_env import _core
-from drift_env.envs.config import DriftConfig, arguments_table
+from drift_env.envs.config import DriftConfig, arguments_table, seed_value
 from drift_env.envs.core import (
     OBS_DIM,
     OBS_INDEX,
@@ -138,6 +138,9 @@ class DriftCorneringEnv(gym.Env):
         return dict(OBS_INDEX)
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        seed = seed_value("seed", seed)
+        if options:
+            raise InvalidArgumentError(f"reset takes no options yet, got {sorted(options)}")
         super().reset(seed=seed)
         # The core's episode stream is seeded from np_random when a seed is given (or on the
         # first reset) and then continues, as a vector env's autoresets do.

@@ -9,7 +9,7 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from drift_env.envs.config import DriftConfig
+from drift_env.envs.config import DriftConfig, env_count, seed_value
 from drift_env.envs.core import INFO_FIELDS, StepBuffers, checked_actions, make_core, seed_from
 from drift_env.envs.drift_cornering import action_space, observation_space
 from drift_env.errors import InvalidArgumentError
@@ -21,9 +21,12 @@ def per_env_seeds(seed: int | list[int | None] | None, num_envs: int) -> list[in
     """Gymnasium's convention: None for all, an int for seed + i, or one seed per env."""
     if seed is None:
         return [None] * num_envs
-    if isinstance(seed, (int, np.integer)):
-        return [int(seed) + i for i in range(num_envs)]
-    seeds = list(seed)
+    if isinstance(seed, (int, np.integer)) and not isinstance(seed, bool):
+        first = seed_value("seed", seed)
+        return [first + i for i in range(num_envs)]  # type: ignore[operator]
+    if isinstance(seed, (str, bytes, float)) or not hasattr(seed, "__len__"):
+        raise InvalidArgumentError(f"seed must be None, an int >= 0 or a list of {num_envs} seeds, got {seed!r}")
+    seeds = [seed_value(f"seed[{i}]", s) for i, s in enumerate(seed)]
     if len(seeds) != num_envs:
         raise InvalidArgumentError(f"seed must be None, an int or {num_envs} seeds, got {len(seeds)}")
     return seeds
@@ -66,8 +69,7 @@ class DriftCorneringVectorEnv(VectorEnv):
     def __init__(
         self, num_envs: int = 1, *, max_episode_steps: int | None = None, threads: bool = True, **kwargs: Any
     ) -> None:
-        if not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
-            raise InvalidArgumentError(f"num_envs must be an int >= 1, got {num_envs!r}")
+        num_envs = env_count("num_envs", num_envs)
         self.config = DriftConfig(**kwargs)
         if max_episode_steps is not None and max_episode_steps != self.config.episode_steps:
             raise InvalidArgumentError(
@@ -87,6 +89,8 @@ class DriftCorneringVectorEnv(VectorEnv):
         self._all = np.ones(self.num_envs, dtype=np.bool_)
 
     def reset(self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None):
+        if options:
+            raise InvalidArgumentError(f"reset takes no options yet, got {sorted(options)}")
         super().reset(seed=seed if isinstance(seed, (int, np.integer)) else None)
         obs = self._seeds.reset(self._core, self._buffers, seed)
         info = {

@@ -134,6 +134,11 @@ fn run<const N: usize, M: Dynamics<N>>(
 /// Wheel speeds (ω_F, ω_R) of free rolling (zero longitudinal slip, ω_i = V_ix / r_i) at
 /// (V, β, r) with steering δ: the paper's initial wheel speeds.
 pub fn rolling_wheel_speeds(params: &VehicleParams, steering: f64, v: f64, beta: f64, r: f64) -> Result<[f64; 2]> {
+    for (name, value) in [("speed", v), ("sideslip", beta), ("yaw_rate", r)] {
+        if !value.is_finite() {
+            return Err(DriftError::invalid_argument(name, value, "must be finite"));
+        }
+    }
     let model = BaseModel::new(params.clone(), steering)?;
     let axle = model.axle_velocities(v * beta.cos(), v * beta.sin(), r);
     Ok([axle.front[0] / params.wheel_radius_front, axle.rear[0] / params.wheel_radius_rear])

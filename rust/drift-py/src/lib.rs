@@ -32,9 +32,12 @@ fn with_overrides(
     if let Some(kw) = overrides {
         for (key, value) in kw.iter() {
             let name: String = key.extract()?;
-            let value: f64 = value.extract().map_err(|_| {
-                pyo3::exceptions::PyTypeError::new_err(format!("VehicleParams: {name} must be a real number"))
-            })?;
+            let not_real =
+                || pyo3::exceptions::PyTypeError::new_err(format!("VehicleParams: {name} must be a real number"));
+            if value.is_instance_of::<pyo3::types::PyBool>() {
+                return Err(not_real());
+            }
+            let value: f64 = value.extract().map_err(|_| not_real())?;
             p.set(&name, value).map_err(errors::PyDriftError)?;
         }
     }
@@ -583,5 +586,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("PAPER_CASES", cases)?;
     m.add("SUCCESS_BAND", drift_core::paper::SUCCESS_BAND.to_vec())?;
     m.add("PARALLEL_MIN_BATCH", drift_core::env::PARALLEL_MIN_BATCH)?;
+    m.add("MAX_ENVS", drift_core::env::MAX_ENVS)?;
     Ok(())
 }

@@ -152,6 +152,28 @@ impl EnvConfig {
         for (name, range) in [("friction_scale", self.friction_scale), ("mass_scale", self.mass_scale)] {
             require_range(name, range, Low::Positive)?;
         }
+        // Every plant an episode can draw must itself be a valid car (e.g. a larger D needs
+        // l_F, l_R > h D): check the corners of the ranges, naming the keyword.
+        for friction in [self.friction_scale.0, self.friction_scale.1] {
+            for mass in [self.mass_scale.0, self.mass_scale.1] {
+                let p = &self.params;
+                let plant = VehicleParams { tire_d: p.tire_d * friction, mass: p.mass * mass, ..p.clone() };
+                if let Err(e) = plant.validate() {
+                    let name = if (VehicleParams { tire_d: p.tire_d * friction, ..p.clone() }).validate().is_err() {
+                        "friction_scale"
+                    } else {
+                        "mass_scale"
+                    };
+                    return Err(DriftError::invalid(
+                        name,
+                        format!(
+                            "factor {} gives an invalid plant: {e}",
+                            if name == "friction_scale" { friction } else { mass }
+                        ),
+                    ));
+                }
+            }
+        }
         if let Some(factors) = &self.start_factors {
             let names = ["start_factors.speed", "start_factors.sideslip", "start_factors.yaw_rate"];
             for (name, range) in names.iter().zip(factors.ranges()) {

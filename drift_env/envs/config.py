@@ -72,7 +72,7 @@ def _triple(name: str, value: Any) -> list[float]:
 
 def env_count(name: str, value: Any) -> int:
     """A number of envs: an int in [1, MAX_ENVS] (checked before anything is allocated)."""
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or not 1 <= value <= MAX_ENVS:
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or not 1 <= int(value) <= MAX_ENVS:
         raise InvalidArgumentError(f"{name} must be an int in [1, {MAX_ENVS}], got {value!r}")
     return int(value)
 
@@ -81,7 +81,7 @@ def seed_value(name: str, value: Any) -> int | None:
     """A seed: None or an int >= 0 (as Gymnasium takes it)."""
     if value is None:
         return None
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < 0:
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or int(value) < 0:
         raise InvalidArgumentError(f"{name} must be None or an int >= 0, got {value!r}")
     return int(value)
 

@@ -17,14 +17,13 @@ from drift_env.errors import InvalidArgumentError
 INFO_KEYS = tuple(key for key, _ in INFO_FIELDS)
 
 
-def per_env_seeds(seed: int | list[int | None] | None, num_envs: int) -> list[int | None]:
+def per_env_seeds(seed: Any, num_envs: int) -> list[int | None]:
     """Gymnasium's convention: None for all, an int for seed + i, or one seed per env."""
     if seed is None:
         return [None] * num_envs
     if isinstance(seed, (int, np.integer)) and not isinstance(seed, bool):
-        first = seed_value("seed", seed)
-        return [first + i for i in range(num_envs)]  # type: ignore[operator]
-    if isinstance(seed, (str, bytes, float)) or not hasattr(seed, "__len__"):
+        return [int(seed) + i for i in range(num_envs)] if seed_value("seed", seed) is not None else []
+    if not isinstance(seed, (list, tuple, np.ndarray)):
         raise InvalidArgumentError(f"seed must be None, an int >= 0 or a list of {num_envs} seeds, got {seed!r}")
     seeds = [seed_value(f"seed[{i}]", s) for i, s in enumerate(seed)]
     if len(seeds) != num_envs:

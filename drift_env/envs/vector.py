@@ -22,7 +22,8 @@ def per_env_seeds(seed: Any, num_envs: int) -> list[int | None]:
     if seed is None:
         return [None] * num_envs
     if isinstance(seed, (int, np.integer)) and not isinstance(seed, bool):
-        return [int(seed) + i for i in range(num_envs)] if seed_value("seed", seed) is not None else []
+        seed_value("seed", seed)  # refuses negative seeds
+        return [int(seed) + i for i in range(num_envs)]
     if not isinstance(seed, (list, tuple, np.ndarray)):
         raise InvalidArgumentError(f"seed must be None, an int >= 0 or a list of {num_envs} seeds, got {seed!r}")
     seeds = [seed_value(f"seed[{i}]", s) for i, s in enumerate(seed)]

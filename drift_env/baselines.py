@@ -17,7 +17,7 @@ import numpy as np
 from drift_env._core import SlidingModeController, VehicleParams, steady_states
 from drift_env.envs.config import params_of
 from drift_env.envs.core import OBS_DIM, decode, obs_indices
-from drift_env.errors import InvalidArgumentError
+from drift_env.errors import InvalidArgumentError, NoSteadyStateError
 
 STATE_ERRORS = ("speed_error", "sideslip_error", "yaw_rate_error", "omega_front_error", "omega_rear_error")
 """Observation entries of (V, beta, r, omega_F, omega_R) minus the target's."""
@@ -34,8 +34,17 @@ TARGET = (
 """Observation entries that identify the target equilibrium."""
 
 
+# How far the observed target may be from the policy's own equilibrium (float32 rounding of the
+# observation is far below these): steering in rad, torques in N m.
+STEERING_MATCH = 1e-4
+TORQUE_MATCH = 1.0
+
+
 def _batch(observation: Any) -> tuple[np.ndarray, bool]:
-    obs = np.asarray(observation, dtype=np.float64)
+    raw = np.asarray(observation)
+    if raw.dtype.kind not in "iuf":
+        raise InvalidArgumentError(f"observation must hold real numbers, got dtype {raw.dtype}")
+    obs = raw.astype(np.float64)
     single = obs.ndim == 1
     obs = obs.reshape(1, -1) if single else obs
     if obs.ndim != 2 or obs.shape[1] != OBS_DIM:
@@ -70,11 +79,33 @@ class SlidingModePolicy:
         key = np.asarray(observation[obs_indices(*TARGET)], dtype=np.float32).tobytes()
         ctrl = self._controllers.get(key)
         if ctrl is None:
-            speed, sideslip, yaw_rate, steering = decode(
-                observation, ("target_speed", "target_sideslip", "target_yaw_rate", "steering")
+            speed, sideslip, yaw_rate, steering, torque_front, torque_rear = decode(
+                observation,
+                (
+                    "target_speed",
+                    "target_sideslip",
+                    "target_yaw_rate",
+                    "steering",
+                    "target_torque_front",
+                    "target_torque_rear",
+                ),
             )
-            equilibria = steady_states(speed / yaw_rate, speed, sideslip, self.params)
+            mismatch = InvalidArgumentError(
+                f"the observation's target (V* = {speed:.3f} m/s, beta* = {sideslip:.4f} rad, steering {steering:.4f} rad, "
+                f"T* = ({torque_front:.1f}, {torque_rear:.1f}) N m) is not an equilibrium of this policy's car; "
+                "build SlidingModePolicy with the env's params"
+            )
+            try:
+                equilibria = steady_states(speed / yaw_rate, speed, sideslip, self.params)
+            except NoSteadyStateError:
+                raise mismatch from None
             eq = min(equilibria, key=lambda e: abs(e.steering - steering))
+            if (
+                abs(eq.steering - steering) > STEERING_MATCH
+                or abs(eq.torque_front - torque_front) > TORQUE_MATCH
+                or abs(eq.torque_rear - torque_rear) > TORQUE_MATCH
+            ):
+                raise mismatch
             ctrl = SlidingModeController(eq, **self._settings)
             self._controllers[key] = ctrl
         return ctrl

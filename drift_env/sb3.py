@@ -20,13 +20,13 @@ import numpy as np
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices, VecEnvStepReturn
 
 from drift_env.envs.config import DriftConfig, env_count, seed_value
-from drift_env.envs.core import StepBuffers, checked_actions, make_core
+from drift_env.envs.core import RebuildsCore, StepBuffers, checked_actions, make_core
 from drift_env.envs.drift_cornering import action_space, observation_space
 from drift_env.envs.vector import EnvSeeds
 from drift_env.errors import InvalidArgumentError
 
 
-class DriftVecEnv(VecEnv):
+class DriftVecEnv(RebuildsCore, VecEnv):
     """``n_envs`` DriftCornering envs for stable-baselines3; ``env_kwargs`` are those of
     :class:`drift_env.envs.DriftCorneringEnv` (same defaults). ``seed`` seeds env i with
     ``seed + i`` at the first reset, so env i matches ``DriftCorneringEnv().reset(seed=seed + i)``.
@@ -41,7 +41,8 @@ class DriftVecEnv(VecEnv):
         self.config = DriftConfig(**env_kwargs)
         self.render_mode = None
         self._core = make_core(self.config, [0] * int(n_envs))
-        self._core.set_threads(threads)
+        self._threads = bool(threads)
+        self._core.set_threads(self._threads)
         self._buffers = StepBuffers(int(n_envs))
         self._env_seeds = EnvSeeds(int(n_envs))
         self._actions = np.zeros((int(n_envs), 2), dtype=np.float32)

@@ -14,6 +14,7 @@ from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 from drift_env.baselines import EquilibriumTorquePolicy, SlidingModePolicy
 from drift_env.envs import DriftCorneringEnv, DriftCorneringVectorEnv
+from drift_env.errors import InvalidArgumentError
 from drift_env.sb3 import DriftVecEnv
 
 
@@ -325,3 +326,35 @@ def test_rendered_forces_are_those_of_the_suspension_model():
     base.reset(seed=0)
     base._core.restore(core.snapshot())
     assert np.abs(np.array(base._core.body_forces(0)) - got).max() > 10.0, "static transfer would give other forces"
+
+
+@pytest.mark.parametrize("kind", ["vector", "sb3"])
+def test_vector_envs_pickle_and_deepcopy_mid_episode_and_continue_identically(kind):
+    import copy
+
+    n = 3
+    venv = (
+        DriftCorneringVectorEnv(num_envs=n, model="suspension") if kind == "vector" else DriftVecEnv(n_envs=n, seed=2)
+    )
+    venv.reset(seed=2) if kind == "vector" else venv.reset()
+    actions = np.random.default_rng(0).uniform(-1, 1, size=(120, n, 2)).astype(np.float32)
+    for a in actions[:40]:
+        venv.step(a)
+    for clone in (pickle.loads(pickle.dumps(venv)), copy.deepcopy(venv)):
+        original = copy.deepcopy(venv)
+        for a in actions[40:]:
+            got, want = clone.step(a), original.step(a)
+            np.testing.assert_array_equal(got[0], want[0])
+            np.testing.assert_array_equal(got[1], want[1])
+
+
+def test_restore_refuses_non_finite_snapshots():
+    env = DriftCorneringEnv(scenario="a")
+    env.reset(seed=0)
+    snapshot = env._core.snapshot()
+    seed, stream, word, state, target, plant, steps, done = snapshot[0]
+    state = list(state)
+    state[0] = math.nan
+    with pytest.raises(InvalidArgumentError, match="non-finite"):
+        env._core.restore([(seed, stream, word, state, target, plant, steps, done)])
+    np.testing.assert_array_equal(env._core.full_state(0), snapshot[0][3])  # unchanged

@@ -108,3 +108,16 @@ def test_bad_configuration_gets_a_typed_error_naming_it(build, name):
 def test_vehicle_parameters_refuse_booleans():
     with pytest.raises(TypeError, match="mass must be a real number"):
         VehicleParams(mass=True)
+
+
+def test_baselines_refuse_non_numeric_observations_and_another_cars_targets():
+    from drift_env.baselines import EquilibriumTorquePolicy, SlidingModePolicy
+
+    env = DriftCorneringEnv(scenario="a", params="physical")
+    obs, _ = env.reset(seed=0)
+    for policy in (SlidingModePolicy(params="physical"), EquilibriumTorquePolicy()):
+        with pytest.raises(InvalidArgumentError, match="real numbers"):
+            policy.predict(obs.astype(str))
+    SlidingModePolicy(params="physical").predict(obs)  # its own car: fine
+    with pytest.raises(InvalidArgumentError, match="not an equilibrium of this policy's car"):
+        SlidingModePolicy(params="paper").predict(obs)

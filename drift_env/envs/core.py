@@ -76,6 +76,32 @@ def make_core(config: DriftConfig, seeds: list[int]) -> _core.BatchEnv:
     return _core.BatchEnv(config.core_settings(), seeds)
 
 
+class RebuildsCore:
+    """Pickling and deepcopy for the envs: the Rust core is rebuilt from the env's settings and
+    restored from its snapshot (every episode and the position in its random stream), so a copy
+    continues exactly where the original was. Attributes named in ``_not_copied`` (a renderer)
+    start afresh."""
+
+    _core: _core.BatchEnv
+    config: DriftConfig
+    _threads: bool = True
+    _not_copied: tuple[str, ...] = ()
+
+    def __getstate__(self) -> dict[str, Any]:
+        state = self.__dict__.copy()
+        state["_core"] = (len(self._core), self._core.snapshot())
+        for name in self._not_copied:
+            state[name] = None
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        n, snapshot = state.pop("_core")
+        self.__dict__.update(state)
+        self._core = make_core(self.config, [0] * n)
+        self._core.set_threads(self._threads)
+        self._core.restore(snapshot)
+
+
 def checked_actions(actions: Any, shape: tuple[int, ...]) -> NDArray[np.float32]:
     """Actions as the core takes them: real numbers of exactly ``shape`` (nothing is reshaped),
     finite, clipped to [-1, 1] before the cast to float32 (so a huge finite value clips instead

@@ -13,6 +13,7 @@ from drift_env.envs.config import DriftConfig, arguments_table, seed_value
 from drift_env.envs.core import (
     OBS_DIM,
     OBS_INDEX,
+    RebuildsCore,
     StepBuffers,
     checked_actions,
     make_core,
@@ -31,7 +32,7 @@ def action_space() -> spaces.Box:
     return spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
 
 
-class DriftCorneringEnv(gym.Env):
+class DriftCorneringEnv(RebuildsCore, gym.Env):
     """Hold a steady drift of a single-track car by commanding its front and rear wheel torques.
 
     ## Description
@@ -109,6 +110,7 @@ class DriftCorneringEnv(gym.Env):
     - v0: first release.
     """
 
+    _not_copied = ("_renderer",)
     metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 100}  # noqa: RUF012 (Gymnasium declares it a plain attribute)
 
     def __init__(self, render_mode: str | None = None, **kwargs: Any) -> None:
@@ -197,21 +199,6 @@ class DriftCorneringEnv(gym.Env):
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
-
-    # Pickling: the Rust core is rebuilt from the settings and restored from its snapshot (every
-    # episode state and the position in its random stream), so an unpickled env continues
-    # exactly where the original was.
-    def __getstate__(self):
-        state = self.__dict__.copy()
-        state["_core"] = self._core.snapshot()
-        state["_renderer"] = None
-        return state
-
-    def __setstate__(self, state):
-        snapshot = state.pop("_core")
-        self.__dict__.update(state)
-        self._core = make_core(self.config, [0])
-        self._core.restore(snapshot)
 
 
 if DriftCorneringEnv.__doc__ is not None:  # None under python -OO

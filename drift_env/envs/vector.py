@@ -10,7 +10,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from drift_env.envs.config import DriftConfig, env_count, seed_value
-from drift_env.envs.core import INFO_FIELDS, StepBuffers, checked_actions, make_core, seed_from
+from drift_env.envs.core import INFO_FIELDS, RebuildsCore, StepBuffers, checked_actions, make_core, seed_from
 from drift_env.envs.drift_cornering import action_space, observation_space
 from drift_env.errors import InvalidArgumentError
 
@@ -52,7 +52,7 @@ class EnvSeeds:
         return np.stack(obs)
 
 
-class DriftCorneringVectorEnv(VectorEnv):
+class DriftCorneringVectorEnv(RebuildsCore, VectorEnv):
     """N independent DriftCornering envs, stepped together in Rust with the GIL released.
 
     Takes every keyword argument of :class:`drift_env.envs.DriftCorneringEnv` (same defaults),
@@ -83,7 +83,8 @@ class DriftCorneringVectorEnv(VectorEnv):
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self._core = make_core(self.config, [0] * self.num_envs)
-        self._core.set_threads(threads)
+        self._threads = bool(threads)
+        self._core.set_threads(self._threads)
         self._buffers = StepBuffers(self.num_envs)
         self._seeds = EnvSeeds(self.num_envs)
         self._all = np.ones(self.num_envs, dtype=np.bool_)

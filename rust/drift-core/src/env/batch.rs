@@ -224,7 +224,8 @@ impl BatchEnv {
             .collect()
     }
 
-    /// Restores every env from `snapshots` (one per env).
+    /// Restores every env from `snapshots` (one per env); refuses non-finite states and targets
+    /// and invalid plants, leaving the batch unchanged.
     pub fn restore(&mut self, snapshots: &[SlotSnapshot]) -> Result<()> {
         if snapshots.len() != self.slots.len() {
             return Err(DriftError::invalid(
@@ -232,19 +233,30 @@ impl BatchEnv {
                 format!("holds {} envs, the batch has {}", snapshots.len(), self.slots.len()),
             ));
         }
-        for (slot, snap) in self.slots.iter_mut().zip(snapshots) {
-            let mut rng = ChaCha8Rng::from_seed(snap.seed);
-            rng.set_stream(snap.stream);
-            rng.set_word_pos(snap.word_pos);
-            *slot = Slot {
-                rng,
-                plant: SuspensionModel { base: BaseModel::new(snap.plant.clone(), snap.target.steering)? },
-                target: snap.target,
-                state: snap.state,
-                steps: snap.steps,
-                done: snap.done,
-            };
+        for (i, snap) in snapshots.iter().enumerate() {
+            let t = &snap.target;
+            let finite = snap.state.iter().chain(&t.state).chain(&t.torques).chain([&t.steering, &t.radius]);
+            if let Some(bad) = finite.copied().find(|v| !v.is_finite()) {
+                return Err(DriftError::invalid("snapshot", format!("env {i} holds a non-finite value ({bad})")));
+            }
         }
+        let restored = snapshots
+            .iter()
+            .map(|snap| {
+                let mut rng = ChaCha8Rng::from_seed(snap.seed);
+                rng.set_stream(snap.stream);
+                rng.set_word_pos(snap.word_pos);
+                Ok(Slot {
+                    rng,
+                    plant: SuspensionModel { base: BaseModel::new(snap.plant.clone(), snap.target.steering)? },
+                    target: snap.target,
+                    state: snap.state,
+                    steps: snap.steps,
+                    done: snap.done,
+                })
+            })
+            .collect::<Result<Vec<_>>>()?;
+        self.slots = restored;
         Ok(())
     }
 

@@ -161,6 +161,7 @@ OBSERVATION: list[tuple[str, str, str, float]]
 REWARD_TERMS: list[tuple[str, str]]
 INFO_FIELDS: list[tuple[str, int]]
 INFO_WIDTH: int
+TERMINATIONS: list[str]
 OBS_LIMIT: float
 PARALLEL_MIN_BATCH: int
 MAX_ENVS: int

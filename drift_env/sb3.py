@@ -7,7 +7,9 @@
 
 Episodes auto-reset in the same step, as SB3 expects: ``infos[i]["terminal_observation"]``
 holds the last observation of an ended episode and ``infos[i]["TimeLimit.truncated"]`` tells
-a time limit from a termination. Wrap it in ``VecMonitor`` for episode statistics.
+a time limit from a termination; ``infos[i]["is_success"]`` (the evaluation's success band
+held over the last second) and ``infos[i]["termination"]`` come with every ended episode.
+Wrap it in ``VecMonitor`` for episode statistics.
 """
 
 from __future__ import annotations
@@ -70,6 +72,8 @@ class DriftVecEnv(RebuildsCore, VecEnv):
         for i in np.flatnonzero(dones):
             infos[i]["terminal_observation"] = r.final_obs[i]
             infos[i]["TimeLimit.truncated"] = bool(r.truncated[i] and not r.terminated[i])
+            infos[i]["is_success"] = bool(r.info["is_success"][i])  # what EvalCallback and Monitor read
+            infos[i]["termination"] = str(r.info["termination"][i])
         out = (r.obs, r.reward.astype(np.float32), dones, infos)
         self.step_seconds += time.perf_counter() - start
         return out

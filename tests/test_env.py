@@ -352,9 +352,43 @@ def test_restore_refuses_non_finite_snapshots():
     env = DriftCorneringEnv(scenario="a")
     env.reset(seed=0)
     snapshot = env._core.snapshot()
-    seed, stream, word, state, target, plant, steps, done = snapshot[0]
-    state = list(state)
-    state[0] = math.nan
+    first = list(snapshot[0])
+    first[3] = [math.nan, *first[3][1:]]  # the state
     with pytest.raises(InvalidArgumentError, match="non-finite"):
-        env._core.restore([(seed, stream, word, state, target, plant, steps, done)])
+        env._core.restore([tuple(first)])
     np.testing.assert_array_equal(env._core.full_state(0), snapshot[0][3])  # unchanged
+
+
+def test_info_reports_success_termination_pose_and_dt():
+    env = DriftCorneringEnv(scenario="b", start_noise=0)
+    obs, _ = env.reset(seed=0)
+    assert env.dt == 0.01
+    policy, flags = SlidingModePolicy(), []
+    while True:
+        obs, _, terminated, truncated, info = env.step(policy.predict(obs)[0])
+        flags.append(info["is_success"])
+        np.testing.assert_array_equal(info["pose"], env._core.full_state(0)[5:8])
+        assert info["termination"] == "none"
+        if terminated or truncated:
+            break
+    assert truncated and flags[-1] is True and not any(flags[:-1])
+    obs, _ = env.reset(seed=0)
+    while True:
+        obs, _, terminated, _, info = env.step(EquilibriumTorquePolicy().predict(obs)[0])
+        if terminated:
+            break
+    assert info["termination"] == "spun_out" and info["is_success"] is False
+    env = DriftCorneringEnv(scenario="a", start_noise=0, speed_floor=8.0)  # starts at 8.4 m/s
+    env.reset(seed=0)
+    terminated = False
+    while not terminated:
+        _, _, terminated, _, info = env.step(np.array([-0.3, -0.3]))
+    assert info["termination"] == "stalled"
+
+
+def test_sb3_infos_carry_success_for_eval_callback():
+    venv = DriftVecEnv(n_envs=2, seed=0, scenario="b", start_noise=0)
+    obs, policy = venv.reset(), SlidingModePolicy()
+    for _ in range(500):
+        obs, _, dones, infos = venv.step(policy.predict(obs)[0])
+    assert dones.all() and all(info["is_success"] is True and info["termination"] == "none" for info in infos)

@@ -90,6 +90,7 @@ class Episodes:
     rewards: np.ndarray  # (T, N)
     length: np.ndarray  # (N,) steps taken
     terminated: np.ndarray  # (N,)
+    success: np.ndarray  # (N,) the env's info["is_success"] at the end of the episode
 
 
 def run_batch(policy, env_kwargs: dict[str, Any], episodes: int, seed: int) -> Episodes:
@@ -101,6 +102,7 @@ def run_batch(policy, env_kwargs: dict[str, Any], episodes: int, seed: int) -> E
     alive = np.ones(episodes, dtype=bool)
     length = np.zeros(episodes, dtype=int)
     terminated = np.zeros(episodes, dtype=bool)
+    success = np.zeros(episodes, dtype=bool)
     for k in range(steps):
         actions, _ = policy.predict(obs, deterministic=True)
         obs, reward, term, trunc, info = venv.step(actions)
@@ -108,10 +110,11 @@ def run_batch(policy, env_kwargs: dict[str, Any], episodes: int, seed: int) -> E
         rewards[k] = np.where(alive, reward, 0.0)
         length += alive
         terminated |= alive & term
+        success |= alive & info["is_success"]
         alive &= ~(term | trunc)
         if not alive.any():
             break
-    return Episodes(states, targets, torques, rewards, length, terminated)
+    return Episodes(states, targets, torques, rewards, length, terminated, success)
 
 
 def metrics(ep: Episodes) -> dict[str, float]:
@@ -120,7 +123,7 @@ def metrics(ep: Episodes) -> dict[str, float]:
     err = ep.states[:, :, :3] - ep.targets[:, :, :3]
     survived = ~ep.terminated & (ep.length == steps)
     in_band = np.all(np.abs(err) <= BAND, axis=2)  # (T, N)
-    success = survived & np.all(in_band[-last:], axis=0)
+    success = ep.success  # the env's own definition: survived, and the last second in the band
     tail = err[-last:, survived]
     rms = np.sqrt(np.mean(tail**2, axis=0)).mean(axis=0) if survived.any() else np.full(3, np.nan)
     settle = []

@@ -8,6 +8,7 @@ fields) is published by the core (``drift_core::env::task``); nothing here hard-
 from __future__ import annotations
 
 import threading
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -38,6 +39,18 @@ REWARD_TERMS: tuple[tuple[str, str], ...] = tuple(_core.REWARD_TERMS)
 """(name, formula) of each reward term; its weight is the keyword ``reward_<name>``."""
 INFO_FIELDS: tuple[tuple[str, int], ...] = tuple(_core.INFO_FIELDS)
 """(key, width) of each per-step ``info`` entry, in the core's buffer order."""
+TERMINATIONS: tuple[str, ...] = tuple(_core.TERMINATIONS)
+"""Why an episode terminated, by ``info["termination"]`` code ("none" if it did not)."""
+_TERMINATION_NAMES = np.array(TERMINATIONS)
+# Info entries the core writes as numbers that Python shows as what they mean.
+_DECODE_ONE: dict[str, Callable[[float], Any]] = {
+    "is_success": bool,
+    "termination": lambda code: TERMINATIONS[int(code)],
+}
+_DECODE_ALL: dict[str, Callable[[NDArray[np.float64]], NDArray[Any]]] = {
+    "is_success": lambda v: v.astype(bool),
+    "termination": lambda v: _TERMINATION_NAMES[v.astype(np.intp)],
+}
 
 
 def obs_indices(*names: str) -> NDArray[np.intp]:
@@ -188,8 +201,10 @@ class StepBuffers:
         for key, width in INFO_FIELDS:
             columns = self.info[:, at] if width == 1 else self.info[:, at : at + width]
             if index is None:
-                out[key] = columns.copy()
+                out[key] = _DECODE_ALL[key](columns) if key in _DECODE_ALL else columns.copy()
+            elif width == 1:
+                out[key] = _DECODE_ONE.get(key, float)(columns[index])
             else:
-                out[key] = float(columns[index]) if width == 1 else columns[index].copy()
+                out[key] = columns[index].copy()
             at += width
         return out

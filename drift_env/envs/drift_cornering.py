@@ -64,9 +64,15 @@ class DriftCorneringEnv(RebuildsCore, gym.Env):
 
     The target part (from ``target_speed`` on) identifies the equilibrium, so a policy - or the
     sliding-mode controller, see ``drift_env.baselines.SlidingModePolicy`` - can act on the
-    observation alone. ``observation_structure`` maps each name to its index. ``info`` carries ``"state"`` (V, beta, r, omega_F, omega_R) and ``"target"`` (the same
-    five at the equilibrium) as float64 arrays, ``"torques"`` (the applied T_F, T_R in N m) and
-    each reward term (``"reward_narrow"``, ``"reward_wide"``, ``"reward_effort"``).
+    observation alone. ``observation_structure`` maps each name to its index.
+
+    ``info`` after a step: ``"state"`` (V, beta, r, omega_F, omega_R) and ``"target"`` (the same
+    five at the equilibrium) as float64 arrays, ``"torques"`` (the applied T_F, T_R in N m), each
+    reward term (``"reward_<name>"``), ``"pose"`` (X, Y, psi in m, m, rad), ``"is_success"``
+    (True on the step that truncates an episode whose last second stayed within |dV| <= 0.25
+    m/s, |dbeta| <= 2 deg, |dr| <= 0.1 rad/s: the evaluation's band, docs/model.md section 11) and
+    ``"termination"`` (why the step terminated the episode: "spun_out", "stalled", "non_finite",
+    or "none"). ``env.dt`` is the control step in seconds.
 
     ## Rewards
 
@@ -133,6 +139,11 @@ class DriftCorneringEnv(RebuildsCore, gym.Env):
     @property
     def episode_steps(self) -> int:
         return self.config.episode_steps
+
+    @property
+    def dt(self) -> float:
+        """The control step, s."""
+        return self.config.control_dt
 
     @property
     def observation_structure(self) -> dict[str, int]:

@@ -89,6 +89,11 @@ class DriftCorneringVectorEnv(RebuildsCore, VectorEnv):
         self._seeds = EnvSeeds(self.num_envs)
         self._all = np.ones(self.num_envs, dtype=np.bool_)
 
+    @property
+    def dt(self) -> float:
+        """The control step, s."""
+        return self.config.control_dt
+
     def reset(self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None):
         if options:
             raise InvalidArgumentError(f"reset takes no options yet, got {sorted(options)}")

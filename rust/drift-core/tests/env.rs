@@ -64,11 +64,14 @@ fn info_row_follows_its_fields() {
             "state" => assert_eq!(values, drift_core::sim::planar_state(&env.full_state(0).unwrap())),
             "target" => assert_eq!(values, env.target(0).unwrap().state),
             "torques" => assert_eq!(values, [2500.0, -1250.0]),
-            _ => assert!(name.starts_with("reward_") && (0.0..=1.0).contains(&values[0])),
+            "pose" => assert_eq!(values, &env.full_state(0).unwrap()[5..8]),
+            "is_success" | "termination" => assert_eq!(values, [0.0], "{name} after one step"),
+            _ => assert!(name.starts_with("reward_") && (0.0..=1.0).contains(&values[0]), "{name}"),
         }
         at += width;
     }
-    assert_eq!(reward[0], info[12..].iter().sum::<f64>());
+    assert_eq!(at, INFO_WIDTH);
+    assert_eq!(reward[0], info[12..12 + REWARD_TERMS.len()].iter().sum::<f64>());
 }
 
 /// Rendering shows the forces the configured model simulates: under the suspension model the

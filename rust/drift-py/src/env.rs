@@ -9,8 +9,10 @@ use crate::PyVehicleParams;
 
 /// A target as Python sees it: ((V*, beta*, r*, omega_F*, omega_R*), steering, (T_F*, T_R*), R).
 type TargetTuple = ((f64, f64, f64, f64, f64), f64, (f64, f64), f64);
-/// One env's snapshot: (seed, stream, word position, state, target, plant, steps, done).
-type SnapshotTuple = (Vec<u8>, u64, u128, Vec<f64>, (Vec<f64>, f64, (f64, f64), f64), PyVehicleParams, usize, bool);
+/// One env's snapshot: (seed, stream, word position, state, target, plant, steps, steps in the
+/// band, done).
+type SnapshotTuple =
+    (Vec<u8>, u64, u128, Vec<f64>, (Vec<f64>, f64, (f64, f64), f64), PyVehicleParams, usize, usize, bool);
 
 /// N episodes of DriftCornering stepped in one call, writing into caller-owned NumPy buffers.
 #[pyclass(name = "BatchEnv", module = "drift_env")]
@@ -174,6 +176,7 @@ impl PyBatchEnv {
                     (t.state.to_vec(), t.steering, t.torques.into(), t.radius),
                     PyVehicleParams { inner: s.plant },
                     s.steps,
+                    s.in_band_steps,
                     s.done,
                 )
             })
@@ -185,23 +188,36 @@ impl PyBatchEnv {
         let bad = |what: &str| invalid("snapshot", format!("malformed {what}"));
         let snaps = snapshot
             .into_iter()
-            .map(|(seed, stream, word_pos, state, (ts, steering, torques, radius), plant, steps, done)| {
-                Ok(SlotSnapshot {
-                    seed: seed.try_into().map_err(|_| bad("seed"))?,
+            .map(
+                |(
+                    seed,
                     stream,
                     word_pos,
-                    state: state.try_into().map_err(|_| bad("state"))?,
-                    target: Target {
-                        state: ts.try_into().map_err(|_| bad("target"))?,
-                        steering,
-                        torques: torques.into(),
-                        radius,
-                    },
-                    plant: plant.inner,
+                    state,
+                    (ts, steering, torques, radius),
+                    plant,
                     steps,
+                    in_band_steps,
                     done,
-                })
-            })
+                )| {
+                    Ok(SlotSnapshot {
+                        seed: seed.try_into().map_err(|_| bad("seed"))?,
+                        stream,
+                        word_pos,
+                        state: state.try_into().map_err(|_| bad("state"))?,
+                        target: Target {
+                            state: ts.try_into().map_err(|_| bad("target"))?,
+                            steering,
+                            torques: torques.into(),
+                            radius,
+                        },
+                        plant: plant.inner,
+                        steps,
+                        in_band_steps,
+                        done,
+                    })
+                },
+            )
             .collect::<PyDriftResult<Vec<_>>>()?;
         self.inner.restore(&snaps)?;
         Ok(())

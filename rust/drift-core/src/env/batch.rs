@@ -30,6 +30,8 @@ struct Slot {
     target: Target,
     state: [f64; SUSPENSION_STATES],
     steps: usize,
+    /// Consecutive steps, up to the last, within the success band.
+    in_band_steps: usize,
     done: bool,
 }
 
@@ -50,6 +52,8 @@ pub struct SlotSnapshot {
     pub plant: VehicleParams,
     /// Steps taken in the episode.
     pub steps: usize,
+    /// Consecutive steps, up to the last, within the success band.
+    pub in_band_steps: usize,
     /// Whether the episode has ended.
     pub done: bool,
 }
@@ -99,6 +103,7 @@ impl BatchEnv {
                 target: placeholder,
                 state: [0.0; SUSPENSION_STATES],
                 steps: 0,
+                in_band_steps: 0,
                 done: true,
             })
             .collect();
@@ -219,6 +224,7 @@ impl BatchEnv {
                 target: s.target,
                 plant: s.plant.base.params.clone(),
                 steps: s.steps,
+                in_band_steps: s.in_band_steps,
                 done: s.done,
             })
             .collect()
@@ -252,6 +258,7 @@ impl BatchEnv {
                     target: snap.target,
                     state: snap.state,
                     steps: snap.steps,
+                    in_band_steps: snap.in_band_steps,
                     done: snap.done,
                 })
             })
@@ -334,6 +341,7 @@ fn reset_slot(config: &EnvConfig, fixed: Option<&Target>, slot: &mut Slot) -> Re
     slot.state = initial_state(episode.start);
     slot.target = episode.target;
     slot.steps = 0;
+    slot.in_band_steps = 0;
     slot.done = false;
     Ok(())
 }
@@ -378,15 +386,27 @@ fn step_slot(
     }
     let planar = planar_state(&slot.state);
     let target = slot.target;
-    let terminated = task::terminated(config, &planar, finite);
+    let termination = task::termination(config, &planar, finite);
+    let terminated = termination.is_some();
     let truncated = !terminated && slot.steps >= config.episode_steps;
+    slot.in_band_steps = if task::in_band(&planar, &target) { slot.in_band_steps + 1 } else { 0 };
+    let is_success = truncated && slot.in_band_steps >= task::success_window(config);
     let err = [planar[0] - target.state[0], planar[1] - target.state[1], planar[2] - target.state[2]];
     let reward_terms =
         if terminated { [0.0; task::N_REWARD_TERMS] } else { task::reward_terms(&config.reward, err, a) };
     *out.reward = reward_terms.iter().sum();
     *out.terminated = terminated;
     *out.truncated = truncated;
-    StepInfo { state: planar, target: target.state, torques: u, reward_terms }.write(out.info);
+    StepInfo {
+        state: planar,
+        target: target.state,
+        torques: u,
+        reward_terms,
+        pose: [slot.state[5], slot.state[6], slot.state[7]],
+        is_success: f64::from(u8::from(is_success)),
+        termination: termination.map_or(0.0, |t| f64::from(t as u8)),
+    }
+    .write(out.info);
     task::write_observation(&target, &planar, out.final_obs);
     slot.done = terminated || truncated;
     if slot.done && autoreset {

@@ -12,4 +12,7 @@ pub mod task;
 
 pub use batch::{BatchEnv, SlotSnapshot, StepBuffers, MAX_ENVS, PARALLEL_MIN_BATCH};
 pub use config::{EnvConfig, RandomFamily, Scenario, StartFactors, StartNoise};
-pub use task::{info_fields, RewardWeights, Target, INFO_WIDTH, OBSERVATION, OBS_DIM, OBS_LIMIT, REWARD_TERMS};
+pub use task::{
+    info_fields, RewardWeights, Target, Termination, INFO_WIDTH, OBSERVATION, OBS_DIM, OBS_LIMIT, REWARD_TERMS,
+    TERMINATIONS,
+};

@@ -15,6 +15,7 @@ use crate::params::VehicleParams;
 use crate::sim::rolling_wheel_speeds;
 
 use super::config::{EnvConfig, Scenario};
+use crate::paper::SUCCESS_BAND;
 
 /// The target of an episode, as the observation and `info["target"]` report it.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -179,20 +180,33 @@ pub struct StepInfo {
     pub torques: [f64; 2],
     /// [`REWARD_TERMS`], weighted.
     pub reward_terms: [f64; N_REWARD_TERMS],
+    /// Planar pose (X, Y, ψ) at the end of the step: m, m, rad.
+    pub pose: [f64; 3],
+    /// 1 on the step that truncates an episode whose last [`success_window`] steps were all
+    /// in the band, else 0.
+    pub is_success: f64,
+    /// Index in [`TERMINATIONS`]: why the step terminated the episode (0 if it did not).
+    pub termination: f64,
 }
 
 /// Values per env in one row of the info buffer.
-pub const INFO_WIDTH: usize = 5 + 5 + 2 + N_REWARD_TERMS;
+pub const INFO_WIDTH: usize = 5 + 5 + 2 + N_REWARD_TERMS + 3 + 2;
 
 impl StepInfo {
     /// The row's fields in buffer order; each reward term is its own field `reward_<name>`.
-    fn fields(&self) -> impl Iterator<Item = (String, &[f64])> {
+    fn fields<'a>(&'a self) -> impl Iterator<Item = (String, &'a [f64])> {
         let named = [("state", &self.state[..]), ("target", &self.target[..]), ("torques", &self.torques[..])];
         let terms = REWARD_TERMS
             .iter()
             .zip(&self.reward_terms)
             .map(|(t, v)| (format!("reward_{}", t.name), std::slice::from_ref(v)));
-        named.into_iter().map(|(n, v)| (n.to_owned(), v)).chain(terms)
+        let rest = [
+            ("pose", &self.pose[..]),
+            ("is_success", std::slice::from_ref(&self.is_success)),
+            ("termination", std::slice::from_ref(&self.termination)),
+        ];
+        let owned = |(n, v): (&str, &'a [f64])| (n.to_owned(), v);
+        named.into_iter().map(owned).chain(terms).chain(rest.into_iter().map(owned))
     }
 
     /// Writes the row (INFO_WIDTH values).
@@ -282,8 +296,40 @@ pub fn new_episode(config: &EnvConfig, fixed: Option<&Target>, rng: &mut ChaCha8
     Ok(Episode { target, plant, start: [v, beta, r, wf, wr] })
 }
 
-/// Whether a car at `planar` = (V, β, r, ω_F, ω_R) ends its episode: spun out
-/// (|β| ≥ 90°), stalled (V below `speed_floor`) or its state is not `finite`.
-pub fn terminated(config: &EnvConfig, planar: &[f64; 5], finite: bool) -> bool {
-    !finite || planar[1].abs() >= std::f64::consts::FRAC_PI_2 || planar[0] < config.speed_floor
+/// Why an episode terminated; `info["termination"]` holds its index in [`TERMINATIONS`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Termination {
+    /// |β| ≥ 90°.
+    SpunOut = 1,
+    /// V below `speed_floor`.
+    Stalled = 2,
+    /// The state left the finite numbers (it is kept at its last finite value).
+    NonFinite = 3,
+}
+
+/// Names of the termination codes, by code (0: the episode goes on or was truncated).
+pub const TERMINATIONS: [&str; 4] = ["none", "spun_out", "stalled", "non_finite"];
+
+/// Whether a car at `planar` = (V, β, r, ω_F, ω_R) ends its episode, and why.
+pub fn termination(config: &EnvConfig, planar: &[f64; 5], finite: bool) -> Option<Termination> {
+    if !finite {
+        Some(Termination::NonFinite)
+    } else if planar[1].abs() >= std::f64::consts::FRAC_PI_2 {
+        Some(Termination::SpunOut)
+    } else if planar[0] < config.speed_floor {
+        Some(Termination::Stalled)
+    } else {
+        None
+    }
+}
+
+/// Whether (V, β, r) is within the success band of the target (docs/model.md §11).
+pub fn in_band(planar: &[f64; 5], target: &Target) -> bool {
+    (0..3).all(|k| (planar[k] - target.state[k]).abs() <= SUCCESS_BAND[k])
+}
+
+/// Steps of the window at an episode's end that must all be in the band for success: one
+/// second, or the whole episode if it is shorter.
+pub fn success_window(config: &EnvConfig) -> usize {
+    ((1.0 / config.control_dt).round() as usize).clamp(1, config.episode_steps)
 }

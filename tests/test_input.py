@@ -10,7 +10,7 @@ import threading
 import numpy as np
 import pytest
 
-from drift_env import VehicleParams, rolling_wheel_speeds
+from drift_env import SimulationError, VehicleParams, rolling_wheel_speeds, rollout
 from drift_env.envs import DriftCorneringEnv, DriftCorneringVectorEnv
 from drift_env.errors import InvalidArgumentError
 from drift_env.sb3 import DriftVecEnv
@@ -121,3 +121,29 @@ def test_baselines_refuse_non_numeric_observations_and_another_cars_targets():
     SlidingModePolicy(params="physical").predict(obs)  # its own car: fine
     with pytest.raises(InvalidArgumentError, match="not an equilibrium of this policy's car"):
         SlidingModePolicy(params="paper").predict(obs)
+
+
+@pytest.mark.parametrize("inertia", [1e-300, 1e-6])
+def test_stiff_wheels_fail_fast_with_a_simulation_error(inertia):
+    """Parameters that pass validation but make the wheels absurdly stiff end in a typed error
+    at the integrator's step floor instead of hanging (1e-300 never returned, 1e-6 took
+    seconds per step)."""
+    params = VehicleParams.paper(wheel_inertia_front=inertia)
+    with pytest.raises(SimulationError, match="step below"):
+        rollout(params, 0.05, [7.0, -0.18, 1.0, 22.3, 32.2], [[0.0, 0.0]], 0.01)
+    env = DriftCorneringEnv(scenario="a", params=params)
+    env.reset(seed=0)
+    with pytest.raises(SimulationError, match="step below"):
+        env.step(np.zeros(2, dtype=np.float32))
+
+
+@pytest.mark.slow
+def test_ctrl_c_stops_a_long_rollout():
+    import _thread
+
+    params = VehicleParams.paper()
+    timer = threading.Timer(0.5, _thread.interrupt_main)
+    timer.start()
+    with pytest.raises(KeyboardInterrupt):
+        rollout(params, 0.05, [7.0, -0.18, 1.0, 22.3, 32.2], np.zeros((2_000_000, 2)), 0.01)
+    timer.join()

@@ -36,7 +36,7 @@ fn main() -> drift_core::Result<()> {
             if s[0] < 1.0 || s[1].abs() >= std::f64::consts::FRAC_PI_2 {
                 break;
             }
-            evaluations += integrator.advance(&model, &mut x, [5000.0 * uniform(), 5000.0 * uniform()], DT);
+            evaluations += integrator.advance(&model, &mut x, [5000.0 * uniform(), 5000.0 * uniform()], DT)?;
             steps += 1;
         }
     }
@@ -53,7 +53,7 @@ fn main() -> drift_core::Result<()> {
     let mut evaluations = 0;
     for _ in 0..500 {
         let u = ctrl.torques(planar_state(&x))?;
-        evaluations += integrator.advance(&model, &mut x, u, DT);
+        evaluations += integrator.advance(&model, &mut x, u, DT)?;
     }
     println!(
         "sliding-mode control of (a) from the paper's start, 5 s: {:.1} evaluations per step",
@@ -63,7 +63,7 @@ fn main() -> drift_core::Result<()> {
     let mut x: [f64; 8] = initial_state(eq.state());
     let mut evaluations = 0;
     for _ in 0..100 {
-        evaluations += integrator.advance(&model, &mut x, eq.torques(), DT);
+        evaluations += integrator.advance(&model, &mut x, eq.torques(), DT)?;
     }
     println!("at equilibrium (a), its torques held, 1 s: {:.1} evaluations per step", evaluations as f64 / 100.0);
     Ok(())

@@ -42,6 +42,15 @@ pub enum DriftError {
         /// What failed.
         reason: String,
     },
+    /// The integrator would need a step below its floor to hold its tolerance: the model is
+    /// too stiff for it (for example wheel inertias many orders below a car's).
+    #[error("the integrator would need a step below {min_step} s to hold its tolerance: {reason}")]
+    StepTooSmall {
+        /// The floor, s.
+        min_step: f64,
+        /// What made the model that stiff.
+        reason: String,
+    },
     /// The state left the finite numbers during a simulation.
     #[error("simulation produced a non-finite state at t = {time} s: {reason}")]
     NonFinite {

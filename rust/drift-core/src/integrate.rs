@@ -27,6 +27,7 @@
 //! (V ≈ 0.15 m/s, wheels turning backwards) reaches 2.4e-5, but there RK4 at 5 µs and at
 //! 10 µs differ by as much: the reference is not converged.
 
+use crate::error::{DriftError, Result};
 use crate::model::{Dynamics, WHEEL_SPEEDS};
 
 /// How to advance the model over one control interval.
@@ -53,9 +54,10 @@ impl Default for Integrator {
     }
 }
 
-/// Shortest step the adaptive scheme takes, s: it accepts a step this short whatever its
-/// error estimate, so that an interval always ends.
-const MIN_STEP: f64 = 1e-8;
+/// Shortest step the adaptive scheme takes, s. A step this short that still misses the
+/// tolerance is an error ([`DriftError::StepTooSmall`]): an interval either ends in at most
+/// dt / MIN_STEP steps or fails, it never crawls on.
+pub const MIN_STEP: f64 = 1e-8;
 
 impl Integrator {
     /// A fixed-step RK4 with step `h` (s): used as the reference.
@@ -64,14 +66,15 @@ impl Integrator {
     }
 
     /// Advances `state` by `dt` seconds with constant `torques`; returns the model
-    /// evaluations it took.
+    /// evaluations it took, or [`DriftError::StepTooSmall`] if the adaptive scheme would need a
+    /// step below [`MIN_STEP`].
     pub fn advance<M: Dynamics<N>, const N: usize>(
         &self,
         model: &M,
         state: &mut [f64; N],
         torques: [f64; 2],
         dt: f64,
-    ) -> usize {
+    ) -> Result<usize> {
         match *self {
             Self::Rk4 { step } => {
                 let count = (dt / step).ceil().max(1.0) as usize;
@@ -79,7 +82,7 @@ impl Integrator {
                 for _ in 0..count {
                     rk4_step(model, state, torques, h);
                 }
-                4 * count
+                Ok(4 * count)
             }
             Self::Adaptive { tolerance, first_step } => dopri5(model, state, torques, dt, tolerance, first_step),
         }
@@ -170,7 +173,7 @@ fn dopri5<M: Dynamics<N>, const N: usize>(
     dt: f64,
     tolerance: f64,
     first_step: f64,
-) -> usize {
+) -> Result<usize> {
     let mut f0 = model.rates(x, u);
     let mut evaluations = 1;
     let mut h = first_step.min(dt);
@@ -217,7 +220,7 @@ fn dopri5<M: Dynamics<N>, const N: usize>(
         if next.iter().any(|v| !v.is_finite()) {
             // Nothing to adapt to: hand the non-finite state to the caller, which reports it.
             *x = next;
-            return evaluations;
+            return Ok(evaluations);
         }
         // The estimate is y's; x's is e^{hL} times it.
         let mut estimate: [f64; N] =
@@ -227,15 +230,20 @@ fn dopri5<M: Dynamics<N>, const N: usize>(
         }
         let err = (0..N).map(|i| estimate[i].abs() / (x0[i].abs().max(next[i].abs()).max(1.0))).fold(0.0, f64::max)
             / tolerance;
-        if err <= 1.0 || h <= MIN_STEP {
+        if err <= 1.0 {
             *x = next;
             f0 = f_next;
             lambda = None;
             remaining -= h;
             if last {
-                return evaluations;
+                return Ok(evaluations);
             }
             h *= (0.9 * err.powf(-0.2)).clamp(0.2, 5.0);
+        } else if h <= MIN_STEP {
+            return Err(DriftError::StepTooSmall {
+                min_step: MIN_STEP,
+                reason: format!("the wheels' self-derivatives are {lambda_0:?} 1/s"),
+            });
         } else {
             h = (h * (0.9 * err.powf(-0.2)).max(0.2)).max(MIN_STEP);
         }

@@ -121,7 +121,7 @@ fn run<const N: usize, M: Dynamics<N>>(
     write_row(&x, &mut out[..N]);
     for k in 0..steps {
         let u = policy(k, planar_state(&x))?;
-        integrator.advance(model, &mut x, u, dt);
+        integrator.advance(model, &mut x, u, dt)?;
         if x.iter().any(|v| !v.is_finite()) {
             return Err(DriftError::NonFinite { time: (k + 1) as f64 * dt, reason: format!("state {x:?}") });
         }

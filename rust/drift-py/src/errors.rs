@@ -20,7 +20,7 @@ impl From<PyDriftError> for PyErr {
             DriftError::InvalidParameter { .. } => "InvalidParameterError",
             DriftError::InvalidArgument { .. } => "InvalidArgumentError",
             DriftError::NoSteadyState { .. } => "NoSteadyStateError",
-            DriftError::NonFinite { .. } => "SimulationError",
+            DriftError::NonFinite { .. } | DriftError::StepTooSmall { .. } => "SimulationError",
             DriftError::ControllerDesign { .. } => "ControllerDesignError",
         };
         let message = e.to_string();

@@ -4,7 +4,7 @@ mod env;
 mod errors;
 
 use drift_core::model::{BASE_STATES, SUSPENSION_STATES};
-use drift_core::sim::{closed_loop, rolling_wheel_speeds as core_rolling, rollout as core_rollout, ModelKind};
+use drift_core::sim::{closed_loop, rolling_wheel_speeds as core_rolling, ModelKind};
 use drift_core::{
     steady_states as core_steady_states, BaseModel, Dynamics, Equilibrium as CoreEquilibrium, Integrator, LqrWeights,
     SlidingModeController, SuspensionModel,
@@ -13,7 +13,7 @@ use numpy::{Complex64, PyArray1, PyArray2, PyArrayMethods, PyReadonlyArrayDyn, P
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
 
-use errors::{invalid, PyDriftResult};
+use errors::{invalid, PyDriftError, PyDriftResult};
 
 /// Vehicle parameters of the single-track model (SI units).
 ///
@@ -292,6 +292,22 @@ fn drifting_equilibrium(
     Ok(PyEquilibrium { inner, params })
 }
 
+/// Long calls release the GIL; every this many control steps they take it back for a moment
+/// to see whether Ctrl-C (or another signal) is pending.
+const SIGNAL_CHECK_STEPS: usize = 1000;
+
+/// For a long call's per-step closure: at every `SIGNAL_CHECK_STEPS`-th step, stops it with
+/// an error if a signal handler raised, keeping that exception in `pending` for the caller.
+fn check_signals(step: usize, pending: &mut Option<PyErr>) -> drift_core::Result<()> {
+    if step > 0 && step % SIGNAL_CHECK_STEPS == 0 {
+        if let Err(e) = Python::attach(|py| py.check_signals()) {
+            *pending = Some(e);
+            return Err(drift_core::DriftError::invalid("call", "interrupted by a signal"));
+        }
+    }
+    Ok(())
+}
+
 /// Open-loop rollout; see `drift_env.rollout` for the contract.
 #[pyfunction]
 #[pyo3(signature = (params, steering, initial_state, torques, dt, model="base"))]
@@ -303,19 +319,30 @@ fn rollout<'py>(
     torques: PyReadonlyArrayDyn<'py, f64>,
     dt: f64,
     model: &str,
-) -> PyDriftResult<Bound<'py, PyArray2<f64>>> {
-    let kind = ModelKind::parse(model)?;
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let kind = ModelKind::parse(model).map_err(PyDriftError)?;
     let shape = torques.shape();
     if shape.len() != 2 || shape[1] != 2 {
-        return Err(invalid("torques", format!("must have shape (n, 2) = (T_F, T_R) per step, got {shape:?}")));
+        return Err(invalid("torques", format!("must have shape (n, 2) = (T_F, T_R) per step, got {shape:?}")).into());
     }
     let start = state5("initial_state", &initial_state)?;
     let steps: Vec<[f64; 2]> = torques.as_array().rows().into_iter().map(|r| [r[0], r[1]]).collect();
+    if let Some(bad) = steps.iter().flatten().find(|v| !v.is_finite()) {
+        return Err(invalid("torques", format!("got {bad}, must be finite")).into());
+    }
     let inner = params.inner;
-    let rows = py.detach(move || core_rollout(&inner, steering, start, &steps, dt, kind, &Integrator::default()))?;
+    let mut pending = None;
+    let result = py.detach(|| {
+        let policy = |k: usize, _| check_signals(k, &mut pending).map(|()| steps[k]);
+        closed_loop(&inner, steering, start, kind, dt, steps.len(), &Integrator::default(), policy)
+    });
+    if let Some(interrupt) = pending {
+        return Err(interrupt);
+    }
+    let (rows, _) = result.map_err(PyDriftError)?;
     let columns = kind.columns();
     let n = rows.len() / columns;
-    PyArray1::from_vec(py, rows).reshape([n, columns]).map_err(|e| invalid("torques", e.to_string()))
+    Ok(PyArray1::from_vec(py, rows).reshape([n, columns]).map_err(|e| invalid("torques", e.to_string()))?)
 }
 
 /// Time derivative of the integrator's state under torques (T_F, T_R): the model's right-hand
@@ -511,22 +538,31 @@ impl PySlidingModeController {
         control_dt: f64,
         model: &str,
         params: Option<PyVehicleParams>,
-    ) -> PyDriftResult<StatesAndTorques<'py>> {
-        let kind = ModelKind::parse(model)?;
+    ) -> PyResult<StatesAndTorques<'py>> {
+        let kind = ModelKind::parse(model).map_err(PyDriftError)?;
         let start = state5("initial_state", &initial_state)?;
         let plant = params.map(|p| p.inner).unwrap_or_else(|| self.inner.model.params.clone());
         let ctrl = &self.inner;
         let steering = ctrl.model.steering.angle;
-        let (rows, torques) = py.detach(|| {
-            closed_loop(&plant, steering, start, kind, control_dt, steps, &Integrator::default(), |_, s| {
+        let mut pending = None;
+        let result = py.detach(|| {
+            closed_loop(&plant, steering, start, kind, control_dt, steps, &Integrator::default(), |k, s| {
+                check_signals(k, &mut pending)?;
                 ctrl.torques(s)
             })
-        })?;
+        });
+        if let Some(interrupt) = pending {
+            return Err(interrupt);
+        }
+        let (rows, torques) = result.map_err(PyDriftError)?;
         let columns = kind.columns();
-        let states =
-            PyArray1::from_vec(py, rows).reshape([steps + 1, columns]).map_err(|e| invalid("steps", e.to_string()))?;
+        let states = PyArray1::from_vec(py, rows)
+            .reshape([steps + 1, columns])
+            .map_err(|e| PyErr::from(invalid("steps", e.to_string())))?;
         let flat: Vec<f64> = torques.into_iter().flatten().collect();
-        let torques = PyArray1::from_vec(py, flat).reshape([steps, 2]).map_err(|e| invalid("steps", e.to_string()))?;
+        let torques = PyArray1::from_vec(py, flat)
+            .reshape([steps, 2])
+            .map_err(|e| PyErr::from(invalid("steps", e.to_string())))?;
         Ok((states, torques))
     }
 

@@ -353,17 +353,18 @@ fn advance(
     state: &mut [f64; SUSPENSION_STATES],
     u: [f64; 2],
     dt: f64,
-) {
+) -> Result<()> {
     match kind {
         ModelKind::Base => {
             let mut x: [f64; BASE_STATES] = std::array::from_fn(|k| state[k]);
-            integrator.advance(&plant.base, &mut x, u, dt);
+            integrator.advance(&plant.base, &mut x, u, dt)?;
             state[..BASE_STATES].copy_from_slice(&x);
         }
         ModelKind::Suspension => {
-            integrator.advance(plant, state, u, dt);
+            integrator.advance(plant, state, u, dt)?;
         }
     }
+    Ok(())
 }
 
 fn step_slot(
@@ -378,7 +379,7 @@ fn step_slot(
     let a = action.map(|v| f64::from(v).clamp(-1.0, 1.0));
     let u = [a[0] * config.torque_limit, a[1] * config.torque_limit];
     let before = slot.state;
-    advance(config.model, integrator, &slot.plant, &mut slot.state, u, config.control_dt);
+    advance(config.model, integrator, &slot.plant, &mut slot.state, u, config.control_dt)?;
     slot.steps += 1;
     let finite = slot.state.iter().all(|v| v.is_finite());
     if !finite {

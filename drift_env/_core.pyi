@@ -189,7 +189,7 @@ class BatchEnv:
         truncated: NDArray[np.bool_],
         final_obs: NDArray[np.float32],
         info: NDArray[np.float64],
-        autoreset: bool,
+        autoreset: str,
     ) -> None: ...
     def target(
         self, index: int

@@ -66,7 +66,7 @@ class DriftVecEnv(RebuildsCore, VecEnv):
 
     def step_wait(self) -> VecEnvStepReturn:
         start = time.perf_counter()
-        r = self._buffers.step(self._core, self._actions, autoreset=True)
+        r = self._buffers.step(self._core, self._actions, autoreset="same_step")
         dones = r.terminated | r.truncated
         infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
         for i in np.flatnonzero(dones):

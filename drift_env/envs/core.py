@@ -171,9 +171,10 @@ class StepBuffers:
         self._lock = threading.Lock()
 
     def step(
-        self, core: _core.BatchEnv, actions: NDArray[np.float32], autoreset: bool, index: int | None = None
+        self, core: _core.BatchEnv, actions: NDArray[np.float32], autoreset: str, index: int | None = None
     ) -> StepResult:
-        """Steps every env; ``info`` is of env ``index``, or of all envs (see ``info_of``)."""
+        """Steps every env (``autoreset``: "same_step", "next_step" or "disabled"); ``info`` is
+        of env ``index``, or of all envs (see ``info_of``)."""
         with self._lock:
             core.step(
                 actions, self.obs, self.reward, self.terminated, self.truncated, self.final_obs, self.info, autoreset

@@ -170,7 +170,7 @@ class DriftCorneringEnv(RebuildsCore, gym.Env):
 
     def step(self, action):
         a = checked_actions(action, (2,))
-        r = self._buffers.step(self._core, a[None], autoreset=False, index=0)
+        r = self._buffers.step(self._core, a[None], autoreset="disabled", index=0)
         info = r.info
         self.applied_torques = info["torques"]
         if self._renderer is not None:

@@ -15,6 +15,11 @@ from drift_env.envs.drift_cornering import action_space, observation_space
 from drift_env.errors import InvalidArgumentError
 
 INFO_KEYS = tuple(key for key, _ in INFO_FIELDS)
+CORE_AUTORESET = {
+    AutoresetMode.SAME_STEP: "same_step",
+    AutoresetMode.NEXT_STEP: "next_step",
+    AutoresetMode.DISABLED: "disabled",
+}
 
 
 def per_env_seeds(seed: Any, num_envs: int) -> list[int | None]:
@@ -39,10 +44,15 @@ class EnvSeeds:
     def __init__(self, num_envs: int) -> None:
         self.seeded = [False] * num_envs
 
-    def reset(self, core, buffers: StepBuffers, seed: int | list[int | None] | None) -> np.ndarray:
-        """Resets every env; returns the first observations (N, OBS_DIM)."""
+    def reset(
+        self, core, buffers: StepBuffers, seed: int | list[int | None] | None, mask: np.ndarray | None = None
+    ) -> np.ndarray:
+        """Resets every env (or those of ``mask``); returns every env's observation (N, OBS_DIM)."""
         obs = []
         for i, s in enumerate(per_env_seeds(seed, len(self.seeded))):
+            if mask is not None and not mask[i]:
+                obs.append(buffers.obs[i].copy())
+                continue
             core_seed = None
             if s is not None or not self.seeded[i]:
                 rng, _ = seeding.np_random(s)
@@ -56,20 +66,42 @@ class DriftCorneringVectorEnv(RebuildsCore, VectorEnv):
     """N independent DriftCornering envs, stepped together in Rust with the GIL released.
 
     Takes every keyword argument of :class:`drift_env.envs.DriftCorneringEnv` (same defaults),
-    plus ``num_envs`` and ``threads`` (step batches of at least
-    ``drift_env._core.PARALLEL_MIN_BATCH`` envs on all cores; default True). Autoreset is
-    same-step (``metadata["autoreset_mode"]``): when env i ends, the returned observation is
-    the first of its next episode, ``info["final_obs"][i]`` the last of the ended one, and the
-    other info entries (those of the single env's ``step``) describe the step that
-    ended it. Buffers are preallocated; a step does no per-env Python work.
+    plus ``num_envs``, ``threads`` (step batches of at least
+    ``drift_env._core.PARALLEL_MIN_BATCH`` envs on all cores; default True) and
+    ``autoreset_mode`` (a ``gymnasium.vector.AutoresetMode`` or its value):
+
+    - ``SAME_STEP`` (default): when env i ends, the returned observation is the first of its
+      next episode, ``info["final_obs"][i]`` the last of the ended one, and the other info
+      entries (those of the single env's ``step``) describe the step that ended it.
+    - ``NEXT_STEP``: an ended env returns its last observation; the next step resets it
+      instead (its action is ignored, reward 0, flags False). Gymnasium's vector wrappers
+      (``NormalizeObservation``, ``TransformObservation``, ...) need this mode or ``DISABLED``:
+      ``gymnasium.make_vec("DriftCornering-v0", num_envs=8, autoreset_mode="NextStep")``.
+    - ``DISABLED``: stepping an ended env is an error; reset the ended ones with
+      ``reset(options={"reset_mask": mask})``, as Gymnasium's ``DISABLED`` mode does.
+
+    Buffers are preallocated; a step does no per-env Python work.
     """
 
     metadata = {"autoreset_mode": AutoresetMode.SAME_STEP, "render_modes": []}  # noqa: RUF012 (Gymnasium declares it a plain attribute)
 
     def __init__(
-        self, num_envs: int = 1, *, max_episode_steps: int | None = None, threads: bool = True, **kwargs: Any
+        self,
+        num_envs: int = 1,
+        *,
+        max_episode_steps: int | None = None,
+        threads: bool = True,
+        autoreset_mode: AutoresetMode | str = AutoresetMode.SAME_STEP,
+        **kwargs: Any,
     ) -> None:
         num_envs = env_count("num_envs", num_envs)
+        try:
+            self.autoreset_mode = AutoresetMode(autoreset_mode)
+        except ValueError:
+            modes = [m.value for m in AutoresetMode]
+            raise InvalidArgumentError(f"autoreset_mode must be one of {modes}, got {autoreset_mode!r}") from None
+        # Gymnasium's wrappers read the mode from the instance's metadata (as SyncVectorEnv sets it).
+        self.metadata = {**type(self).metadata, "autoreset_mode": self.autoreset_mode}
         self.config = DriftConfig(**kwargs)
         if max_episode_steps is not None and max_episode_steps != self.config.episode_steps:
             raise InvalidArgumentError(
@@ -95,10 +127,16 @@ class DriftCorneringVectorEnv(RebuildsCore, VectorEnv):
         return self.config.control_dt
 
     def reset(self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None):
+        options = dict(options or {})
+        mask = options.pop("reset_mask", None)
         if options:
-            raise InvalidArgumentError(f"reset takes no options yet, got {sorted(options)}")
+            raise InvalidArgumentError(f"reset takes only the option reset_mask, got {sorted(options)}")
+        if mask is not None:
+            mask = np.asarray(mask)
+            if mask.dtype != np.bool_ or mask.shape != (self.num_envs,):
+                raise InvalidArgumentError(f"reset_mask must be a bool array of shape ({self.num_envs},), got {mask!r}")
         super().reset(seed=seed if isinstance(seed, (int, np.integer)) else None)
-        obs = self._seeds.reset(self._core, self._buffers, seed)
+        obs = self._seeds.reset(self._core, self._buffers, seed, mask)
         info = {
             "target": np.array([self._core.target(i)[0] for i in range(self.num_envs)]),
             "_target": self._all.copy(),
@@ -106,12 +144,13 @@ class DriftCorneringVectorEnv(RebuildsCore, VectorEnv):
         return obs, info
 
     def step(self, actions):
-        r = self._buffers.step(self._core, checked_actions(actions, (self.num_envs, 2)), autoreset=True)
+        actions = checked_actions(actions, (self.num_envs, 2))
+        r = self._buffers.step(self._core, actions, autoreset=CORE_AUTORESET[self.autoreset_mode])
         info = r.info
         for key in INFO_KEYS:
             info["_" + key] = self._all
         done = r.terminated | r.truncated
-        if done.any():
+        if self.autoreset_mode == AutoresetMode.SAME_STEP and done.any():
             final_obs = np.full(self.num_envs, None, dtype=object)
             for i in np.flatnonzero(done):
                 final_obs[i] = r.final_obs[i]

@@ -3,7 +3,7 @@
 mod common;
 
 use common::{env_config, random_family};
-use drift_core::env::{info_fields, BatchEnv, StepBuffers, INFO_WIDTH, OBSERVATION, OBS_DIM, REWARD_TERMS};
+use drift_core::env::{info_fields, Autoreset, BatchEnv, StepBuffers, INFO_WIDTH, OBSERVATION, OBS_DIM, REWARD_TERMS};
 use drift_core::model::{Dynamics, SuspensionModel, BASE_STATES};
 use drift_core::sim::ModelKind;
 
@@ -56,7 +56,7 @@ fn info_row_follows_its_fields() {
         final_obs: &mut final_obs,
         info: &mut info,
     };
-    env.step(&[0.5, -0.25], buffers, false).unwrap();
+    env.step(&[0.5, -0.25], buffers, Autoreset::Disabled).unwrap();
     let mut at = 0;
     for (name, width) in info_fields() {
         let values = &info[at..at + width];
@@ -92,7 +92,7 @@ fn body_forces_are_those_of_the_configured_model() {
             final_obs: &mut final_obs,
             info: &mut info,
         };
-        env.step(&[0.0, 0.4], buffers, false).unwrap();
+        env.step(&[0.0, 0.4], buffers, Autoreset::Disabled).unwrap();
     }
     let state = env.full_state(0).unwrap();
     let plant = SuspensionModel { base: env.plant(0).unwrap().clone() };

@@ -68,7 +68,8 @@ impl PyBatchEnv {
         Ok(())
     }
 
-    /// Steps every env; see `drift_core::env::BatchEnv::step`. Buffers: obs and final_obs
+    /// Steps every env; see `drift_core::env::BatchEnv::step`. `autoreset` is "same_step",
+    /// "next_step" or "disabled". Buffers: obs and final_obs
     /// (N, OBS_DIM) float32; reward (N,) float64; terminated, truncated (N,) bool; info
     /// (N, INFO_WIDTH) float64, its fields as `INFO_FIELDS` lists them.
     #[allow(clippy::too_many_arguments)]
@@ -83,8 +84,9 @@ impl PyBatchEnv {
         mut truncated: PyReadwriteArray1<'_, bool>,
         mut final_obs: PyReadwriteArray2<'_, f32>,
         mut info: PyReadwriteArray2<'_, f64>,
-        autoreset: bool,
+        autoreset: &str,
     ) -> PyDriftResult<()> {
+        let autoreset = drift_core::env::Autoreset::parse(autoreset)?;
         let n = self.inner.len();
         if actions.shape() != [n, 2] {
             return Err(invalid("actions", format!("must have shape ({n}, 2), got {:?}", actions.shape())));

@@ -21,6 +21,34 @@ pub const MAX_ENVS: usize = 1 << 20;
 /// hand-offs, and during training PyTorch's threads compete for the cores).
 pub const PARALLEL_MIN_BATCH: usize = 256;
 
+/// What a step does with envs whose episode has ended (Gymnasium's autoreset modes).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Autoreset {
+    /// An env that ends is reset in the same step: `obs` is the new episode's first
+    /// observation, `final_obs` the ended one's last.
+    SameStep,
+    /// An env that ends stays ended; the next step resets it instead of stepping it (its
+    /// action is ignored, its reward 0, its flags false, `obs` the new episode's first).
+    NextStep,
+    /// Stepping an ended env is an error: reset it first.
+    Disabled,
+}
+
+impl Autoreset {
+    /// Parses "same_step", "next_step" or "disabled".
+    pub fn parse(name: &str) -> Result<Self> {
+        match name {
+            "same_step" => Ok(Self::SameStep),
+            "next_step" => Ok(Self::NextStep),
+            "disabled" => Ok(Self::Disabled),
+            _ => Err(DriftError::invalid(
+                "autoreset_mode",
+                format!("got {name:?}, expected \"same_step\", \"next_step\" or \"disabled\""),
+            )),
+        }
+    }
+}
+
 /// One episode's slot in a batch.
 #[derive(Debug, Clone)]
 struct Slot {
@@ -207,7 +235,7 @@ impl BatchEnv {
                 final_obs: &mut final_obs,
                 info: &mut info,
             };
-            self.step(step_actions, buffers, true)?;
+            self.step(step_actions, buffers, Autoreset::SameStep)?;
         }
         Ok(start.elapsed().as_secs_f64())
     }
@@ -267,11 +295,9 @@ impl BatchEnv {
         Ok(())
     }
 
-    /// Steps every env with `actions` (N × 2, in [−1, 1]; clipped). With `autoreset`, envs
-    /// that end are reset at once and `obs` holds the new episode's first observation
-    /// (`final_obs` the last one of the ended episode); without it an ended env must be reset
-    /// before its next step.
-    pub fn step(&mut self, actions: &[f32], out: StepBuffers<'_>, autoreset: bool) -> Result<()> {
+    /// Steps every env with `actions` (N × 2, in [−1, 1]; clipped); `autoreset` says what
+    /// happens to envs whose episode ends (see [`Autoreset`]).
+    pub fn step(&mut self, actions: &[f32], out: StepBuffers<'_>, autoreset: Autoreset) -> Result<()> {
         let n = self.slots.len();
         if actions.len() != 2 * n {
             return Err(DriftError::invalid(
@@ -286,7 +312,7 @@ impl BatchEnv {
                 "must be finite (NaN and inf are rejected)",
             ));
         }
-        if !autoreset {
+        if autoreset == Autoreset::Disabled {
             if let Some(i) = self.slots.iter().position(|s| s.done) {
                 return Err(DriftError::invalid("step", format!("env {i} has ended: call reset() first")));
             }
@@ -374,8 +400,25 @@ fn step_slot(
     slot: &mut Slot,
     action: [f32; 2],
     out: OutRow<'_>,
-    autoreset: bool,
+    autoreset: Autoreset,
 ) -> Result<()> {
+    if slot.done && autoreset == Autoreset::NextStep {
+        reset_slot(config, fixed, slot)?;
+        let planar = planar_state(&slot.state);
+        *out.reward = 0.0;
+        *out.terminated = false;
+        *out.truncated = false;
+        StepInfo {
+            state: planar,
+            target: slot.target.state,
+            pose: [slot.state[5], slot.state[6], slot.state[7]],
+            ..StepInfo::default()
+        }
+        .write(out.info);
+        task::write_observation(&slot.target, &planar, out.obs);
+        out.final_obs.copy_from_slice(out.obs);
+        return Ok(());
+    }
     let a = action.map(|v| f64::from(v).clamp(-1.0, 1.0));
     let u = [a[0] * config.torque_limit, a[1] * config.torque_limit];
     let before = slot.state;
@@ -410,7 +453,7 @@ fn step_slot(
     .write(out.info);
     task::write_observation(&target, &planar, out.final_obs);
     slot.done = terminated || truncated;
-    if slot.done && autoreset {
+    if slot.done && autoreset == Autoreset::SameStep {
         reset_slot(config, fixed, slot)?;
         task::write_observation(&slot.target, &planar_state(&slot.state), out.obs);
     } else {

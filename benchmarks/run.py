@@ -165,6 +165,15 @@ def rss_bytes() -> int:
         return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE")
 
 
+def render_rate(frames: int, repeats: int) -> float:
+    """rgb_array frames per second of env.render() alone (500 x 500, mid-episode)."""
+    env = gym.make("DriftCornering-v0", scenario="b", render_mode="rgb_array")
+    env.reset(seed=0)
+    for _ in range(100):
+        env.step(np.array([0.0, 0.3], dtype=np.float32))
+    return median_rate(lambda: [env.render() for _ in range(frames)], frames, repeats)
+
+
 def memory_per_env(n: int = 4096) -> tuple[float, int]:
     before = rss_bytes()
     venv = gym.make_vec("DriftCornering-v0", num_envs=n)
@@ -201,6 +210,7 @@ def main() -> None:
         rows.append((f"raw Rust kernel, N = {n}, one thread", kernel(n, steps(n), reps, threads=False)))
         rows.append((f"raw Rust kernel, N = {n}, all cores", kernel(n, steps(n), reps, threads=True)))
     per_env, total = memory_per_env()
+    frames_per_second = render_rate(int(500 * scale) + 10, reps)
 
     notes: list[str] = []
     print(f"\n{'workload':58s} {'env steps/s':>14s} {'x pure Python':>14s}")
@@ -223,6 +233,10 @@ def main() -> None:
     notes.append(
         f"memory: {per_env:,.0f} bytes per env measured as RSS growth for 4096 envs ({total / 2**20:.1f} MB); "
         f"Rust state {_core.BatchEnv.bytes_per_env()} bytes per env"
+    )
+    notes.append(
+        f"rendering: {frames_per_second:,.0f} rgb_array frames/s (env.render() alone, 500 x 500), against the "
+        f"{round(1 / 0.01)} frames/s of real time at the default control rate"
     )
     print("\n" + "\n".join(notes))
     if not args.quick:

@@ -24,6 +24,7 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices,
 from drift_env.envs.config import DriftConfig, env_count, seed_value
 from drift_env.envs.core import RebuildsCore, StepBuffers, checked_actions, make_core
 from drift_env.envs.drift_cornering import action_space, observation_space
+from drift_env.envs.rendering import BatchFrames
 from drift_env.envs.vector import EnvSeeds
 from drift_env.errors import InvalidArgumentError
 
@@ -37,11 +38,21 @@ class DriftVecEnv(RebuildsCore, VecEnv):
     omega_R*), steering, equilibrium torques, radius), ``"plant_params"`` (the sampled plant).
     """
 
-    def __init__(self, n_envs: int = 16, seed: int | None = None, threads: bool = True, **env_kwargs: Any) -> None:
+    def __init__(
+        self,
+        n_envs: int = 16,
+        seed: int | None = None,
+        threads: bool = True,
+        render_mode: str | None = None,
+        **env_kwargs: Any,
+    ) -> None:
         n_envs = env_count("n_envs", n_envs)
         seed = seed_value("seed", seed)
         self.config = DriftConfig(**env_kwargs)
-        self.render_mode = None
+        if render_mode not in (None, "rgb_array"):
+            raise InvalidArgumentError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+        self.render_mode = render_mode
+        self._frames = BatchFrames(n_envs) if render_mode else None
         self._core = make_core(self.config, [0] * int(n_envs))
         self._threads = bool(threads)
         self._core.set_threads(self._threads)
@@ -56,6 +67,8 @@ class DriftVecEnv(RebuildsCore, VecEnv):
     def reset(self):
         seeds = self._seeds if any(s is not None for s in self._seeds) else None
         obs = self._env_seeds.reset(self._core, self._buffers, seeds)
+        if self._frames is not None:
+            self._frames.reset(self._core, np.arange(self.num_envs))
         self._reset_seeds()
         self._reset_options()
         return obs
@@ -68,6 +81,8 @@ class DriftVecEnv(RebuildsCore, VecEnv):
         start = time.perf_counter()
         r = self._buffers.step(self._core, self._actions, autoreset="same_step")
         dones = r.terminated | r.truncated
+        if self._frames is not None:
+            self._frames.record(self._core, r.info, dones, same_step=True)
         infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
         for i in np.flatnonzero(dones):
             infos[i]["terminal_observation"] = r.final_obs[i]
@@ -101,4 +116,8 @@ class DriftVecEnv(RebuildsCore, VecEnv):
         return [False for _ in self._get_indices(indices)]
 
     def get_images(self) -> Sequence[np.ndarray | None]:
-        return [None for _ in range(self.num_envs)]
+        """A frame of every env with ``render_mode="rgb_array"`` (what ``VecVideoRecorder``
+        records, tiled), else Nones."""
+        if self._frames is None:
+            return [None for _ in range(self.num_envs)]
+        return list(self._frames.frames(self._core))

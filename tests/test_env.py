@@ -25,7 +25,9 @@ def test_checkers_pass_without_warnings(kwargs):
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         env = gym.make("DriftCornering-v0", **kwargs)
-        check_env(env.unwrapped)
+        # The render check would open every render mode, "human" included, which needs a
+        # display; rgb_array frames are tested below and human's refusal headless too.
+        check_env(env.unwrapped, skip_render_check=True)
         sb3_check_env(env.unwrapped)
 
 
@@ -173,6 +175,13 @@ def test_truncation_at_the_episode_length():
         obs, _, terminated, truncated, _ = env.step(policy.predict(obs)[0])
         assert not terminated
         assert truncated == (k == 49)
+
+
+def test_human_rendering_without_a_display_says_so(monkeypatch):
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    with pytest.raises(RuntimeError, match="needs a display"):
+        gym.make("DriftCornering-v0", render_mode="human")
 
 
 def test_rendered_frame():
@@ -392,3 +401,45 @@ def test_sb3_infos_carry_success_for_eval_callback():
     for _ in range(500):
         obs, _, dones, infos = venv.step(policy.predict(obs)[0])
     assert dones.all() and all(info["is_success"] is True and info["termination"] == "none" for info in infos)
+
+
+def test_record_video_on_the_single_env(tmp_path):
+    env = gym.wrappers.RecordVideo(
+        gym.make("DriftCornering-v0", scenario="b", render_mode="rgb_array", episode_seconds=0.5, max_episode_steps=50),
+        str(tmp_path / "videos"),
+        episode_trigger=lambda k: True,
+        disable_logger=True,
+    )
+    env.reset(seed=0)
+    done = False
+    while not done:
+        _, _, terminated, truncated, _ = env.step(np.zeros(2, dtype=np.float32))
+        done = terminated or truncated
+    env.close()
+    assert [p.suffix for p in (tmp_path / "videos").iterdir()] == [".mp4"]
+
+
+def test_vec_video_recorder_on_the_sb3_vec_env(tmp_path):
+    from stable_baselines3.common.vec_env import VecVideoRecorder
+
+    venv = VecVideoRecorder(
+        DriftVecEnv(n_envs=2, seed=0, scenario="b", render_mode="rgb_array"),
+        str(tmp_path),
+        record_video_trigger=lambda step: step == 0,
+        video_length=30,
+    )
+    venv.reset()
+    for _ in range(40):
+        venv.step(np.zeros((2, 2), dtype=np.float32))
+    venv.close()
+    assert any(p.suffix == ".mp4" for p in tmp_path.iterdir())
+
+
+def test_vector_env_renders_every_env():
+    venv = DriftCorneringVectorEnv(num_envs=3, scenario="a", render_mode="rgb_array")
+    venv.reset(seed=0)
+    for _ in range(5):
+        venv.step(np.zeros((3, 2), dtype=np.float32))
+    frames = venv.render()
+    assert len(frames) == 3 and all(f.shape == (500, 500, 3) and f.dtype == np.uint8 for f in frames)
+    assert not np.array_equal(frames[0], frames[1]), "each env's own state"

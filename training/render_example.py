@@ -8,10 +8,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
+from PIL import Image
 
 from drift_env.baselines import SlidingModePolicy
 from drift_env.envs import DriftCorneringEnv
@@ -27,7 +24,7 @@ def main() -> None:
     for _ in range(150):
         obs, *_ = env.step(policy.predict(obs)[0])
     args.out.parent.mkdir(parents=True, exist_ok=True)
-    plt.imsave(args.out, env.render())
+    Image.fromarray(env.render()).save(args.out)
     print(f"wrote {args.out}")
 
 

@@ -21,6 +21,7 @@ from drift_env.envs.core import (
     reward_table,
     seed_from,
 )
+from drift_env.envs.rendering import Scene, Trails, Window, draw
 from drift_env.errors import InvalidArgumentError
 
 
@@ -106,7 +107,8 @@ class DriftCorneringEnv(RebuildsCore, gym.Env):
 
     <arguments table>
 
-    ``render_mode``: None, "rgb_array" (top-down frame) or "human" (a matplotlib window).
+    ``render_mode``: None, "rgb_array" (a 500 x 500 top-down frame) or "human" (a pygame
+    window; the ``render`` extra, and a display).
 
     The default scenario is "random", so a learned policy is goal-conditioned: one policy for
     every equilibrium, compared with the sliding-mode controller on each.
@@ -116,7 +118,7 @@ class DriftCorneringEnv(RebuildsCore, gym.Env):
     - v0: first release.
     """
 
-    _not_copied = ("_renderer",)
+    _not_copied = ("_window",)
     metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 100}  # noqa: RUF012 (Gymnasium declares it a plain attribute)
 
     def __init__(self, render_mode: str | None = None, **kwargs: Any) -> None:
@@ -134,7 +136,8 @@ class DriftCorneringEnv(RebuildsCore, gym.Env):
         self._buffers = StepBuffers(1)
         self._core_seeded = False
         self.applied_torques = np.zeros(2)  # (T_F, T_R) of the last step, N m (for rendering)
-        self._renderer = None
+        self._trails = Trails(1) if render_mode is not None else None
+        self._window = Window(self.metadata["render_fps"]) if render_mode == "human" else None
 
     @property
     def episode_steps(self) -> int:
@@ -162,8 +165,8 @@ class DriftCorneringEnv(RebuildsCore, gym.Env):
         obs = self._buffers.reset(self._core, 0, core_seed)
         self.applied_torques = np.zeros(2)
         info = self._reset_info()
-        if self.render_mode is not None:
-            self._ensure_renderer().start(self)
+        if self._trails is not None:
+            self._trails.start(0, self._core.full_state(0)[5:7])
         if self.render_mode == "human":
             self.render()
         return obs, info
@@ -173,8 +176,8 @@ class DriftCorneringEnv(RebuildsCore, gym.Env):
         r = self._buffers.step(self._core, a[None], autoreset="disabled", index=0)
         info = r.info
         self.applied_torques = info["torques"]
-        if self._renderer is not None:
-            self._renderer.record(self)
+        if self._trails is not None:
+            self._trails.record(info["pose"][None, :2])
         if self.render_mode == "human":
             self.render()
         return r.obs[0], float(r.reward[0]), bool(r.terminated[0]), bool(r.truncated[0]), info
@@ -192,24 +195,19 @@ class DriftCorneringEnv(RebuildsCore, gym.Env):
     # Rendering -----------------------------------------------------------------------------
 
     def render(self):
-        if self.render_mode is None:
+        if self.render_mode is None or self._trails is None:
             gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array' or 'human'")
             return None
-        frame = self._ensure_renderer().draw(self)
-        return frame if self.render_mode == "rgb_array" else None
-
-    def _ensure_renderer(self):
-        if self._renderer is None:
-            from drift_env.envs.rendering import Renderer
-
-            self._renderer = Renderer(human=self.render_mode == "human")
-            self._renderer.start(self)
-        return self._renderer
+        frame = draw(Scene.of(self._core, 0, self.applied_torques, self._trails.of(0)))
+        if self._window is not None:
+            self._window.show(frame)
+            return None
+        return frame
 
     def close(self) -> None:
-        if self._renderer is not None:
-            self._renderer.close()
-            self._renderer = None
+        if self._window is not None:
+            self._window.close()
+            self._window = None
 
 
 if DriftCorneringEnv.__doc__ is not None:  # None under python -OO

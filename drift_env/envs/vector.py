@@ -12,6 +12,7 @@ from gymnasium.vector.utils import batch_space
 from drift_env.envs.config import DriftConfig, env_count, seed_value
 from drift_env.envs.core import INFO_FIELDS, RebuildsCore, StepBuffers, checked_actions, make_core, seed_from
 from drift_env.envs.drift_cornering import action_space, observation_space
+from drift_env.envs.rendering import BatchFrames
 from drift_env.errors import InvalidArgumentError
 
 INFO_KEYS = tuple(key for key, _ in INFO_FIELDS)
@@ -83,7 +84,7 @@ class DriftCorneringVectorEnv(RebuildsCore, VectorEnv):
     Buffers are preallocated; a step does no per-env Python work.
     """
 
-    metadata = {"autoreset_mode": AutoresetMode.SAME_STEP, "render_modes": []}  # noqa: RUF012 (Gymnasium declares it a plain attribute)
+    metadata = {"autoreset_mode": AutoresetMode.SAME_STEP, "render_modes": ["rgb_array"], "render_fps": 100}  # noqa: RUF012 (Gymnasium declares it a plain attribute)
 
     def __init__(
         self,
@@ -92,6 +93,7 @@ class DriftCorneringVectorEnv(RebuildsCore, VectorEnv):
         max_episode_steps: int | None = None,
         threads: bool = True,
         autoreset_mode: AutoresetMode | str = AutoresetMode.SAME_STEP,
+        render_mode: str | None = None,
         **kwargs: Any,
     ) -> None:
         num_envs = env_count("num_envs", num_envs)
@@ -100,16 +102,24 @@ class DriftCorneringVectorEnv(RebuildsCore, VectorEnv):
         except ValueError:
             modes = [m.value for m in AutoresetMode]
             raise InvalidArgumentError(f"autoreset_mode must be one of {modes}, got {autoreset_mode!r}") from None
-        # Gymnasium's wrappers read the mode from the instance's metadata (as SyncVectorEnv sets it).
-        self.metadata = {**type(self).metadata, "autoreset_mode": self.autoreset_mode}
         self.config = DriftConfig(**kwargs)
+        # Gymnasium's wrappers read the mode from the instance's metadata (as SyncVectorEnv sets
+        # it); one frame per control step, so the frame rate is the control rate.
+        self.metadata = {
+            **type(self).metadata,
+            "autoreset_mode": self.autoreset_mode,
+            "render_fps": round(self.config.control_hz),
+        }
         if max_episode_steps is not None and max_episode_steps != self.config.episode_steps:
             raise InvalidArgumentError(
                 f"max_episode_steps = {max_episode_steps} disagrees with episode_seconds * control_hz = "
                 f"{self.config.episode_steps}; pass max_episode_steps={self.config.episode_steps} or change episode_seconds"
             )
         self.num_envs = int(num_envs)
-        self.render_mode = None
+        if render_mode not in (None, "rgb_array"):
+            raise InvalidArgumentError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+        self.render_mode = render_mode
+        self._frames = BatchFrames(self.num_envs) if render_mode else None
         self.single_observation_space = observation_space()
         self.single_action_space = action_space()
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
@@ -120,6 +130,12 @@ class DriftCorneringVectorEnv(RebuildsCore, VectorEnv):
         self._buffers = StepBuffers(self.num_envs)
         self._seeds = EnvSeeds(self.num_envs)
         self._all = np.ones(self.num_envs, dtype=np.bool_)
+
+    def render(self) -> tuple[np.ndarray, ...] | None:
+        """A frame of every env (``render_mode="rgb_array"``), as ``SyncVectorEnv`` returns."""
+        if self._frames is None:
+            return None
+        return self._frames.frames(self._core)
 
     @property
     def dt(self) -> float:
@@ -137,6 +153,8 @@ class DriftCorneringVectorEnv(RebuildsCore, VectorEnv):
                 raise InvalidArgumentError(f"reset_mask must be a bool array of shape ({self.num_envs},), got {mask!r}")
         super().reset(seed=seed if isinstance(seed, (int, np.integer)) else None)
         obs = self._seeds.reset(self._core, self._buffers, seed, mask)
+        if self._frames is not None:
+            self._frames.reset(self._core, np.flatnonzero(np.ones(self.num_envs, bool) if mask is None else mask))
         info = {
             "target": np.array([self._core.target(i)[0] for i in range(self.num_envs)]),
             "_target": self._all.copy(),
@@ -150,6 +168,8 @@ class DriftCorneringVectorEnv(RebuildsCore, VectorEnv):
         for key in INFO_KEYS:
             info["_" + key] = self._all
         done = r.terminated | r.truncated
+        if self._frames is not None:
+            self._frames.record(self._core, info, done, self.autoreset_mode == AutoresetMode.SAME_STEP)
         if self.autoreset_mode == AutoresetMode.SAME_STEP and done.any():
             final_obs = np.full(self.num_envs, None, dtype=object)
             for i in np.flatnonzero(done):

@@ -174,6 +174,13 @@ def render_rate(frames: int, repeats: int) -> float:
     return median_rate(lambda: [env.render() for _ in range(frames)], frames, repeats)
 
 
+def construction_seconds_per_env(n: int = 2**16) -> float:
+    """Wall time to build a vector env of n envs (no reset), per env."""
+    start = time.perf_counter()
+    gym.make_vec("DriftCornering-v0", num_envs=n)
+    return (time.perf_counter() - start) / n
+
+
 def memory_per_env(n: int = 4096) -> tuple[float, int]:
     before = rss_bytes()
     venv = gym.make_vec("DriftCornering-v0", num_envs=n)
@@ -211,6 +218,7 @@ def main() -> None:
         rows.append((f"raw Rust kernel, N = {n}, all cores", kernel(n, steps(n), reps, threads=True)))
     per_env, total = memory_per_env()
     frames_per_second = render_rate(int(500 * scale) + 10, reps)
+    build = construction_seconds_per_env()
 
     notes: list[str] = []
     print(f"\n{'workload':58s} {'env steps/s':>14s} {'x pure Python':>14s}")
@@ -234,6 +242,7 @@ def main() -> None:
         f"memory: {per_env:,.0f} bytes per env measured as RSS growth for 4096 envs ({total / 2**20:.1f} MB); "
         f"Rust state {_core.BatchEnv.bytes_per_env()} bytes per env"
     )
+    notes.append(f"construction: {1e6 * build:.1f} µs per env (a vector env of 65,536 envs, before its first reset)")
     notes.append(
         f"rendering: {frames_per_second:,.0f} rgb_array frames/s (env.render() alone, 500 x 500), against the "
         f"{round(1 / 0.01)} frames/s of real time at the default control rate"

@@ -147,3 +147,24 @@ def test_ctrl_c_stops_a_long_rollout():
     with pytest.raises(KeyboardInterrupt):
         rollout(params, 0.05, [7.0, -0.18, 1.0, 22.3, 32.2], np.zeros((2_000_000, 2)), 0.01)
     timer.join()
+
+
+def test_construction_does_no_physics_and_stepping_first_needs_a_reset():
+    """Building a batch solves nothing (a random family without equilibria fails only at the
+    first reset), so batches of a million envs build quickly; a step before any reset is a
+    clear error, not a step of a placeholder state."""
+    venv = DriftCorneringVectorEnv(num_envs=4, random_family={"radius": (5.0, 5.0), "speed": (30.0, 30.0)})
+    with pytest.raises(InvalidArgumentError, match="no drifting equilibrium"):
+        venv.reset(seed=0)
+    fresh = DriftCorneringVectorEnv(num_envs=2)
+    with pytest.raises(InvalidArgumentError, match="not been reset"):
+        fresh._core.step(
+            np.zeros((2, 2), np.float32),
+            fresh._buffers.obs,
+            fresh._buffers.reward,
+            fresh._buffers.terminated,
+            fresh._buffers.truncated,
+            fresh._buffers.final_obs,
+            fresh._buffers.info,
+            "same_step",
+        )

@@ -59,7 +59,10 @@ class DriftCorneringEnv(RebuildsCore, gym.Env):
 
     ## Observation Space
 
-    ``Box(-100, 100, (13,), float32)``, roughly unit-scaled (values are clipped to +-100):
+    ``Box(-100, 100, (13,), float32)``, roughly unit-scaled and clipped to +-100. Only the
+    wheel-speed errors reach the bound while the car is upright: past +-1000 rad/s, which a
+    wheel spun up or reversed by full torque gets to; every other entry stays inside until the
+    car has spun out.
 
     <observation table>
 

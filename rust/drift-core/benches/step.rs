@@ -20,6 +20,7 @@ fn batch_step(c: &mut Criterion) {
     for n in [1usize, 16, 256, 1024] {
         let seeds: Vec<u64> = (0..n as u64).collect();
         let mut env = BatchEnv::new(common::env_config(common::random_family()), &seeds).expect("valid config");
+        env.reset_all().expect("the random family has targets");
         env.set_threads(false);
         group.throughput(Throughput::Elements(n as u64));
         // Uniform random actions in [-1, 1]^2 from a fixed stream.

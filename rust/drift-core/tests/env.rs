@@ -9,7 +9,8 @@ use drift_core::sim::ModelKind;
 
 #[test]
 fn random_family_targets_are_drifting_equilibria() {
-    let env = BatchEnv::new(env_config(random_family()), &(0..32).collect::<Vec<_>>()).unwrap();
+    let mut env = BatchEnv::new(env_config(random_family()), &(0..32).collect::<Vec<_>>()).unwrap();
+    env.reset_all().unwrap();
     for i in 0..env.len() {
         let t = env.target(i).unwrap();
         assert!(t.torques[1] > 0.0 && t.state[1] < 0.0);
@@ -19,9 +20,11 @@ fn random_family_targets_are_drifting_equilibria() {
 
 #[test]
 fn same_seed_same_episode_and_batch_equals_singles() {
-    let batch = BatchEnv::new(env_config(random_family()), &[7, 8, 9]).unwrap();
+    let mut batch = BatchEnv::new(env_config(random_family()), &[7, 8, 9]).unwrap();
+    batch.reset_all().unwrap();
     for (i, seed) in [7u64, 8, 9].iter().enumerate() {
-        let single = BatchEnv::new(env_config(random_family()), &[*seed]).unwrap();
+        let mut single = BatchEnv::new(env_config(random_family()), &[*seed]).unwrap();
+        single.reset_all().unwrap();
         assert_eq!(single.full_state(0).unwrap(), batch.full_state(i).unwrap());
         assert_eq!(single.target(0).unwrap(), batch.target(i).unwrap());
     }
@@ -46,6 +49,7 @@ fn layout_tables_agree_with_the_buffers() {
 #[test]
 fn info_row_follows_its_fields() {
     let mut env = BatchEnv::new(env_config(random_family()), &[3]).unwrap();
+    env.reset_all().unwrap();
     let (mut obs, mut final_obs) = ([0f32; OBS_DIM], [0f32; OBS_DIM]);
     let (mut reward, mut terminated, mut truncated, mut info) = ([0.0], [false], [false], [0.0; INFO_WIDTH]);
     let buffers = StepBuffers {
@@ -81,6 +85,7 @@ fn body_forces_are_those_of_the_configured_model() {
     let mut config = env_config(random_family());
     config.model = ModelKind::Suspension;
     let mut env = BatchEnv::new(config, &[5]).unwrap();
+    env.reset_all().unwrap();
     let (mut obs, mut final_obs) = ([0f32; OBS_DIM], [0f32; OBS_DIM]);
     let (mut reward, mut terminated, mut truncated, mut info) = ([0.0], [false], [false], [0.0; INFO_WIDTH]);
     for _ in 0..20 {

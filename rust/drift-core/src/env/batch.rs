@@ -61,6 +61,8 @@ struct Slot {
     /// Consecutive steps, up to the last, within the success band.
     in_band_steps: usize,
     done: bool,
+    /// Whether the env has had an episode (been reset or restored) yet.
+    started: bool,
 }
 
 /// Everything of one env that a pickle must carry: its episode and its random stream.
@@ -114,7 +116,8 @@ pub struct BatchEnv {
 }
 
 impl BatchEnv {
-    /// A batch of `n` envs, each seeded with `seeds[i]` (all reset once).
+    /// A batch of `seeds.len()` envs, env i's stream seeded with `seeds[i]`. Construction does
+    /// no physics (microseconds per env): every env must be reset before its first step.
     pub fn new(config: EnvConfig, seeds: &[u64]) -> Result<Self> {
         config.validate()?;
         if seeds.is_empty() || seeds.len() > MAX_ENVS {
@@ -133,13 +136,15 @@ impl BatchEnv {
                 steps: 0,
                 in_band_steps: 0,
                 done: true,
+                started: false,
             })
             .collect();
-        let mut env = Self { config, fixed, integrator: Integrator::default(), slots, threads: true };
-        for i in 0..seeds.len() {
-            env.reset(i, None)?;
-        }
-        Ok(env)
+        Ok(Self { config, fixed, integrator: Integrator::default(), slots, threads: true })
+    }
+
+    /// Starts a new episode in every env, each from its own stream.
+    pub fn reset_all(&mut self) -> Result<()> {
+        (0..self.slots.len()).try_for_each(|i| self.reset(i, None))
     }
 
     /// Number of envs.
@@ -288,6 +293,7 @@ impl BatchEnv {
                     steps: snap.steps,
                     in_band_steps: snap.in_band_steps,
                     done: snap.done,
+                    started: true,
                 })
             })
             .collect::<Result<Vec<_>>>()?;
@@ -311,6 +317,9 @@ impl BatchEnv {
                 f64::from(*bad),
                 "must be finite (NaN and inf are rejected)",
             ));
+        }
+        if let Some(i) = self.slots.iter().position(|s| !s.started) {
+            return Err(DriftError::invalid("step", format!("env {i} has not been reset yet: call reset() first")));
         }
         if autoreset == Autoreset::Disabled {
             if let Some(i) = self.slots.iter().position(|s| s.done) {
@@ -369,6 +378,7 @@ fn reset_slot(config: &EnvConfig, fixed: Option<&Target>, slot: &mut Slot) -> Re
     slot.steps = 0;
     slot.in_band_steps = 0;
     slot.done = false;
+    slot.started = true;
     Ok(())
 }
 

@@ -84,7 +84,9 @@ fn observation_values(target: &Target, planar: &[f64; 5]) -> [f64; OBS_DIM] {
     [v, beta, r, wf, wr, v_t, beta_t, r_t, wf_t, wr_t, target.steering, tf, tr]
 }
 
-/// Every observation is clipped to ±OBS_LIMIT (the observation space's bounds).
+/// Every observation is clipped to ±OBS_LIMIT (the observation space's bounds). Only the
+/// wheel-speed errors reach it before a spin-out: past ±1000 rad/s, where full torque takes a
+/// wheel.
 pub const OBS_LIMIT: f32 = 100.0;
 
 /// Writes the observation of a car at `planar` = (V, β, r, ω_F, ω_R) aiming for `target`.

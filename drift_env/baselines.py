@@ -161,7 +161,12 @@ class PPOPolicy:
 
     @classmethod
     def load(cls, model_path, norm_path) -> PPOPolicy:
-        from stable_baselines3 import PPO
+        try:
+            from stable_baselines3 import PPO
+        except ImportError as missing:
+            raise ImportError(
+                "the shipped PPO policies need stable-baselines3 (and PyTorch): pip install 'drift-env[train]'"
+            ) from missing
 
         model = PPO.load(str(model_path), device="cpu")
         norm = np.load(norm_path)

@@ -19,7 +19,13 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
-from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices, VecEnvStepReturn
+
+try:
+    from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices, VecEnvStepReturn
+except ImportError as missing:
+    raise ImportError(
+        "drift_env.sb3 needs stable-baselines3 (and PyTorch): pip install 'drift-env[train]'"
+    ) from missing
 
 from drift_env.envs.config import DriftConfig, env_count, seed_value
 from drift_env.envs.core import RebuildsCore, StepBuffers, checked_actions, make_core

@@ -56,6 +56,13 @@ def test_train_a_few_thousand_steps_then_evaluate_one_episode_per_policy(tmp_pat
     )
 
 
+@pytest.mark.slow
+def test_a_budget_below_the_first_evaluation_still_gives_a_complete_run_folder(tmp_path):
+    run_dir = train.main(["--config", "smoke", "--timesteps", "64", "--out", str(tmp_path), "--no-progress"])
+    for name in ("evaluations.npz", "best_model.zip", "obs_norm.npz", "learning_curve.csv"):
+        assert (run_dir / name).exists(), name
+
+
 @pytest.mark.parametrize("variant", PPO_VARIANTS)
 def test_shipped_policy_loads_and_acts_on_raw_observations(variant):
     if not (POLICY_DIR / f"ppo_{variant}.zip").exists():

@@ -158,6 +158,23 @@ def train(config: TrainConfig, out: Path, ship: bool = False, progress_bar: bool
     start = time.perf_counter()
     model.learn(total_timesteps=config.total_timesteps, callback=eval_callback, progress_bar=progress_bar)
     wall = time.perf_counter() - start
+    if not (run_dir / "evaluations.npz").exists():
+        # The budget ended before the first scheduled evaluation: evaluate the final model once,
+        # so that every run folder has its evaluation and its best model.
+        from stable_baselines3.common.evaluation import evaluate_policy
+        from stable_baselines3.common.vec_env import sync_envs_normalization
+
+        sync_envs_normalization(env, eval_env)
+        returns, lengths = evaluate_policy(
+            model, eval_env, n_eval_episodes=config.eval_episodes, deterministic=True, return_episode_rewards=True
+        )
+        np.savez(
+            run_dir / "evaluations.npz",
+            timesteps=np.array([model.num_timesteps]),
+            results=np.array([returns]),
+            ep_lengths=np.array([lengths]),
+        )
+        model.save(run_dir / "best_model")
     env.close()
     eval_env.close()
     model.save(run_dir / "final_model")

@@ -443,3 +443,17 @@ def test_vector_env_renders_every_env():
     frames = venv.render()
     assert len(frames) == 3 and all(f.shape == (500, 500, 3) and f.dtype == np.uint8 for f in frames)
     assert not np.array_equal(frames[0], frames[1]), "each env's own state"
+
+
+def test_named_variants_are_registered():
+    a = gym.make("DriftCorneringPaperA-v0")
+    assert a.unwrapped.config.scenario == "a" and a.spec.max_episode_steps == 500
+    assert gym.make("DriftCorneringPaperB-v0").unwrapped.config.scenario == "b"
+    dr = gym.make_vec("DriftCorneringRandomised-v0", num_envs=2)
+    assert dr.config.friction_scale == (0.75, 1.05) and dr.config.mass_scale == (0.9, 1.3)
+    from training.configs import DOMAIN_RANDOMISED
+
+    assert {k: DOMAIN_RANDOMISED.env_kwargs[k] for k in ("friction_scale", "mass_scale")} == {
+        "friction_scale": dr.config.friction_scale,
+        "mass_scale": dr.config.mass_scale,
+    }

@@ -6,6 +6,8 @@ import math
 from dataclasses import asdict, dataclass, field, replace
 from typing import Any
 
+from drift_env.registration import DOMAIN_RANDOMISATION
+
 
 @dataclass(frozen=True)
 class PPOSettings:
@@ -59,10 +61,7 @@ class TrainConfig:
 
 
 NOMINAL = TrainConfig(name="nominal")
-DOMAIN_RANDOMISED = TrainConfig(
-    name="domain_randomised",
-    env_kwargs={**NOMINAL.env_kwargs, "friction_scale": (0.75, 1.05), "mass_scale": (0.9, 1.3)},
-)
+DOMAIN_RANDOMISED = TrainConfig(name="domain_randomised", env_kwargs={**NOMINAL.env_kwargs, **DOMAIN_RANDOMISATION})
 SMOKE = TrainConfig(
     name="smoke",
     total_timesteps=4096,

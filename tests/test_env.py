@@ -457,3 +457,19 @@ def test_named_variants_are_registered():
         "friction_scale": dr.config.friction_scale,
         "mass_scale": dr.config.mass_scale,
     }
+
+
+def test_reset_options_fix_one_episodes_target_and_start():
+    env = DriftCorneringEnv(scenario="random")
+    _, info = env.reset(seed=0, options={"target": "b", "start": (7.5, -0.6, 1.05)})
+    b = DriftCorneringEnv(scenario="b")
+    _, info_b = b.reset(seed=0)
+    np.testing.assert_array_equal(info["target"], info_b["target"])
+    np.testing.assert_allclose(info["state"][:3], [7.5, -0.6, 1.05], rtol=1e-12)
+    _, info = env.reset(options={"target": (10.0, 8.0, -0.35)})  # started around itself, with noise
+    assert info["radius"] == 10.0 and abs(info["state"][0] - 8.0) <= 0.5
+    _, info = env.reset()  # back to the random family
+    assert info["radius"] != 10.0
+    for bad, name in [({"targets": "a"}, "target"), ({"target": "random"}, "target"), ({"start": (1.0,)}, "start")]:
+        with pytest.raises(InvalidArgumentError, match=name):
+            env.reset(options=bad)

@@ -96,7 +96,7 @@ def test_one_vector_env_stepped_from_two_threads_keeps_each_threads_results():
         (lambda: DriftCorneringEnv(scenario="a", random_family={"radius": (6.0, 8.0)}), "random_family"),
         (lambda: DriftVecEnv(n_envs=2, seed="x"), "seed"),
         (lambda: DriftCorneringEnv().reset(seed=1.5), "seed"),
-        (lambda: DriftCorneringEnv().reset(options={"target": (7, 7, -0.2)}), "options"),
+        (lambda: DriftCorneringEnv().reset(options={"targte": (7, 7, -0.2)}), "options"),
         (lambda: rolling_wheel_speeds(VehicleParams.paper(), 0.05, math.nan, -0.2, 1.0), "speed"),
     ],
 )

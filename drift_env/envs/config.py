@@ -247,44 +247,13 @@ class DriftConfig:
         }
 
     def _scenario(self) -> dict[str, Any]:
-        scenario = self.scenario
-        allowed = f"scenario must be 'a', 'b', 'random' or (R, V, beta[, branch]), got {scenario!r}"
-        if self.random_family is not None and scenario != "random":
-            raise InvalidArgumentError(f"random_family applies only to scenario='random', got scenario={scenario!r}")
-        if isinstance(scenario, str):
-            if scenario == "random":
-                return {"random": self._random_family()}
-            if scenario in PAPER_CASES:
-                case = PAPER_CASES[scenario]
-                radius, speed, sideslip = case.triple
-                return {
-                    "fixed": {
-                        "radius": radius,
-                        "speed": speed,
-                        "sideslip": sideslip,
-                        "branch": None,
-                        "start": list(case.start_centre()),
-                    }
-                }
-            raise InvalidArgumentError(allowed)
-        try:
-            values = [float(v) for v in scenario]
-        except (TypeError, ValueError):
-            raise InvalidArgumentError(allowed) from None
-        if len(values) not in (3, 4):
+        if self.random_family is not None and self.scenario != "random":
             raise InvalidArgumentError(
-                f"an explicit scenario is (R, V, beta) or (R, V, beta, branch), got {scenario!r}"
+                f"random_family applies only to scenario='random', got scenario={self.scenario!r}"
             )
-        radius, speed, sideslip = values[:3]
-        branch = None
-        if len(values) == 4:
-            branch = int(values[3])
-            if branch != values[3] or branch < 0:
-                raise InvalidArgumentError(
-                    f"branch must be an index >= 0 into steady_states(R, V, beta), got {values[3]}"
-                )
-        start = [speed, sideslip, speed / radius] if radius > 0 else [speed, sideslip, math.nan]
-        return {"fixed": {"radius": radius, "speed": speed, "sideslip": sideslip, "branch": branch, "start": start}}
+        if isinstance(self.scenario, str) and self.scenario == "random":
+            return {"random": self._random_family()}
+        return {"fixed": fixed_target("scenario", self.scenario)}
 
     def _random_family(self) -> dict[str, Range]:
         family = dict(DEFAULT_RANDOM_FAMILY)
@@ -300,6 +269,39 @@ class DriftConfig:
                 )
             family.update({k: _range(f"random_family[{k!r}]", v, family[k]) for k, v in self.random_family.items()})
         return family
+
+
+def fixed_target(name: str, value: Any) -> dict[str, Any]:
+    """A fixed target as the core reads it (``drift_core::env::FixedTarget``) from "a", "b" (the
+    paper's cases, with the paper's start) or (R, V, beta[, branch]) (started around itself)."""
+    options = "'a', 'b', 'random'" if name == "scenario" else "'a', 'b'"
+    allowed = f"{name} must be {options} or (R, V, beta[, branch]), got {value!r}"
+    if isinstance(value, str):
+        if value not in PAPER_CASES:
+            raise InvalidArgumentError(allowed)
+        case = PAPER_CASES[value]
+        radius, speed, sideslip = case.triple
+        return {
+            "radius": radius,
+            "speed": speed,
+            "sideslip": sideslip,
+            "branch": None,
+            "start": list(case.start_centre()),
+        }
+    try:
+        values = [float(v) for v in value]
+    except (TypeError, ValueError):
+        raise InvalidArgumentError(allowed) from None
+    if len(values) not in (3, 4):
+        raise InvalidArgumentError(f"an explicit {name} is (R, V, beta) or (R, V, beta, branch), got {value!r}")
+    radius, speed, sideslip = values[:3]
+    branch = None
+    if len(values) == 4:
+        branch = int(values[3])
+        if branch != values[3] or branch < 0:
+            raise InvalidArgumentError(f"branch must be an index >= 0 into steady_states(R, V, beta), got {values[3]}")
+    start = [speed, sideslip, speed / radius] if radius > 0 else [speed, sideslip, math.nan]
+    return {"radius": radius, "speed": speed, "sideslip": sideslip, "branch": branch, "start": start}
 
 
 def arguments_table() -> str:

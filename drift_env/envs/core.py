@@ -188,10 +188,18 @@ class StepBuffers:
                 self.info_of(index),
             )
 
-    def reset(self, core: _core.BatchEnv, index: int, seed: int | None) -> NDArray[np.float32]:
-        """Starts a new episode in env ``index``; returns its first observation."""
+    def reset(
+        self,
+        core: _core.BatchEnv,
+        index: int,
+        seed: int | None,
+        target: dict[str, Any] | None = None,
+        start: tuple[float, float, float] | None = None,
+    ) -> NDArray[np.float32]:
+        """Starts a new episode in env ``index`` (``target`` and ``start`` fix this episode's
+        target and exact start); returns its first observation."""
         with self._lock:
-            core.reset(index, self.obs[index], seed=seed)
+            core.reset(index, self.obs[index], seed=seed, target=target, start=start)
             return self.obs[index].copy()
 
     def info_of(self, index: int | None = None) -> dict[str, Any]:

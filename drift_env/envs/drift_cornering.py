@@ -9,7 +9,7 @@ import numpy as np
 from gymnasium import spaces
 
 from drift_env import _core
-from drift_env.envs.config import DriftConfig, arguments_table, seed_value
+from drift_env.envs.config import DriftConfig, arguments_table, fixed_target, seed_value
 from drift_env.envs.core import (
     OBS_DIM,
     OBS_INDEX,
@@ -94,7 +94,9 @@ class DriftCorneringEnv(RebuildsCore, gym.Env):
     Wheels rolling freely (zero longitudinal slip, as in the paper) at (V, beta, r) drawn
     uniformly within ``start_noise`` of a centre: for ``scenario="a"``/``"b"`` the paper's start
     (V = 1.2 V*, r = 1.2 r*, beta = 2 beta* for (a), beta*/2 for (b)); otherwise the equilibrium
-    itself. ``start_noise=0`` gives the paper's exact starts. Pose and suspension start at zero.
+    itself. ``start_noise=0`` gives the paper's exact starts. ``reset(options={"target": ...,
+    "start": (V, beta, r)})`` fixes one episode's target ("a", "b" or (R, V, beta[, branch]), as
+    the ``scenario`` keyword takes them) and its exact start (no noise), wheels rolling freely. Pose and suspension start at zero.
 
     ## Episode End
 
@@ -158,14 +160,13 @@ class DriftCorneringEnv(RebuildsCore, gym.Env):
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         seed = seed_value("seed", seed)
-        if options:
-            raise InvalidArgumentError(f"reset takes no options yet, got {sorted(options)}")
+        target, start = reset_options(options)
         super().reset(seed=seed)
         # The core's episode stream is seeded from np_random when a seed is given (or on the
         # first reset) and then continues, as a vector env's autoresets do.
         core_seed = seed_from(self.np_random) if (seed is not None or not self._core_seeded) else None
         self._core_seeded = True
-        obs = self._buffers.reset(self._core, 0, core_seed)
+        obs = self._buffers.reset(self._core, 0, core_seed, target, start)
         self.applied_torques = np.zeros(2)
         info = self._reset_info()
         if self._trails is not None:
@@ -211,6 +212,25 @@ class DriftCorneringEnv(RebuildsCore, gym.Env):
         if self._window is not None:
             self._window.close()
             self._window = None
+
+
+def reset_options(options: dict[str, Any] | None) -> tuple[dict[str, Any] | None, tuple[float, float, float] | None]:
+    """The target (as the core reads it) and exact start (V, beta, r) of ``reset(options=...)``."""
+    options = dict(options or {})
+    unknown = set(options) - {"target", "start"}
+    if unknown:
+        raise InvalidArgumentError(f"reset options are 'target' and 'start', got {sorted(unknown)}")
+    target = fixed_target("options['target']", options["target"]) if "target" in options else None
+    start = None
+    if "start" in options:
+        try:
+            v, beta, r = (float(x) for x in options["start"])
+        except (TypeError, ValueError):
+            raise InvalidArgumentError(
+                f"options['start'] must be (V, beta, r) in m/s, rad, rad/s, got {options['start']!r}"
+            ) from None
+        start = (v, beta, r)
+    return target, start
 
 
 if DriftCorneringEnv.__doc__ is not None:  # None under python -OO

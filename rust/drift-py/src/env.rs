@@ -1,6 +1,6 @@
 //! The batched DriftCornering core (`drift_core::env::BatchEnv`) for the Python envs.
 
-use drift_core::env::{BatchEnv, EnvConfig, SlotSnapshot, Target, INFO_WIDTH, OBS_DIM};
+use drift_core::env::{BatchEnv, EnvConfig, FixedTarget, ResetOptions, SlotSnapshot, Target, INFO_WIDTH, OBS_DIM};
 use numpy::{PyArray1, PyReadonlyArray2, PyReadwriteArray1, PyReadwriteArray2, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 
@@ -59,11 +59,29 @@ impl PyBatchEnv {
     }
 
     /// Starts a new episode in env `index` (reseeded with `seed` if given); writes its
-    /// observation into `obs` (shape (OBS_DIM,), float32).
-    #[pyo3(signature = (index, obs, seed=None))]
-    fn reset(&mut self, index: usize, mut obs: PyReadwriteArray1<'_, f32>, seed: Option<u64>) -> PyDriftResult<()> {
+    /// observation into `obs` (shape (OBS_DIM,), float32). `target` (a mapping read as
+    /// `drift_core::env::FixedTarget`) and `start` (V, beta, r) fix this episode's target and
+    /// exact start.
+    #[pyo3(signature = (index, obs, seed=None, target=None, start=None))]
+    fn reset(
+        &mut self,
+        index: usize,
+        mut obs: PyReadwriteArray1<'_, f32>,
+        seed: Option<u64>,
+        target: Option<&Bound<'_, PyAny>>,
+        start: Option<[f64; 3]>,
+    ) -> PyDriftResult<()> {
         vec_of("obs", &obs, OBS_DIM)?;
-        self.inner.reset(index, seed)?;
+        let target = match target {
+            None => None,
+            Some(mapping) => {
+                let fixed: FixedTarget =
+                    pythonize::depythonize(mapping).map_err(|e| invalid("target", e.to_string()))?;
+                let eq = fixed.equilibrium(&self.inner.config().params)?;
+                Some((Target::of(&eq), fixed.start))
+            }
+        };
+        self.inner.reset_with(index, seed, &ResetOptions { target, start })?;
         self.inner.observe(index, obs.as_slice_mut().expect("checked contiguous"))?;
         Ok(())
     }

@@ -13,7 +13,7 @@ use crate::params::VehicleParams;
 use crate::sim::{initial_state, planar_state, ModelKind};
 
 use super::config::EnvConfig;
-use super::task::{self, StepInfo, Target, INFO_WIDTH, OBS_DIM};
+use super::task::{self, ResetOptions, StepInfo, Target, INFO_WIDTH, OBS_DIM};
 
 /// Most envs in one batch (2²⁰; about 1 GB with the Python buffers).
 pub const MAX_ENVS: usize = 1 << 20;
@@ -175,12 +175,22 @@ impl BatchEnv {
 
     /// Starts a new episode in env `i`, reseeding its stream first if `seed` is given.
     pub fn reset(&mut self, i: usize, seed: Option<u64>) -> Result<()> {
+        self.reset_with(i, seed, &ResetOptions::default())
+    }
+
+    /// [`Self::reset`] with a target or start fixed for this episode.
+    pub fn reset_with(&mut self, i: usize, seed: Option<u64>, options: &ResetOptions) -> Result<()> {
         self.slot(i)?;
+        if let Some(start) = options.start {
+            if let Some(bad) = start.iter().find(|v| !v.is_finite()) {
+                return Err(DriftError::invalid_argument("start", *bad, "must be finite"));
+            }
+        }
         let slot = &mut self.slots[i];
         if let Some(s) = seed {
             slot.rng = ChaCha8Rng::seed_from_u64(s);
         }
-        reset_slot(&self.config, self.fixed.as_ref(), slot)
+        reset_slot_with(&self.config, self.fixed.as_ref(), options, slot)
     }
 
     /// Writes env `i`'s observation into `obs` (OBS_DIM values).
@@ -371,7 +381,11 @@ impl<'a> OutRow<'a> {
 }
 
 fn reset_slot(config: &EnvConfig, fixed: Option<&Target>, slot: &mut Slot) -> Result<()> {
-    let episode = task::new_episode(config, fixed, &mut slot.rng)?;
+    reset_slot_with(config, fixed, &ResetOptions::default(), slot)
+}
+
+fn reset_slot_with(config: &EnvConfig, fixed: Option<&Target>, options: &ResetOptions, slot: &mut Slot) -> Result<()> {
+    let episode = task::new_episode(config, fixed, options, &mut slot.rng)?;
     slot.plant = SuspensionModel { base: BaseModel::new(episode.plant, episode.target.steering)? };
     slot.state = initial_state(episode.start);
     slot.target = episode.target;

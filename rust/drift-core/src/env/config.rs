@@ -49,22 +49,47 @@ pub struct EnvConfig {
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(rename_all = "snake_case", deny_unknown_fields)]
 pub enum Scenario {
-    /// One equilibrium of the triple (R, V, β): its drifting equilibrium, or the `branch`-th
-    /// of [`steady_states`]. Episodes start around `start` = (V, β, r), wheels rolling freely.
-    Fixed {
-        /// Radius R, m.
-        radius: f64,
-        /// Speed V, m/s.
-        speed: f64,
-        /// Sideslip β, rad.
-        sideslip: f64,
-        /// Index into [`steady_states`]; `None` for [`drifting_equilibrium`].
-        branch: Option<usize>,
-        /// Centre of the start distribution (V, β, r).
-        start: [f64; 3],
-    },
+    /// One equilibrium, started around its `start`.
+    Fixed(FixedTarget),
     /// A new equilibrium each episode, from [`RandomFamily`], started around itself.
     Random(RandomFamily),
+}
+
+/// One equilibrium of the triple (R, V, β): its drifting equilibrium, or the `branch`-th of
+/// [`steady_states`]. Episodes start around `start` = (V, β, r), wheels rolling freely.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FixedTarget {
+    /// Radius R, m.
+    pub radius: f64,
+    /// Speed V, m/s.
+    pub speed: f64,
+    /// Sideslip β, rad.
+    pub sideslip: f64,
+    /// Index into [`steady_states`]; `None` for [`drifting_equilibrium`].
+    pub branch: Option<usize>,
+    /// Centre of the start distribution (V, β, r).
+    pub start: [f64; 3],
+}
+
+impl FixedTarget {
+    /// The equilibrium it names, for the nominal car `params`.
+    pub fn equilibrium(&self, params: &VehicleParams) -> Result<Equilibrium> {
+        let FixedTarget { radius, speed, sideslip, branch, .. } = *self;
+        match branch {
+            None => drifting_equilibrium(radius, speed, sideslip, params),
+            Some(k) => {
+                let mut all = steady_states(radius, speed, sideslip, params)?;
+                if k >= all.len() {
+                    return Err(DriftError::invalid(
+                        "branch",
+                        format!("got {k}, the triple has {} steady states", all.len()),
+                    ));
+                }
+                Ok(all.swap_remove(k))
+            }
+        }
+    }
 }
 
 /// The random family of targets: (R, V, β) uniform in these ranges, kept when the triple
@@ -193,22 +218,9 @@ impl EnvConfig {
 
     /// The fixed scenario's target equilibrium, or `None` for the random family.
     pub fn fixed_target(&self) -> Result<Option<Equilibrium>> {
-        let Scenario::Fixed { radius, speed, sideslip, branch, .. } = self.scenario else {
-            return Ok(None);
-        };
-        let eq = match branch {
-            None => drifting_equilibrium(radius, speed, sideslip, &self.params)?,
-            Some(k) => {
-                let mut all = steady_states(radius, speed, sideslip, &self.params)?;
-                if k >= all.len() {
-                    return Err(DriftError::invalid(
-                        "branch",
-                        format!("got {k}, the triple has {} steady states", all.len()),
-                    ));
-                }
-                all.swap_remove(k)
-            }
-        };
-        Ok(Some(eq))
+        match &self.scenario {
+            Scenario::Fixed(fixed) => fixed.equilibrium(&self.params).map(Some),
+            Scenario::Random(_) => Ok(None),
+        }
     }
 }

@@ -11,8 +11,8 @@ pub mod config;
 pub mod task;
 
 pub use batch::{Autoreset, BatchEnv, SlotSnapshot, StepBuffers, MAX_ENVS, PARALLEL_MIN_BATCH};
-pub use config::{EnvConfig, RandomFamily, Scenario, StartFactors, StartNoise};
+pub use config::{EnvConfig, FixedTarget, RandomFamily, Scenario, StartFactors, StartNoise};
 pub use task::{
-    info_fields, RewardWeights, Target, Termination, INFO_WIDTH, OBSERVATION, OBS_DIM, OBS_LIMIT, REWARD_TERMS,
-    TERMINATIONS,
+    info_fields, ResetOptions, RewardWeights, Target, Termination, INFO_WIDTH, OBSERVATION, OBS_DIM, OBS_LIMIT,
+    REWARD_TERMS, TERMINATIONS,
 };

@@ -256,13 +256,28 @@ fn symmetric(rng: &mut ChaCha8Rng, half_width: f64) -> f64 {
     }
 }
 
+/// What one reset fixes instead of drawing it (Python's `reset(options=...)`).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct ResetOptions {
+    /// The target and the centre (V, β, r) of its start distribution.
+    pub target: Option<(Target, [f64; 3])>,
+    /// The exact start (V, β, r): no start factors, no noise.
+    pub start: Option<[f64; 3]>,
+}
+
 /// Draws an episode from `rng`; `fixed` is the fixed scenario's target (see
-/// [`EnvConfig::fixed_target`]).
-pub fn new_episode(config: &EnvConfig, fixed: Option<&Target>, rng: &mut ChaCha8Rng) -> Result<Episode> {
+/// [`EnvConfig::fixed_target`]); `options` may fix the target and the start.
+pub fn new_episode(
+    config: &EnvConfig,
+    fixed: Option<&Target>,
+    options: &ResetOptions,
+    rng: &mut ChaCha8Rng,
+) -> Result<Episode> {
     let p = &config.params;
-    let (target, centre) = match (&config.scenario, fixed) {
-        (Scenario::Fixed { start, .. }, Some(target)) => (*target, *start),
-        (Scenario::Random(family), _) => {
+    let (target, centre) = match (options.target, &config.scenario, fixed) {
+        (Some(chosen), _, _) => chosen,
+        (None, Scenario::Fixed(chosen), Some(target)) => (*target, chosen.start),
+        (None, Scenario::Random(family), _) => {
             let mut found = None;
             for _ in 0..RANDOM_TRIES {
                 let (r, v, b) = (sample(rng, family.radius), sample(rng, family.speed), sample(rng, family.sideslip));
@@ -276,21 +291,26 @@ pub fn new_episode(config: &EnvConfig, fixed: Option<&Target>, rng: &mut ChaCha8
             })?;
             (t, [t.state[0], t.state[1], t.state[2]])
         }
-        (Scenario::Fixed { .. }, None) => {
+        (None, Scenario::Fixed(_), None) => {
             return Err(DriftError::invalid("scenario", "a fixed scenario needs its target"))
         }
     };
-    let centre = match &config.start_factors {
-        Some(factors) => {
-            let ranges = factors.ranges();
-            std::array::from_fn(|k| target.state[k] * sample(rng, ranges[k]))
+    let [v, beta, r] = match options.start {
+        Some(start) => start,
+        None => {
+            let centre = match &config.start_factors {
+                Some(factors) => {
+                    let ranges = factors.ranges();
+                    std::array::from_fn(|k| target.state[k] * sample(rng, ranges[k]))
+                }
+                None => centre,
+            };
+            let noise = &config.start_noise;
+            let v = centre[0] + symmetric(rng, noise.speed);
+            let beta = (centre[1] + symmetric(rng, noise.sideslip)).clamp(-MAX_START_SIDESLIP, MAX_START_SIDESLIP);
+            [v, beta, centre[2] + symmetric(rng, noise.yaw_rate)]
         }
-        None => centre,
     };
-    let noise = &config.start_noise;
-    let v = centre[0] + symmetric(rng, noise.speed);
-    let beta = (centre[1] + symmetric(rng, noise.sideslip)).clamp(-MAX_START_SIDESLIP, MAX_START_SIDESLIP);
-    let r = centre[2] + symmetric(rng, noise.yaw_rate);
     let friction = sample(rng, config.friction_scale);
     let mass = sample(rng, config.mass_scale);
     let plant = VehicleParams { tire_d: p.tire_d * friction, mass: p.mass * mass, ..p.clone() };

@@ -182,3 +182,32 @@ def test_missing_stable_baselines3_names_the_extra(monkeypatch):
     monkeypatch.delitem(sys.modules, "drift_env.sb3")
     with pytest.raises(ImportError, match=r"drift-env\[train\]"):
         importlib.import_module("drift_env.sb3")
+
+
+def _step_in_child(venv, actions, queue):
+    queue.put(venv.step(actions)[0])
+
+
+@pytest.mark.slow
+def test_a_process_forked_after_the_thread_pool_ran_can_step():
+    """A child forked after a large batch stepped on rayon's threads used to deadlock when it
+    stepped its own copy; it now steps on one thread, with the same results."""
+    import multiprocessing
+
+    n = 512  # at least PARALLEL_MIN_BATCH: stepped on all cores
+    venv = DriftCorneringVectorEnv(num_envs=n)
+    venv.reset(seed=0)
+    actions = np.zeros((n, 2), dtype=np.float32)
+    venv.step(actions)
+    context = multiprocessing.get_context("fork")
+    queue = context.Queue()
+    child = context.Process(target=_step_in_child, args=(venv, actions, queue))
+    child.start()
+    try:
+        got = queue.get(timeout=60)
+        child.join(timeout=60)
+    finally:
+        if child.is_alive():
+            child.kill()
+    assert child.exitcode == 0
+    np.testing.assert_array_equal(got, venv.step(actions)[0])

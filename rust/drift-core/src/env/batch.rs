@@ -2,6 +2,8 @@
 //! threads. All randomness of an episode comes from that env's own ChaCha8 stream, seeded
 //! from Python's `np_random`.
 
+use std::sync::OnceLock;
+
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
@@ -20,6 +22,16 @@ pub const MAX_ENVS: usize = 1 << 20;
 /// Batches at least this large are stepped on all cores (smaller ones lose more to thread
 /// hand-offs, and during training PyTorch's threads compete for the cores).
 pub const PARALLEL_MIN_BATCH: usize = 256;
+
+/// The process whose batches first used rayon's thread pool. A process forked from it (as
+/// `multiprocessing`'s fork start method, `AsyncVectorEnv` and `SubprocVecEnv` do) inherits
+/// the pool's state but none of its threads, and would wait for them forever: there batches
+/// step on the calling thread.
+static THREAD_POOL_OWNER: OnceLock<u32> = OnceLock::new();
+
+fn thread_pool_usable() -> bool {
+    *THREAD_POOL_OWNER.get_or_init(std::process::id) == std::process::id()
+}
 
 /// What a step does with envs whose episode has ended (Gymnasium's autoreset modes).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -341,7 +353,7 @@ impl BatchEnv {
             step_slot(config, fixed, integrator, slot, [actions[2 * i], actions[2 * i + 1]], row, autoreset)
         };
         let rows = OutRow::split(out);
-        if self.threads && n >= PARALLEL_MIN_BATCH {
+        if self.threads && n >= PARALLEL_MIN_BATCH && thread_pool_usable() {
             self.slots.par_iter_mut().enumerate().zip(rows.into_par_iter()).try_for_each(|(s, r)| work(s, r))
         } else {
             self.slots.iter_mut().enumerate().zip(rows).try_for_each(|(s, r)| work(s, r))

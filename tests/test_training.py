@@ -58,9 +58,29 @@ def test_train_a_few_thousand_steps_then_evaluate_one_episode_per_policy(tmp_pat
 
 @pytest.mark.slow
 def test_a_budget_below_the_first_evaluation_still_gives_a_complete_run_folder(tmp_path):
-    run_dir = train.main(["--config", "smoke", "--timesteps", "64", "--out", str(tmp_path), "--no-progress"])
+    settings = tmp_path / "settings.json"
+    settings.write_text(json.dumps({"env_kwargs": {"friction_scale": [0.9, 1.0]}, "ppo": {"learning_rate": 1e-4}}))
+    argv = ["--config", "smoke", "--timesteps", "64", "--out", str(tmp_path), "--no-progress"]
+    argv += ["--config-file", str(settings), "--env", "mass_scale=1.1", "--ppo", "n_epochs=2"]
+    run_dir = train.main(argv)
     for name in ("evaluations.npz", "best_model.zip", "obs_norm.npz", "learning_curve.csv"):
         assert (run_dir / name).exists(), name
+    recorded = json.loads((run_dir / "config.json").read_text())
+    assert recorded["env_kwargs"]["friction_scale"] == [0.9, 1.0] and recorded["env_kwargs"]["mass_scale"] == 1.1
+    assert recorded["ppo"]["learning_rate"] == 1e-4 and recorded["ppo"]["n_epochs"] == 2
+    assert recorded["env_kwargs"]["scenario"] == "random"  # the preset's other keywords stay
+
+
+def test_training_settings_refuse_unknown_keys_and_bad_env_keywords():
+    from drift_env.errors import InvalidArgumentError
+    from training.configs import NOMINAL
+
+    with pytest.raises(ValueError, match="total_timestep"):
+        NOMINAL.with_settings({"total_timestep": 10})
+    with pytest.raises(ValueError, match="learning_rat"):
+        NOMINAL.with_settings({"ppo": {"learning_rat": 1e-4}})
+    with pytest.raises(InvalidArgumentError, match="friction_scale"):
+        NOMINAL.with_settings({"env_kwargs": {"friction_scale": 3.0}})
 
 
 @pytest.mark.parametrize("variant", PPO_VARIANTS)

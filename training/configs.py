@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, dataclass, field, fields, replace
 from typing import Any
 
+from drift_env.envs.config import DriftConfig
+from drift_env.envs.core import make_core
 from drift_env.registration import DOMAIN_RANDOMISATION
 
 
@@ -58,6 +60,29 @@ class TrainConfig:
 
     def with_overrides(self, **changes: Any) -> TrainConfig:
         return replace(self, **{k: v for k, v in changes.items() if v is not None})
+
+    def with_settings(self, settings: dict[str, Any]) -> TrainConfig:
+        """This config with fields replaced from a mapping (a config file's contents):
+        ``env_kwargs`` and ``ppo`` are merged key by key, other keys replace their field.
+        Unknown keys and env keywords are errors that name them."""
+        known = {f.name for f in fields(self)}
+        unknown = set(settings) - known
+        if unknown:
+            raise ValueError(f"unknown training settings {sorted(unknown)}; known: {sorted(known)}")
+        changes = dict(settings)
+        if "env_kwargs" in changes:
+            changes["env_kwargs"] = {**self.env_kwargs, **changes["env_kwargs"]}
+            make_core(DriftConfig(**changes["env_kwargs"]), [0])  # refuses a bad env keyword now, naming it
+        if "ppo" in changes:
+            ppo_known = {f.name for f in fields(PPOSettings)}
+            bad = set(changes["ppo"]) - ppo_known
+            if bad:
+                raise ValueError(f"unknown PPO settings {sorted(bad)}; known: {sorted(ppo_known)}")
+            ppo = dict(changes["ppo"])
+            if "net_arch" in ppo:
+                ppo["net_arch"] = tuple(ppo["net_arch"])
+            changes["ppo"] = replace(self.ppo, **ppo)
+        return replace(self, **changes)
 
 
 NOMINAL = TrainConfig(name="nominal")

@@ -225,6 +225,20 @@ def ship_policy(run_dir: Path, name: str) -> None:
     print(f"shipped {run_dir / 'best_model.zip'} as {POLICY_DIR / f'ppo_{name}.zip'}")
 
 
+def key_values(option: str, items: list[str]) -> dict[str, object]:
+    """KEY=JSON pairs of a command-line option (a bare word that is not JSON is a string)."""
+    out: dict[str, object] = {}
+    for item in items:
+        key, sep, text = item.partition("=")
+        if not sep or not key:
+            raise SystemExit(f"{option} takes KEY=VALUE, got {item!r}")
+        try:
+            out[key] = json.loads(text)
+        except json.JSONDecodeError:
+            out[key] = text
+    return out
+
+
 def main(argv: list[str] | None = None) -> Path:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument(
@@ -237,8 +251,25 @@ def main(argv: list[str] | None = None) -> Path:
     )
     parser.add_argument("--ship", action="store_true", help="copy the best model into drift_env/policies/")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    parser.add_argument(
+        "--config-file",
+        type=Path,
+        help='JSON with training settings over the preset, e.g. {"total_timesteps": 1000000, "env_kwargs": '
+        '{"friction_scale": [0.8, 1.0]}, "ppo": {"learning_rate": 1e-4}}',
+    )
+    parser.add_argument(
+        "--env", action="append", default=[], metavar="KEY=JSON", help="an env keyword, e.g. --env mass_scale=1.2"
+    )
+    parser.add_argument(
+        "--ppo", action="append", default=[], metavar="KEY=JSON", help="a PPO setting, e.g. --ppo n_epochs=5"
+    )
     args = parser.parse_args(argv)
-    config = CONFIGS[args.config].with_overrides(total_timesteps=args.timesteps, seed=args.seed)
+    config = CONFIGS[args.config]
+    if args.config_file is not None:
+        config = config.with_settings(json.loads(args.config_file.read_text()))
+    assigned = {"env_kwargs": key_values("--env", args.env), "ppo": key_values("--ppo", args.ppo)}
+    config = config.with_settings({k: v for k, v in assigned.items() if v})
+    config = config.with_overrides(total_timesteps=args.timesteps, seed=args.seed)
     return train(config, args.out, ship=args.ship, progress_bar=not args.no_progress)
 
 

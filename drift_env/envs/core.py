@@ -43,6 +43,8 @@ TERMINATIONS: tuple[str, ...] = tuple(_core.TERMINATIONS)
 """Why an episode terminated, by ``info["termination"]`` code ("none" if it did not)."""
 _TERMINATION_NAMES = np.array(TERMINATIONS)
 # Info entries the core writes as numbers that Python shows as what they mean.
+_INFO_SLOTS = tuple((key, sum(w for _, w in INFO_FIELDS[:k]), width) for k, (key, width) in enumerate(INFO_FIELDS))
+"""(key, first column, width) of each info entry."""
 _DECODE_ONE: dict[str, Callable[[float], Any]] = {
     "is_success": bool,
     "termination": lambda code: TERMINATIONS[int(code)],
@@ -120,6 +122,12 @@ def checked_actions(actions: Any, shape: tuple[int, ...]) -> NDArray[np.float32]
     finite, clipped to [-1, 1] before the cast to float32 (so a huge finite value clips instead
     of overflowing to inf)."""
     a = np.asarray(actions)
+    if a.dtype == np.float32 and a.shape == shape:
+        # The common case (Gymnasium's and SB3's actions): float32 clips in float32 exactly as
+        # it would in float64, so only finiteness needs a check.
+        if not np.isfinite(a).all():
+            raise InvalidArgumentError("actions must be finite (NaN and inf are rejected)")
+        return np.clip(a, -1.0, 1.0)
     if a.dtype.kind not in "iuf":
         raise InvalidArgumentError(f"actions must be real numbers (integer or float), got dtype {a.dtype}")
     if a.shape != shape:
@@ -205,15 +213,26 @@ class StepBuffers:
     def info_of(self, index: int | None = None) -> dict[str, Any]:
         """The last step's ``info`` entries: of env ``index`` (width-1 entries as floats), or of
         all envs as arrays with one row per env (``index=None``)."""
+        if index is not None:
+            row = self.info[index]
+            values = row.tolist()  # one conversion for every scalar entry
+            return {
+                key: _DECODE_ONE.get(key, float)(values[at]) if width == 1 else row[at : at + width].copy()
+                for key, at, width in _INFO_SLOTS
+            }
         out: dict[str, Any] = {}
-        at = 0
-        for key, width in INFO_FIELDS:
+        for key, at, width in _INFO_SLOTS:
             columns = self.info[:, at] if width == 1 else self.info[:, at : at + width]
-            if index is None:
-                out[key] = _DECODE_ALL[key](columns) if key in _DECODE_ALL else columns.copy()
-            elif width == 1:
-                out[key] = _DECODE_ONE.get(key, float)(columns[index])
-            else:
-                out[key] = columns[index].copy()
-            at += width
+            out[key] = _DECODE_ALL[key](columns) if key in _DECODE_ALL else columns.copy()
         return out
+
+    def step_one(
+        self, core: _core.BatchEnv, actions: NDArray[np.float32], autoreset: str
+    ) -> tuple[NDArray[np.float32], float, bool, bool, dict[str, Any]]:
+        """A batch of one: ``step`` with only env 0's results copied out."""
+        with self._lock:
+            core.step(
+                actions, self.obs, self.reward, self.terminated, self.truncated, self.final_obs, self.info, autoreset
+            )
+            terminated, truncated = bool(self.terminated[0]), bool(self.truncated[0])
+            return self.obs[0].copy(), float(self.reward[0]), terminated, truncated, self.info_of(0)

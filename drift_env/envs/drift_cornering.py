@@ -177,14 +177,13 @@ class DriftCorneringEnv(RebuildsCore, gym.Env):
 
     def step(self, action):
         a = checked_actions(action, (2,))
-        r = self._buffers.step(self._core, a[None], autoreset="disabled", index=0)
-        info = r.info
+        obs, reward, terminated, truncated, info = self._buffers.step_one(self._core, a[None], "disabled")
         self.applied_torques = info["torques"]
         if self._trails is not None:
             self._trails.record(info["pose"][None, :2])
         if self.render_mode == "human":
             self.render()
-        return r.obs[0], float(r.reward[0]), bool(r.terminated[0]), bool(r.truncated[0]), info
+        return obs, reward, terminated, truncated, info
 
     def _reset_info(self) -> dict[str, Any]:
         target, steering, torques, radius = self._core.target(0)

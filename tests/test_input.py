@@ -211,3 +211,25 @@ def test_a_process_forked_after_the_thread_pool_ran_can_step():
             child.kill()
     assert child.exitcode == 0
     np.testing.assert_array_equal(got, venv.step(actions)[0])
+
+
+def test_fortran_ordered_actions_reach_the_right_envs():
+    """A Fortran-ordered (N, 2) array (what fancy indexing of an observation batch gives) is
+    applied row by row, as a C-ordered one: the core once read its memory as rows."""
+    actions = np.asfortranarray(np.array([[-0.1, 0.2], [0.3, -0.4], [0.5, 0.6]], dtype=np.float32))
+    assert not actions.flags.c_contiguous
+    venv = DriftCorneringVectorEnv(num_envs=3, scenario="a")
+    venv.reset(seed=0)
+    _, _, _, _, info = venv.step(actions)
+    np.testing.assert_array_equal(info["torques"], 5000.0 * np.ascontiguousarray(actions, dtype=np.float64))
+    core = venv._core
+    b = venv._buffers
+    core.reset(0, b.obs[0], seed=0)
+    core.reset(1, b.obs[1], seed=1)
+    core.reset(2, b.obs[2], seed=2)
+    core.step(actions, b.obs, b.reward, b.terminated, b.truncated, b.final_obs, b.info, "same_step")
+    from drift_env.envs.core import INFO_FIELDS
+
+    keys = [key for key, _ in INFO_FIELDS]
+    at = sum(width for _, width in INFO_FIELDS[: keys.index("torques")])
+    np.testing.assert_array_equal(b.info[:, at : at + 2], 5000.0 * actions.astype(np.float64))

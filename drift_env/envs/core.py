@@ -127,7 +127,7 @@ def checked_actions(actions: Any, shape: tuple[int, ...]) -> NDArray[np.float32]
         # it would in float64, so only finiteness needs a check.
         if not np.isfinite(a).all():
             raise InvalidArgumentError("actions must be finite (NaN and inf are rejected)")
-        return np.clip(a, -1.0, 1.0)
+        return np.ascontiguousarray(np.clip(a, -1.0, 1.0))
     if a.dtype.kind not in "iuf":
         raise InvalidArgumentError(f"actions must be real numbers (integer or float), got dtype {a.dtype}")
     if a.shape != shape:

@@ -115,9 +115,12 @@ impl PyBatchEnv {
         vec_of("reward", &reward, n)?;
         vec_of("terminated", &terminated, n)?;
         vec_of("truncated", &truncated, n)?;
-        let actions: Vec<f32> = match actions.as_slice() {
-            Ok(s) => s.to_vec(),
-            Err(_) => actions.as_array().iter().copied().collect(),
+        // Row-major order whatever the memory layout: as_slice would also accept a
+        // Fortran-ordered array and hand over its columns as rows.
+        let actions: Vec<f32> = if actions.is_c_contiguous() {
+            actions.as_slice().expect("C-contiguous").to_vec()
+        } else {
+            actions.as_array().iter().copied().collect()
         };
         let buffers = drift_core::env::StepBuffers {
             obs: obs.as_slice_mut().expect("checked contiguous"),

@@ -81,6 +81,8 @@ class DriftCorneringVectorEnv(RebuildsCore, VectorEnv):
     - ``DISABLED``: stepping an ended env is an error; reset the ended ones with
       ``reset(options={"reset_mask": mask})``, as Gymnasium's ``DISABLED`` mode does.
 
+    ``render_mode="rgb_array"``: ``render()`` returns a frame of every env.
+
     Buffers are preallocated; a step does no per-env Python work.
     """
 

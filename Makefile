@@ -8,7 +8,7 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.maturin-installed
 export VIRTUAL_ENV := $(abspath $(VENV))
 
-.PHONY: setup run test test-all test-rust test-python lint lint-rust lint-python results paper bench
+.PHONY: setup run test test-all test-rust test-python lint lint-rust lint-python results paper bench wheel
 
 $(STAMP):
 	python3 -m venv $(VENV)
@@ -18,7 +18,7 @@ $(STAMP):
 
 # Builds drift_env._core (release) and installs the package with its test, training and lint extras.
 setup: $(STAMP)
-	$(VENV)/bin/maturin develop --release --extras test,train,lint
+	$(VENV)/bin/maturin develop --release --extras test,train,lint,dist
 
 # The main job: shipped PPO policies vs the sliding-mode controller on the evaluation suite.
 run: setup
@@ -57,3 +57,7 @@ paper: setup
 
 bench: setup
 	$(PY) -m benchmarks.run
+
+# A wheel for the common manylinux baseline (glibc 2.17, x86_64) in dist/, linked with zig.
+wheel: setup
+	PATH="$(abspath $(VENV))/bin:$$PATH" $(VENV)/bin/maturin build --release --zig --compatibility manylinux2014 -o dist

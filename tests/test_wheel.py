@@ -1,0 +1,64 @@
+"""The package builds as a manylinux2014 wheel that works without the source tree."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+SMOKE = """
+import gymnasium as gym
+import drift_env
+from drift_env.baselines import SlidingModePolicy
+assert drift_env.__file__.startswith({site!r}), drift_env.__file__
+env = gym.make("DriftCornering-v0", scenario="a")
+obs, _ = env.reset(seed=0)
+obs, reward, terminated, truncated, info = env.step(SlidingModePolicy().predict(obs)[0])
+assert 0 <= reward <= 1 and not terminated
+print("ok")
+"""
+
+
+@pytest.mark.slow
+def test_manylinux_wheel_installs_and_runs(tmp_path):
+    bin_dir = Path(sys.executable).parent
+    env = {**os.environ, "PATH": f"{bin_dir}{os.pathsep}{os.environ['PATH']}"}
+    subprocess.run(
+        [
+            str(bin_dir / "maturin"),
+            "build",
+            "--release",
+            "--zig",
+            "--compatibility",
+            "manylinux2014",
+            "-o",
+            str(tmp_path),
+        ],
+        cwd=ROOT,
+        env=env,
+        check=True,
+        capture_output=True,
+    )
+    (wheel,) = tmp_path.glob("*.whl")
+    assert "manylinux2014_x86_64" in wheel.name and "abi3" in wheel.name
+    site = tmp_path / "site"
+    subprocess.run(
+        [sys.executable, "-m", "pip", "install", "--quiet", "--no-deps", "--target", str(site), str(wheel)],
+        check=True,
+        capture_output=True,
+    )
+    # The installed wheel, not the source tree, must be what imports (the cwd is elsewhere).
+    run = subprocess.run(
+        [sys.executable, "-c", SMOKE.format(site=str(site))],
+        cwd=tmp_path,
+        env={**env, "PYTHONPATH": str(site)},
+        check=True,
+        capture_output=True,
+        text=True,
+    )
+    assert run.stdout.strip() == "ok"

@@ -8,7 +8,7 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.maturin-installed
 export VIRTUAL_ENV := $(abspath $(VENV))
 
-.PHONY: setup run test test-all test-rust test-python lint lint-rust lint-python results paper bench wheel
+.PHONY: setup setup-dist run test test-all test-rust test-python lint lint-rust lint-python results paper bench wheel
 
 $(STAMP):
 	python3 -m venv $(VENV)
@@ -18,6 +18,10 @@ $(STAMP):
 
 # Builds drift_env._core (release) and installs the package with its test, training and lint extras.
 setup: $(STAMP)
+	$(VENV)/bin/maturin develop --release --extras test,train,lint
+
+# setup plus zig's linker (about 400 MB) for manylinux wheels: make wheel and its test need it.
+setup-dist: setup
 	$(VENV)/bin/maturin develop --release --extras test,train,lint,dist
 
 # The main job: shipped PPO policies vs the sliding-mode controller on the evaluation suite.
@@ -30,7 +34,7 @@ test: setup
 	$(PY) -m pytest -m "not slow"
 
 # Every test, the slow tier included (what CI runs).
-test-all: setup
+test-all: setup-dist
 	cargo test --release -p drift-core -- --include-ignored
 	$(PY) -m pytest
 
@@ -59,5 +63,5 @@ bench: setup
 	$(PY) -m benchmarks.run
 
 # A wheel for the common manylinux baseline (glibc 2.17, x86_64) in dist/, linked with zig.
-wheel: setup
+wheel: setup-dist
 	PATH="$(abspath $(VENV))/bin:$$PATH" $(VENV)/bin/maturin build --release --zig --compatibility manylinux2014 -o dist

@@ -195,35 +195,34 @@ pub struct StepInfo {
 pub const INFO_WIDTH: usize = 5 + 5 + 2 + N_REWARD_TERMS + 3 + 2;
 
 impl StepInfo {
-    /// The row's fields in buffer order; each reward term is its own field `reward_<name>`.
-    fn fields<'a>(&'a self) -> impl Iterator<Item = (String, &'a [f64])> {
-        let named = [("state", &self.state[..]), ("target", &self.target[..]), ("torques", &self.torques[..])];
-        let terms = REWARD_TERMS
-            .iter()
-            .zip(&self.reward_terms)
-            .map(|(t, v)| (format!("reward_{}", t.name), std::slice::from_ref(v)));
-        let rest = [
-            ("pose", &self.pose[..]),
-            ("is_success", std::slice::from_ref(&self.is_success)),
-            ("termination", std::slice::from_ref(&self.termination)),
-        ];
-        let owned = |(n, v): (&str, &'a [f64])| (n.to_owned(), v);
-        named.into_iter().map(owned).chain(terms).chain(rest.into_iter().map(owned))
+    /// The row's values, field by field in buffer order (no allocation: this runs every step).
+    fn columns(&self) -> impl Iterator<Item = &[f64]> {
+        [&self.state[..], &self.target[..], &self.torques[..]]
+            .into_iter()
+            .chain(self.reward_terms.iter().map(std::slice::from_ref))
+            .chain([&self.pose[..], std::slice::from_ref(&self.is_success), std::slice::from_ref(&self.termination)])
     }
 
     /// Writes the row (INFO_WIDTH values).
     pub fn write(&self, row: &mut [f64]) {
         let mut at = 0;
-        for (_, values) in self.fields() {
+        for values in self.columns() {
             row[at..at + values.len()].copy_from_slice(values);
             at += values.len();
         }
     }
 }
 
-/// (name, width) of each info field, in buffer order.
+/// (name, width) of each info field, in buffer order ([`StepInfo`]'s fields; each reward term
+/// is its own field `reward_<name>`).
 pub fn info_fields() -> Vec<(String, usize)> {
-    StepInfo::default().fields().map(|(name, values)| (name, values.len())).collect()
+    let names = ["state", "target", "torques"]
+        .map(str::to_owned)
+        .into_iter()
+        .chain(REWARD_TERMS.iter().map(|t| format!("reward_{}", t.name)))
+        .chain(["pose", "is_success", "termination"].map(str::to_owned));
+    // A missing name would drop a column: tests/env.rs checks that the widths sum to INFO_WIDTH.
+    names.zip(StepInfo::default().columns()).map(|(name, values)| (name, values.len())).collect()
 }
 
 const RANDOM_TRIES: usize = 10_000;

@@ -7,6 +7,22 @@ use drift_core::env::{info_fields, Autoreset, BatchEnv, StepBuffers, INFO_WIDTH,
 use drift_core::model::{Dynamics, SuspensionModel, BASE_STATES};
 use drift_core::sim::ModelKind;
 
+/// One step of a batch of one without autoreset: (reward, info row).
+fn step_one(env: &mut BatchEnv, action: [f32; 2]) -> (f64, [f64; INFO_WIDTH]) {
+    let (mut obs, mut final_obs) = ([0f32; OBS_DIM], [0f32; OBS_DIM]);
+    let (mut reward, mut terminated, mut truncated, mut info) = ([0.0], [false], [false], [0.0; INFO_WIDTH]);
+    let buffers = StepBuffers {
+        obs: &mut obs,
+        reward: &mut reward,
+        terminated: &mut terminated,
+        truncated: &mut truncated,
+        final_obs: &mut final_obs,
+        info: &mut info,
+    };
+    env.step(&action, buffers, Autoreset::Disabled).unwrap();
+    (reward[0], info)
+}
+
 #[test]
 fn random_family_targets_are_drifting_equilibria() {
     let mut env = BatchEnv::new(env_config(random_family()), &(0..32).collect::<Vec<_>>()).unwrap();
@@ -44,23 +60,25 @@ fn layout_tables_agree_with_the_buffers() {
     assert_eq!(names.len(), OBS_DIM, "observation names are unique");
 }
 
+/// The values of the info field `name` in a row.
+fn field<'a>(info: &'a [f64], name: &str) -> &'a [f64] {
+    let mut at = 0;
+    for (key, width) in info_fields() {
+        if key == name {
+            return &info[at..at + width];
+        }
+        at += width;
+    }
+    panic!("no info field {name}")
+}
+
 /// The info row of a step holds (state, target, torques, reward terms) in `info_fields` order
 /// and the reward is the sum of its terms.
 #[test]
 fn info_row_follows_its_fields() {
     let mut env = BatchEnv::new(env_config(random_family()), &[3]).unwrap();
     env.reset_all().unwrap();
-    let (mut obs, mut final_obs) = ([0f32; OBS_DIM], [0f32; OBS_DIM]);
-    let (mut reward, mut terminated, mut truncated, mut info) = ([0.0], [false], [false], [0.0; INFO_WIDTH]);
-    let buffers = StepBuffers {
-        obs: &mut obs,
-        reward: &mut reward,
-        terminated: &mut terminated,
-        truncated: &mut truncated,
-        final_obs: &mut final_obs,
-        info: &mut info,
-    };
-    env.step(&[0.5, -0.25], buffers, Autoreset::Disabled).unwrap();
+    let (reward, info) = step_one(&mut env, [0.5, -0.25]);
     let mut at = 0;
     for (name, width) in info_fields() {
         let values = &info[at..at + width];
@@ -75,7 +93,8 @@ fn info_row_follows_its_fields() {
         at += width;
     }
     assert_eq!(at, INFO_WIDTH);
-    assert_eq!(reward[0], info[12..12 + REWARD_TERMS.len()].iter().sum::<f64>());
+    let terms: f64 = REWARD_TERMS.iter().map(|t| field(&info, &format!("reward_{}", t.name))[0]).sum();
+    assert_eq!(reward, terms);
 }
 
 /// Rendering shows the forces the configured model simulates: under the suspension model the
@@ -86,18 +105,8 @@ fn body_forces_are_those_of_the_configured_model() {
     config.model = ModelKind::Suspension;
     let mut env = BatchEnv::new(config, &[5]).unwrap();
     env.reset_all().unwrap();
-    let (mut obs, mut final_obs) = ([0f32; OBS_DIM], [0f32; OBS_DIM]);
-    let (mut reward, mut terminated, mut truncated, mut info) = ([0.0], [false], [false], [0.0; INFO_WIDTH]);
     for _ in 0..20 {
-        let buffers = StepBuffers {
-            obs: &mut obs,
-            reward: &mut reward,
-            terminated: &mut terminated,
-            truncated: &mut truncated,
-            final_obs: &mut final_obs,
-            info: &mut info,
-        };
-        env.step(&[0.0, 0.4], buffers, Autoreset::Disabled).unwrap();
+        step_one(&mut env, [0.0, 0.4]);
     }
     let state = env.full_state(0).unwrap();
     let plant = SuspensionModel { base: env.plant(0).unwrap().clone() };

@@ -20,10 +20,9 @@ fn assert_table_row(eq: &Equilibrium, name: &str) {
     assert!(!eq.is_stable(), "the paper's cases are open-loop unstable");
 }
 
-#[test]
-fn table_ii_case_a() {
-    let all = case("a");
-    for e in &all {
+/// Every equilibrium of a case, for `--nocapture` readers comparing with the paper.
+fn print_equilibria(all: &[Equilibrium]) {
+    for e in all {
         eprintln!(
             "delta {:.3} TF {:.1} TR {:.1} eig {:?} slip-eig {:?}",
             e.steering.to_degrees(),
@@ -33,6 +32,12 @@ fn table_ii_case_a() {
             e.slip_model_eigenvalues
         );
     }
+}
+
+#[test]
+fn table_ii_case_a() {
+    let all = case("a");
+    print_equilibria(&all);
     let a = all.iter().find(|e| e.steering.to_degrees().abs() < 10.0 && e.torque_rear > 0.0).unwrap();
     assert_table_row(a, "a");
     let real_positive: Vec<f64> = a.eigenvalues.iter().filter(|e| e.re > 0.0).map(|e| e.re).collect();
@@ -42,16 +47,7 @@ fn table_ii_case_a() {
 #[test]
 fn table_ii_case_b() {
     let all = case("b");
-    for e in &all {
-        eprintln!(
-            "delta {:.3} TF {:.1} TR {:.1} eig {:?} slip-eig {:?}",
-            e.steering.to_degrees(),
-            e.torque_front,
-            e.torque_rear,
-            e.eigenvalues,
-            e.slip_model_eigenvalues
-        );
-    }
+    print_equilibria(&all);
     let b = all.iter().find(|e| e.steering < 0.0 && e.torque_rear > 0.0).unwrap();
     assert_table_row(b, "b");
 }

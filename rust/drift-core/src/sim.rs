@@ -59,10 +59,27 @@ pub fn rollout(
     kind: ModelKind,
     integrator: &Integrator,
 ) -> Result<Vec<f64>> {
+    rollout_checked(params, steering, initial, torques, dt, kind, integrator, |_| Ok(()))
+}
+
+/// [`rollout`], calling `check(step)` before each control step; an error from it stops the
+/// rollout (the Python bindings check for Ctrl-C there).
+#[allow(clippy::too_many_arguments)]
+pub fn rollout_checked(
+    params: &VehicleParams,
+    steering: f64,
+    initial: [f64; 5],
+    torques: &[[f64; 2]],
+    dt: f64,
+    kind: ModelKind,
+    integrator: &Integrator,
+    mut check: impl FnMut(usize) -> Result<()>,
+) -> Result<Vec<f64>> {
     if let Some(bad) = torques.iter().flatten().find(|v| !v.is_finite()) {
         return Err(DriftError::invalid_argument("torques", *bad, "must be finite"));
     }
-    let (rows, _) = closed_loop(params, steering, initial, kind, dt, torques.len(), integrator, |k, _| Ok(torques[k]))?;
+    let policy = |k: usize, _| check(k).map(|()| torques[k]);
+    let (rows, _) = closed_loop(params, steering, initial, kind, dt, torques.len(), integrator, policy)?;
     Ok(rows)
 }
 

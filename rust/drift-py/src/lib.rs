@@ -4,7 +4,7 @@ mod env;
 mod errors;
 
 use drift_core::model::{BASE_STATES, SUSPENSION_STATES};
-use drift_core::sim::{closed_loop, rolling_wheel_speeds as core_rolling, ModelKind};
+use drift_core::sim::{closed_loop, rolling_wheel_speeds as core_rolling, rollout_checked, ModelKind};
 use drift_core::{
     steady_states as core_steady_states, BaseModel, Dynamics, Equilibrium as CoreEquilibrium, Integrator, LqrWeights,
     SlidingModeController, SuspensionModel,
@@ -327,19 +327,16 @@ fn rollout<'py>(
     }
     let start = state5("initial_state", &initial_state)?;
     let steps: Vec<[f64; 2]> = torques.as_array().rows().into_iter().map(|r| [r[0], r[1]]).collect();
-    if let Some(bad) = steps.iter().flatten().find(|v| !v.is_finite()) {
-        return Err(invalid("torques", format!("got {bad}, must be finite")).into());
-    }
     let inner = params.inner;
     let mut pending = None;
     let result = py.detach(|| {
-        let policy = |k: usize, _| check_signals(k, &mut pending).map(|()| steps[k]);
-        closed_loop(&inner, steering, start, kind, dt, steps.len(), &Integrator::default(), policy)
+        let check = |k| check_signals(k, &mut pending);
+        rollout_checked(&inner, steering, start, &steps, dt, kind, &Integrator::default(), check)
     });
     if let Some(interrupt) = pending {
         return Err(interrupt);
     }
-    let (rows, _) = result.map_err(PyDriftError)?;
+    let rows = result.map_err(PyDriftError)?;
     let columns = kind.columns();
     let n = rows.len() / columns;
     Ok(PyArray1::from_vec(py, rows).reshape([n, columns]).map_err(|e| invalid("torques", e.to_string()))?)

@@ -178,26 +178,18 @@ impl EnvConfig {
             require_range(name, range, Low::Positive)?;
         }
         // Every plant an episode can draw must itself be a valid car (e.g. a larger D needs
-        // l_F, l_R > h D): check the corners of the ranges, naming the keyword.
-        for friction in [self.friction_scale.0, self.friction_scale.1] {
-            for mass in [self.mass_scale.0, self.mass_scale.1] {
-                let p = &self.params;
-                let plant = VehicleParams { tire_d: p.tire_d * friction, mass: p.mass * mass, ..p.clone() };
-                if let Err(e) = plant.validate() {
-                    let name = if (VehicleParams { tire_d: p.tire_d * friction, ..p.clone() }).validate().is_err() {
-                        "friction_scale"
-                    } else {
-                        "mass_scale"
-                    };
-                    return Err(DriftError::invalid(
-                        name,
-                        format!(
-                            "factor {} gives an invalid plant: {e}",
-                            if name == "friction_scale" { friction } else { mass }
-                        ),
-                    ));
-                }
-            }
+        // l_F, l_R > h D). Validity in D and in m are independent, so the ends of each range
+        // cover every plant; the error names the keyword.
+        let p = &self.params;
+        let ends = |(lo, hi): (f64, f64)| [lo, hi];
+        let plants = ends(self.friction_scale)
+            .map(|f| ("friction_scale", f, VehicleParams { tire_d: p.tire_d * f, ..p.clone() }))
+            .into_iter()
+            .chain(ends(self.mass_scale).map(|m| ("mass_scale", m, VehicleParams { mass: p.mass * m, ..p.clone() })));
+        for (name, factor, plant) in plants {
+            plant
+                .validate()
+                .map_err(|e| DriftError::invalid(name, format!("factor {factor:?} gives an invalid plant: {e}")))?;
         }
         if let Some(factors) = &self.start_factors {
             let names = ["start_factors.speed", "start_factors.sideslip", "start_factors.yaw_rate"];

@@ -85,7 +85,8 @@ class DriftVecEnv(RebuildsCore, VecEnv):
 
     def step_wait(self) -> VecEnvStepReturn:
         start = time.perf_counter()
-        r = self._buffers.step(self._core, self._actions, autoreset="same_step")
+        # SB3 reads info only for ended episodes (and the frames need every step's).
+        r = self._buffers.step(self._core, self._actions, "same_step", info_when_ended=self._frames is None)
         dones = r.terminated | r.truncated
         if self._frames is not None:
             self._frames.record(self._core, r.info, dones, same_step=True)

@@ -178,22 +178,27 @@ class StepBuffers:
         self.__dict__.update(state)
         self._lock = threading.Lock()
 
+    def _step_core(self, core: _core.BatchEnv, actions: NDArray[np.float32], autoreset: str) -> None:
+        """The core's step into these buffers (the caller holds the lock)."""
+        core.step(actions, self.obs, self.reward, self.terminated, self.truncated, self.final_obs, self.info, autoreset)
+
     def step(
-        self, core: _core.BatchEnv, actions: NDArray[np.float32], autoreset: str, index: int | None = None
+        self, core: _core.BatchEnv, actions: NDArray[np.float32], autoreset: str, info_when_ended: bool = False
     ) -> StepResult:
-        """Steps every env (``autoreset``: "same_step", "next_step" or "disabled"); ``info`` is
-        of env ``index``, or of all envs (see ``info_of``)."""
+        """Steps every env (``autoreset``: "same_step", "next_step" or "disabled"); ``info`` has
+        one row per env (see ``info_of``). With ``info_when_ended`` it is built only on steps
+        where some env ended, and is empty otherwise (for callers that read no other info)."""
         with self._lock:
-            core.step(
-                actions, self.obs, self.reward, self.terminated, self.truncated, self.final_obs, self.info, autoreset
-            )
+            self._step_core(core, actions, autoreset)
+            terminated, truncated = self.terminated.copy(), self.truncated.copy()
+            wanted = not info_when_ended or bool((terminated | truncated).any())
             return StepResult(
                 self.obs.copy(),
                 self.reward.copy(),
-                self.terminated.copy(),
-                self.truncated.copy(),
+                terminated,
+                truncated,
                 self.final_obs.copy(),
-                self.info_of(index),
+                self.info_of() if wanted else {},
             )
 
     def reset(
@@ -231,8 +236,6 @@ class StepBuffers:
     ) -> tuple[NDArray[np.float32], float, bool, bool, dict[str, Any]]:
         """A batch of one: ``step`` with only env 0's results copied out."""
         with self._lock:
-            core.step(
-                actions, self.obs, self.reward, self.terminated, self.truncated, self.final_obs, self.info, autoreset
-            )
+            self._step_core(core, actions, autoreset)
             terminated, truncated = bool(self.terminated[0]), bool(self.truncated[0])
             return self.obs[0].copy(), float(self.reward[0]), terminated, truncated, self.info_of(0)

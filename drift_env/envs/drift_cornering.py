@@ -21,7 +21,7 @@ from drift_env.envs.core import (
     reward_table,
     seed_from,
 )
-from drift_env.envs.rendering import Scene, Trails, Window, draw
+from drift_env.envs.rendering import BatchFrames, Window
 from drift_env.errors import InvalidArgumentError
 
 
@@ -140,8 +140,7 @@ class DriftCorneringEnv(RebuildsCore, gym.Env):
         self._core = make_core(self.config, [0])
         self._buffers = StepBuffers(1)
         self._core_seeded = False
-        self.applied_torques = np.zeros(2)  # (T_F, T_R) of the last step, N m (for rendering)
-        self._trails = Trails(1) if render_mode is not None else None
+        self._frames = BatchFrames(1) if render_mode is not None else None
         self._window = Window(self.metadata["render_fps"]) if render_mode == "human" else None
 
     @property
@@ -167,10 +166,9 @@ class DriftCorneringEnv(RebuildsCore, gym.Env):
         core_seed = seed_from(self.np_random) if (seed is not None or not self._core_seeded) else None
         self._core_seeded = True
         obs = self._buffers.reset(self._core, 0, core_seed, target, start)
-        self.applied_torques = np.zeros(2)
         info = self._reset_info()
-        if self._trails is not None:
-            self._trails.start(0, self._core.full_state(0)[5:7])
+        if self._frames is not None:
+            self._frames.reset(self._core, np.array([0]))
         if self.render_mode == "human":
             self.render()
         return obs, info
@@ -178,9 +176,9 @@ class DriftCorneringEnv(RebuildsCore, gym.Env):
     def step(self, action):
         a = checked_actions(action, (2,))
         obs, reward, terminated, truncated, info = self._buffers.step_one(self._core, a[None], "disabled")
-        self.applied_torques = info["torques"]
-        if self._trails is not None:
-            self._trails.record(info["pose"][None, :2])
+        if self._frames is not None:  # a batch of one that never autoresets
+            batch = {"torques": info["torques"][None], "pose": info["pose"][None]}
+            self._frames.record(self._core, batch, np.zeros(1, dtype=bool), same_step=True)
         if self.render_mode == "human":
             self.render()
         return obs, reward, terminated, truncated, info
@@ -198,10 +196,10 @@ class DriftCorneringEnv(RebuildsCore, gym.Env):
     # Rendering -----------------------------------------------------------------------------
 
     def render(self):
-        if self.render_mode is None or self._trails is None:
+        if self.render_mode is None or self._frames is None:
             gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array' or 'human'")
             return None
-        frame = draw(Scene.of(self._core, 0, self.applied_torques, self._trails.of(0)))
+        (frame,) = self._frames.frames(self._core)
         if self._window is not None:
             self._window.show(frame)
             return None

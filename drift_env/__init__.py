@@ -6,6 +6,9 @@ units throughout.
 
 from __future__ import annotations
 
+import importlib
+from types import ModuleType
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -47,6 +50,17 @@ __all__ = [
     "rollout",
     "steady_states",
 ]
+
+
+# Submodules reachable as attributes of the package without importing them first, as the
+# docstrings write them (``drift_env.baselines.SlidingModePolicy``).
+_SUBMODULES = ("baselines", "envs", "errors", "registration", "scenarios", "sb3")
+
+
+def __getattr__(name: str) -> ModuleType:
+    if name in _SUBMODULES:
+        return importlib.import_module(f"drift_env.{name}")
+    raise AttributeError(f"module 'drift_env' has no attribute {name!r}")
 
 
 def _float_array(name: str, value: ArrayLike) -> NDArray[np.float64]:

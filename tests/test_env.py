@@ -249,13 +249,31 @@ def test_batch_sizes_are_bounded():
             DriftCorneringVectorEnv(num_envs=n)
 
 
-def test_mismatched_time_limit_is_explained():
-    with pytest.raises(ValueError, match="max_episode_steps=5000"):
-        gym.make_vec("DriftCornering-v0", num_envs=2, control_hz=1000.0)
-    venv = gym.make_vec("DriftCornering-v0", num_envs=2, control_hz=1000.0, max_episode_steps=5000)
-    assert venv.config.episode_steps == 5000
-    env = gym.make("DriftCornering-v0", control_hz=1000.0, max_episode_steps=5000)
-    assert env.unwrapped.episode_steps == 5000
+@pytest.mark.parametrize("make", [gym.make, lambda *args, **kwargs: gym.make_vec(*args, num_envs=2, **kwargs)])
+def test_episode_length_and_time_limit_agree_or_raise(make):
+    # The registered limit against another rate or length, and an explicit limit against the
+    # default length: both makers refuse, naming the value that agrees.
+    for kwargs, agreeing in (
+        ({"control_hz": 1000.0}, "max_episode_steps=5000"),
+        ({"control_hz": 50.0}, "max_episode_steps=250"),
+        ({"episode_seconds": 10.0}, "max_episode_steps=1000"),
+        ({"max_episode_steps": 1000}, "episode_seconds=10 "),
+    ):
+        with pytest.raises(ValueError, match=agreeing):
+            make("DriftCornering-v0", **kwargs)
+    env = make("DriftCornering-v0", control_hz=1000.0, max_episode_steps=5000)
+    assert env.unwrapped.config.episode_steps == 5000
+
+
+def test_time_limit_of_make_follows_gymnasium():
+    env = gym.make("DriftCornering-v0", control_hz=50.0, episode_seconds=0.1, max_episode_steps=5)
+    assert env.spec.max_episode_steps == 5
+    env.reset(seed=0)
+    assert [env.step(np.zeros(2))[3] for _ in range(5)] == [False] * 4 + [True]
+    # Without a TimeLimit (-1) the env still ends the episode itself.
+    env = gym.make("DriftCornering-v0", control_hz=50.0, max_episode_steps=-1)
+    assert env.spec.max_episode_steps is None and env.unwrapped.episode_steps == 250
+    assert DriftCorneringEnv(control_hz=50.0).episode_steps == 250
 
 
 def test_sb3_vec_env_infos_and_methods():

@@ -4,12 +4,14 @@ mixes their results."""
 from __future__ import annotations
 
 import math
+import subprocess
 import sys
 import threading
 
 import numpy as np
 import pytest
 
+import drift_env
 from drift_env import SimulationError, VehicleParams, rolling_wheel_speeds, rollout
 from drift_env.envs import DriftCorneringEnv, DriftCorneringVectorEnv
 from drift_env.errors import InvalidArgumentError
@@ -233,3 +235,12 @@ def test_fortran_ordered_actions_reach_the_right_envs():
     keys = [key for key, _ in INFO_FIELDS]
     at = sum(width for _, width in INFO_FIELDS[: keys.index("torques")])
     np.testing.assert_array_equal(b.info[:, at : at + 2], 5000.0 * actions.astype(np.float64))
+
+
+def test_submodules_are_attributes_of_the_package():
+    # The docstrings write drift_env.baselines.SlidingModePolicy; it must work after a bare import.
+    code = "import drift_env; print(drift_env.baselines.SlidingModePolicy.__name__, drift_env.scenarios.SUCCESS_BAND)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.startswith("SlidingModePolicy")
+    with pytest.raises(AttributeError, match="no attribute 'baseline'"):
+        drift_env.baseline  # noqa: B018 (the access is the test)

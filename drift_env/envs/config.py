@@ -223,6 +223,15 @@ class DriftConfig:
         """Control steps before truncation."""
         return max(1, round(self.episode_seconds * self.control_hz))
 
+    def check_time_limit(self, max_episode_steps: int | None) -> None:
+        """Refuses a ``TimeLimit`` that would end episodes at another step than the env does."""
+        if max_episode_steps is not None and max_episode_steps != self.episode_steps:
+            raise InvalidArgumentError(
+                f"max_episode_steps = {max_episode_steps} disagrees with episode_seconds * control_hz = "
+                f"{self.episode_steps}; pass max_episode_steps={self.episode_steps}, or "
+                f"episode_seconds={max_episode_steps / self.control_hz:g} for {max_episode_steps}-step episodes"
+            )
+
     def core_settings(self) -> dict[str, Any]:
         """The mapping the Rust core reads by field name (``drift_core::env::EnvConfig``)."""
         return {

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import sys
+from types import FrameType
 from typing import Any
 
 import gymnasium as gym
@@ -31,6 +33,25 @@ def observation_space() -> spaces.Box:
 
 def action_space() -> spaces.Box:
     return spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
+
+
+def time_limit_of_make() -> int | None:
+    """The steps of the ``TimeLimit`` that ``gymnasium.make`` puts around the env it is building
+    (None outside make, or with ``max_episode_steps=-1``). make adds the limit after the env is
+    built and tells the env nothing, so this reads make's own arguments from its frame; a test
+    pins it to the installed Gymnasium."""
+    frame: FrameType | None = sys._getframe(1)
+    while frame is not None and frame.f_code is not _MAKE_CODE:
+        frame = frame.f_back
+    if frame is None:
+        return None
+    steps = frame.f_locals["max_episode_steps"]
+    if steps is None:
+        steps = frame.f_locals["env_spec"].max_episode_steps
+    return None if steps == -1 else steps
+
+
+_MAKE_CODE = gym.envs.registration.make.__code__
 
 
 class DriftCorneringEnv(RebuildsCore, gym.Env):
@@ -103,10 +124,10 @@ class DriftCorneringEnv(RebuildsCore, gym.Env):
     - Termination: the car spins out (|beta| >= 90 deg), stalls (V < ``speed_floor``, 1 m/s by
       default) or its state becomes non-finite.
     - Truncation: after ``episode_seconds * control_hz`` steps (500 by default, the registered
-      ``max_episode_steps``). The env truncates by itself; ``gymnasium.make`` adds a
-      ``TimeLimit`` of the registered 500 steps, so with another ``control_hz`` or
-      ``episode_seconds`` pass the matching ``max_episode_steps`` to ``gymnasium.make`` too
-      (``gymnasium.make_vec`` checks it and says so).
+      ``max_episode_steps``). The env truncates by itself; ``gymnasium.make`` and
+      ``gymnasium.make_vec`` add a limit of the registered 500 steps, so with another
+      ``control_hz`` or ``episode_seconds`` pass the matching ``max_episode_steps`` too (both
+      refuse a limit that disagrees, naming the value to pass).
 
     ## Arguments
 
@@ -128,6 +149,7 @@ class DriftCorneringEnv(RebuildsCore, gym.Env):
 
     def __init__(self, render_mode: str | None = None, **kwargs: Any) -> None:
         self.config = DriftConfig(**kwargs)
+        self.config.check_time_limit(time_limit_of_make())
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise InvalidArgumentError(
                 f"render_mode must be None or one of {self.metadata['render_modes']}, got {render_mode!r}"

@@ -112,11 +112,7 @@ class DriftCorneringVectorEnv(RebuildsCore, VectorEnv):
             "autoreset_mode": self.autoreset_mode,
             "render_fps": round(self.config.control_hz),
         }
-        if max_episode_steps is not None and max_episode_steps != self.config.episode_steps:
-            raise InvalidArgumentError(
-                f"max_episode_steps = {max_episode_steps} disagrees with episode_seconds * control_hz = "
-                f"{self.config.episode_steps}; pass max_episode_steps={self.config.episode_steps} or change episode_seconds"
-            )
+        self.config.check_time_limit(max_episode_steps)
         self.num_envs = int(num_envs)
         if render_mode not in (None, "rgb_array"):
             raise InvalidArgumentError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")

@@ -9,6 +9,7 @@ observations alone (single (13,) or batched (n, 13)).
 
 from __future__ import annotations
 
+import pickle
 from pathlib import Path
 from typing import Any
 
@@ -160,17 +161,55 @@ class PPOPolicy:
         return (actions[0] if single else actions), None
 
     @classmethod
-    def load(cls, model_path, norm_path) -> PPOPolicy:
-        try:
-            from stable_baselines3 import PPO
-        except ImportError as missing:
-            raise ImportError(
-                "the shipped PPO policies need stable-baselines3 (and PyTorch): pip install 'drift-env[train]'"
-            ) from missing
-
+    def load(cls, model_path: str | Path, vecnormalize_path: str | Path | None) -> PPOPolicy:
+        """A model saved by ``PPO.save`` and the ``VecNormalize.save`` file of its training
+        env (None: the model saw raw observations)."""
+        PPO = _stable_baselines3().PPO
         model = PPO.load(str(model_path), device="cpu")
-        norm = np.load(norm_path)
-        return cls(model, norm["mean"], norm["var"], float(norm["clip_obs"]), float(norm["epsilon"]))
+        if vecnormalize_path is None:
+            return cls(model, np.zeros(OBS_DIM), np.ones(OBS_DIM), np.inf, 0.0)
+        # VecNormalize.load does the same unpickling, then needs an env to wrap; only the
+        # statistics are used here.
+        with open(vecnormalize_path, "rb") as f:
+            norm = pickle.load(f)
+        if not norm.norm_obs:
+            return cls(model, np.zeros(OBS_DIM), np.ones(OBS_DIM), np.inf, 0.0)
+        return cls(model, norm.obs_rms.mean, norm.obs_rms.var, norm.clip_obs, norm.epsilon)
+
+    @classmethod
+    def from_run(cls, run_dir: str | Path) -> PPOPolicy:
+        """The best model of a run folder of ``training.train``, of rl-zoo3
+        (``logs/ppo/<env id>_<n>/``) or of any stable-baselines3 run that keeps ``best_model.zip``
+        (else its one ``.zip``) and, if it normalised observations, a ``vecnormalize.pkl`` (or
+        ``vec_normalize.pkl``) beside it or one folder down."""
+        run_dir = Path(run_dir)
+        if not run_dir.is_dir():
+            raise FileNotFoundError(f"no run folder at {run_dir}")
+        model_path = run_dir / "best_model.zip"
+        if not model_path.exists():
+            zips = sorted(run_dir.glob("*.zip"))
+            if len(zips) != 1:
+                raise FileNotFoundError(
+                    f"{run_dir} has no best_model.zip and {len(zips)} other .zip files; pass a folder with one model"
+                )
+            model_path = zips[0]
+        norms = [p for name in VECNORMALIZE_FILES for p in (run_dir / name, *run_dir.glob(f"*/{name}")) if p.exists()]
+        if len(norms) > 1:
+            raise FileNotFoundError(f"{run_dir} has several VecNormalize files {norms}; keep the model's one")
+        return cls.load(model_path, norms[0] if norms else None)
+
+
+VECNORMALIZE_FILES = ("vecnormalize.pkl", "vec_normalize.pkl")
+
+
+def _stable_baselines3():
+    try:
+        import stable_baselines3
+    except ImportError as missing:
+        raise ImportError(
+            "the shipped PPO policies need stable-baselines3 (and PyTorch): pip install 'drift-env[train]'"
+        ) from missing
+    return stable_baselines3
 
 
 def load_ppo(variant: str = "nominal") -> PPOPolicy:
@@ -184,4 +223,4 @@ def load_ppo(variant: str = "nominal") -> PPOPolicy:
         raise FileNotFoundError(
             f"no shipped policy at {model_path}; train one with: python -m training.train --config {variant} --ship"
         )
-    return PPOPolicy.load(model_path, POLICY_DIR / f"ppo_{variant}_obs_norm.npz")
+    return PPOPolicy.load(model_path, POLICY_DIR / f"ppo_{variant}_vecnormalize.pkl")

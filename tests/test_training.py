@@ -23,7 +23,8 @@ def test_train_a_few_thousand_steps_then_evaluate_one_episode_per_policy(tmp_pat
         "versions.json",
         "best_model.zip",
         "final_model.zip",
-        "obs_norm.npz",
+        "vecnormalize.pkl",
+        "vecnormalize_final.pkl",
         "learning_curve.csv",
         "learning_curve.png",
         "throughput.json",
@@ -63,7 +64,7 @@ def test_a_budget_below_the_first_evaluation_still_gives_a_complete_run_folder(t
     argv = ["--config", "smoke", "--timesteps", "64", "--out", str(tmp_path), "--no-progress"]
     argv += ["--config-file", str(settings), "--env", "mass_scale=1.1", "--ppo", "n_epochs=2"]
     run_dir = train.main(argv)
-    for name in ("evaluations.npz", "best_model.zip", "obs_norm.npz", "learning_curve.csv"):
+    for name in ("evaluations.npz", "best_model.zip", "vecnormalize.pkl", "learning_curve.csv"):
         assert (run_dir / name).exists(), name
     recorded = json.loads((run_dir / "config.json").read_text())
     assert recorded["env_kwargs"]["friction_scale"] == [0.9, 1.0] and recorded["env_kwargs"]["mass_scale"] == 1.1
@@ -115,3 +116,73 @@ def test_shipped_policy_holds_case_b_from_the_papers_start(variant):
 def test_load_ppo_rejects_unknown_variants():
     with pytest.raises(ValueError, match="variant"):
         load_ppo("huge")
+
+
+@pytest.mark.slow
+def test_shipped_policy_fine_tunes_the_stable_baselines3_way(tmp_path):
+    """The shipped files are PPO.save and VecNormalize.save files: loaded as SB3 loads them,
+    the policy acts as load_ppo's does and trains on."""
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from drift_env.sb3 import DriftVecEnv
+
+    env = VecNormalize.load(str(POLICY_DIR / "ppo_nominal_vecnormalize.pkl"), DriftVecEnv(n_envs=4, seed=0))
+    model = PPO.load(str(POLICY_DIR / "ppo_nominal.zip"), env=env, device="cpu", n_steps=64, batch_size=64)
+    env.training = False  # a reset in training mode would update the statistics first
+    obs = env.reset()
+    raw = env.get_original_obs()
+    np.testing.assert_array_equal(model.predict(obs, deterministic=True)[0].clip(-1, 1), load_ppo().predict(raw)[0])
+    env.training = True
+    count = env.obs_rms.count
+    model.learn(total_timesteps=256)
+    assert model.num_timesteps >= 256 and env.obs_rms.count > count
+
+
+@pytest.mark.slow
+def test_evaluate_takes_an_sb3_run_folder_laid_out_as_rl_zoo3_does(tmp_path):
+    """rl-zoo3 keeps best_model.zip, the final <env id>.zip and <env id>/vecnormalize.pkl."""
+    import shutil
+
+    run = tmp_path / "logs" / "ppo" / "DriftCornering-v0_1"
+    (run / "DriftCornering-v0").mkdir(parents=True)
+    shutil.copy(POLICY_DIR / "ppo_nominal.zip", run / "best_model.zip")
+    shutil.copy(POLICY_DIR / "ppo_nominal.zip", run / "DriftCornering-v0.zip")
+    shutil.copy(POLICY_DIR / "ppo_nominal_vecnormalize.pkl", run / "DriftCornering-v0" / "vecnormalize.pkl")
+    from drift_env.baselines import PPOPolicy
+
+    obs = np.stack([DriftCorneringEnv(scenario=s).reset(seed=0)[0] for s in ("a", "b")])
+    np.testing.assert_array_equal(PPOPolicy.from_run(run).predict(obs)[0], load_ppo().predict(obs)[0])
+    (run / "best_model.zip").unlink()
+    with pytest.raises(FileNotFoundError, match=r"best_model\.zip"):
+        PPOPolicy.from_run(run.parent)  # a folder with no model names what it looked for
+    evaluate.main(["--episodes", "1", "--out", str(tmp_path / "results"), "--ppo", str(run), "--suites", "b_paper"])
+    with open(tmp_path / "results" / "metrics.csv") as f:
+        rows = {r["policy"]: r for r in csv.DictReader(f)}
+    assert float(rows["ppo[DriftCornering-v0_1]"]["success_rate"]) == 1.0
+
+
+@pytest.mark.slow
+def test_rl_zoo3_trains_with_the_packaged_hyperparameters_and_evaluate_reads_its_run(tmp_path):
+    import subprocess
+    import sys
+
+    import yaml
+
+    from drift_env.baselines import PPOPolicy
+    from drift_env.presets import hyperparams
+
+    argv = [sys.executable, "-m", "rl_zoo3.train", "--algo", "ppo", "--env", "DriftCornering-v0"]
+    argv += ["--gym-packages", "drift_env", "--conf-file", "drift_env.presets", "--num-threads", "1"]
+    argv += ["-f", str(tmp_path), "-n", "512", "--eval-freq", "256", "--eval-episodes", "1", "--seed", "0"]
+    argv += ["-params", "n_envs:2", "n_steps:64", "batch_size:64"]
+    subprocess.run(argv, check=True, capture_output=True, text=True)
+    run = tmp_path / "ppo" / "DriftCornering-v0_1"
+    used = dict(yaml.unsafe_load((run / "DriftCornering-v0" / "config.yml").read_text()))
+    # The packaged settings reached the run (other than the three overridden above).
+    for key in ("learning_rate", "gamma", "n_epochs", "policy_kwargs", "normalize"):
+        assert used[key] == hyperparams["DriftCornering-v0"][key], key
+    assert used["env_kwargs"]["start_factors"] == hyperparams["DriftCornering-v0"]["env_kwargs"]["start_factors"]
+    obs, _ = DriftCorneringEnv(scenario="a").reset(seed=0)
+    action, _ = PPOPolicy.from_run(run).predict(obs)
+    assert action.shape == (2,) and np.all(np.abs(action) <= 1)

@@ -1,37 +1,21 @@
-"""Typed training configurations (no eval'd strings): each preset is a ``TrainConfig``."""
+"""Typed training configurations (no eval'd strings): each preset is a ``TrainConfig``, built from
+the shipped policies' settings in ``drift_env.presets``."""
 
 from __future__ import annotations
 
-import math
 from dataclasses import asdict, dataclass, field, fields, replace
 from typing import Any
 
 from drift_env.envs.config import DriftConfig
 from drift_env.envs.core import make_core
-from drift_env.registration import DOMAIN_RANDOMISATION
-
-
-@dataclass(frozen=True)
-class PPOSettings:
-    """stable-baselines3 PPO hyperparameters."""
-
-    n_steps: int = 256
-    batch_size: int = 1024
-    n_epochs: int = 10
-    learning_rate: float = 3e-4
-    gamma: float = 0.99
-    gae_lambda: float = 0.95
-    clip_range: float = 0.2
-    ent_coef: float = 0.0
-    max_grad_norm: float = 0.5
-    net_arch: tuple[int, ...] = (128, 128)
-    log_std_init: float = -1.0
-
-
-# Training starts: the random family's equilibria approached from paper-like offsets (the
-# paper's (a) start is the factors (1.2, 2, 1.2), its (b) start (1.2, 0.5, 1.2)).
-PAPER_LIKE_START_FACTORS = {"speed": (0.85, 1.2), "sideslip": (0.5, 2.0), "yaw_rate": (0.85, 1.2)}
-TRAIN_START_NOISE = {"speed": 0.5, "sideslip": math.radians(5.0), "yaw_rate": 0.1}
+from drift_env.presets import (
+    DOMAIN_RANDOMISED_ENV_KWARGS,
+    N_ENVS,
+    NOMINAL_ENV_KWARGS,
+    NORMALIZE_REWARD,
+    TOTAL_TIMESTEPS,
+    PPOSettings,
+)
 
 
 @dataclass(frozen=True)
@@ -39,18 +23,12 @@ class TrainConfig:
     """One training run."""
 
     name: str
-    total_timesteps: int = 3_000_000
+    total_timesteps: int = TOTAL_TIMESTEPS
     seed: int = 0
-    n_envs: int = 16
-    env_kwargs: dict[str, Any] = field(
-        default_factory=lambda: {
-            "scenario": "random",
-            "start_factors": PAPER_LIKE_START_FACTORS,
-            "start_noise": TRAIN_START_NOISE,
-        }
-    )
-    ppo: PPOSettings = PPOSettings()
-    normalize_reward: bool = True
+    n_envs: int = N_ENVS
+    env_kwargs: dict[str, Any] = field(default_factory=lambda: dict(NOMINAL_ENV_KWARGS))
+    ppo: PPOSettings = field(default_factory=PPOSettings)
+    normalize_reward: bool = NORMALIZE_REWARD
     eval_every_timesteps: int = 100_000
     eval_episodes: int = 32
     torch_threads: int = 1
@@ -86,7 +64,7 @@ class TrainConfig:
 
 
 NOMINAL = TrainConfig(name="nominal")
-DOMAIN_RANDOMISED = TrainConfig(name="domain_randomised", env_kwargs={**NOMINAL.env_kwargs, **DOMAIN_RANDOMISATION})
+DOMAIN_RANDOMISED = TrainConfig(name="domain_randomised", env_kwargs=dict(DOMAIN_RANDOMISED_ENV_KWARGS))
 SMOKE = TrainConfig(
     name="smoke",
     total_timesteps=4096,

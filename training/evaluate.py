@@ -160,7 +160,7 @@ def available_policies(ppo_dirs: list[Path]) -> dict[str, Any]:
         if (POLICY_DIR / f"ppo_{variant}.zip").exists():
             policies[f"ppo_{variant}"] = load_ppo(variant)
     for d in ppo_dirs:
-        policies[f"ppo[{d.name}]"] = PPOPolicy.load(d / "best_model.zip", d / "obs_norm.npz")
+        policies[f"ppo[{d.name}]"] = PPOPolicy.from_run(d)
     policies["sliding_mode"] = SlidingModePolicy()
     policies["equilibrium_torques"] = EquilibriumTorquePolicy()
     return policies
@@ -429,7 +429,11 @@ def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
     )
     parser.add_argument("--out", type=Path, default=Path("results"), help="output folder (default: results/)")
     parser.add_argument(
-        "--ppo", type=Path, action="append", default=[], help="also evaluate the PPO of this run folder"
+        "--ppo",
+        type=Path,
+        action="append",
+        default=[],
+        help="also evaluate the best PPO of this run folder (training.train, rl-zoo3 or any SB3 run with best_model.zip)",
     )
     parser.add_argument("--suites", nargs="*", help="only these suites (default: all)")
     parser.add_argument("--no-figures", action="store_true")

@@ -7,8 +7,9 @@
 
 Each run writes into its own folder ``runs/<name>-<seed>-<time>/``: ``config.json``,
 ``command.txt``, TensorBoard logs (``tb/``), periodic evaluations (``evaluations.npz``) with the
-best model kept (``best_model.zip``), the final model, the observation normalisation
-(``obs_norm.npz``), the learning curve (``learning_curve.csv`` and ``.png``) and
+best model kept (``best_model.zip``), the final model, stable-baselines3's ``VecNormalize``
+statistics of the best and the final model (``vecnormalize.pkl``, ``vecnormalize_final.pkl``;
+``VecNormalize.load`` reads them), the learning curve (``learning_curve.csv`` and ``.png``) and
 ``throughput.json`` (env steps/s during PPO, and the env's share of the wall time).
 """
 
@@ -51,11 +52,6 @@ def versions() -> dict[str, object]:
         "python": platform.python_version(),
         "packages": {name: importlib.metadata.version(name) for name in RECORDED_PACKAGES},
     }
-
-
-def save_obs_norm(vec_normalize, path: Path) -> None:
-    rms = vec_normalize.obs_rms
-    np.savez(path, mean=rms.mean, var=rms.var, clip_obs=vec_normalize.clip_obs, epsilon=vec_normalize.epsilon)
 
 
 def learning_curve(run_dir: Path) -> list[tuple[int, float, float]]:
@@ -149,7 +145,7 @@ def train(config: TrainConfig, out: Path, ship: bool = False, progress_bar: bool
         """Called on each new best evaluation: keeps the normalisation of best_model.zip."""
 
         def _on_step(self) -> bool:
-            save_obs_norm(env, run_dir / "obs_norm.npz")
+            env.save(run_dir / "vecnormalize.pkl")
             return True
 
     eval_callback.callback_on_new_best = SaveNormalisation()
@@ -178,9 +174,9 @@ def train(config: TrainConfig, out: Path, ship: bool = False, progress_bar: bool
     env.close()
     eval_env.close()
     model.save(run_dir / "final_model")
-    save_obs_norm(env, run_dir / "obs_norm_final.npz")
-    if not (run_dir / "obs_norm.npz").exists():
-        save_obs_norm(env, run_dir / "obs_norm.npz")
+    env.save(run_dir / "vecnormalize_final.pkl")
+    if not (run_dir / "vecnormalize.pkl").exists():
+        env.save(run_dir / "vecnormalize.pkl")
 
     throughput = {
         "timesteps": int(model.num_timesteps),
@@ -212,7 +208,7 @@ def ship_policy(run_dir: Path, name: str) -> None:
 
     POLICY_DIR.mkdir(exist_ok=True)
     shutil.copy(run_dir / "best_model.zip", POLICY_DIR / f"ppo_{name}.zip")
-    shutil.copy(run_dir / "obs_norm.npz", POLICY_DIR / f"ppo_{name}_obs_norm.npz")
+    shutil.copy(run_dir / "vecnormalize.pkl", POLICY_DIR / f"ppo_{name}_vecnormalize.pkl")
     for extra in (
         "learning_curve.csv",
         "learning_curve.png",

@@ -15,7 +15,7 @@ a minimal Python env); the single env through ``gymnasium.make``; the vector env
 adapter; the raw Rust kernel at N = 1 and 1024 (the same actions, no Python), so that the
 Python-boundary overhead of the vector step is the ratio of the two.
 
-A full run (not ``--quick``) also writes ``docs/speed.md``: the table, the derived ratios and
+A full run (not ``--quick``) in a source checkout also writes ``docs/speed.md``: the table, the derived ratios and
 the integrator's model evaluations per step (``cargo run --release -p drift-core --example
 evaluations``).
 """
@@ -248,7 +248,7 @@ def main() -> None:
         f"{round(1 / 0.01)} frames/s of real time at the default control rate"
     )
     print("\n" + "\n".join(notes))
-    if not args.quick:
+    if not args.quick and (ROOT / "Cargo.toml").exists():  # the page and the evaluation counts need the source tree
         evaluations = subprocess.run(
             ["cargo", "run", "--release", "--quiet", "-p", "drift-core", "--example", "evaluations"],
             cwd=ROOT,

@@ -1,4 +1,5 @@
-"""The package builds as a manylinux2014 wheel that works without the source tree."""
+"""The package builds as a manylinux2014 wheel that works without the source tree, its scripts
+run from the installed package, and a source build without Rust stops with a message."""
 
 from __future__ import annotations
 
@@ -62,3 +63,27 @@ def test_manylinux_wheel_installs_and_runs(tmp_path):
         text=True,
     )
     assert run.stdout.strip() == "ok"
+
+    # The scripts of training/ run from the installed package as commands: the evaluation of
+    # the shipped policies writes its tables into the working folder and no docs anywhere.
+    script = site / "bin" / "drift-evaluate"
+    argv = [str(script), "--episodes", "2", "--suites", "b_paper", "--no-figures", "--out", "res"]
+    run = subprocess.run(argv, cwd=tmp_path, env={**env, "PYTHONPATH": str(site)}, capture_output=True, text=True)
+    assert run.returncode == 0, run.stderr
+    assert "ppo_nominal" in (tmp_path / "res" / "summary.md").read_text()
+    assert not (site / "docs").exists() and not (site / "README.md").exists()
+    for command in ("drift-train", "drift-reproduce-paper", "drift-bench"):
+        assert (site / "bin" / command).exists(), command
+
+
+@pytest.mark.slow
+def test_a_source_build_without_cargo_says_so_instead_of_fetching_rust(tmp_path):
+    without_cargo = os.pathsep.join(d for d in os.environ["PATH"].split(os.pathsep) if not (Path(d) / "cargo").exists())
+    run = subprocess.run(
+        [sys.executable, "-m", "pip", "wheel", "--no-build-isolation", "--no-deps", "-w", str(tmp_path), str(ROOT)],
+        env={**os.environ, "PATH": without_cargo},
+        capture_output=True,
+        text=True,
+    )
+    assert run.returncode != 0 and "DRIFT_ENV_FETCH_RUST=1" in run.stdout + run.stderr
+    assert not list(tmp_path.glob("*.whl"))

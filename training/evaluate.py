@@ -47,6 +47,9 @@ CONTROL_HZ = 100.0
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS_PAGE = ROOT / "docs" / "results.md"
 README = ROOT / "README.md"
+# docs/results.md and the README's table are rewritten only in a source checkout, not from an
+# installed package.
+IN_SOURCE_TREE = (ROOT / "Cargo.toml").exists()
 README_BEGIN, README_END = "<!-- results:begin -->", "<!-- results:end -->"
 # Digits kept in metrics.csv: what the number means (more digits only record float noise).
 DIGITS = {"mean_return": 2, "rms_dV": 4, "rms_dbeta_deg": 3, "rms_dr": 4, "settling_time": 3, "mean_abs_torque": 1}
@@ -460,7 +463,7 @@ def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
             )
     summary = write_tables(rows, args.out)
     print(summary)
-    if not (args.no_pages or args.ppo or args.suites or args.out != Path("results")):
+    if IN_SOURCE_TREE and not (args.no_pages or args.ppo or args.suites or args.out != Path("results")):
         write_pages(rows, summary, args.episodes)
         print(f"wrote {RESULTS_PAGE} and the table in {README}")
     if not args.no_figures:
@@ -468,6 +471,11 @@ def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
             print(f"wrote {path}")
     print(f"evaluation took {time.perf_counter() - start:.0f} s; results in {args.out}/")
     return rows
+
+
+def cli() -> None:
+    """The ``drift-evaluate`` command."""
+    main()
 
 
 if __name__ == "__main__":

@@ -269,5 +269,10 @@ def main(argv: list[str] | None = None) -> Path:
     return train(config, args.out, ship=args.ship, progress_bar=not args.no_progress)
 
 
+def cli() -> None:
+    """The ``drift-train`` command."""
+    main()
+
+
 if __name__ == "__main__":
     main()

@@ -16,13 +16,13 @@ $(STAMP):
 	$(PY) -m pip install --quiet "maturin>=1.7,<2"
 	touch $(STAMP)
 
-# Builds drift_env._core (release) and installs the package with its test, training and lint extras.
+# Builds drift_env._core (release) and installs the package with its test, training, lint and sweep extras.
 setup: $(STAMP)
-	$(VENV)/bin/maturin develop --release --extras test,train,lint
+	$(VENV)/bin/maturin develop --release --extras test,train,lint,sweep
 
 # setup plus zig's linker (about 400 MB) for manylinux wheels: make wheel and its test need it.
 setup-dist: setup
-	$(VENV)/bin/maturin develop --release --extras test,train,lint,dist
+	$(VENV)/bin/maturin develop --release --extras test,train,lint,sweep,dist
 
 # The main job: shipped PPO policies vs the sliding-mode controller on the evaluation suite.
 run: setup

@@ -186,3 +186,34 @@ def test_rl_zoo3_trains_with_the_packaged_hyperparameters_and_evaluate_reads_its
     obs, _ = DriftCorneringEnv(scenario="a").reset(seed=0)
     action, _ = PPOPolicy.from_run(run).predict(obs)
     assert action.shape == (2,) and np.all(np.abs(action) <= 1)
+
+
+@pytest.mark.slow
+def test_a_killed_run_continues_from_its_last_evaluation(tmp_path):
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    run_dir = tmp_path / "run"
+    argv = [sys.executable, "-m", "training.train", "--config", "smoke", "--timesteps", "30720"]
+    argv += ["--run-dir", str(run_dir), "--no-progress"]
+    first = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 120
+    while not (run_dir / "checkpoint" / "model.zip").exists():
+        assert first.poll() is None and time.monotonic() < deadline, "no checkpoint before the run ended"
+        time.sleep(0.02)
+    first.send_signal(signal.SIGKILL)
+    first.wait()
+    assert not (run_dir / "throughput.json").exists()
+    done = subprocess.run(argv, capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    assert "continuing" in done.stdout
+    throughput = json.loads((run_dir / "throughput.json").read_text())
+    assert throughput["resumed_from_timesteps"] >= 2048 and throughput["timesteps"] == 30720
+    evaluations = np.load(run_dir / "evaluations.npz")
+    # Every scheduled evaluation is there once, the ones before the kill included.
+    assert list(evaluations["timesteps"]) == list(range(2048, 30721, 2048))
+    assert not (run_dir / "checkpoint").exists()
+    again = subprocess.run(argv, capture_output=True, text=True)
+    assert again.returncode != 0 and "holds a completed run" in again.stderr

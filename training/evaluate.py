@@ -46,6 +46,8 @@ EVAL_SEED = 1_000_000
 CONTROL_HZ = 100.0
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS_PAGE = ROOT / "docs" / "results.md"
+SWEEP = ROOT / "results" / "sweep"  # the sweep behind docs/sweep.md (python -m training.sweep)
+SWEEP_PAGE = ROOT / "docs" / "sweep.md"
 README = ROOT / "README.md"
 # docs/results.md and the README's table are rewritten only in a source checkout, not from an
 # installed package.
@@ -120,15 +122,43 @@ def run_batch(policy, env_kwargs: dict[str, Any], episodes: int, seed: int) -> E
     return Episodes(states, targets, torques, rewards, length, terminated, success)
 
 
+def survived(ep: Episodes) -> np.ndarray:
+    """(N,) episodes that ran to the time limit."""
+    return ~ep.terminated & (ep.length == ep.states.shape[0])
+
+
+def final_second_rms(ep: Episodes) -> np.ndarray:
+    """(N, 3) RMS of V, beta, r minus the target over the last second; NaN where the episode
+    ended early."""
+    err = ep.states[-int(CONTROL_HZ) :, :, :3] - ep.targets[-int(CONTROL_HZ) :, :, :3]
+    rms = np.sqrt(np.mean(err**2, axis=0))
+    rms[~survived(ep)] = np.nan
+    return rms
+
+
+EPISODE_COLUMNS = ("success", "survived", "return", "rms_dV", "rms_dbeta_deg", "rms_dr")
+
+
+def episode_metrics(ep: Episodes) -> dict[str, np.ndarray]:
+    """Per episode (what the sweep's intervals are drawn from): the columns of EPISODE_COLUMNS."""
+    rms = final_second_rms(ep)
+    return {
+        "success": ep.success,
+        "survived": survived(ep),
+        "return": ep.rewards.sum(axis=0),
+        "rms_dV": rms[:, 0],
+        "rms_dbeta_deg": np.degrees(rms[:, 1]),
+        "rms_dr": rms[:, 2],
+    }
+
+
 def metrics(ep: Episodes) -> dict[str, float]:
     steps = ep.states.shape[0]
-    last = int(CONTROL_HZ)  # the last second
     err = ep.states[:, :, :3] - ep.targets[:, :, :3]
-    survived = ~ep.terminated & (ep.length == steps)
+    alive_at_end = survived(ep)
     in_band = np.all(np.abs(err) <= BAND, axis=2)  # (T, N)
     success = ep.success  # the env's own definition: survived, and the last second in the band
-    tail = err[-last:, survived]
-    rms = np.sqrt(np.mean(tail**2, axis=0)).mean(axis=0) if survived.any() else np.full(3, np.nan)
+    rms = final_second_rms(ep)[alive_at_end].mean(axis=0) if alive_at_end.any() else np.full(3, np.nan)
     settle = []
     for i in np.flatnonzero(success):
         outside = np.flatnonzero(~in_band[:, i])
@@ -137,7 +167,7 @@ def metrics(ep: Episodes) -> dict[str, float]:
     return {
         "episodes": len(ep.length),
         "success_rate": float(success.mean()),
-        "survival_rate": float(survived.mean()),
+        "survival_rate": float(alive_at_end.mean()),
         "mean_return": float(ep.rewards.sum(axis=0).mean()),
         "rms_dV": float(rms[0]),
         "rms_dbeta_deg": float(math.degrees(rms[1])) if np.isfinite(rms[1]) else float("nan"),
@@ -438,6 +468,11 @@ def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
         default=[],
         help="also evaluate the best PPO of this run folder (training.train, rl-zoo3 or any SB3 run with best_model.zip)",
     )
+    parser.add_argument(
+        "--sweep",
+        type=Path,
+        help="instead: interval estimates over the runs of a training.sweep folder (results/sweep rewrites docs/sweep.md and the README's table)",
+    )
     parser.add_argument("--suites", nargs="*", help="only these suites (default: all)")
     parser.add_argument("--no-figures", action="store_true")
     parser.add_argument(
@@ -446,6 +481,17 @@ def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
         help="do not rewrite docs/results.md and the README's table (always skipped with --out, --ppo or --suites)",
     )
     args = parser.parse_args(argv)
+    if args.sweep is not None:
+        from training.sweep_report import report
+
+        sweep = args.sweep.resolve()
+        pages = IN_SOURCE_TREE and not args.no_pages and sweep == SWEEP
+        print(report(sweep, SWEEP_PAGE if pages else None, (README, README_BEGIN, README_END) if pages else None, ROOT))
+        print(
+            f"wrote {sweep / 'intervals.csv'}, {sweep / 'fig_intervals.png'}"
+            + (f", {SWEEP_PAGE}, {README}" if pages else "")
+        )
+        return []
     args.out.mkdir(parents=True, exist_ok=True)
     policies = available_policies(args.ppo)
     chosen = [s for s in suites() if not args.suites or s.name in args.suites]

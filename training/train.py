@@ -11,6 +11,8 @@ best model kept (``best_model.zip``), the final model, stable-baselines3's ``Vec
 statistics of the best and the final model (``vecnormalize.pkl``, ``vecnormalize_final.pkl``;
 ``VecNormalize.load`` reads them), the learning curve (``learning_curve.csv`` and ``.png``) and
 ``throughput.json`` (env steps/s during PPO, and the env's share of the wall time).
+``--run-dir DIR`` trains into ``DIR`` itself; until the run completes, ``DIR/checkpoint/`` holds
+its state after the last evaluation, and the same command continues from there.
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ from __future__ import annotations
 import argparse
 import json
 import shlex
+import shutil
 import sys
 import time
 from pathlib import Path
@@ -80,55 +83,110 @@ def plot_learning_curve(rows: list[tuple[int, float, float]], path: Path, title:
     plt.close(fig)
 
 
-def train(config: TrainConfig, out: Path, ship: bool = False, progress_bar: bool = True) -> Path:
+CHECKPOINT = "checkpoint"  # the run folder's subfolder an interrupted run continues from
+
+
+def train(
+    config: TrainConfig,
+    out: Path,
+    ship: bool = False,
+    progress_bar: bool = True,
+    run_dir: Path | None = None,
+    command: str | None = None,
+) -> Path:
+    """Trains one run into ``out/<name>-<seed>-<time>/``, or into ``run_dir`` exactly. A run
+    keeps a checkpoint after every evaluation (model, normalisation, evaluations so far), so a
+    ``run_dir`` that holds an unfinished run of the same config continues from its last
+    evaluation (the continued run is not bit-identical to an uninterrupted one: the envs start
+    afresh). A ``run_dir`` holding a completed run, or an unfinished one of another config, is
+    refused."""
     import torch
     from stable_baselines3 import PPO
-    from stable_baselines3.common.callbacks import EvalCallback
+    from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
     from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
     from drift_env.sb3 import DriftVecEnv
 
     torch.set_num_threads(config.torch_threads)
-    run_dir = out / f"{config.name}-{config.seed}-{time.strftime('%Y%m%d-%H%M%S')}"
-    run_dir.mkdir(parents=True, exist_ok=False)
-    (run_dir / "config.json").write_text(json.dumps(config.to_dict(), indent=2))
-    (run_dir / "versions.json").write_text(json.dumps(versions(), indent=2))
-    (run_dir / "command.txt").write_text(
-        " ".join(shlex.quote(a) for a in [sys.executable, "-m", "training.train", *sys.argv[1:]]) + "\n"
-    )
+    if run_dir is None:
+        run_dir = out / f"{config.name}-{config.seed}-{time.strftime('%Y%m%d-%H%M%S')}"
+        run_dir.mkdir(parents=True, exist_ok=False)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    checkpoint = run_dir / CHECKPOINT
+    resuming = (checkpoint / "model.zip").exists()
+    if not resuming and (run_dir / "throughput.json").exists():
+        raise FileExistsError(f"{run_dir} holds a completed run; pick another folder")
+    recorded = json.loads(json.dumps(config.to_dict()))
+    if resuming:
+        if json.loads((run_dir / "config.json").read_text()) != recorded:
+            raise ValueError(f"{run_dir} holds an unfinished run of another config; pick another folder")
+    else:
+        (run_dir / "config.json").write_text(json.dumps(recorded, indent=2))
+        (run_dir / "versions.json").write_text(json.dumps(versions(), indent=2))
+        if command is None:
+            command = " ".join(shlex.quote(a) for a in [sys.executable, "-m", "training.train", *sys.argv[1:]])
+        (run_dir / "command.txt").write_text(command + "\n")
 
     raw_env = DriftVecEnv(n_envs=config.n_envs, seed=config.seed, **config.env_kwargs)
-    env = VecNormalize(
-        VecMonitor(raw_env, str(run_dir / "monitor")),
-        norm_obs=True,
-        norm_reward=config.normalize_reward,
-        gamma=config.ppo.gamma,
-    )
+    monitored = VecMonitor(raw_env, str(run_dir / "monitor"))
+    ppo = config.ppo
+    if resuming:
+        env = VecNormalize.load(str(checkpoint / "vecnormalize.pkl"), monitored)
+        model = PPO.load(checkpoint / "model.zip", env=env, device="cpu", tensorboard_log=str(run_dir / "tb"))
+    else:
+        env = VecNormalize(monitored, norm_obs=True, norm_reward=config.normalize_reward, gamma=ppo.gamma)
+        model = PPO(
+            "MlpPolicy",
+            env,
+            n_steps=ppo.n_steps,
+            batch_size=ppo.batch_size,
+            n_epochs=ppo.n_epochs,
+            learning_rate=ppo.learning_rate,
+            gamma=ppo.gamma,
+            gae_lambda=ppo.gae_lambda,
+            clip_range=ppo.clip_range,
+            ent_coef=ppo.ent_coef,
+            max_grad_norm=ppo.max_grad_norm,
+            policy_kwargs={"net_arch": list(ppo.net_arch), "log_std_init": ppo.log_std_init},
+            tensorboard_log=str(run_dir / "tb"),
+            seed=config.seed,
+            device="cpu",
+            verbose=0,
+        )
     eval_env = VecNormalize(
         VecMonitor(DriftVecEnv(n_envs=8, seed=10_000 + config.seed, **config.env_kwargs)),
         norm_obs=True,
         norm_reward=False,
         training=False,
     )
-    ppo = config.ppo
-    model = PPO(
-        "MlpPolicy",
-        env,
-        n_steps=ppo.n_steps,
-        batch_size=ppo.batch_size,
-        n_epochs=ppo.n_epochs,
-        learning_rate=ppo.learning_rate,
-        gamma=ppo.gamma,
-        gae_lambda=ppo.gae_lambda,
-        clip_range=ppo.clip_range,
-        ent_coef=ppo.ent_coef,
-        max_grad_norm=ppo.max_grad_norm,
-        policy_kwargs={"net_arch": list(ppo.net_arch), "log_std_init": ppo.log_std_init},
-        tensorboard_log=str(run_dir / "tb"),
-        seed=config.seed,
-        device="cpu",
-        verbose=0,
-    )
+
+    class SaveNormalisation(BaseCallback):
+        """Called on each new best evaluation: keeps the normalisation of best_model.zip."""
+
+        def _on_step(self) -> bool:
+            env.save(run_dir / "vecnormalize.pkl")
+            return True
+
+    class SaveCheckpoint(BaseCallback):
+        """Called after each evaluation: what a continued run needs, each file replaced whole."""
+
+        def _on_step(self) -> bool:
+            checkpoint.mkdir(exist_ok=True)
+            evaluations = self.parent
+            np.savez(
+                checkpoint / "evaluations.tmp.npz",
+                timesteps=np.array(evaluations.evaluations_timesteps),
+                results=np.array(evaluations.evaluations_results),
+                ep_lengths=np.array(evaluations.evaluations_length),
+                successes=np.array(evaluations.evaluations_successes),
+                best_mean_reward=np.array(evaluations.best_mean_reward),
+            )
+            env.save(checkpoint / "vecnormalize.tmp.pkl")
+            model.save(checkpoint / "model.tmp.zip")
+            for name in ("evaluations.npz", "vecnormalize.pkl", "model.zip"):
+                stem, suffix = name.split(".")
+                (checkpoint / f"{stem}.tmp.{suffix}").replace(checkpoint / name)
+            return True
 
     eval_callback = EvalCallback(
         eval_env,
@@ -138,21 +196,29 @@ def train(config: TrainConfig, out: Path, ship: bool = False, progress_bar: bool
         log_path=str(run_dir),
         deterministic=True,
         verbose=0,
+        callback_on_new_best=SaveNormalisation(),
+        callback_after_eval=SaveCheckpoint(),
     )
-    from stable_baselines3.common.callbacks import BaseCallback
-
-    class SaveNormalisation(BaseCallback):
-        """Called on each new best evaluation: keeps the normalisation of best_model.zip."""
-
-        def _on_step(self) -> bool:
-            env.save(run_dir / "vecnormalize.pkl")
-            return True
-
-    eval_callback.callback_on_new_best = SaveNormalisation()
-    eval_callback.callback_on_new_best.init_callback(model)
+    resumed_from = 0
+    if resuming:
+        # The checkpoint is taken right after an evaluation, so the continued run's evaluation
+        # schedule (counted from its own first step) stays on the original one.
+        saved = np.load(checkpoint / "evaluations.npz")
+        eval_callback.evaluations_timesteps = [int(t) for t in saved["timesteps"]]
+        eval_callback.evaluations_results = [list(r) for r in saved["results"]]
+        eval_callback.evaluations_length = [list(n) for n in saved["ep_lengths"]]
+        eval_callback.evaluations_successes = [list(x) for x in saved["successes"]]
+        eval_callback.best_mean_reward = float(saved["best_mean_reward"])
+        resumed_from = int(model.num_timesteps)
+        print(f"continuing {run_dir} from its checkpoint at {resumed_from} steps")
 
     start = time.perf_counter()
-    model.learn(total_timesteps=config.total_timesteps, callback=eval_callback, progress_bar=progress_bar)
+    model.learn(
+        total_timesteps=config.total_timesteps - resumed_from,
+        callback=eval_callback,
+        progress_bar=progress_bar,
+        reset_num_timesteps=not resuming,
+    )
     wall = time.perf_counter() - start
     if not (run_dir / "evaluations.npz").exists():
         # The budget ended before the first scheduled evaluation: evaluate the final model once,
@@ -178,10 +244,12 @@ def train(config: TrainConfig, out: Path, ship: bool = False, progress_bar: bool
     if not (run_dir / "vecnormalize.pkl").exists():
         env.save(run_dir / "vecnormalize.pkl")
 
+    steps = model.num_timesteps - resumed_from
     throughput = {
         "timesteps": int(model.num_timesteps),
+        "resumed_from_timesteps": resumed_from,
         "wall_seconds": wall,
-        "env_steps_per_second": model.num_timesteps / wall,
+        "env_steps_per_second": steps / wall,
         "env_step_seconds": raw_env.step_seconds,
         "env_share_of_wall_time": raw_env.step_seconds / wall,
     }
@@ -191,6 +259,7 @@ def train(config: TrainConfig, out: Path, ship: bool = False, progress_bar: bool
         f.write("timesteps,mean_return,std_return\n")
         f.writelines(f"{t},{m:.3f},{s:.3f}\n" for t, m, s in rows)
     plot_learning_curve(rows, run_dir / "learning_curve.png", f"PPO learning curve ({config.name}, seed {config.seed})")
+    shutil.rmtree(checkpoint, ignore_errors=True)  # the run is complete: final_model.zip is its end
     print(f"run folder: {run_dir}")
     print(
         f"training throughput: {throughput['env_steps_per_second']:.0f} env steps/s; "
@@ -204,8 +273,6 @@ def train(config: TrainConfig, out: Path, ship: bool = False, progress_bar: bool
 
 def ship_policy(run_dir: Path, name: str) -> None:
     """Copies a run's best model, its normalisation and learning curve into drift_env/policies/."""
-    import shutil
-
     POLICY_DIR.mkdir(exist_ok=True)
     shutil.copy(run_dir / "best_model.zip", POLICY_DIR / f"ppo_{name}.zip")
     shutil.copy(run_dir / "vecnormalize.pkl", POLICY_DIR / f"ppo_{name}_vecnormalize.pkl")
@@ -245,6 +312,11 @@ def main(argv: list[str] | None = None) -> Path:
     parser.add_argument(
         "--out", type=Path, default=Path("runs"), help="parent folder of the run folder (default: runs/)"
     )
+    parser.add_argument(
+        "--run-dir",
+        type=Path,
+        help="train into exactly this folder; one holding an unfinished run of the same config continues it",
+    )
     parser.add_argument("--ship", action="store_true", help="copy the best model into drift_env/policies/")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     parser.add_argument(
@@ -266,7 +338,7 @@ def main(argv: list[str] | None = None) -> Path:
     assigned = {"env_kwargs": key_values("--env", args.env), "ppo": key_values("--ppo", args.ppo)}
     config = config.with_settings({k: v for k, v in assigned.items() if v})
     config = config.with_overrides(total_timesteps=args.timesteps, seed=args.seed)
-    return train(config, args.out, ship=args.ship, progress_bar=not args.no_progress)
+    return train(config, args.out, ship=args.ship, progress_bar=not args.no_progress, run_dir=args.run_dir)
 
 
 def cli() -> None:

@@ -1,0 +1,297 @@
+"""Train and evaluate a grid of (training config x seed) as Ray tasks; a rerun continues it.
+
+    python -m training.sweep                          # 5 seeds x {nominal, domain_randomised} -> results/sweep/
+    python -m training.sweep --configs smoke --seeds 0 1 --timesteps 8192 --episodes 4 --out /tmp/sweep
+    python -m training.sweep --address auto           # the same on a running Ray cluster (or set RAY_ADDRESS)
+    python -m training.sweep --ship                   # also ship each config's median trial (see below)
+    python -m training.evaluate --sweep results/sweep # intervals over the runs -> docs/sweep.md, the README
+
+Ray Core tasks rather than Ray Tune: the sweep is a fixed grid of independent runs, with no
+search, scheduler or early stopping to decide. Each trial is one task whose run folder is the
+record (the same folder ``training.train`` writes), a rerun skips what is done, and Ray's task
+retries restart a trial whose worker died, from the trial's last checkpoint. Tune would add
+its own trial folders, checkpoints and result logs beside ours.
+
+Without an address Ray starts on this machine with one trial per core (``--workers``), and
+every trial trains with one PyTorch thread. On a cluster every node needs this package
+installed and ``--out`` on a file system all nodes share.
+
+Layout of ``--out``:
+
+- ``sweep.json``: the settings every trial of the folder shares (budget, evaluation episodes);
+- ``<config>/seed-<k>/``: a ``training.train`` run folder, plus ``trial.json`` (status, attempts,
+  worker), ``episodes.csv`` (every episode of the test suites of ``training.evaluate``, starts
+  from seed 1,000,000) and ``validation.csv`` (the same suites from seed 2,000,000);
+- ``baselines/``: ``episodes.csv`` of the sliding-mode controller and the open-loop floor on
+  the test starts.
+
+Shipping rule (``--ship``): for each config, the trial with the median validation score (mean
+return over all validation episodes; the lower median for an even count) becomes
+``drift_env/policies/ppo_<config>*``. Test-suite results never choose a policy.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import csv
+import json
+import os
+import socket
+import sys
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from training.configs import CONFIGS
+
+DEFAULT_CONFIGS = ("nominal", "domain_randomised")
+DEFAULT_SEEDS = (0, 1, 2, 3, 4)
+VALIDATION_SEED = 2_000_000
+BASELINES = "baselines"
+
+
+@dataclass(frozen=True)
+class SweepSettings:
+    """What every trial in one sweep folder shares; recorded in sweep.json."""
+
+    timesteps: int | None  # None: each config's own budget
+    episodes: int  # per suite with a start distribution
+
+
+@dataclass(frozen=True)
+class Trial:
+    config: str
+    seed: int
+
+    def folder(self, out: Path) -> Path:
+        return out / self.config / f"seed-{self.seed}"
+
+
+def read_record(folder: Path) -> dict[str, Any]:
+    path = folder / "trial.json"
+    return json.loads(path.read_text()) if path.exists() else {}
+
+
+def write_record(folder: Path, record: dict[str, Any]) -> None:
+    folder.mkdir(parents=True, exist_ok=True)
+    tmp = folder / "trial.tmp.json"
+    tmp.write_text(json.dumps(record, indent=2) + "\n")
+    tmp.replace(folder / "trial.json")
+
+
+def write_episodes(path: Path, per_suite: dict[tuple[str, str], dict[str, np.ndarray]]) -> None:
+    """One row per episode: suite, policy, episode index, then EPISODE_COLUMNS."""
+    from training.evaluate import EPISODE_COLUMNS
+
+    with open(path, "w", newline="") as f:
+        writer = csv.writer(f)
+        writer.writerow(["suite", "policy", "episode", *EPISODE_COLUMNS])
+        for (suite, policy), columns in per_suite.items():
+            for i in range(len(columns["success"])):
+                values = [columns[c][i] for c in EPISODE_COLUMNS]
+                writer.writerow(
+                    [suite, policy, i, *(int(v) if isinstance(v, np.bool_) else f"{float(v):.6g}" for v in values)]
+                )
+
+
+def evaluate_policies(
+    policies: dict[str, Any], episodes: int, seed: int
+) -> dict[tuple[str, str], dict[str, np.ndarray]]:
+    from training.evaluate import episode_metrics, run_batch, suites
+
+    return {
+        (suite.name, name): episode_metrics(run_batch(policy, suite.env_kwargs, suite.episodes or episodes, seed))
+        for suite in suites()
+        for name, policy in policies.items()
+    }
+
+
+def _in_log(folder: Path):
+    """The trial's output goes to its log.txt, not to the sweep's terminal."""
+    stack = contextlib.ExitStack()
+    log = stack.enter_context(open(folder / "log.txt", "a", buffering=1))
+    stack.enter_context(contextlib.redirect_stdout(log))
+    stack.enter_context(contextlib.redirect_stderr(log))
+    return stack
+
+
+def run_trial(trial: Trial, out: Path, settings: SweepSettings) -> str:
+    """Trains (or continues) one trial and evaluates its best model; returns its folder."""
+    import torch
+
+    from drift_env.baselines import PPOPolicy
+    from training.evaluate import EVAL_SEED
+    from training.train import train
+
+    torch.set_num_threads(1)
+    folder = trial.folder(out)
+    folder.mkdir(parents=True, exist_ok=True)
+    record = read_record(folder)
+    record.update(
+        config=trial.config,
+        seed=trial.seed,
+        status="running",
+        attempts=record.get("attempts", 0) + 1,
+        host=socket.gethostname(),
+        pid=os.getpid(),
+        started=time.strftime("%Y-%m-%dT%H:%M:%S"),
+    )
+    write_record(folder, record)
+    config = CONFIGS[trial.config].with_overrides(seed=trial.seed, total_timesteps=settings.timesteps)
+    command = f"python -m training.train --config {trial.config} --seed {trial.seed} --timesteps {config.total_timesteps} --run-dir {folder}"
+    with _in_log(folder):
+        if not (folder / "throughput.json").exists():  # trained, perhaps not yet evaluated
+            train(config, folder.parent, progress_bar=False, run_dir=folder, command=command)
+        policy = {f"ppo_{trial.config}": PPOPolicy.from_run(folder)}
+        write_episodes(folder / "episodes.csv", evaluate_policies(policy, settings.episodes, EVAL_SEED))
+        write_episodes(folder / "validation.csv", evaluate_policies(policy, settings.episodes, VALIDATION_SEED))
+    record.update(status="done", finished=time.strftime("%Y-%m-%dT%H:%M:%S"))
+    write_record(folder, record)
+    return str(folder)
+
+
+def run_baselines(out: Path, settings: SweepSettings) -> str:
+    """The controller and the open-loop floor on the test starts (deterministic: once per sweep)."""
+    from drift_env.baselines import EquilibriumTorquePolicy, SlidingModePolicy
+    from training.evaluate import EVAL_SEED
+
+    folder = out / BASELINES
+    folder.mkdir(parents=True, exist_ok=True)
+    policies = {"sliding_mode": SlidingModePolicy(), "equilibrium_torques": EquilibriumTorquePolicy()}
+    write_episodes(folder / "episodes.csv", evaluate_policies(policies, settings.episodes, EVAL_SEED))
+    write_record(folder, {"status": "done", "finished": time.strftime("%Y-%m-%dT%H:%M:%S")})
+    return str(folder)
+
+
+def validation_score(folder: Path) -> float:
+    """Mean return over every validation episode of a trial."""
+    with open(folder / "validation.csv") as f:
+        return float(np.mean([float(row["return"]) for row in csv.DictReader(f)]))
+
+
+def median_trial(folders: list[Path]) -> Path:
+    """The shipping rule: the median validation score (the lower median for an even count)."""
+    ranked = sorted(folders, key=validation_score)
+    return ranked[(len(ranked) - 1) // 2]
+
+
+def check_settings(out: Path, settings: SweepSettings) -> None:
+    """A sweep folder holds one set of settings: a rerun with others would mix runs that differ."""
+    path = out / "sweep.json"
+    if path.exists():
+        recorded = json.loads(path.read_text())
+        if recorded != asdict(settings):
+            raise SystemExit(
+                f"error: {out} was swept with {recorded}, not {asdict(settings)}; use those settings or another --out"
+            )
+    else:
+        out.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(asdict(settings), indent=2) + "\n")
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--configs", nargs="+", choices=sorted(CONFIGS), default=list(DEFAULT_CONFIGS))
+    parser.add_argument("--seeds", nargs="+", type=int, default=list(DEFAULT_SEEDS))
+    parser.add_argument("--timesteps", type=int, help="training budget of every trial (default: each config's own)")
+    parser.add_argument("--episodes", type=int, default=100, help="episodes per suite with a start distribution")
+    parser.add_argument("--out", type=Path, default=Path("results/sweep"), help="sweep folder (default: results/sweep)")
+    parser.add_argument("--address", help="a running Ray cluster (default: RAY_ADDRESS, else Ray on this machine)")
+    parser.add_argument(
+        "--workers", type=int, default=os.cpu_count(), help="trials at once on this machine (default: one per core)"
+    )
+    parser.add_argument("--max-retries", type=int, default=2, help="restarts of a trial whose worker died (default 2)")
+    parser.add_argument("--ship", action="store_true", help="ship each config's median trial by validation score")
+    args = parser.parse_args(argv)
+    for name in ("timesteps", "episodes", "workers"):
+        value = getattr(args, name)
+        if value is not None and value < 1:
+            parser.error(f"--{name} must be at least 1, got {value}")
+    if args.max_retries < 0:
+        parser.error(f"--max-retries must be at least 0, got {args.max_retries}")
+    out = args.out.resolve()
+    settings = SweepSettings(timesteps=args.timesteps, episodes=args.episodes)
+    check_settings(out, settings)
+    trials = [Trial(c, s) for c in args.configs for s in dict.fromkeys(args.seeds)]
+    todo = [t for t in trials if read_record(t.folder(out)).get("status") != "done"]
+    skipped = len(trials) - len(todo)
+    print(f"sweep {out}: {len(trials)} trials ({skipped} already done)", flush=True)
+
+    failed = run_on_ray(todo, out, settings, args.address, args.workers, args.max_retries, skipped, len(trials))
+    if failed:
+        print(f"failed: {', '.join(failed)}; the same command continues them (each folder's log.txt says why)")
+        return 1
+    if args.ship:
+        from training.train import ship_policy
+
+        for config in args.configs:
+            chosen = median_trial([Trial(config, s).folder(out) for s in dict.fromkeys(args.seeds)])
+            ship_policy(chosen, config)
+            print(f"shipped {chosen} as ppo_{config} (median validation score {validation_score(chosen):.2f})")
+    print(f"sweep done: python -m training.evaluate --sweep {args.out}")
+    return 0
+
+
+def run_on_ray(
+    todo: list[Trial],
+    out: Path,
+    settings: SweepSettings,
+    address: str | None,
+    workers: int,
+    max_retries: int,
+    done: int,
+    total: int,
+) -> list[str]:
+    """Runs the unfinished trials (and the baselines, once) as Ray tasks; returns what failed."""
+    baselines_done = read_record(out / BASELINES).get("status") == "done"
+    if not todo and baselines_done:
+        return []
+    import ray
+
+    address = address or os.environ.get("RAY_ADDRESS")
+    local = {} if address else {"num_cpus": workers, "include_dashboard": False}
+    ray.init(address=address, log_to_driver=False, **local)
+    trial_task = ray.remote(num_cpus=1, max_retries=max_retries)(run_trial)
+    pending: dict[Any, Trial | None] = {trial_task.remote(t, out, settings): t for t in todo}
+    if not baselines_done:
+        pending[ray.remote(num_cpus=1, max_retries=max_retries)(run_baselines).remote(out, settings)] = None
+    failed: list[str] = []
+    start, shown = time.monotonic(), ""
+    while pending:
+        ready, _ = ray.wait(list(pending), num_returns=1, timeout=5.0)
+        for ref in ready:
+            trial = pending.pop(ref)
+            try:
+                ray.get(ref)
+            except ray.exceptions.RayError as error:  # the task raised, or its worker died for good
+                reason = str(error).strip().splitlines()[0]
+                name = BASELINES
+                if trial is not None:
+                    name = f"{trial.config}/seed-{trial.seed}"
+                    write_record(
+                        trial.folder(out), {**read_record(trial.folder(out)), "status": "failed", "error": reason}
+                    )
+                failed.append(name)
+                print(f"FAILED {name}: {reason}", flush=True)
+                continue
+            done += trial is not None
+        running = sum(1 for t in pending.values() if t and read_record(t.folder(out)).get("status") == "running")
+        line = f"trials: {done}/{total} done, {running} running, {len(failed)} failed"
+        if line != shown:
+            print(f"[{time.monotonic() - start:6.0f} s] {line}", flush=True)
+            shown = line
+    ray.shutdown()
+    return failed
+
+
+def cli() -> None:
+    """The ``drift-sweep`` command."""
+    sys.exit(main())
+
+
+if __name__ == "__main__":
+    sys.exit(main())

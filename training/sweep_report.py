@@ -1,0 +1,345 @@
+"""Interval estimates over a sweep's runs: ``python -m training.evaluate --sweep DIR``.
+
+A run's score on a suite is the mean over the suite's episodes (success, survival, return) or
+over its surviving episodes (the final-second RMS errors). A PPO family (one training config)
+is summarised over its runs by the interquartile mean (the mean below 5 runs), with a 95 %
+stratified-bootstrap confidence interval over runs (rliable; Agarwal et al., NeurIPS 2021).
+The controller and the open-loop floor are deterministic per start: their figure is the mean
+over the starts and their interval a bootstrap over the starts. P(PPO > controller) is the
+probability that a run of the family has a higher mean return on a suite than the controller
+(ties count half), averaged over the suites of a group, with its interval over runs.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from collections import defaultdict
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from training.evaluate import EPISODE_COLUMNS, suites
+from training.sweep import BASELINES, Trial, read_record
+
+CONTROLLER = "sliding_mode"
+BOOTSTRAP_REPS = 2000
+IQM_MIN_RUNS = 5
+RATES = ("success", "survived")
+# metric: (column, label, scale to the shown unit, digits)
+SHOWN = {
+    "success": ("success rate (%)", 100.0, 0),
+    "survived": ("survival rate (%)", 100.0, 0),
+    "return": ("mean return", 1.0, 1),
+    "rms_dV": ("final-second RMS dV (m/s)", 1.0, 3),
+    "rms_dbeta_deg": ("final-second RMS dbeta (deg)", 1.0, 2),
+    "rms_dr": ("final-second RMS dr (rad/s)", 1.0, 3),
+}
+
+
+@dataclass(frozen=True)
+class Estimate:
+    point: float
+    low: float
+    high: float
+    n: int  # runs (PPO) or starts (baselines) behind it
+    over: str  # "runs" or "starts"
+
+    def shown(self, metric: str) -> str:
+        _, scale, digits = SHOWN[metric]
+        if not math.isfinite(self.point):
+            return "–"
+        p, lo, hi = (f"{scale * v:.{digits}f}" for v in (self.point, self.low, self.high))
+        return f"{p} [{lo}, {hi}]"
+
+
+def read_episodes(path: Path) -> dict[tuple[str, str], dict[str, np.ndarray]]:
+    """episodes.csv -> {(suite, policy): {column: per-episode values}}."""
+    columns: dict[tuple[str, str], dict[str, list[float]]] = defaultdict(lambda: defaultdict(list))
+    with open(path) as f:
+        for row in csv.DictReader(f):
+            for c in EPISODE_COLUMNS:
+                columns[(row["suite"], row["policy"])][c].append(float(row[c]))
+    return {key: {c: np.array(v) for c, v in cols.items()} for key, cols in columns.items()}
+
+
+@dataclass
+class SweepData:
+    suites: list[str]
+    groups: dict[str, str]  # suite -> "nominal" / "robustness"
+    runs: dict[tuple[str, str], np.ndarray]  # (suite, PPO family) -> (runs, metrics) per-run scores
+    starts: dict[tuple[str, str], dict[str, np.ndarray]]  # (suite, baseline) -> per-episode values
+    families: list[str]
+    baselines: list[str]
+    settings: dict
+    trials: dict[str, list[int]]  # family -> seeds
+
+
+def run_score(values: dict[str, np.ndarray]) -> np.ndarray:
+    """One run's score per metric (SHOWN's order): means over episodes, RMS over survivors."""
+    out = []
+    for metric in SHOWN:
+        v = values[metric]
+        finite = v[np.isfinite(v)]
+        out.append(float(finite.mean()) if len(finite) else float("nan"))
+    return np.array(out)
+
+
+def load(sweep: Path) -> SweepData:
+    settings = json.loads((sweep / "sweep.json").read_text())
+    if read_record(sweep / BASELINES).get("status") != "done":
+        raise SystemExit(f"error: {sweep} has no finished baselines; run python -m training.sweep --out {sweep}")
+    starts = read_episodes(sweep / BASELINES / "episodes.csv")
+    runs: dict[tuple[str, str], list[np.ndarray]] = defaultdict(list)
+    trials: dict[str, list[int]] = defaultdict(list)
+    for config_dir in sorted(p for p in sweep.iterdir() if p.is_dir() and p.name != BASELINES):
+        for seed_dir in sorted(config_dir.glob("seed-*"), key=lambda p: int(p.name.split("-")[1])):
+            trial = Trial(config_dir.name, int(seed_dir.name.split("-")[1]))
+            if read_record(seed_dir).get("status") != "done":
+                raise SystemExit(f"error: {seed_dir} is not finished; rerun python -m training.sweep --out {sweep}")
+            trials[f"ppo_{trial.config}"].append(trial.seed)
+            for (suite, policy), values in read_episodes(seed_dir / "episodes.csv").items():
+                runs[(suite, policy)].append(run_score(values))
+    if not trials:
+        raise SystemExit(f"error: {sweep} holds no trials")
+    known = {s.name: s.group for s in suites()}
+    seen = list(dict.fromkeys(suite for suite, _ in starts))
+    return SweepData(
+        suites=seen,
+        groups={s: known[s] for s in seen},
+        runs={k: np.array(v) for k, v in runs.items()},
+        starts=starts,
+        families=list(trials),
+        baselines=list(dict.fromkeys(policy for _, policy in starts)),
+        settings=settings,
+        trials=dict(trials),
+    )
+
+
+def interval_estimates(score_dict: dict, func, seed: int) -> tuple[dict, dict]:
+    """rliable's stratified bootstrap with a fixed seed, so the pages are reproducible."""
+    import warnings
+
+    from rliable import library
+
+    with warnings.catch_warnings():
+        # rliable hands its RandomState to arch under a keyword arch has deprecated.
+        warnings.filterwarnings("ignore", "random_state is deprecated", FutureWarning)
+        return library.get_interval_estimates(
+            score_dict, func, reps=BOOTSTRAP_REPS, random_state=np.random.RandomState(seed)
+        )
+
+
+def _bootstrap(scores: np.ndarray, func, seed: int) -> tuple[float, float, float]:
+    """Point estimate and 95 % percentile interval of func over the rows of scores (n, 1)."""
+    point, interval = interval_estimates({"x": scores}, lambda x: np.array([func(x)]), seed)
+    return float(point["x"][0]), float(interval["x"][0, 0]), float(interval["x"][1, 0])
+
+
+def iqm_or_mean(x: np.ndarray) -> float:
+    from rliable import metrics
+
+    return float(metrics.aggregate_iqm(x)) if x.shape[0] >= IQM_MIN_RUNS else float(np.mean(x))
+
+
+def estimate(data: SweepData, suite: str, policy: str, metric: str) -> Estimate:
+    index = list(SHOWN).index(metric)
+    if policy in data.families:
+        scores = data.runs[(suite, policy)][:, index]
+        scores = scores[np.isfinite(scores)]
+        if len(scores) == 0:
+            return Estimate(math.nan, math.nan, math.nan, 0, "runs")
+        return Estimate(*_bootstrap(scores[:, None], iqm_or_mean, index), len(scores), "runs")
+    values = data.starts[(suite, policy)][metric]
+    values = values[np.isfinite(values)]
+    if len(values) == 0:
+        return Estimate(math.nan, math.nan, math.nan, 0, "starts")
+    if len(values) == 1:  # a paper start: one deterministic episode, no interval
+        return Estimate(float(values[0]), float(values[0]), float(values[0]), 1, "starts")
+    return Estimate(*_bootstrap(values[:, None], np.mean, index), len(values), "starts")
+
+
+def probability_of_improvement(data: SweepData, family: str, group: str) -> Estimate:
+    """P(a run of family has a higher mean return than the controller), averaged over the group's suites."""
+    from rliable import metrics
+
+    chosen = [s for s in data.suites if data.groups[s] == group]
+    index = list(SHOWN).index("return")
+    x = np.stack([data.runs[(s, family)][:, index] for s in chosen], axis=1)  # (runs, suites)
+    y = np.array([[data.starts[(s, CONTROLLER)]["return"].mean() for s in chosen]])  # (1, suites)
+    point, interval = interval_estimates(
+        {"p": (x, y)}, lambda a, b: np.array([metrics.probability_of_improvement(a, b)]), 0
+    )
+    return Estimate(float(point["p"][0]), float(interval["p"][0, 0]), float(interval["p"][1, 0]), len(x), "runs")
+
+
+def policies(data: SweepData) -> list[str]:
+    return [*data.families, *data.baselines]
+
+
+def table(data: SweepData, metric: str, group: str | None = None) -> str:
+    shown = policies(data)
+    lines = ["| suite | " + " | ".join(shown) + " |", "|---|" + "---|" * len(shown)]
+    for suite in data.suites:
+        if group is None or data.groups[suite] == group:
+            lines.append(
+                f"| {suite} | " + " | ".join(estimate(data, suite, p, metric).shown(metric) for p in shown) + " |"
+            )
+    return "\n".join(lines)
+
+
+def improvement_table(data: SweepData) -> str:
+    lines = ["| PPO family | runs | nominal suites | robustness suites |", "|---|---|---|---|"]
+    for family in data.families:
+        cells = []
+        for group in ("nominal", "robustness"):
+            e = probability_of_improvement(data, family, group)
+            cells.append(f"{e.point:.2f} [{e.low:.2f}, {e.high:.2f}]")
+        lines.append(f"| {family} | {len(data.trials[family])} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def write_csv(data: SweepData, path: Path) -> None:
+    with open(path, "w", newline="") as f:
+        writer = csv.writer(f)
+        writer.writerow(["suite", "group", "policy", "metric", "estimate", "low", "high", "n", "over"])
+        for suite in data.suites:
+            for policy in policies(data):
+                for metric in SHOWN:
+                    e = estimate(data, suite, policy, metric)
+                    writer.writerow(
+                        [
+                            suite,
+                            data.groups[suite],
+                            policy,
+                            metric,
+                            *(f"{v:.6g}" for v in (e.point, e.low, e.high)),
+                            e.n,
+                            e.over,
+                        ]
+                    )
+
+
+def plot(data: SweepData, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    shown = policies(data)
+    panels = ("success", "survived", "rms_dbeta_deg")
+    fig, axes = plt.subplots(1, len(panels), figsize=(15, 0.42 * len(data.suites) + 1.5), sharey=True)
+    y = np.arange(len(data.suites))
+    width = 0.8 / len(shown)
+    for ax, metric in zip(axes, panels, strict=True):
+        label, scale, _ = SHOWN[metric]
+        for k, policy in enumerate(shown):
+            es = [estimate(data, s, policy, metric) for s in data.suites]
+            point = np.array([scale * e.point for e in es])
+            err = np.array([[scale * (e.point - e.low) for e in es], [scale * (e.high - e.point) for e in es]])
+            ax.errorbar(point, y + (k - (len(shown) - 1) / 2) * width, xerr=err, fmt="o", ms=4, capsize=2, label=policy)
+        ax.set_xlabel(label)
+        ax.grid(alpha=0.3)
+    axes[0].set_yticks(y, data.suites)
+    axes[0].invert_yaxis()
+    axes[0].legend(fontsize=8, loc="lower left")
+    fig.suptitle("point estimate and 95 % interval: PPO over training runs (IQM), baselines over starts (mean)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+PAGE = """# Evidence over seeds: learned policies against the paper's controller
+
+Generated by `python -m training.evaluate --sweep {sweep}` from the sweep that
+`python -m training.sweep` ran ({runs}, {timesteps}; each trial evaluated on
+the suites of `training/evaluate.py`, {episodes} episodes per suite with a start distribution,
+one for the paper's exact starts). Per-episode records: `{sweep}/*/seed-*/episodes.csv`;
+every number below: `{sweep}/intervals.csv`.
+
+Each cell: point estimate [95 % confidence interval]. PPO rows: the interquartile mean over
+training runs (the mean below {iqm_min} runs) with a stratified-bootstrap interval over runs
+(rliable, {reps} resamples), each run's score being its mean over the suite's episodes. The
+sliding-mode controller and the open-loop floor are deterministic per start: their figure is the
+mean over the starts, their interval a bootstrap over the starts (none for the paper's single
+start). The two intervals measure different things: PPO's how much the result depends on the
+training seed, the controller's how much on the sample of starts. The RMS errors are over
+surviving episodes.
+
+## P(PPO > controller)
+
+The probability that a training run of the family has a higher mean return on a suite than the
+sliding-mode controller (ties count half), averaged over the suites of the group, with its
+interval over runs:
+
+{improvement}
+
+## Success rate (%)
+
+{success}
+
+## Survival rate (%)
+
+{survived}
+
+## Final-second RMS errors
+
+Speed (m/s):
+
+{rms_dV}
+
+Sideslip (deg):
+
+{rms_dbeta_deg}
+
+Yaw rate (rad/s):
+
+{rms_dr}
+
+## Mean return
+
+{ret}
+
+![intervals]({figure})
+"""
+
+
+def report(sweep: Path, page: Path | None, readme_block: tuple[Path, str, str] | None, root: Path) -> str:
+    """Writes intervals.csv and fig_intervals.png into the sweep folder; with page, the docs page
+    (and the README's headline block between its markers). Returns the headline table."""
+    data = load(sweep)
+    write_csv(data, sweep / "intervals.csv")
+    plot(data, sweep / "fig_intervals.png")
+    headline = table(data, "success", "nominal")
+    if page is not None:
+        runs = ", ".join(f"{family}: seeds {', '.join(map(str, seeds))}" for family, seeds in data.trials.items())
+        timesteps = data.settings["timesteps"]
+        shown_sweep = sweep.relative_to(root) if sweep.is_relative_to(root) else sweep
+        page.write_text(
+            PAGE.format(
+                sweep=shown_sweep,
+                runs=runs,
+                timesteps="each config's own training budget" if timesteps is None else f"{timesteps} steps each",
+                episodes=data.settings["episodes"],
+                iqm_min=IQM_MIN_RUNS,
+                reps=BOOTSTRAP_REPS,
+                improvement=improvement_table(data),
+                success=table(data, "success"),
+                survived=table(data, "survived"),
+                rms_dV=table(data, "rms_dV"),
+                rms_dbeta_deg=table(data, "rms_dbeta_deg"),
+                rms_dr=table(data, "rms_dr"),
+                ret=table(data, "return"),
+                figure=Path("..") / shown_sweep / "fig_intervals.png",
+            )
+        )
+    if readme_block is not None:
+        readme, begin, end = readme_block
+        text = readme.read_text()
+        i, j = text.find(begin), text.find(end)
+        if i < 0 or j < i:
+            raise RuntimeError(f"{readme} has no {begin} ... {end} block for the headline table")
+        readme.write_text(text[:i] + f"{begin}\n{headline}\n{end}" + text[j + len(end) :])
+    return headline

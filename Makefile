@@ -1,6 +1,6 @@
 # Entry points (see README): `make run` (the main job), `make test-all` (every test),
-# `make test` (the fast tier), `make lint`, and `make results` / `make paper` / `make bench`
-# (regenerate the measured pages under docs/ and results/).
+# `make test` (the fast tier), `make lint`, and `make results` / `make sweep` / `make paper` /
+# `make bench` (regenerate the measured pages under docs/ and results/).
 # All create the virtual environment at .venv and build the Rust extension in release mode.
 
 VENV   := .venv
@@ -8,7 +8,7 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.maturin-installed
 export VIRTUAL_ENV := $(abspath $(VENV))
 
-.PHONY: setup setup-dist run test test-all test-rust test-python lint lint-rust lint-python results paper bench wheel
+.PHONY: setup setup-dist run test test-all test-rust test-python lint lint-rust lint-python results sweep paper bench wheel
 
 $(STAMP):
 	python3 -m venv $(VENV)
@@ -54,6 +54,15 @@ lint-python: setup
 # The measured pages: evaluation (results/, docs/results.md), the paper's experiment
 # (docs/paper/), the speed table (docs/speed.md).
 results: setup
+	$(PY) -m training.evaluate
+
+# The evidence over seeds (about 75 minutes on 2 cores): 5 seeds of each config of the sweep as
+# Ray tasks into results/sweep/, the median trial by validation score of each shipped config
+# shipped, docs/sweep.md and the README's table, then docs/results.md for the shipped policies.
+# Rerunning continues an interrupted sweep.
+sweep: setup
+	$(PY) -m training.sweep --ship
+	$(PY) -m training.evaluate --sweep results/sweep
 	$(PY) -m training.evaluate
 
 paper: setup

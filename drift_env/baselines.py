@@ -9,6 +9,7 @@ observations alone (single (13,) or batched (n, 13)).
 
 from __future__ import annotations
 
+import json
 import pickle
 from pathlib import Path
 from typing import Any
@@ -137,6 +138,32 @@ class EquilibriumTorquePolicy:
         return (actions[0] if single else actions), None
 
 
+def residual_action(base: np.ndarray, correction: np.ndarray, scale: float) -> np.ndarray:
+    """The action of a residual policy: the base policy's plus ``scale`` times the learned
+    correction, clipped to the action box (one definition for training and evaluation)."""
+    return np.clip(np.asarray(base) + scale * np.asarray(correction), -1.0, 1.0).astype(np.float32)
+
+
+def checked_residual_scale(scale: Any) -> float:
+    if not (isinstance(scale, (int, float)) and not isinstance(scale, bool) and 0 < scale <= 2):
+        raise InvalidArgumentError(f"scale must be a number in (0, 2], got {scale!r}")
+    return float(scale)
+
+
+class ResidualPolicy:
+    """A learned correction on top of a base policy (residual policy learning):
+    ``predict(obs)`` returns ``residual_action(base(obs), correction(obs), scale)``. The residual
+    training configs (``training/configs.py``) use the sliding-mode controller as the base."""
+
+    def __init__(self, base: Any, correction: Any, scale: float) -> None:
+        self.base, self.correction, self.scale = base, correction, checked_residual_scale(scale)
+
+    def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
+        base, _ = self.base.predict(observation, deterministic=True)
+        correction, _ = self.correction.predict(observation, deterministic=deterministic)
+        return residual_action(base, correction, self.scale), None
+
+
 POLICY_DIR = Path(__file__).resolve().parent / "policies"
 PPO_VARIANTS = ("nominal", "domain_randomised")
 
@@ -197,6 +224,21 @@ class PPOPolicy:
         if len(norms) > 1:
             raise FileNotFoundError(f"{run_dir} has several VecNormalize files {norms}; keep the model's one")
         return cls.load(model_path, norms[0] if norms else None)
+
+
+def policy_of_run(run_dir: str | Path) -> PPOPolicy | ResidualPolicy:
+    """What a run folder's best model acts as: ``PPOPolicy.from_run``, or for a run of a
+    residual config (``residual_scale`` > 0 in its ``config.json``) that correction on the
+    sliding-mode controller of the run's car."""
+    policy = PPOPolicy.from_run(run_dir)
+    config_path = Path(run_dir) / "config.json"
+    config = json.loads(config_path.read_text()) if config_path.exists() else {}
+    scale = config.get("residual_scale", 0.0)
+    if not scale:
+        return policy
+    env_kwargs = config.get("env_kwargs", {})
+    base = SlidingModePolicy(env_kwargs.get("params", "paper"), env_kwargs.get("torque_limit", 5000.0))
+    return ResidualPolicy(base, policy, scale)
 
 
 VECNORMALIZE_FILES = ("vecnormalize.pkl", "vec_normalize.pkl")

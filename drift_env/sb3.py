@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 try:
-    from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices, VecEnvStepReturn
+    from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices, VecEnvStepReturn, VecEnvWrapper
 except ImportError as missing:
     raise ImportError(
         "drift_env.sb3 needs stable-baselines3 (and PyTorch): pip install 'drift-env[train]'"
@@ -128,3 +128,35 @@ class DriftVecEnv(RebuildsCore, VecEnv):
         if self._frames is None:
             return [None for _ in range(self.num_envs)]
         return list(self._frames.frames(self._core))
+
+
+class ResidualOnController(VecEnvWrapper):
+    """Turns the agent's actions into corrections of the sliding-mode controller: the envs
+    receive ``residual_action(controller(obs), action, scale)`` (``drift_env.baselines``), the
+    controller acting on the raw observation of each env's current episode. Wrap a
+    ``DriftVecEnv`` in it before ``VecNormalize``."""
+
+    def __init__(self, venv: DriftVecEnv, scale: float) -> None:
+        from drift_env.baselines import SlidingModePolicy, checked_residual_scale
+
+        self.scale = checked_residual_scale(scale)
+        super().__init__(venv)
+        self.controller = SlidingModePolicy(venv.config.vehicle, venv.config.torque_limit)
+        self._obs: np.ndarray | None = None
+
+    def reset(self) -> np.ndarray:
+        self._obs = np.asarray(self.venv.reset())
+        return self._obs
+
+    def step_async(self, actions: np.ndarray) -> None:
+        from drift_env.baselines import residual_action
+
+        if self._obs is None:
+            raise RuntimeError("reset() before step()")
+        base, _ = self.controller.predict(self._obs)
+        self.venv.step_async(residual_action(base, checked_actions(actions, (self.num_envs, 2)), self.scale))
+
+    def step_wait(self) -> VecEnvStepReturn:
+        obs, rewards, dones, infos = self.venv.step_wait()
+        self._obs = np.asarray(obs)  # after an auto-reset: the new episode's first observation
+        return obs, rewards, dones, infos

@@ -217,3 +217,46 @@ def test_a_killed_run_continues_from_its_last_evaluation(tmp_path):
     assert not (run_dir / "checkpoint").exists()
     again = subprocess.run(argv, capture_output=True, text=True)
     assert again.returncode != 0 and "holds a completed run" in again.stderr
+
+
+def test_the_residual_env_adds_the_correction_to_the_controllers_action():
+    from drift_env.baselines import ResidualPolicy, SlidingModePolicy, residual_action
+    from drift_env.errors import InvalidArgumentError
+    from drift_env.presets import NOMINAL_ENV_KWARGS
+    from drift_env.sb3 import DriftVecEnv, ResidualOnController
+
+    controller = SlidingModePolicy()
+    plain = DriftVecEnv(n_envs=4, seed=3, **NOMINAL_ENV_KWARGS)
+    residual = ResidualOnController(DriftVecEnv(n_envs=4, seed=3, **NOMINAL_ENV_KWARGS), 0.2)
+    obs, obs_r = plain.reset(), residual.reset()
+    correction = np.tile(np.array([[0.5, -1.0]], dtype=np.float32), (4, 1))
+    for _ in range(600):  # past the first auto-resets: the controller acts on each new episode's start
+        base, _ = controller.predict(obs)
+        obs, _, done, _ = plain.step(residual_action(base, correction, 0.2))
+        obs_r, _, done_r, _ = residual.step(correction)
+        np.testing.assert_array_equal(obs_r, obs)
+        np.testing.assert_array_equal(done_r, done)
+
+    class Zero:
+        def predict(self, observation, deterministic=True):
+            return np.zeros((len(observation), 2), dtype=np.float32), None
+
+    np.testing.assert_array_equal(ResidualPolicy(controller, Zero(), 0.2).predict(obs)[0], controller.predict(obs)[0])
+    with pytest.raises(InvalidArgumentError, match="scale"):
+        ResidualOnController(DriftVecEnv(n_envs=1), 0.0)
+    with pytest.raises(InvalidArgumentError, match="scale"):
+        ResidualPolicy(controller, Zero(), True)
+
+
+@pytest.mark.slow
+def test_a_residual_run_evaluates_as_the_controller_plus_its_correction(tmp_path):
+    from drift_env.baselines import ResidualPolicy, policy_of_run
+
+    run_dir = train.main(["--config", "smoke_residual", "--out", str(tmp_path), "--no-progress"])
+    policy = policy_of_run(run_dir)
+    assert isinstance(policy, ResidualPolicy) and policy.scale == 0.2
+    obs, _ = DriftCorneringEnv(scenario="a").reset(seed=0)
+    action, _ = policy.predict(obs)
+    correction, _ = policy.correction.predict(obs)
+    base, _ = policy.base.predict(obs)
+    np.testing.assert_allclose(action, np.clip(base + 0.2 * correction, -1, 1), rtol=1e-6)

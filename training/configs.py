@@ -3,6 +3,7 @@ the shipped policies' settings in ``drift_env.presets``."""
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass, field, fields, replace
 from typing import Any
 
@@ -32,6 +33,9 @@ class TrainConfig:
     eval_every_timesteps: int = 100_000
     eval_episodes: int = 32
     torch_threads: int = 1
+    # 0: PPO acts alone. s > 0: PPO learns a correction of the sliding-mode controller, and the
+    # env receives the controller's action plus s times PPO's (drift_env.baselines.residual_action).
+    residual_scale: float = 0.0
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -74,4 +78,16 @@ SMOKE = TrainConfig(
     eval_episodes=2,
 )
 
-CONFIGS = {c.name: c for c in (NOMINAL, DOMAIN_RANDOMISED, SMOKE)}
+# Levers for the final-second precision (docs/sweep.md measures each over seeds; a lever that
+# did not help stays here, so its result can be rerun).
+# PPO corrects the sliding-mode controller, up to +-20 % of the torque limit.
+RESIDUAL = TrainConfig(name="residual", residual_scale=0.2)
+# The narrow Gaussian five times tighter (0.1 m/s, 1 deg, 0.04 rad/s: inside the success band),
+# so that a steady offset inside the band still costs reward.
+NARROW_REWARD = TrainConfig(
+    name="narrow_reward",
+    env_kwargs={**NOMINAL_ENV_KWARGS, "reward_narrow_scale": (0.1, math.radians(1.0), 0.04)},
+)
+SMOKE_RESIDUAL = replace(SMOKE, name="smoke_residual", residual_scale=0.2)
+
+CONFIGS = {c.name: c for c in (NOMINAL, DOMAIN_RANDOMISED, RESIDUAL, NARROW_REWARD, SMOKE, SMOKE_RESIDUAL)}

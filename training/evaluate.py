@@ -37,7 +37,7 @@ from typing import Any
 
 import numpy as np
 
-from drift_env.baselines import POLICY_DIR, EquilibriumTorquePolicy, PPOPolicy, SlidingModePolicy, load_ppo
+from drift_env.baselines import POLICY_DIR, EquilibriumTorquePolicy, SlidingModePolicy, load_ppo, policy_of_run
 from drift_env.envs import DriftCorneringEnv, DriftCorneringVectorEnv
 from drift_env.scenarios import SUCCESS_BAND
 
@@ -49,10 +49,10 @@ RESULTS_PAGE = ROOT / "docs" / "results.md"
 SWEEP = ROOT / "results" / "sweep"  # the sweep behind docs/sweep.md (python -m training.sweep)
 SWEEP_PAGE = ROOT / "docs" / "sweep.md"
 README = ROOT / "README.md"
-# docs/results.md and the README's table are rewritten only in a source checkout, not from an
-# installed package.
+# docs/results.md, docs/sweep.md and the README's table are rewritten only in a source checkout,
+# not from an installed package.
 IN_SOURCE_TREE = (ROOT / "Cargo.toml").exists()
-README_BEGIN, README_END = "<!-- results:begin -->", "<!-- results:end -->"
+README_BEGIN, README_END = "<!-- results:begin -->", "<!-- results:end -->"  # the sweep's headline
 # Digits kept in metrics.csv: what the number means (more digits only record float noise).
 DIGITS = {"mean_return": 2, "rms_dV": 4, "rms_dbeta_deg": 3, "rms_dr": 4, "settling_time": 3, "mean_abs_torque": 1}
 
@@ -193,7 +193,7 @@ def available_policies(ppo_dirs: list[Path]) -> dict[str, Any]:
         if (POLICY_DIR / f"ppo_{variant}.zip").exists():
             policies[f"ppo_{variant}"] = load_ppo(variant)
     for d in ppo_dirs:
-        policies[f"ppo[{d.name}]"] = PPOPolicy.from_run(d)
+        policies[f"ppo[{d.name}]"] = policy_of_run(d)
     policies["sliding_mode"] = SlidingModePolicy()
     policies["equilibrium_torques"] = EquilibriumTorquePolicy()
     return policies
@@ -288,9 +288,10 @@ docstring of `training/evaluate.py`.
 Success: no termination, and every step of the last second within |dV| <= 0.25 m/s,
 |dbeta| <= 2 deg and |dr| <= 0.1 rad/s of the target (docs/model.md §11).
 
-The PPO rows are single training runs (seed 0): one run is an anecdote, not a ranking. Runs of
-the same configuration differ, and the ordering of the PPO variants against each other and
-against the controller off the design model is not settled by one seed each.
+The PPO rows are the shipped policies: for each training config the trial with the median
+validation score among the sweep's seeds (docs/training.md, "Many seeds"). One policy per
+config is still one run; the intervals over runs, against the controller's over starts, are
+in [sweep.md](sweep.md).
 
 ## Nominal suites, success rate
 
@@ -317,18 +318,12 @@ survival / success / final-second RMS |dbeta| (surviving episodes).
 
 
 def write_pages(rows: list[dict[str, Any]], summary: str, episodes: int) -> None:
-    """docs/results.md, and the README's headline table between its markers."""
+    """docs/results.md (the README's headline table comes from the sweep: training.sweep_report)."""
     RESULTS_PAGE.write_text(
         RESULTS_TEMPLATE.format(
             episodes=episodes, success=success_table(rows), robustness=robustness_table(rows), summary=summary.strip()
         )
     )
-    text = README.read_text()
-    begin, end = text.find(README_BEGIN), text.find(README_END)
-    if begin < 0 or end < begin:
-        raise RuntimeError(f"README.md has no {README_BEGIN} ... {README_END} block for the headline table")
-    headline = f"{README_BEGIN}\n{success_table(rows)}\n{README_END}"
-    README.write_text(text[:begin] + headline + text[end + len(README_END) :])
 
 
 def single_episode(policy, env_kwargs: dict[str, Any], seed: int) -> dict[str, np.ndarray]:
@@ -478,7 +473,7 @@ def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
     parser.add_argument(
         "--no-pages",
         action="store_true",
-        help="do not rewrite docs/results.md and the README's table (always skipped with --out, --ppo or --suites)",
+        help="do not rewrite docs/results.md (always skipped with --out, --ppo or --suites) or, with --sweep, docs/sweep.md and the README's table",
     )
     args = parser.parse_args(argv)
     if args.sweep is not None:
@@ -511,7 +506,7 @@ def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
     print(summary)
     if IN_SOURCE_TREE and not (args.no_pages or args.ppo or args.suites or args.out != Path("results")):
         write_pages(rows, summary, args.episodes)
-        print(f"wrote {RESULTS_PAGE} and the table in {README}")
+        print(f"wrote {RESULTS_PAGE}")
     if not args.no_figures:
         for path in plot_figures(policies, args.out):
             print(f"wrote {path}")

@@ -1,6 +1,6 @@
 """Train and evaluate a grid of (training config x seed) as Ray tasks; a rerun continues it.
 
-    python -m training.sweep                          # 5 seeds x {nominal, domain_randomised} -> results/sweep/
+    python -m training.sweep                          # 5 seeds x the configs below -> results/sweep/
     python -m training.sweep --configs smoke --seeds 0 1 --timesteps 8192 --episodes 4 --out /tmp/sweep
     python -m training.sweep --address auto           # the same on a running Ray cluster (or set RAY_ADDRESS)
     python -m training.sweep --ship                   # also ship each config's median trial (see below)
@@ -25,7 +25,10 @@ Layout of ``--out``:
 - ``baselines/``: ``episodes.csv`` of the sliding-mode controller and the open-loop floor on
   the test starts.
 
-Shipping rule (``--ship``): for each config, the trial with the median validation score (mean
+The default configs are the shipped ones (nominal, domain_randomised) and the precision levers
+of ``training/configs.py`` (residual, narrow_reward).
+
+Shipping rule (``--ship``): for each shipped config, the trial with the median validation score (mean
 return over all validation episodes; the lower median for an even count) becomes
 ``drift_env/policies/ppo_<config>*``. Test-suite results never choose a policy.
 """
@@ -48,7 +51,8 @@ import numpy as np
 
 from training.configs import CONFIGS
 
-DEFAULT_CONFIGS = ("nominal", "domain_randomised")
+SHIPPED_CONFIGS = ("nominal", "domain_randomised")  # drift_env/policies/ppo_<config>
+DEFAULT_CONFIGS = (*SHIPPED_CONFIGS, "residual", "narrow_reward")
 DEFAULT_SEEDS = (0, 1, 2, 3, 4)
 VALIDATION_SEED = 2_000_000
 BASELINES = "baselines"
@@ -123,7 +127,7 @@ def run_trial(trial: Trial, out: Path, settings: SweepSettings) -> str:
     """Trains (or continues) one trial and evaluates its best model; returns its folder."""
     import torch
 
-    from drift_env.baselines import PPOPolicy
+    from drift_env.baselines import policy_of_run
     from training.evaluate import EVAL_SEED
     from training.train import train
 
@@ -146,7 +150,7 @@ def run_trial(trial: Trial, out: Path, settings: SweepSettings) -> str:
     with _in_log(folder):
         if not (folder / "throughput.json").exists():  # trained, perhaps not yet evaluated
             train(config, folder.parent, progress_bar=False, run_dir=folder, command=command)
-        policy = {f"ppo_{trial.config}": PPOPolicy.from_run(folder)}
+        policy = {f"ppo_{trial.config}": policy_of_run(folder)}
         write_episodes(folder / "episodes.csv", evaluate_policies(policy, settings.episodes, EVAL_SEED))
         write_episodes(folder / "validation.csv", evaluate_policies(policy, settings.episodes, VALIDATION_SEED))
     record.update(status="done", finished=time.strftime("%Y-%m-%dT%H:%M:%S"))
@@ -205,7 +209,9 @@ def main(argv: list[str] | None = None) -> int:
         "--workers", type=int, default=os.cpu_count(), help="trials at once on this machine (default: one per core)"
     )
     parser.add_argument("--max-retries", type=int, default=2, help="restarts of a trial whose worker died (default 2)")
-    parser.add_argument("--ship", action="store_true", help="ship each config's median trial by validation score")
+    parser.add_argument(
+        "--ship", action="store_true", help="ship the median trial by validation score of each shipped config"
+    )
     args = parser.parse_args(argv)
     for name in ("timesteps", "episodes", "workers"):
         value = getattr(args, name)
@@ -228,7 +234,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.ship:
         from training.train import ship_policy
 
-        for config in args.configs:
+        for config in (c for c in args.configs if c in SHIPPED_CONFIGS):
             chosen = median_trial([Trial(config, s).folder(out) for s in dict.fromkeys(args.seeds)])
             ship_policy(chosen, config)
             print(f"shipped {chosen} as ppo_{config} (median validation score {validation_score(chosen):.2f})")

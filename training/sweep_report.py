@@ -201,6 +201,37 @@ def improvement_table(data: SweepData) -> str:
     return "\n".join(lines)
 
 
+HIGHER_IS_BETTER = {
+    "success": True,
+    "survived": True,
+    "return": True,
+    "rms_dV": False,
+    "rms_dbeta_deg": False,
+    "rms_dr": False,
+}
+VERDICT_METRICS = ("success", "survived", "rms_dV", "rms_dbeta_deg", "rms_dr")
+
+
+def verdict(data: SweepData, suite: str, family: str, metric: str) -> str:
+    """ "better" / "worse" where the family's interval and the controller's do not overlap, else "≈"."""
+    ppo, smc = estimate(data, suite, family, metric), estimate(data, suite, CONTROLLER, metric)
+    if not (math.isfinite(ppo.point) and math.isfinite(smc.point)):
+        return "–"
+    if ppo.low > smc.high:
+        return "better" if HIGHER_IS_BETTER[metric] else "worse"
+    if ppo.high < smc.low:
+        return "worse" if HIGHER_IS_BETTER[metric] else "better"
+    return "≈"
+
+
+def verdict_table(data: SweepData, family: str) -> str:
+    header = ["success", "survival", "RMS dV", "RMS dbeta", "RMS dr"]
+    lines = ["| suite | " + " | ".join(header) + " |", "|---|" + "---|" * len(header)]
+    for suite in data.suites:
+        lines.append(f"| {suite} | " + " | ".join(verdict(data, suite, family, m) for m in VERDICT_METRICS) + " |")
+    return "\n".join(lines)
+
+
 def write_csv(data: SweepData, path: Path) -> None:
     with open(path, "w", newline="") as f:
         writer = csv.writer(f)
@@ -276,6 +307,13 @@ interval over runs:
 
 {improvement}
 
+## Against the controller, suite by suite
+
+"better" or "worse" where the PPO family's interval and the controller's are disjoint, "≈"
+where they overlap, "–" where a side has no surviving episode.
+
+{verdicts}
+
 ## Success rate (%)
 
 {success}
@@ -326,6 +364,7 @@ def report(sweep: Path, page: Path | None, readme_block: tuple[Path, str, str] |
                 iqm_min=IQM_MIN_RUNS,
                 reps=BOOTSTRAP_REPS,
                 improvement=improvement_table(data),
+                verdicts="\n\n".join(f"{family}:\n\n{verdict_table(data, family)}" for family in data.families),
                 success=table(data, "success"),
                 survived=table(data, "survived"),
                 rms_dV=table(data, "rms_dV"),

@@ -105,7 +105,7 @@ def train(
     from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
     from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
-    from drift_env.sb3 import DriftVecEnv
+    from drift_env.sb3 import DriftVecEnv, ResidualOnController
 
     torch.set_num_threads(config.torch_threads)
     if run_dir is None:
@@ -127,8 +127,12 @@ def train(
             command = " ".join(shlex.quote(a) for a in [sys.executable, "-m", "training.train", *sys.argv[1:]])
         (run_dir / "command.txt").write_text(command + "\n")
 
+    def acting(venv: DriftVecEnv):
+        """The env the agent acts on: the envs themselves, or corrections of the controller."""
+        return ResidualOnController(venv, config.residual_scale) if config.residual_scale else venv
+
     raw_env = DriftVecEnv(n_envs=config.n_envs, seed=config.seed, **config.env_kwargs)
-    monitored = VecMonitor(raw_env, str(run_dir / "monitor"))
+    monitored = VecMonitor(acting(raw_env), str(run_dir / "monitor"))
     ppo = config.ppo
     if resuming:
         env = VecNormalize.load(str(checkpoint / "vecnormalize.pkl"), monitored)
@@ -154,7 +158,7 @@ def train(
             verbose=0,
         )
     eval_env = VecNormalize(
-        VecMonitor(DriftVecEnv(n_envs=8, seed=10_000 + config.seed, **config.env_kwargs)),
+        VecMonitor(acting(DriftVecEnv(n_envs=8, seed=10_000 + config.seed, **config.env_kwargs))),
         norm_obs=True,
         norm_reward=False,
         training=False,

@@ -1,0 +1,164 @@
+"""training.sweep (Ray tasks, retries, reruns) and the interval estimates of training.evaluate --sweep."""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from training.evaluate import EPISODE_COLUMNS, suites
+from training.sweep import BASELINES, SweepSettings, Trial, check_settings, median_trial, write_record
+from training.sweep_report import estimate, load, probability_of_improvement
+
+
+def fake_episodes(path: Path, policy: str, success: float, ret: float, episodes: int = 10) -> None:
+    """An episodes.csv on every suite: the first success*episodes episodes succeed, all survive,
+    every return is ret."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "w", newline="") as f:
+        writer = csv.writer(f)
+        writer.writerow(["suite", "policy", "episode", *EPISODE_COLUMNS])
+        for suite in suites():
+            for i in range(suite.episodes or episodes):
+                writer.writerow([suite.name, policy, i, int(i < success * episodes), 1, ret, 0.1, 1.0, 0.01])
+
+
+def fake_sweep(tmp_path: Path, successes: list[float], returns: list[float]) -> Path:
+    sweep = tmp_path / "sweep"
+    check_settings(sweep, SweepSettings(timesteps=None, episodes=10))
+    for seed, (success, ret) in enumerate(zip(successes, returns, strict=True)):
+        folder = Trial("nominal", seed).folder(sweep)
+        fake_episodes(folder / "episodes.csv", "ppo_nominal", success, ret)
+        write_record(folder, {"status": "done"})
+    fake_episodes(sweep / BASELINES / "episodes.csv", "sliding_mode", 0.5, 400.0)
+    write_record(sweep / BASELINES, {"status": "done"})
+    return sweep
+
+
+def test_five_runs_give_the_interquartile_mean_fewer_the_mean(tmp_path):
+    successes = [0.0, 0.6, 0.7, 0.8, 1.0]
+    data = load(fake_sweep(tmp_path / "five", successes, [300.0, 390.0, 410.0, 420.0, 500.0]))
+    e = estimate(data, "a", "ppo_nominal", "success")
+    assert e.point == pytest.approx(0.7) and e.n == 5 and e.over == "runs"  # the middle three of five
+    assert 0.0 <= e.low <= e.point <= e.high <= 1.0 and e.low < e.high
+    data = load(fake_sweep(tmp_path / "three", successes[:3], [300.0, 390.0, 410.0]))
+    assert estimate(data, "a", "ppo_nominal", "success").point == pytest.approx(np.mean(successes[:3]))
+
+
+def test_the_controllers_interval_is_over_its_starts_and_the_improvement_counts_runs(tmp_path):
+    data = load(fake_sweep(tmp_path, [0.5] * 4, [300.0, 390.0, 410.0, 420.0]))
+    e = estimate(data, "random", "sliding_mode", "success")
+    assert e.point == pytest.approx(0.5) and e.n == 10 and e.over == "starts" and e.low < 0.5 < e.high
+    one_start = estimate(data, "a_paper", "sliding_mode", "success")
+    assert one_start.n == 1 and one_start.low == one_start.high == one_start.point
+    # Two runs of four have a higher return than the controller's 400 on every suite.
+    assert probability_of_improvement(data, "ppo_nominal", "nominal").point == pytest.approx(0.5)
+
+
+def test_an_unfinished_trial_or_other_settings_are_refused(tmp_path):
+    sweep = fake_sweep(tmp_path, [0.5], [400.0])
+    with pytest.raises(SystemExit, match="swept with"):
+        check_settings(sweep, SweepSettings(timesteps=1000, episodes=10))
+    write_record(Trial("nominal", 1).folder(sweep), {"status": "running"})
+    with pytest.raises(SystemExit, match="seed-1 is not finished"):
+        load(sweep)
+
+
+def test_the_shipped_trial_is_the_median_by_validation_score(tmp_path):
+    folders = []
+    for seed, ret in enumerate([300.0, 100.0, 500.0, 200.0]):
+        folder = Trial("nominal", seed).folder(tmp_path)
+        fake_episodes(folder / "validation.csv", "ppo_nominal", 1.0, ret)
+        folders.append(folder)
+    assert median_trial(folders) == folders[3]  # 100, [200], 300, 500: the lower median
+    assert median_trial(folders[:3]) == folders[0]
+
+
+@pytest.mark.parametrize(("option", "value"), [("--timesteps", "0"), ("--episodes", "-1"), ("--max-retries", "-1")])
+def test_sweep_options_out_of_range_name_themselves(tmp_path, option, value):
+    done = subprocess.run(
+        [sys.executable, "-m", "training.sweep", option, value, "--out", str(tmp_path)], capture_output=True, text=True
+    )
+    assert done.returncode == 2 and f"{option} must be at least" in done.stderr
+
+
+def _wait_for(condition, what: str, process: subprocess.Popen, seconds: float = 180.0) -> None:
+    deadline = time.monotonic() + seconds
+    while not condition():
+        assert process.poll() is None, f"the sweep ended before {what}"
+        assert time.monotonic() < deadline, f"no {what} within {seconds} s"
+        time.sleep(0.05)
+
+
+def _record(folder: Path) -> dict:
+    try:
+        return json.loads((folder / "trial.json").read_text())
+    except (FileNotFoundError, json.JSONDecodeError):
+        return {}
+
+
+@pytest.mark.slow
+def test_a_killed_trial_is_retried_a_lost_one_reported_and_a_rerun_finishes_it(tmp_path):
+    out = tmp_path / "sweep"
+    argv = [sys.executable, "-m", "training.sweep", "--configs", "smoke", "--seeds", "0", "1", "--timesteps", "30720"]
+    argv += ["--episodes", "2", "--out", str(out), "--workers", "2", "--max-retries", "1"]
+    killed, lost = Trial("smoke", 0).folder(out), Trial("smoke", 1).folder(out)
+    sweep = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+    # Kill the first attempt's worker after its first checkpoint: Ray restarts the trial.
+    _wait_for(lambda: (killed / "checkpoint" / "model.zip").exists(), "checkpoint", sweep)
+    first = _record(killed)
+    os.kill(first["pid"], signal.SIGKILL)
+    # Kill the second attempt too: with --max-retries 1 the trial is lost, and the sweep says so.
+    _wait_for(lambda: _record(killed).get("attempts") == 2, "second attempt", sweep)
+    os.kill(_record(killed)["pid"], signal.SIGKILL)
+    stdout, _ = sweep.communicate(timeout=300)
+    assert sweep.returncode == 1, stdout
+    assert "FAILED smoke/seed-0" in stdout and "0 running, 1 failed" in stdout
+    assert _record(killed)["status"] == "failed" and _record(lost)["status"] == "done"
+    finished = (lost / "episodes.csv").stat().st_mtime_ns
+
+    rerun = subprocess.run(argv, capture_output=True, text=True, timeout=300)
+    assert rerun.returncode == 0, rerun.stdout + rerun.stderr
+    assert "1 already done" in rerun.stdout
+    assert (lost / "episodes.csv").stat().st_mtime_ns == finished  # skipped, not redone
+    record = _record(killed)
+    assert record["status"] == "done" and record["attempts"] == 3
+    assert "continuing" in (killed / "log.txt").read_text()
+    evaluations = np.load(killed / "evaluations.npz")
+    assert list(evaluations["timesteps"]) == list(range(2048, 30721, 2048))
+
+    report = subprocess.run(
+        [sys.executable, "-m", "training.evaluate", "--sweep", str(out)], capture_output=True, text=True, timeout=300
+    )
+    assert report.returncode == 0, report.stderr
+    with open(out / "intervals.csv") as f:
+        rows = {(r["suite"], r["policy"], r["metric"]): r for r in csv.DictReader(f)}
+    assert rows[("random", "ppo_smoke", "success")]["n"] == "2"
+    assert rows[("random", "sliding_mode", "success")]["over"] == "starts"
+    assert (out / "fig_intervals.png").stat().st_size > 10_000
+
+
+@pytest.mark.slow
+def test_the_committed_sweep_records_give_the_committed_pages(tmp_path):
+    from training.evaluate import README, README_BEGIN, README_END, ROOT, SWEEP, SWEEP_PAGE
+    from training.sweep_report import report
+
+    copy = tmp_path / SWEEP.relative_to(ROOT)
+    for path in SWEEP.rglob("*"):
+        if path.name in ("sweep.json", "trial.json", "episodes.csv"):
+            (copy / path.parent.relative_to(SWEEP)).mkdir(parents=True, exist_ok=True)
+            (copy / path.relative_to(SWEEP)).write_bytes(path.read_bytes())
+    page = tmp_path / "sweep.md"
+    headline = report(copy, page, None, tmp_path)
+    assert page.read_text() == SWEEP_PAGE.read_text()
+    assert (copy / "intervals.csv").read_text() == (SWEEP / "intervals.csv").read_text()
+    readme = README.read_text()
+    assert f"{README_BEGIN}\n{headline}\n{README_END}" in readme

@@ -60,7 +60,9 @@ def test_the_controllers_interval_is_over_its_starts_and_the_improvement_counts_
     one_start = estimate(data, "a_paper", "sliding_mode", "success")
     assert one_start.n == 1 and one_start.low == one_start.high == one_start.point
     # Two runs of four have a higher return than the controller's 400 on every suite.
-    assert probability_of_improvement(data, "ppo_nominal", "nominal").point == pytest.approx(0.5)
+    assert probability_of_improvement(data, "ppo_nominal", "nominal", "return").point == pytest.approx(0.5)
+    # Every RMS error is the same as the controller's: ties count half.
+    assert probability_of_improvement(data, "ppo_nominal", "nominal", "rms_dV").point == pytest.approx(0.5)
 
 
 def test_an_unfinished_trial_or_other_settings_are_refused(tmp_path):

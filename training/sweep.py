@@ -183,6 +183,26 @@ def median_trial(folders: list[Path]) -> Path:
     return ranked[(len(ranked) - 1) // 2]
 
 
+def ship_median(config: str, folders: list[Path]) -> None:
+    """Ships the median trial of a config. Its model is local (git keeps only the records), so
+    where it is missing the shipped policy must already be that trial's."""
+    from training.train import POLICY_DIR, ship_policy
+
+    chosen = median_trial(folders)
+    score = f"median validation score {validation_score(chosen):.2f}"
+    if (chosen / "best_model.zip").exists():
+        ship_policy(chosen, config)
+        print(f"shipped {chosen} as ppo_{config} ({score})")
+        return
+    shipped = json.loads((POLICY_DIR / f"ppo_{config}_config.json").read_text())
+    if shipped != json.loads((chosen / "config.json").read_text()):
+        raise SystemExit(
+            f"error: the median trial {chosen} ({score}) has no model here and is not the shipped ppo_{config}; "
+            "rerun that trial in a fresh --out to ship it"
+        )
+    print(f"ppo_{config} is already the median trial {chosen} ({score})")
+
+
 def check_settings(out: Path, settings: SweepSettings) -> None:
     """A sweep folder holds one set of settings: a rerun with others would mix runs that differ."""
     path = out / "sweep.json"
@@ -232,12 +252,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"failed: {', '.join(failed)}; the same command continues them (each folder's log.txt says why)")
         return 1
     if args.ship:
-        from training.train import ship_policy
-
         for config in (c for c in args.configs if c in SHIPPED_CONFIGS):
-            chosen = median_trial([Trial(config, s).folder(out) for s in dict.fromkeys(args.seeds)])
-            ship_policy(chosen, config)
-            print(f"shipped {chosen} as ppo_{config} (median validation score {validation_score(chosen):.2f})")
+            ship_median(config, [Trial(config, s).folder(out) for s in dict.fromkeys(args.seeds)])
     print(f"sweep done: python -m training.evaluate --sweep {args.out}")
     return 0
 

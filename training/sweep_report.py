@@ -7,7 +7,8 @@ stratified-bootstrap confidence interval over runs (rliable; Agarwal et al., Neu
 The controller and the open-loop floor are deterministic per start: their figure is the mean
 over the starts and their interval a bootstrap over the starts. P(PPO > controller) is the
 probability that a run of the family has a higher mean return on a suite than the controller
-(ties count half), averaged over the suites of a group, with its interval over runs.
+(ties count half), averaged over the suites of a group, with its interval over runs; the same on
+each final-second RMS error.
 """
 
 from __future__ import annotations
@@ -161,16 +162,25 @@ def estimate(data: SweepData, suite: str, policy: str, metric: str) -> Estimate:
     return Estimate(*_bootstrap(values[:, None], np.mean, index), len(values), "starts")
 
 
-def probability_of_improvement(data: SweepData, family: str, group: str) -> Estimate:
-    """P(a run of family has a higher mean return than the controller), averaged over the group's suites."""
+def probability_of_improvement(data: SweepData, family: str, group: str, metric: str) -> Estimate:
+    """P(a run of family scores better on a suite than the controller, ties half), averaged over
+    the group's suites (rliable's definition, the controller being one deterministic run). A
+    score without surviving episodes (an RMS error) counts as the worst."""
     from rliable import metrics
 
     chosen = [s for s in data.suites if data.groups[s] == group]
-    index = list(SHOWN).index("return")
+    index = list(SHOWN).index(metric)
+    sign = 1.0 if HIGHER_IS_BETTER[metric] else -1.0
+
+    def better_is_higher(scores: np.ndarray) -> np.ndarray:
+        return np.where(np.isfinite(scores), sign * scores, -np.inf)
+
     x = np.stack([data.runs[(s, family)][:, index] for s in chosen], axis=1)  # (runs, suites)
-    y = np.array([[data.starts[(s, CONTROLLER)]["return"].mean() for s in chosen]])  # (1, suites)
+    y = np.array([[run_score(data.starts[(s, CONTROLLER)])[index] for s in chosen]])  # (1, suites)
     point, interval = interval_estimates(
-        {"p": (x, y)}, lambda a, b: np.array([metrics.probability_of_improvement(a, b)]), 0
+        {"p": (better_is_higher(x), better_is_higher(y))},
+        lambda a, b: np.array([metrics.probability_of_improvement(a, b)]),
+        0,
     )
     return Estimate(float(point["p"][0]), float(interval["p"][0, 0]), float(interval["p"][1, 0]), len(x), "runs")
 
@@ -190,13 +200,18 @@ def table(data: SweepData, metric: str, group: str | None = None) -> str:
     return "\n".join(lines)
 
 
+IMPROVEMENT_METRICS = ("return", "rms_dV", "rms_dbeta_deg", "rms_dr")
+
+
 def improvement_table(data: SweepData) -> str:
-    lines = ["| PPO family | runs | nominal suites | robustness suites |", "|---|---|---|---|"]
+    header = [f"{group}: {SHOWN[m][0]}" for group in ("nominal", "robustness") for m in IMPROVEMENT_METRICS]
+    lines = ["| PPO family | runs | " + " | ".join(header) + " |", "|---|---|" + "---|" * len(header)]
     for family in data.families:
         cells = []
         for group in ("nominal", "robustness"):
-            e = probability_of_improvement(data, family, group)
-            cells.append(f"{e.point:.2f} [{e.low:.2f}, {e.high:.2f}]")
+            for metric in IMPROVEMENT_METRICS:
+                e = probability_of_improvement(data, family, group, metric)
+                cells.append(f"{e.point:.2f} [{e.low:.2f}, {e.high:.2f}]")
         lines.append(f"| {family} | {len(data.trials[family])} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
@@ -259,7 +274,7 @@ def plot(data: SweepData, path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    shown = policies(data)
+    shown = [*data.families, CONTROLLER]  # the open-loop floor is in the tables; it would set the scale here
     panels = ("success", "survived", "rms_dbeta_deg")
     fig, axes = plt.subplots(1, len(panels), figsize=(15, 0.42 * len(data.suites) + 1.5), sharey=True)
     y = np.arange(len(data.suites))
@@ -276,7 +291,7 @@ def plot(data: SweepData, path: Path) -> None:
     axes[0].set_yticks(y, data.suites)
     axes[0].invert_yaxis()
     axes[0].legend(fontsize=8, loc="lower left")
-    fig.suptitle("point estimate and 95 % interval: PPO over training runs (IQM), baselines over starts (mean)")
+    fig.suptitle("point estimate and 95 % interval: PPO over training runs (IQM), the controller over starts (mean)")
     fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)
@@ -301,9 +316,11 @@ surviving episodes.
 
 ## P(PPO > controller)
 
-The probability that a training run of the family has a higher mean return on a suite than the
+The probability that a training run of the family does better on a suite than the
 sliding-mode controller (ties count half), averaged over the suites of the group, with its
-interval over runs:
+interval over runs: on the mean return (the env's reward, which also pays for less torque)
+and on each final-second RMS error (lower is better; a run without surviving episodes counts
+as the worst):
 
 {improvement}
 

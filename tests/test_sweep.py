@@ -155,7 +155,7 @@ def test_the_committed_sweep_records_give_the_committed_pages(tmp_path):
 
     copy = tmp_path / SWEEP.relative_to(ROOT)
     for path in SWEEP.rglob("*"):
-        if path.name in ("sweep.json", "trial.json", "episodes.csv"):
+        if path.name in ("sweep.json", "trial.json", "episodes.csv", "validation.csv"):
             (copy / path.parent.relative_to(SWEEP)).mkdir(parents=True, exist_ok=True)
             (copy / path.relative_to(SWEEP)).write_bytes(path.read_bytes())
     page = tmp_path / "sweep.md"

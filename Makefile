@@ -56,7 +56,7 @@ lint-python: setup
 results: setup
 	$(PY) -m training.evaluate
 
-# The evidence over seeds (about 75 minutes on 2 cores): 5 seeds of each config of the sweep as
+# The evidence over seeds (about two hours on 2 cores): 5 seeds of each config of the sweep as
 # Ray tasks into results/sweep/, the median trial by validation score of each shipped config
 # shipped, docs/sweep.md and the README's table, then docs/results.md for the shipped policies.
 # Rerunning continues an interrupted sweep.

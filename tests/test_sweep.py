@@ -43,6 +43,12 @@ def fake_sweep(tmp_path: Path, successes: list[float], returns: list[float]) -> 
     return sweep
 
 
+def test_the_report_shows_every_recorded_column():
+    from training.sweep_report import HIGHER_IS_BETTER, SHOWN
+
+    assert tuple(SHOWN) == EPISODE_COLUMNS and set(HIGHER_IS_BETTER) == set(SHOWN)
+
+
 def test_five_runs_give_the_interquartile_mean_fewer_the_mean(tmp_path):
     successes = [0.0, 0.6, 0.7, 0.8, 1.0]
     data = load(fake_sweep(tmp_path / "five", successes, [300.0, 390.0, 410.0, 420.0, 500.0]))

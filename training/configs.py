@@ -88,6 +88,11 @@ NARROW_REWARD = TrainConfig(
     name="narrow_reward",
     env_kwargs={**NOMINAL_ENV_KWARGS, "reward_narrow_scale": (0.1, math.radians(1.0), 0.04)},
 )
+# Both: the correction of the controller, rewarded for staying inside the band.
+RESIDUAL_NARROW_REWARD = replace(NARROW_REWARD, name="residual_narrow_reward", residual_scale=0.2)
 SMOKE_RESIDUAL = replace(SMOKE, name="smoke_residual", residual_scale=0.2)
 
-CONFIGS = {c.name: c for c in (NOMINAL, DOMAIN_RANDOMISED, RESIDUAL, NARROW_REWARD, SMOKE, SMOKE_RESIDUAL)}
+CONFIGS = {
+    c.name: c
+    for c in (NOMINAL, DOMAIN_RANDOMISED, RESIDUAL, NARROW_REWARD, RESIDUAL_NARROW_REWARD, SMOKE, SMOKE_RESIDUAL)
+}

@@ -14,7 +14,7 @@ its own trial folders, checkpoints and result logs beside ours.
 
 Without an address Ray starts on this machine with one trial per core (``--workers``), and
 every trial trains with one PyTorch thread. On a cluster every node needs this package
-installed and ``--out`` on a file system all nodes share.
+installed and ``--out`` on a file system all nodes share, at the same path.
 
 Layout of ``--out``:
 
@@ -26,7 +26,7 @@ Layout of ``--out``:
   the test starts.
 
 The default configs are the shipped ones (nominal, domain_randomised) and the precision levers
-of ``training/configs.py`` (residual, narrow_reward).
+of ``training/configs.py`` (residual, narrow_reward, residual_narrow_reward).
 
 Shipping rule (``--ship``): for each shipped config, the trial with the median validation score (mean
 return over all validation episodes; the lower median for an even count) becomes
@@ -52,7 +52,7 @@ import numpy as np
 from training.configs import CONFIGS
 
 SHIPPED_CONFIGS = ("nominal", "domain_randomised")  # drift_env/policies/ppo_<config>
-DEFAULT_CONFIGS = (*SHIPPED_CONFIGS, "residual", "narrow_reward")
+DEFAULT_CONFIGS = (*SHIPPED_CONFIGS, "residual", "narrow_reward", "residual_narrow_reward")
 DEFAULT_SEEDS = (0, 1, 2, 3, 4)
 VALIDATION_SEED = 2_000_000
 BASELINES = "baselines"
@@ -290,7 +290,8 @@ def run_on_ray(
             try:
                 ray.get(ref)
             except ray.exceptions.RayError as error:  # the task raised, or its worker died for good
-                reason = str(error).strip().splitlines()[0]
+                cause = getattr(error, "cause", None)  # what the task raised, where it raised
+                reason = repr(cause) if cause is not None else str(error).strip().splitlines()[0]
                 name = BASELINES
                 if trial is not None:
                     name = f"{trial.config}/seed-{trial.seed}"

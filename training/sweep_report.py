@@ -28,8 +28,7 @@ from training.sweep import BASELINES, DEFAULT_CONFIGS, VALIDATION_SEED, Trial, r
 CONTROLLER = "sliding_mode"
 BOOTSTRAP_REPS = 2000
 IQM_MIN_RUNS = 5
-RATES = ("success", "survived")
-# metric: (column, label, scale to the shown unit, digits)
+# Per column of episodes.csv (EPISODE_COLUMNS): (label, factor to the shown unit, digits shown).
 SHOWN = {
     "success": ("success rate (%)", 100.0, 0),
     "survived": ("survival rate (%)", 100.0, 0),

@@ -170,3 +170,42 @@ def test_the_committed_sweep_records_give_the_committed_pages(tmp_path):
     assert (copy / "intervals.csv").read_text() == (SWEEP / "intervals.csv").read_text()
     readme = README.read_text()
     assert f"{README_BEGIN}\n{headline}\n{README_END}" in readme
+
+
+@pytest.mark.slow
+def test_the_vectorised_bootstrap_gives_rliables_intervals():
+    import warnings
+
+    from rliable import library, metrics
+
+    from training.sweep_report import (
+        improvement_over,
+        iqm_or_mean,
+        iqm_or_mean_of_resamples,
+        percentile_interval,
+        stratified_resamples,
+    )
+
+    rng = np.random.default_rng(7)
+    scores = rng.uniform(size=(7, 1))
+    x, y = rng.uniform(size=(6, 3)), rng.uniform(size=(1, 3))
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", "random_state is deprecated", FutureWarning)
+        point, interval = library.get_interval_estimates(
+            {"x": scores},
+            lambda s: np.array([metrics.aggregate_iqm(s)]),
+            reps=2000,
+            random_state=np.random.RandomState(0),
+        )
+        p_point, p_interval = library.get_interval_estimates(
+            {"p": (x, y)},
+            lambda a, b: np.array([metrics.probability_of_improvement(a, b)]),
+            reps=2000,
+            random_state=np.random.RandomState(0),
+        )
+    assert iqm_or_mean(scores) == pytest.approx(point["x"][0])
+    ours = percentile_interval(iqm_or_mean_of_resamples(stratified_resamples(scores, 1)))
+    np.testing.assert_allclose(ours, interval["x"][:, 0], atol=0.03)  # Monte-Carlo error of 2000 resamples
+    assert float(improvement_over(x, y)) == pytest.approx(p_point["p"][0])
+    ours = percentile_interval(improvement_over(stratified_resamples(x, 1), y))
+    np.testing.assert_allclose(ours, p_interval["p"][:, 0], atol=0.06)

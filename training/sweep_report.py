@@ -5,10 +5,12 @@ over its surviving episodes (the final-second RMS errors). A PPO family (one tra
 is summarised over its runs by the interquartile mean (the mean below 5 runs), with a 95 %
 stratified-bootstrap confidence interval over runs (rliable; Agarwal et al., NeurIPS 2021).
 The controller and the open-loop floor are deterministic per start: their figure is the mean
-over the starts and their interval a bootstrap over the starts. P(PPO > controller) is the
-probability that a run of the family has a higher mean return on a suite than the controller
-(ties count half), averaged over the suites of a group, with its interval over runs; the same on
-each final-second RMS error.
+over the starts and their interval a bootstrap over the starts. The resampling is rliable's
+stratified bootstrap written as one NumPy draw (rliable's own calls the statistic once per
+resample, minutes per page); a test checks that both agree to within their Monte-Carlo error.
+P(PPO > controller) is the probability that a run of the family has a higher mean return on a
+suite than the controller (ties count half), averaged over the suites of a group, with its
+interval over runs; the same on each final-second RMS error.
 """
 
 from __future__ import annotations
@@ -17,7 +19,7 @@ import csv
 import json
 import math
 from collections import defaultdict
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -75,6 +77,7 @@ class SweepData:
     baselines: list[str]
     settings: dict
     trials: dict[str, list[int]]  # family -> seeds
+    estimates: dict[tuple[str, str, str], Estimate] = field(default_factory=dict)  # computed once each
 
 
 def run_score(values: dict[str, np.ndarray]) -> np.ndarray:
@@ -120,55 +123,72 @@ def load(sweep: Path) -> SweepData:
     )
 
 
-def interval_estimates(score_dict: dict, func, seed: int) -> tuple[dict, dict]:
-    """rliable's stratified bootstrap with a fixed seed, so the pages are reproducible."""
-    import warnings
-
-    from rliable import library
-
-    with warnings.catch_warnings():
-        # rliable hands its RandomState to arch under a keyword arch has deprecated.
-        warnings.filterwarnings("ignore", "random_state is deprecated", FutureWarning)
-        return library.get_interval_estimates(
-            score_dict, func, reps=BOOTSTRAP_REPS, random_state=np.random.RandomState(seed)
-        )
+def stratified_resamples(scores: np.ndarray, seed: int) -> np.ndarray:
+    """(reps, runs, tasks) resamples of a (runs, tasks) score matrix: each task's runs drawn
+    with replacement, independently per task (rliable's stratified bootstrap), vectorised."""
+    runs, tasks = scores.shape
+    idx = np.random.default_rng(seed).integers(0, runs, size=(BOOTSTRAP_REPS, runs, tasks))
+    return scores[idx, np.arange(tasks)]
 
 
-def _bootstrap(scores: np.ndarray, func, seed: int) -> tuple[float, float, float]:
-    """Point estimate and 95 % percentile interval of func over the rows of scores (n, 1)."""
-    point, interval = interval_estimates({"x": scores}, lambda x: np.array([func(x)]), seed)
-    return float(point["x"][0]), float(interval["x"][0, 0]), float(interval["x"][1, 0])
+def percentile_interval(statistics: np.ndarray) -> tuple[float, float]:
+    low, high = np.percentile(statistics, [2.5, 97.5])
+    return float(low), float(high)
 
 
-def iqm_or_mean(x: np.ndarray) -> float:
+def iqm_or_mean(scores: np.ndarray) -> float:
+    """The aggregate of (runs, tasks) scores: rliable's IQM from IQM_MIN_RUNS runs, else the mean."""
     from rliable import metrics
 
-    return float(metrics.aggregate_iqm(x)) if x.shape[0] >= IQM_MIN_RUNS else float(np.mean(x))
+    return float(metrics.aggregate_iqm(scores)) if scores.shape[0] >= IQM_MIN_RUNS else float(np.mean(scores))
+
+
+def iqm_or_mean_of_resamples(samples: np.ndarray) -> np.ndarray:
+    """iqm_or_mean of each (runs, tasks) resample: the same trimmed mean rliable's IQM takes."""
+    from scipy import stats
+
+    flat = samples.reshape(len(samples), -1)
+    return stats.trim_mean(flat, 0.25, axis=1) if samples.shape[1] >= IQM_MIN_RUNS else flat.mean(axis=1)
 
 
 def estimate(data: SweepData, suite: str, policy: str, metric: str) -> Estimate:
+    key = (suite, policy, metric)
+    if key not in data.estimates:
+        data.estimates[key] = _estimate(data, suite, policy, metric)
+    return data.estimates[key]
+
+
+def _estimate(data: SweepData, suite: str, policy: str, metric: str) -> Estimate:
     index = list(SHOWN).index(metric)
+    seed = index  # fixed, so the pages are reproducible
     if policy in data.families:
         scores = data.runs[(suite, policy)][:, index]
-        scores = scores[np.isfinite(scores)]
+        scores = scores[np.isfinite(scores), None]
         if len(scores) == 0:
             return Estimate(math.nan, math.nan, math.nan, 0, "runs")
-        return Estimate(*_bootstrap(scores[:, None], iqm_or_mean, index), len(scores), "runs")
+        low, high = percentile_interval(iqm_or_mean_of_resamples(stratified_resamples(scores, seed)))
+        return Estimate(iqm_or_mean(scores), low, high, len(scores), "runs")
     values = data.starts[(suite, policy)][metric]
-    values = values[np.isfinite(values)]
+    values = values[np.isfinite(values), None]
     if len(values) == 0:
         return Estimate(math.nan, math.nan, math.nan, 0, "starts")
+    mean = float(values.mean())
     if len(values) == 1:  # a paper start: one deterministic episode, no interval
-        return Estimate(float(values[0]), float(values[0]), float(values[0]), 1, "starts")
-    return Estimate(*_bootstrap(values[:, None], np.mean, index), len(values), "starts")
+        return Estimate(mean, mean, mean, 1, "starts")
+    low, high = percentile_interval(stratified_resamples(values, seed).mean(axis=(1, 2)))
+    return Estimate(mean, low, high, len(values), "starts")
+
+
+def improvement_over(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """P(X > Y) + P(X = Y) / 2 averaged over tasks, for (..., runs, tasks) x against one run
+    y (1, tasks): rliable's probability_of_improvement (Mann-Whitney U / (n_x n_y) per task)."""
+    return ((x > y) + 0.5 * (x == y)).mean(axis=(-2, -1))
 
 
 def probability_of_improvement(data: SweepData, family: str, group: str, metric: str) -> Estimate:
     """P(a run of family scores better on a suite than the controller, ties half), averaged over
-    the group's suites (rliable's definition, the controller being one deterministic run). A
-    score without surviving episodes (an RMS error) counts as the worst."""
-    from rliable import metrics
-
+    the group's suites, the controller being one deterministic run. A score without surviving
+    episodes (an RMS error) counts as the worst."""
     chosen = [s for s in data.suites if data.groups[s] == group]
     index = list(SHOWN).index(metric)
     sign = 1.0 if HIGHER_IS_BETTER[metric] else -1.0
@@ -176,14 +196,10 @@ def probability_of_improvement(data: SweepData, family: str, group: str, metric:
     def better_is_higher(scores: np.ndarray) -> np.ndarray:
         return np.where(np.isfinite(scores), sign * scores, -np.inf)
 
-    x = np.stack([data.runs[(s, family)][:, index] for s in chosen], axis=1)  # (runs, suites)
-    y = np.array([[run_score(data.starts[(s, CONTROLLER)])[index] for s in chosen]])  # (1, suites)
-    point, interval = interval_estimates(
-        {"p": (better_is_higher(x), better_is_higher(y))},
-        lambda a, b: np.array([metrics.probability_of_improvement(a, b)]),
-        0,
-    )
-    return Estimate(float(point["p"][0]), float(interval["p"][0, 0]), float(interval["p"][1, 0]), len(x), "runs")
+    x = better_is_higher(np.stack([data.runs[(s, family)][:, index] for s in chosen], axis=1))  # (runs, suites)
+    y = better_is_higher(np.array([[run_score(data.starts[(s, CONTROLLER)])[index] for s in chosen]]))
+    low, high = percentile_interval(improvement_over(stratified_resamples(x, index), y))
+    return Estimate(float(improvement_over(x, y)), low, high, len(x), "runs")
 
 
 def policies(data: SweepData) -> list[str]:
@@ -323,7 +339,7 @@ every number below: `{sweep}/intervals.csv`.
 
 Each cell: point estimate [95 % confidence interval]. PPO rows: the interquartile mean over
 training runs (the mean below {iqm_min} runs) with a stratified-bootstrap interval over runs
-(rliable, {reps} resamples), each run's score being its mean over the suite's episodes. The
+(rliable's, {reps} resamples), each run's score being its mean over the suite's episodes. The
 sliding-mode controller and the open-loop floor are deterministic per start: their figure is the
 mean over the starts, their interval a bootstrap over the starts (none for the paper's single
 start). The two intervals measure different things: PPO's how much the result depends on the

@@ -165,7 +165,7 @@ class ResidualPolicy:
 
 
 POLICY_DIR = Path(__file__).resolve().parent / "policies"
-PPO_VARIANTS = ("nominal", "domain_randomised")
+PPO_VARIANTS = ("nominal", "domain_randomised", "residual_narrow_reward")
 
 
 class PPOPolicy:
@@ -230,8 +230,11 @@ def policy_of_run(run_dir: str | Path) -> PPOPolicy | ResidualPolicy:
     """What a run folder's best model acts as: ``PPOPolicy.from_run``, or for a run of a
     residual config (``residual_scale`` > 0 in its ``config.json``) that correction on the
     sliding-mode controller of the run's car."""
-    policy = PPOPolicy.from_run(run_dir)
-    config_path = Path(run_dir) / "config.json"
+    return _as_trained(PPOPolicy.from_run(run_dir), Path(run_dir) / "config.json")
+
+
+def _as_trained(policy: PPOPolicy, config_path: Path) -> PPOPolicy | ResidualPolicy:
+    """The policy as its training config (a ``config.json``, if any) had it act."""
     config = json.loads(config_path.read_text()) if config_path.exists() else {}
     scale = config.get("residual_scale", 0.0)
     if not scale:
@@ -254,10 +257,12 @@ def _stable_baselines3():
     return stable_baselines3
 
 
-def load_ppo(variant: str = "nominal") -> PPOPolicy:
-    """The PPO policy shipped with drift_env: ``"nominal"`` (trained on the random family) or
-    ``"domain_randomised"`` (the same with tire friction and mass randomised). Needs
-    stable-baselines3 (and so PyTorch)."""
+def load_ppo(variant: str = "nominal") -> PPOPolicy | ResidualPolicy:
+    """The PPO policy shipped with drift_env: ``"nominal"`` (trained on the random family),
+    ``"domain_randomised"`` (the same with tire friction and mass randomised) or
+    ``"residual_narrow_reward"`` (a ``ResidualPolicy``: a learned correction of the
+    sliding-mode controller, trained with the narrow reward). Needs stable-baselines3 (and so
+    PyTorch)."""
     if variant not in PPO_VARIANTS:
         raise InvalidArgumentError(f"variant must be one of {PPO_VARIANTS}, got {variant!r}")
     model_path = POLICY_DIR / f"ppo_{variant}.zip"
@@ -265,4 +270,5 @@ def load_ppo(variant: str = "nominal") -> PPOPolicy:
         raise FileNotFoundError(
             f"no shipped policy at {model_path}; train one with: python -m training.train --config {variant} --ship"
         )
-    return PPOPolicy.load(model_path, POLICY_DIR / f"ppo_{variant}_vecnormalize.pkl")
+    policy = PPOPolicy.load(model_path, POLICY_DIR / f"ppo_{variant}_vecnormalize.pkl")
+    return _as_trained(policy, POLICY_DIR / f"ppo_{variant}_config.json")

@@ -142,13 +142,20 @@ def test_stiff_wheels_fail_fast_with_a_simulation_error(inertia):
 @pytest.mark.slow
 def test_ctrl_c_stops_a_long_rollout():
     import _thread
+    import signal
 
     params = VehicleParams.paper()
-    timer = threading.Timer(0.5, _thread.interrupt_main)
-    timer.start()
-    with pytest.raises(KeyboardInterrupt):
-        rollout(params, 0.05, [7.0, -0.18, 1.0, 22.3, 32.2], np.zeros((2_000_000, 2)), 0.01)
-    timer.join()
+    # A process started in the background by a non-interactive shell inherits SIGINT ignored,
+    # and then interrupt_main does nothing: install Python's handler for the test.
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        timer = threading.Timer(0.5, _thread.interrupt_main)
+        timer.start()
+        with pytest.raises(KeyboardInterrupt):
+            rollout(params, 0.05, [7.0, -0.18, 1.0, 22.3, 32.2], np.zeros((2_000_000, 2)), 0.01)
+        timer.join()
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 def test_construction_does_no_physics_and_stepping_first_needs_a_reset():

@@ -100,7 +100,7 @@ def test_shipped_policy_loads_and_acts_on_raw_observations(variant):
 
 @pytest.mark.parametrize("variant", PPO_VARIANTS)
 def test_shipped_policy_holds_case_b_from_the_papers_start(variant):
-    """Both shipped policies hold (b) in the success band for the whole last second."""
+    """Every shipped policy holds (b) in the success band for the whole last second."""
     policy = load_ppo(variant)
     env = DriftCorneringEnv(scenario="b", start_noise=0)
     obs, _ = env.reset(seed=0)

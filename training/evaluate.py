@@ -37,7 +37,14 @@ from typing import Any
 
 import numpy as np
 
-from drift_env.baselines import POLICY_DIR, EquilibriumTorquePolicy, SlidingModePolicy, load_ppo, policy_of_run
+from drift_env.baselines import (
+    POLICY_DIR,
+    PPO_VARIANTS,
+    EquilibriumTorquePolicy,
+    SlidingModePolicy,
+    load_ppo,
+    policy_of_run,
+)
 from drift_env.envs import DriftCorneringEnv, DriftCorneringVectorEnv
 from drift_env.scenarios import SUCCESS_BAND
 
@@ -184,12 +191,12 @@ def rounded(row: dict[str, Any]) -> dict[str, Any]:
 
 def available_policies(ppo_dirs: list[Path]) -> dict[str, Any]:
     policies: dict[str, Any] = {}
-    if ppo_dirs or any((POLICY_DIR / f"ppo_{v}.zip").exists() for v in ("nominal", "domain_randomised")):
+    if ppo_dirs or any((POLICY_DIR / f"ppo_{v}.zip").exists() for v in PPO_VARIANTS):
         import torch
 
         # One thread: reproducible to the last digit, and the fastest setting on small batches.
         torch.set_num_threads(1)
-    for variant in ("nominal", "domain_randomised"):
+    for variant in PPO_VARIANTS:
         if (POLICY_DIR / f"ppo_{variant}.zip").exists():
             policies[f"ppo_{variant}"] = load_ppo(variant)
     for d in ppo_dirs:
@@ -428,7 +435,7 @@ def plot_figures(policies: dict[str, Any], out: Path) -> list[Path]:
         plt.close(fig)
         written.append(path)
 
-    curves = [(v, POLICY_DIR / f"ppo_{v}_learning_curve.csv") for v in ("nominal", "domain_randomised")]
+    curves = [(v, POLICY_DIR / f"ppo_{v}_learning_curve.csv") for v in PPO_VARIANTS]
     curves = [(v, p) for v, p in curves if p.exists()]
     if curves:
         fig, ax = plt.subplots(figsize=(7, 4))

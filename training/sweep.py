@@ -25,8 +25,9 @@ Layout of ``--out``:
 - ``baselines/``: ``episodes.csv`` of the sliding-mode controller and the open-loop floor on
   the test starts.
 
-The default configs are the shipped ones (nominal, domain_randomised) and the precision levers
-of ``training/configs.py`` (residual, narrow_reward, residual_narrow_reward).
+The default configs are nominal, domain_randomised and the precision levers of
+``training/configs.py`` (residual, narrow_reward, residual_narrow_reward); nominal,
+domain_randomised and residual_narrow_reward are shipped.
 
 Shipping rule (``--ship``): for each shipped config, the trial with the median validation score (mean
 return over all validation episodes; the lower median for an even count) becomes
@@ -49,10 +50,11 @@ from typing import Any
 
 import numpy as np
 
+from drift_env.baselines import PPO_VARIANTS
 from training.configs import CONFIGS
 
-SHIPPED_CONFIGS = ("nominal", "domain_randomised")  # drift_env/policies/ppo_<config>
-DEFAULT_CONFIGS = (*SHIPPED_CONFIGS, "residual", "narrow_reward", "residual_narrow_reward")
+SHIPPED_CONFIGS = PPO_VARIANTS  # the configs behind drift_env/policies/ppo_<config>
+DEFAULT_CONFIGS = ("nominal", "domain_randomised", "residual", "narrow_reward", "residual_narrow_reward")
 DEFAULT_SEEDS = (0, 1, 2, 3, 4)
 VALIDATION_SEED = 2_000_000
 BASELINES = "baselines"

@@ -97,7 +97,7 @@ def load(sweep: Path) -> SweepData:
     starts = read_episodes(sweep / BASELINES / "episodes.csv")
     runs: dict[tuple[str, str], list[np.ndarray]] = defaultdict(list)
     trials: dict[str, list[int]] = defaultdict(list)
-    order = {name: k for k, name in enumerate(DEFAULT_CONFIGS)}  # shipped configs first, then the levers
+    order = {name: k for k, name in enumerate(DEFAULT_CONFIGS)}  # the pages list configs in this order
     config_dirs = [p for p in sweep.iterdir() if p.is_dir() and p.name != BASELINES]
     for config_dir in sorted(config_dirs, key=lambda p: (order.get(p.name, len(order)), p.name)):
         for seed_dir in sorted(config_dir.glob("seed-*"), key=lambda p: int(p.name.split("-")[1])):

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from drift_env._core import SlidingModeController, VehicleParams, steady_states
-from drift_env.envs.config import params_of
+from drift_env.envs.config import DriftConfig, params_of
 from drift_env.envs.core import OBS_DIM, decode, obs_indices
 from drift_env.errors import InvalidArgumentError, NoSteadyStateError
 
@@ -239,9 +239,8 @@ def _as_trained(policy: PPOPolicy, config_path: Path) -> PPOPolicy | ResidualPol
     scale = config.get("residual_scale", 0.0)
     if not scale:
         return policy
-    env_kwargs = config.get("env_kwargs", {})
-    base = SlidingModePolicy(env_kwargs.get("params", "paper"), env_kwargs.get("torque_limit", 5000.0))
-    return ResidualPolicy(base, policy, scale)
+    env = DriftConfig(**config.get("env_kwargs", {}))  # the env's defaults where the run kept them
+    return ResidualPolicy(SlidingModePolicy(env.vehicle, env.torque_limit), policy, scale)
 
 
 VECNORMALIZE_FILES = ("vecnormalize.pkl", "vec_normalize.pkl")

@@ -111,7 +111,8 @@ def train(
     if run_dir is None:
         run_dir = out / f"{config.name}-{config.seed}-{time.strftime('%Y%m%d-%H%M%S')}"
         run_dir.mkdir(parents=True, exist_ok=False)
-    run_dir.mkdir(parents=True, exist_ok=True)
+    else:
+        run_dir.mkdir(parents=True, exist_ok=True)
     checkpoint = run_dir / CHECKPOINT
     resuming = (checkpoint / "model.zip").exists()
     if not resuming and (run_dir / "throughput.json").exists():

@@ -157,6 +157,10 @@ class SlidingModeController:
         params: VehicleParams | None = None,
     ) -> tuple[NDArray[np.float64], NDArray[np.float64]]: ...
 
+def sliding_mode_torques(
+    controllers: list[SlidingModeController], states: NDArray[np.float64]
+) -> NDArray[np.float64]: ...
+
 OBSERVATION: list[tuple[str, str, str, float]]
 REWARD_TERMS: list[tuple[str, str]]
 INFO_FIELDS: list[tuple[str, int]]

@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from drift_env._core import SlidingModeController, VehicleParams, steady_states
+from drift_env._core import SlidingModeController, VehicleParams, sliding_mode_torques, steady_states
 from drift_env.envs.config import DriftConfig, params_of
 from drift_env.envs.core import OBS_DIM, decode, obs_indices
 from drift_env.errors import InvalidArgumentError, NoSteadyStateError
@@ -34,6 +34,7 @@ TARGET = (
     "target_torque_rear",
 )
 """Observation entries that identify the target equilibrium."""
+TARGET_COLUMNS = obs_indices(*TARGET)
 
 
 # How far the observed target may be from the policy's own equilibrium (float32 rounding of the
@@ -74,13 +75,16 @@ class SlidingModePolicy:
         self.params: VehicleParams = params_of(params)
         self.torque_limit = float(torque_limit)
         self._settings = {"q": q, "r": r, "lam": lam, "torque_limit": self.torque_limit}
-        self._controllers: dict[bytes, SlidingModeController] = {}
+        self._controllers: dict[bytes, tuple[SlidingModeController, np.ndarray]] = {}
 
     def controller(self, observation: np.ndarray) -> SlidingModeController:
         """The controller of the target that one observation names (cached per target)."""
-        key = np.asarray(observation[obs_indices(*TARGET)], dtype=np.float32).tobytes()
-        ctrl = self._controllers.get(key)
-        if ctrl is None:
+        return self._cached(np.asarray(observation[TARGET_COLUMNS], dtype=np.float32).tobytes(), observation)[0]
+
+    def _cached(self, key: bytes, observation: np.ndarray) -> tuple[SlidingModeController, np.ndarray]:
+        """(controller, its equilibrium's state) of the target whose observed entries are ``key``."""
+        entry = self._controllers.get(key)
+        if entry is None:
             speed, sideslip, yaw_rate, steering, torque_front, torque_rear = decode(
                 observation,
                 (
@@ -108,20 +112,17 @@ class SlidingModePolicy:
                 or abs(eq.torque_rear - torque_rear) > TORQUE_MATCH
             ):
                 raise mismatch
-            ctrl = SlidingModeController(eq, **self._settings)
-            self._controllers[key] = ctrl
-        return ctrl
+            entry = (SlidingModeController(eq, **self._settings), np.asarray(eq.state))
+            self._controllers[key] = entry
+        return entry
 
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
         obs, single = _batch(observation)
-        actions = np.empty((len(obs), 2), dtype=np.float32)
-        keys = obs[:, obs_indices(*TARGET)].astype(np.float32)
-        _, first, groups = np.unique(keys, axis=0, return_index=True, return_inverse=True)
-        for g, row in enumerate(first):
-            members = np.flatnonzero(groups.reshape(-1) == g)
-            ctrl = self.controller(obs[row])
-            states = ctrl.equilibrium.state + decode(obs[members], STATE_ERRORS)
-            actions[members] = np.clip(ctrl.torques(states) / self.torque_limit, -1.0, 1.0)
+        keys = np.ascontiguousarray(obs[:, TARGET_COLUMNS], dtype=np.float32)
+        entries = [self._cached(key.tobytes(), row) for key, row in zip(keys, obs, strict=True)]
+        states = np.array([eq_state for _, eq_state in entries]) + decode(obs, STATE_ERRORS)
+        torques = sliding_mode_torques([ctrl for ctrl, _ in entries], states)
+        actions = np.clip(torques / self.torque_limit, -1.0, 1.0).astype(np.float32)
         return (actions[0] if single else actions), None
 
 

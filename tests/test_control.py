@@ -10,6 +10,7 @@ import scipy.linalg
 
 import drift_env
 from drift_env import ControllerDesignError, InvalidArgumentError, SlidingModeController, rollout
+from drift_env._core import sliding_mode_torques
 from drift_env.scenarios import PAPER_CASES
 
 
@@ -55,6 +56,19 @@ def test_torques_single_and_batched(case):
     # At the equilibrium the controller returns the equilibrium torques.
     np.testing.assert_allclose(batch[1], [eq.torque_front, eq.torque_rear], rtol=1e-9)
     assert np.all(np.abs(batch) <= 5000.0)
+
+
+def test_one_call_for_many_controllers_equals_each_controllers_own():
+    (case_a, eq_a), (case_b, eq_b) = ((PAPER_CASES[c], PAPER_CASES[c].equilibrium()) for c in "ab")
+    controllers = [SlidingModeController(eq_a), SlidingModeController(eq_b), SlidingModeController(eq_a)]
+    states = np.stack([case_a.start(eq_a), case_b.start(eq_b), eq_a.state])
+    batch = sliding_mode_torques(controllers, states)
+    assert batch.shape == (3, 2)
+    for ctrl, state, torques in zip(controllers, states, batch, strict=True):
+        np.testing.assert_array_equal(torques, ctrl.torques(state))
+    for bad in (states[:2], states[:, :4], states[0]):
+        with pytest.raises(InvalidArgumentError, match="states"):
+            sliding_mode_torques(controllers, bad)
 
 
 @pytest.mark.parametrize(

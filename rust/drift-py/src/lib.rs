@@ -574,6 +574,29 @@ impl PySlidingModeController {
     }
 }
 
+/// Torques (n, 2) in N m of n controllers, row i of `states` (n, 5) given to `controllers[i]`:
+/// one call for a batch of envs that each hold their own target.
+#[pyfunction]
+fn sliding_mode_torques<'py>(
+    py: Python<'py>,
+    controllers: Vec<PyRef<'py, PySlidingModeController>>,
+    states: PyReadonlyArrayDyn<'py, f64>,
+) -> PyDriftResult<Bound<'py, PyArray2<f64>>> {
+    let n = controllers.len();
+    if states.shape() != [n, 5] {
+        return Err(invalid(
+            "states",
+            format!("must have shape ({n}, 5), one row per controller, got {:?}", states.shape()),
+        ));
+    }
+    let rows = states.as_array();
+    let mut out = Vec::with_capacity(2 * n);
+    for (ctrl, s) in controllers.iter().zip(rows.outer_iter()) {
+        out.extend(ctrl.inner.torques([s[0], s[1], s[2], s[3], s[4]])?);
+    }
+    PyArray1::from_vec(py, out).reshape([n, 2]).map_err(|e| invalid("states", e.to_string()))
+}
+
 fn state5(name: &str, a: &PyReadonlyArrayDyn<'_, f64>) -> PyDriftResult<[f64; 5]> {
     if a.shape() != [5] {
         return Err(invalid(
@@ -594,6 +617,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(rolling_wheel_speeds, m)?)?;
     m.add_function(wrap_pyfunction!(rates, m)?)?;
     m.add_class::<PySlidingModeController>()?;
+    m.add_function(wrap_pyfunction!(sliding_mode_torques, m)?)?;
     m.add_class::<env::PyBatchEnv>()?;
     m.add("SLIP_SPEED_FLOOR", drift_core::tire::SLIP_SPEED_FLOOR)?;
     let observation: Vec<_> =

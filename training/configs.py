@@ -90,9 +90,23 @@ NARROW_REWARD = TrainConfig(
 )
 # Both: the correction of the controller, rewarded for staying inside the band.
 RESIDUAL_NARROW_REWARD = replace(NARROW_REWARD, name="residual_narrow_reward", residual_scale=0.2)
+# Two levers on residual_narrow_reward's misses of the random family: half the correction's
+# reach (its trials pin the rear correction at the bound), and twice the training.
+SMALL_RESIDUAL_NARROW_REWARD = replace(RESIDUAL_NARROW_REWARD, name="small_residual_narrow_reward", residual_scale=0.1)
+RESIDUAL_NARROW_REWARD_6M = replace(RESIDUAL_NARROW_REWARD, name="residual_narrow_reward_6m", total_timesteps=6_000_000)
 SMOKE_RESIDUAL = replace(SMOKE, name="smoke_residual", residual_scale=0.2)
 
 CONFIGS = {
     c.name: c
-    for c in (NOMINAL, DOMAIN_RANDOMISED, RESIDUAL, NARROW_REWARD, RESIDUAL_NARROW_REWARD, SMOKE, SMOKE_RESIDUAL)
+    for c in (
+        NOMINAL,
+        DOMAIN_RANDOMISED,
+        RESIDUAL,
+        NARROW_REWARD,
+        RESIDUAL_NARROW_REWARD,
+        SMALL_RESIDUAL_NARROW_REWARD,
+        RESIDUAL_NARROW_REWARD_6M,
+        SMOKE,
+        SMOKE_RESIDUAL,
+    )
 }

@@ -27,7 +27,7 @@ except ImportError as missing:
         "drift_env.sb3 needs stable-baselines3 (and PyTorch): pip install 'drift-env[train]'"
     ) from missing
 
-from drift_env.envs.config import DriftConfig, env_count, seed_value
+from drift_env.envs.config import ACTIONS, DriftConfig, env_count, seed_value
 from drift_env.envs.core import RebuildsCore, StepBuffers, checked_actions, make_core
 from drift_env.envs.drift_cornering import action_space, observation_space
 from drift_env.envs.rendering import BatchFrames
@@ -62,11 +62,11 @@ class DriftVecEnv(RebuildsCore, VecEnv):
         self._core = make_core(self.config, [0] * int(n_envs))
         self._threads = bool(threads)
         self._core.set_threads(self._threads)
-        self._buffers = StepBuffers(int(n_envs))
+        self._buffers = StepBuffers(int(n_envs), self._core.obs_dim)
         self._env_seeds = EnvSeeds(int(n_envs))
-        self._actions = np.zeros((int(n_envs), 2), dtype=np.float32)
+        self._actions = np.zeros((int(n_envs), self.config.action_dim), dtype=np.float32)
         self.step_seconds = 0.0  # wall time spent inside the env's steps (for throughput reports)
-        super().__init__(int(n_envs), observation_space(), action_space())
+        super().__init__(int(n_envs), observation_space(self.config), action_space(self.config))
         if seed is not None:
             self.seed(seed)
 
@@ -80,8 +80,9 @@ class DriftVecEnv(RebuildsCore, VecEnv):
         return obs
 
     def step_async(self, actions: np.ndarray) -> None:
-        # Exactly (n_envs, 2): a (2, n_envs) or (2 n_envs,) array is an error, never reshaped.
-        self._actions = checked_actions(actions, (self.num_envs, 2))
+        # Exactly (n_envs, action_dim): a (2, n_envs) or (2 n_envs,) array is an error, never reshaped.
+        shape = (self.num_envs, self.config.action_dim)
+        self._actions = checked_actions(actions, shape, ACTIONS[self.config.action_mode])
 
     def step_wait(self) -> VecEnvStepReturn:
         start = time.perf_counter()
@@ -140,6 +141,11 @@ class ResidualOnController(VecEnvWrapper):
         from drift_env.baselines import SlidingModePolicy, checked_residual_scale
 
         self.scale = checked_residual_scale(scale)
+        if venv.config.action_mode != "torques":
+            raise InvalidArgumentError(
+                "ResidualOnController corrects the torque controller: it needs action_mode='torques', "
+                f"got {venv.config.action_mode!r}"
+            )
         super().__init__(venv)
         self.controller = SlidingModePolicy(venv.config.vehicle, venv.config.torque_limit)
         self._obs: np.ndarray | None = None

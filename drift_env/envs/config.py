@@ -31,6 +31,18 @@ CONTROL_HZ_RANGE = (1.0, 10_000.0)
 """Allowed control rates, Hz: a step longer than 1 s is not a control step, one shorter than
 0.1 ms is below the integrator's first trial step."""
 MAX_EPISODE_STEPS = 10**9
+ACTION_MODES = ("torques", "steering_and_torques")
+# The rack when the steering is an action: 50 deg lock (drift cars are modified for more lock
+# than a road car's ~35 deg; every drifting equilibrium of the random family needs under 45),
+# lock to lock in one second (as the MARTY drift car's), small corrections with 50 ms.
+DEFAULT_MAX_STEERING = math.radians(50.0)
+DEFAULT_STEERING_RATE_LIMIT = 2 * DEFAULT_MAX_STEERING
+DEFAULT_STEERING_TIME_CONSTANT = 0.05
+ACTIONS = {
+    "torques": "(T_F, T_R) / torque_limit",
+    "steering_and_torques": "(delta / max_steering, T_F / torque_limit, T_R / torque_limit)",
+}
+"""What each action mode's action holds, entry by entry."""
 DEFAULT_RANDOM_FAMILY = {
     "radius": (5.0, 20.0),
     "speed": (4.0, 12.0),
@@ -184,6 +196,24 @@ class DriftConfig:
     )
     reward_wide_scale: Any = _keyword((2.0, math.radians(20.0), 0.5), "sigmas of the wide Gaussian", "(2, 20 deg, 0.5)")
     speed_floor: float = _keyword(1.0, "stall speed, m/s: below it the episode terminates", "1.0")
+    action_mode: str = _keyword(
+        "torques",
+        '"torques": the action is (T_F, T_R) and the steering is held at the target\'s angle; '
+        '"steering_and_torques": the action is (delta, T_F, T_R) and the steering angle is a state that a rate-limited '
+        'rack moves toward the command (docs/model.md section 13; needs model="base")',
+    )
+    max_steering: Any = _keyword(
+        None,
+        'steering command at abs(action[0]) = 1, rad, in (0, pi/2); "steering_and_torques" only (random targets '
+        "beyond it are redrawn)",
+        "50 deg",
+    )
+    steering_rate_limit: Any = _keyword(
+        None, 'fastest steering rate, rad/s; "steering_and_torques" only', "100 deg/s (lock to lock in 1 s)"
+    )
+    steering_time_constant: Any = _keyword(
+        None, 'time constant of small steering corrections, s; "steering_and_torques" only', "0.05"
+    )
 
     def __post_init__(self) -> None:
         for name in (
@@ -206,12 +236,30 @@ class DriftConfig:
             )
         if self.model not in ("base", "suspension"):
             raise InvalidArgumentError(f"model must be 'base' or 'suspension', got {self.model!r}")
+        if self.action_mode not in ACTION_MODES:
+            raise InvalidArgumentError(f"action_mode must be one of {ACTION_MODES}, got {self.action_mode!r}")
+        if self.action_mode == "torques":
+            for name in ("max_steering", "steering_rate_limit", "steering_time_constant"):
+                if getattr(self, name) is not None:
+                    raise InvalidArgumentError(
+                        f"{name} applies only to action_mode='steering_and_torques' (the steering is held in "
+                        "action_mode='torques')"
+                    )
+        else:
+            for name in ("max_steering", "steering_rate_limit", "steering_time_constant"):
+                if getattr(self, name) is not None:
+                    _real(name, getattr(self, name))
         self.core_settings()  # parses every keyword, so that a bad one fails here
 
     @property
     def vehicle(self) -> VehicleParams:
         """The nominal car."""
         return params_of(self.params)
+
+    @property
+    def action_dim(self) -> int:
+        """Values per action (``ACTIONS[action_mode]``)."""
+        return 3 if self.action_mode == "steering_and_torques" else 2
 
     @property
     def control_dt(self) -> float:
@@ -253,7 +301,20 @@ class DriftConfig:
                 "wide_scale": _triple("reward_wide_scale", self.reward_wide_scale),
             },
             "speed_floor": float(self.speed_floor),
+            "steering": self._steering(),
         }
+
+    def _steering(self) -> dict[str, float] | None:
+        """The rack (``drift_core::model::SteeringServo``), or None when the steering is held."""
+        if self.action_mode == "torques":
+            return None
+        chosen = (
+            (self.max_steering, DEFAULT_MAX_STEERING),
+            (self.steering_rate_limit, DEFAULT_STEERING_RATE_LIMIT),
+            (self.steering_time_constant, DEFAULT_STEERING_TIME_CONSTANT),
+        )
+        max_angle, rate_limit, time_constant = (float(default if v is None else v) for v, default in chosen)
+        return {"max_angle": max_angle, "rate_limit": rate_limit, "time_constant": time_constant}
 
     def _scenario(self) -> dict[str, Any]:
         if self.random_family is not None and self.scenario != "random":

@@ -16,7 +16,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from drift_env import _core
-from drift_env.envs.config import DriftConfig
+from drift_env.envs.config import ACTIONS, DriftConfig
 from drift_env.errors import InvalidArgumentError
 
 
@@ -32,7 +32,12 @@ class ObservationField:
 
 
 OBSERVATION = tuple(ObservationField(i, *entry) for i, entry in enumerate(_core.OBSERVATION))
+"""The observation of action_mode="torques"; the other modes start with it."""
 OBS_DIM = len(OBSERVATION)
+STEERING_OBSERVATION = tuple(
+    ObservationField(OBS_DIM + i, *entry) for i, entry in enumerate(_core.STEERING_OBSERVATION)
+)
+"""Entries that follow ``OBSERVATION`` when the steering is an action."""
 OBS_INDEX = {f.name: f.index for f in OBSERVATION}
 OBS_SCALE = np.array([f.scale for f in OBSERVATION])
 REWARD_TERMS: tuple[tuple[str, str], ...] = tuple(_core.REWARD_TERMS)
@@ -69,9 +74,18 @@ def decode(observation: NDArray[Any], names: tuple[str, ...]) -> NDArray[np.floa
     return np.asarray(observation, dtype=np.float64)[..., idx] * OBS_SCALE[idx]
 
 
+def observation_fields(config: DriftConfig) -> tuple[ObservationField, ...]:
+    """The observation entries of an env of ``config``."""
+    return OBSERVATION + (STEERING_OBSERVATION if config.action_dim == 3 else ())
+
+
 def observation_table() -> str:
     """The Markdown table of the observation (for the env's docstring)."""
     rows = [f"| {f.index} | {f.name} | {f.meaning} | {f.scale:g} {f.unit} |" for f in OBSERVATION]
+    rows += [
+        f"| {f.index} | {f.name} | {f.meaning} (steering_and_torques only) | {f.scale:g} {f.unit} |"
+        for f in STEERING_OBSERVATION
+    ]
     return "\n".join(["| index | name | value | scale |", "|---|---|---|---|", *rows])
 
 
@@ -117,7 +131,7 @@ class RebuildsCore:
         self._core.restore(snapshot)
 
 
-def checked_actions(actions: Any, shape: tuple[int, ...]) -> NDArray[np.float32]:
+def checked_actions(actions: Any, shape: tuple[int, ...], meaning: str = ACTIONS["torques"]) -> NDArray[np.float32]:
     """Actions as the core takes them: real numbers of exactly ``shape`` (nothing is reshaped),
     finite, clipped to [-1, 1] before the cast to float32 (so a huge finite value clips instead
     of overflowing to inf)."""
@@ -131,9 +145,7 @@ def checked_actions(actions: Any, shape: tuple[int, ...]) -> NDArray[np.float32]
     if a.dtype.kind not in "iuf":
         raise InvalidArgumentError(f"actions must be real numbers (integer or float), got dtype {a.dtype}")
     if a.shape != shape:
-        raise InvalidArgumentError(
-            f"actions must have shape {shape} = (T_F, T_R) / torque_limit per env, got shape {a.shape}"
-        )
+        raise InvalidArgumentError(f"actions must have shape {shape} = {meaning} per env, got shape {a.shape}")
     wide = a.astype(np.float64)
     if not np.all(np.isfinite(wide)):
         raise InvalidArgumentError("actions must be finite (NaN and inf are rejected)")
@@ -160,9 +172,9 @@ class StepBuffers:
     handing one thread another's results.
     """
 
-    def __init__(self, n: int) -> None:
-        self.obs = np.zeros((n, OBS_DIM), dtype=np.float32)
-        self.final_obs = np.zeros((n, OBS_DIM), dtype=np.float32)
+    def __init__(self, n: int, obs_dim: int) -> None:
+        self.obs = np.zeros((n, obs_dim), dtype=np.float32)
+        self.final_obs = np.zeros((n, obs_dim), dtype=np.float32)
         self.reward = np.zeros(n, dtype=np.float64)
         self.terminated = np.zeros(n, dtype=np.bool_)
         self.truncated = np.zeros(n, dtype=np.bool_)

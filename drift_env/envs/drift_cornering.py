@@ -11,14 +11,13 @@ import numpy as np
 from gymnasium import spaces
 
 from drift_env import _core
-from drift_env.envs.config import DriftConfig, arguments_table, fixed_target, seed_value
+from drift_env.envs.config import ACTIONS, DriftConfig, arguments_table, fixed_target, seed_value
 from drift_env.envs.core import (
-    OBS_DIM,
-    OBS_INDEX,
     RebuildsCore,
     StepBuffers,
     checked_actions,
     make_core,
+    observation_fields,
     observation_table,
     reward_table,
     seed_from,
@@ -27,12 +26,13 @@ from drift_env.envs.rendering import BatchFrames, Window
 from drift_env.errors import InvalidArgumentError
 
 
-def observation_space() -> spaces.Box:
-    return spaces.Box(-_core.OBS_LIMIT, _core.OBS_LIMIT, shape=(OBS_DIM,), dtype=np.float32)
+def observation_space(config: DriftConfig) -> spaces.Box:
+    shape = (len(observation_fields(config)),)
+    return spaces.Box(-_core.OBS_LIMIT, _core.OBS_LIMIT, shape=shape, dtype=np.float32)
 
 
-def action_space() -> spaces.Box:
-    return spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
+def action_space(config: DriftConfig) -> spaces.Box:
+    return spaces.Box(-1.0, 1.0, shape=(config.action_dim,), dtype=np.float32)
 
 
 def time_limit_of_make() -> int | None:
@@ -78,9 +78,16 @@ class DriftCorneringEnv(RebuildsCore, gym.Env):
     brakes. Values outside [-1, 1] are clipped (however large); NaN, inf, a shape other than
     (2,) or anything but real numbers raise ``InvalidArgumentError`` (a ``ValueError``).
 
+    With ``action_mode="steering_and_torques"`` the action is ``Box(-1, 1, (3,), float32)``:
+    (delta / ``max_steering``, T_F / ``torque_limit``, T_R / ``torque_limit``). The steering
+    angle is then a state: a rack moves it toward the commanded angle at most at
+    ``steering_rate_limit`` (docs/model.md section 13); it starts at the target's angle, which is
+    the equilibrium's feed-forward, and ``info["steering"]`` reports it.
+
     ## Observation Space
 
-    ``Box(-100, 100, (13,), float32)``, roughly unit-scaled and clipped to +-100. Only the
+    ``Box(-100, 100, (13,), float32)`` (14 with the steering as an action), roughly unit-scaled
+    and clipped to +-100. Only the
     wheel-speed errors reach the bound while the car is upright: past +-1000 rad/s, which a
     wheel spun up or reversed by full torque gets to; every other entry stays inside until the
     car has spun out.
@@ -92,7 +99,8 @@ class DriftCorneringEnv(RebuildsCore, gym.Env):
     observation alone. ``observation_structure`` maps each name to its index.
 
     ``info`` after a step: ``"state"`` (V, beta, r, omega_F, omega_R) and ``"target"`` (the same
-    five at the equilibrium) as float64 arrays, ``"torques"`` (the applied T_F, T_R in N m), each
+    five at the equilibrium) as float64 arrays, ``"torques"`` (the applied T_F, T_R in N m),
+    ``"steering"`` (the steering angle, rad), each
     reward term (``"reward_<name>"``), ``"pose"`` (X, Y, psi in m, m, rad), ``"is_success"``
     (True on the step that truncates an episode whose last second stayed within |dV| <= 0.25
     m/s, |dbeta| <= 2 deg, |dr| <= 0.1 rad/s: the evaluation's band, docs/model.md section 11) and
@@ -157,10 +165,10 @@ class DriftCorneringEnv(RebuildsCore, gym.Env):
         self.render_mode = render_mode
         # One frame per control step: the honest frame rate is the control rate.
         self.metadata = {**type(self).metadata, "render_fps": round(self.config.control_hz)}
-        self.observation_space = observation_space()
-        self.action_space = action_space()
+        self.observation_space = observation_space(self.config)
+        self.action_space = action_space(self.config)
         self._core = make_core(self.config, [0])
-        self._buffers = StepBuffers(1)
+        self._buffers = StepBuffers(1, self._core.obs_dim)
         self._core_seeded = False
         self._frames = BatchFrames(1) if render_mode is not None else None
         self._window = Window(self.metadata["render_fps"]) if render_mode == "human" else None
@@ -177,7 +185,7 @@ class DriftCorneringEnv(RebuildsCore, gym.Env):
     @property
     def observation_structure(self) -> dict[str, int]:
         """Index of each named observation entry (see the Observation Space table)."""
-        return dict(OBS_INDEX)
+        return {f.name: f.index for f in observation_fields(self.config)}
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         seed = seed_value("seed", seed)
@@ -196,7 +204,7 @@ class DriftCorneringEnv(RebuildsCore, gym.Env):
         return obs, info
 
     def step(self, action):
-        a = checked_actions(action, (2,))
+        a = checked_actions(action, (self.config.action_dim,), ACTIONS[self.config.action_mode])
         obs, reward, terminated, truncated, info = self._buffers.step_one(self._core, a[None], "disabled")
         if self._frames is not None:  # a batch of one that never autoresets
             batch = {"torques": info["torques"][None], "pose": info["pose"][None]}

@@ -9,7 +9,7 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from drift_env.envs.config import DriftConfig, env_count, seed_value
+from drift_env.envs.config import ACTIONS, DriftConfig, env_count, seed_value
 from drift_env.envs.core import INFO_FIELDS, RebuildsCore, StepBuffers, checked_actions, make_core, seed_from
 from drift_env.envs.drift_cornering import action_space, observation_space
 from drift_env.envs.rendering import BatchFrames
@@ -118,14 +118,14 @@ class DriftCorneringVectorEnv(RebuildsCore, VectorEnv):
             raise InvalidArgumentError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         self.render_mode = render_mode
         self._frames = BatchFrames(self.num_envs) if render_mode else None
-        self.single_observation_space = observation_space()
-        self.single_action_space = action_space()
+        self.single_observation_space = observation_space(self.config)
+        self.single_action_space = action_space(self.config)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self._core = make_core(self.config, [0] * self.num_envs)
         self._threads = bool(threads)
         self._core.set_threads(self._threads)
-        self._buffers = StepBuffers(self.num_envs)
+        self._buffers = StepBuffers(self.num_envs, self._core.obs_dim)
         self._seeds = EnvSeeds(self.num_envs)
         self._all = np.ones(self.num_envs, dtype=np.bool_)
 
@@ -160,7 +160,7 @@ class DriftCorneringVectorEnv(RebuildsCore, VectorEnv):
         return obs, info
 
     def step(self, actions):
-        actions = checked_actions(actions, (self.num_envs, 2))
+        actions = checked_actions(actions, (self.num_envs, self.config.action_dim), ACTIONS[self.config.action_mode])
         r = self._buffers.step(self._core, actions, autoreset=CORE_AUTORESET[self.autoreset_mode])
         info = r.info
         for key in INFO_KEYS:

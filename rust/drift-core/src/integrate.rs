@@ -23,7 +23,8 @@
 //! switching torques up to ±5 kN m, the relative state error
 //! max_k |x_k − x_ref,k| / max(|x_ref,k|, 1) against RK4 at 10 µs stays below 1e-5 for as long
 //! as an episode would run (until the car stalls below 1 m/s or spins past 90°). Measured
-//! worst cases: 3.5e-7 (base) and 2.5e-6 (suspension model). A car that has stalled
+//! worst cases: 3.5e-7 (base), 2.5e-6 (suspension model) and 4.6e-7 (base with the steering
+//! as an input, commands switching every step). A car that has stalled
 //! (V ≈ 0.15 m/s, wheels turning backwards) reaches 2.4e-5, but there RK4 at 5 µs and at
 //! 10 µs differ by as much: the reference is not converged.
 

@@ -256,3 +256,82 @@ impl Dynamics<SUSPENSION_STATES> for SuspensionModel {
         self.base.body_forces_with_loads(mu, suspension_loads(&self.base.params, s[8], s[9], s[10], s[11]))
     }
 }
+
+/// The steering rack when the steering angle is an input (docs/model.md §13): a servo toward
+/// the commanded angle with a rate limit, δ̇ = ρ tanh((δ_cmd − δ) / (τ ρ)). Small errors decay
+/// with time constant τ; large ones move the wheels at (nearly) ρ. tanh keeps δ̇ smooth, so the
+/// adaptive integrator needs no step at a rate-limit corner.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SteeringServo {
+    /// Largest commanded |δ|, rad (the action ±1), in (0, π/2).
+    pub max_angle: f64,
+    /// Rate limit ρ, rad/s.
+    pub rate_limit: f64,
+    /// Time constant τ of small corrections, s.
+    pub time_constant: f64,
+}
+
+impl SteeringServo {
+    /// Checks the settings; `Err` names the Python keyword.
+    pub fn validate(&self) -> Result<()> {
+        if !(self.max_angle > 0.0 && self.max_angle < std::f64::consts::FRAC_PI_2) {
+            return Err(DriftError::invalid_argument("max_steering", self.max_angle, "must be in (0, pi/2) rad"));
+        }
+        crate::error::require_positive("steering_rate_limit", self.rate_limit)?;
+        crate::error::require_positive("steering_time_constant", self.time_constant)
+    }
+
+    /// δ̇ at angle `angle` under command `command`, rad/s.
+    pub fn rate(&self, command: f64, angle: f64) -> f64 {
+        self.rate_limit * ((command - angle) / (self.time_constant * self.rate_limit)).tanh()
+    }
+}
+
+/// A plant whose steering angle is a state, driven by a [`SteeringServo`] toward `command`
+/// (held over a control step like the torques). Its state is the plant's, then δ.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Steered<M> {
+    /// The plant; its own steering is ignored (each evaluation uses the state's δ).
+    pub plant: M,
+    /// The rack.
+    pub servo: SteeringServo,
+    /// Commanded δ, rad.
+    pub command: f64,
+}
+
+/// Base-model states with the steering angle last: (V_x, V_y, r, ω_F, ω_R, X, Y, ψ, δ).
+pub const STEERED_BASE_STATES: usize = BASE_STATES + 1;
+/// Suspension-model states with the steering angle last.
+pub const STEERED_SUSPENSION_STATES: usize = SUSPENSION_STATES + 1;
+
+impl BaseModel {
+    /// This model at steering angle `angle` (rad; |angle| < π/2, which the servo keeps).
+    pub fn at_steering(&self, angle: f64) -> Self {
+        let (sin, cos) = angle.sin_cos();
+        Self { steering: Steering { angle, sin, cos }, ..self.clone() }
+    }
+}
+
+/// `Dynamics` of `Steered<M>` with `N` plant states and `N + 1` states in all.
+macro_rules! steered_dynamics {
+    ($plant:ty, $n:expr, $at:expr) => {
+        impl Dynamics<{ $n + 1 }> for Steered<$plant> {
+            fn rates(&self, s: &[f64; $n + 1], torques: [f64; 2]) -> [f64; $n + 1] {
+                let plant: $plant = $at(&self.plant, s[$n]);
+                let head = Dynamics::<$n>::rates(&plant, &std::array::from_fn(|k| s[k]), torques);
+                std::array::from_fn(|k| if k < $n { head[k] } else { self.servo.rate(self.command, s[$n]) })
+            }
+
+            fn body_forces(&self, s: &[f64; $n + 1]) -> [[f64; 2]; 2] {
+                let plant: $plant = $at(&self.plant, s[$n]);
+                Dynamics::<$n>::body_forces(&plant, &std::array::from_fn(|k| s[k]))
+            }
+        }
+    };
+}
+
+steered_dynamics!(BaseModel, BASE_STATES, |m: &BaseModel, angle| m.at_steering(angle));
+steered_dynamics!(SuspensionModel, SUSPENSION_STATES, |m: &SuspensionModel, angle| SuspensionModel {
+    base: m.base.at_steering(angle)
+});

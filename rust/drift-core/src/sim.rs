@@ -2,7 +2,10 @@
 
 use crate::error::{DriftError, Result};
 use crate::integrate::Integrator;
-use crate::model::{BaseModel, Dynamics, SuspensionModel, BASE_STATES, SUSPENSION_STATES};
+use crate::model::{
+    BaseModel, Dynamics, Steered, SteeringServo, SuspensionModel, BASE_STATES, STEERED_BASE_STATES,
+    STEERED_SUSPENSION_STATES, SUSPENSION_STATES,
+};
 use crate::params::VehicleParams;
 
 /// Which equations of motion to integrate.
@@ -114,6 +117,75 @@ pub fn closed_loop(
             run::<SUSPENSION_STATES, _>(&SuspensionModel { base }, initial, dt, steps, integrator, policy)
         }
     }
+}
+
+/// [`rollout`] with the steering angle as an input through `servo`: from `initial` and the
+/// angle `steering` (rad), each control (δ_cmd, T_F, T_R) held for `dt` s. Rows are those of
+/// `kind` with δ as the last column; commands must be within ±`servo.max_angle`.
+#[allow(clippy::too_many_arguments)]
+pub fn steered_rollout(
+    params: &VehicleParams,
+    servo: SteeringServo,
+    steering: f64,
+    initial: [f64; 5],
+    controls: &[[f64; 3]],
+    dt: f64,
+    kind: ModelKind,
+    integrator: &Integrator,
+) -> Result<Vec<f64>> {
+    servo.validate()?;
+    crate::error::require_positive("dt", dt)?;
+    if let Some(bad) = controls.iter().flatten().chain(&initial).find(|v| !v.is_finite()) {
+        return Err(DriftError::invalid_argument("controls", *bad, "must be finite"));
+    }
+    if let Some(bad) = controls.iter().map(|c| c[0]).find(|d| d.abs() > servo.max_angle) {
+        return Err(DriftError::invalid_argument("controls", bad, "steering commands must be within +-max_steering"));
+    }
+    if steering.abs() > servo.max_angle {
+        return Err(DriftError::invalid_argument("steering", steering, "must be within +-max_steering"));
+    }
+    let base = BaseModel::new(params.clone(), steering)?;
+    match kind {
+        ModelKind::Base => run_steered::<STEERED_BASE_STATES, _>(
+            Steered { plant: base, servo, command: steering },
+            initial,
+            dt,
+            controls,
+            integrator,
+        ),
+        ModelKind::Suspension => run_steered::<STEERED_SUSPENSION_STATES, _>(
+            Steered { plant: SuspensionModel { base }, servo, command: steering },
+            initial,
+            dt,
+            controls,
+            integrator,
+        ),
+    }
+}
+
+fn run_steered<const N: usize, M>(
+    mut model: Steered<M>,
+    initial: [f64; 5],
+    dt: f64,
+    controls: &[[f64; 3]],
+    integrator: &Integrator,
+) -> Result<Vec<f64>>
+where
+    Steered<M>: Dynamics<N>,
+{
+    let mut x: [f64; N] = initial_state(initial);
+    x[N - 1] = model.command;
+    let mut out = vec![0.0; (controls.len() + 1) * N];
+    write_row(&x, &mut out[..N]);
+    for (k, &[command, tf, tr]) in controls.iter().enumerate() {
+        model.command = command;
+        integrator.advance(&model, &mut x, [tf, tr], dt)?;
+        if x.iter().any(|v| !v.is_finite()) {
+            return Err(DriftError::NonFinite { time: (k + 1) as f64 * dt, reason: format!("state {x:?}") });
+        }
+        write_row(&x, &mut out[(k + 1) * N..(k + 2) * N]);
+    }
+    Ok(out)
 }
 
 /// Most control steps one rollout keeps in memory (10⁷ rows, under 1 GB).

@@ -4,8 +4,9 @@
 //! long as an episode would run: up to the first row where the reference has stalled
 //! (V < 1 m/s, the env's speed floor) or spun out (|β| ≥ 90°), that row included.
 
+use drift_core::model::SteeringServo;
 use drift_core::paper::PAPER_CASES;
-use drift_core::sim::{rollout, ModelKind};
+use drift_core::sim::{rollout, steered_rollout, ModelKind};
 use drift_core::{Integrator, VehicleParams};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -115,5 +116,54 @@ fn base_model_meets_the_accuracy_bound() {
 fn suspension_model_meets_the_accuracy_bound() {
     let (err, case) = worst_error(ModelKind::Suspension);
     eprintln!("suspension: worst relative error {err:.2e} at {case}");
+    assert!(err <= BOUND, "worst relative error {err:.2e} at {case}");
+}
+
+/// The env's default rack (drift_env.envs.config): 50 deg lock, lock to lock in one second.
+const SERVO: SteeringServo = SteeringServo {
+    max_angle: 50.0 * std::f64::consts::PI / 180.0,
+    rate_limit: 100.0 * std::f64::consts::PI / 180.0,
+    time_constant: 0.05,
+};
+
+/// The torque programs with a steering command beside each step's torques: held at the
+/// start's angle, at either lock, and switching at random within the lock every step.
+fn steered_programs(steering: f64) -> Vec<Vec<[f64; 3]>> {
+    let mut programs = Vec::new();
+    for (k, torques) in torque_programs().into_iter().enumerate() {
+        let mut rng = ChaCha8Rng::seed_from_u64(100 + k as u64);
+        let commands: Vec<f64> = match k % 4 {
+            0 => vec![steering; STEPS],
+            1 => vec![SERVO.max_angle; STEPS],
+            2 => vec![-SERVO.max_angle; STEPS],
+            _ => (0..STEPS).map(|_| rng.random_range(-SERVO.max_angle..SERVO.max_angle)).collect(),
+        };
+        programs.push(commands.iter().zip(&torques).map(|(&d, t)| [d, t[0], t[1]]).collect());
+    }
+    programs
+}
+
+fn worst_steered_error(kind: ModelKind) -> (f64, String) {
+    let params = VehicleParams::paper();
+    let (reference, fast) = (Integrator::fixed(1e-5), Integrator::default());
+    let mut worst = (0.0, String::new());
+    for (steering, start) in starts() {
+        for controls in steered_programs(steering) {
+            let run = |i: &Integrator| steered_rollout(&params, SERVO, steering, start, &controls, CONTROL_DT, kind, i);
+            let (want, got) = (run(&reference).unwrap(), run(&fast).unwrap());
+            let err = relative_error(&got, &want, kind.columns() + 1);
+            if err > worst.0 {
+                worst = (err, format!("start {start:?}, steering {steering:.3}, controls {:?}", &controls[..2]));
+            }
+        }
+    }
+    worst
+}
+
+#[test]
+#[ignore = "slow tier (make test-all, CI)"]
+fn steered_base_model_meets_the_accuracy_bound() {
+    let (err, case) = worst_steered_error(ModelKind::Base);
+    eprintln!("base with steering: worst relative error {err:.2e} at {case}");
     assert!(err <= BOUND, "worst relative error {err:.2e} at {case}");
 }

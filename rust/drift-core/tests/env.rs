@@ -4,12 +4,19 @@ mod common;
 
 use common::{env_config, random_family};
 use drift_core::env::{info_fields, Autoreset, BatchEnv, StepBuffers, INFO_WIDTH, OBSERVATION, OBS_DIM, REWARD_TERMS};
-use drift_core::model::{Dynamics, SuspensionModel, BASE_STATES};
+use drift_core::model::{Dynamics, SteeringServo, SuspensionModel, BASE_STATES};
 use drift_core::sim::ModelKind;
 
 /// One step of a batch of one without autoreset: (reward, info row).
 fn step_one(env: &mut BatchEnv, action: [f32; 2]) -> (f64, [f64; INFO_WIDTH]) {
-    let (mut obs, mut final_obs) = ([0f32; OBS_DIM], [0f32; OBS_DIM]);
+    let (reward, info, _) = step_observed(env, &action);
+    (reward, info)
+}
+
+/// One step of a batch of one without autoreset, with any action width: (reward, info row,
+/// observation).
+fn step_observed(env: &mut BatchEnv, action: &[f32]) -> (f64, [f64; INFO_WIDTH], Vec<f32>) {
+    let (mut obs, mut final_obs) = (vec![0f32; env.obs_dim()], vec![0f32; env.obs_dim()]);
     let (mut reward, mut terminated, mut truncated, mut info) = ([0.0], [false], [false], [0.0; INFO_WIDTH]);
     let buffers = StepBuffers {
         obs: &mut obs,
@@ -19,8 +26,8 @@ fn step_one(env: &mut BatchEnv, action: [f32; 2]) -> (f64, [f64; INFO_WIDTH]) {
         final_obs: &mut final_obs,
         info: &mut info,
     };
-    env.step(&action, buffers, Autoreset::Disabled).unwrap();
-    (reward[0], info)
+    env.step(action, buffers, Autoreset::Disabled).unwrap();
+    (reward[0], info, obs)
 }
 
 #[test]
@@ -86,6 +93,7 @@ fn info_row_follows_its_fields() {
             "state" => assert_eq!(values, drift_core::sim::planar_state(&env.full_state(0).unwrap())),
             "target" => assert_eq!(values, env.target(0).unwrap().state),
             "torques" => assert_eq!(values, [2500.0, -1250.0]),
+            "steering" => assert_eq!(values, [env.target(0).unwrap().steering], "held at the target's"),
             "pose" => assert_eq!(values, &env.full_state(0).unwrap()[5..8]),
             "is_success" | "termination" => assert_eq!(values, [0.0], "{name} after one step"),
             _ => assert!(name.starts_with("reward_") && (0.0..=1.0).contains(&values[0]), "{name}"),
@@ -115,4 +123,103 @@ fn body_forces_are_those_of_the_configured_model() {
     let static_transfer = plant.base.body_forces(&planar);
     let differs = (0..2).any(|a| (0..2).any(|c| (static_transfer[a][c] - plant.body_forces(&state)[a][c]).abs() > 1.0));
     assert!(differs, "after 0.2 s of drive torque the suspension's loads are not the static ones");
+}
+
+/// The env's default rack (drift_env.envs.config).
+const SERVO: SteeringServo = SteeringServo {
+    max_angle: 50.0 * std::f64::consts::PI / 180.0,
+    rate_limit: 100.0 * std::f64::consts::PI / 180.0,
+    time_constant: 0.05,
+};
+
+fn steered(mut config: drift_core::env::EnvConfig) -> drift_core::env::EnvConfig {
+    config.steering = Some(SERVO);
+    config
+}
+
+/// Commanding the target's own steering angle with the steering as an action is the torque
+/// mode: the command differs from the angle only by the float32 rounding of the action, so the
+/// rack barely moves and the two runs agree to 1e-6.
+#[test]
+fn steering_held_at_the_target_matches_the_torque_mode() {
+    let seeds = [11, 12, 13];
+    let mut held = BatchEnv::new(env_config(random_family()), &seeds).unwrap();
+    let mut steering = BatchEnv::new(steered(env_config(random_family())), &seeds).unwrap();
+    held.reset_all().unwrap();
+    steering.reset_all().unwrap();
+    let close = |a: &[f64], b: &[f64]| a.iter().zip(b).all(|(x, y)| (x - y).abs() <= 1e-6 * y.abs().max(1.0));
+    for i in 0..seeds.len() {
+        for k in 0..200 {
+            // The target's angle, also after an episode has ended and the env reset itself.
+            let command = (held.target(i).unwrap().steering / SERVO.max_angle) as f32;
+            let torques = [0.3 * (k as f32 * 0.1).sin(), 0.2];
+            let (r1, info1, obs1) = step_observed_at(&mut held, i, &torques);
+            let (r2, info2, obs2) = step_observed_at(&mut steering, i, &[command, torques[0], torques[1]]);
+            assert!(close(&[r2], &[r1]) && close(&info2, &info1), "env {i}, step {k}: {info2:?} vs {info1:?}");
+            assert_eq!(obs2.len(), OBS_DIM + 1);
+            let widen = |o: &[f32]| o.iter().map(|&v| f64::from(v)).collect::<Vec<_>>();
+            assert!(close(&widen(&obs2[..OBS_DIM]), &widen(&obs1)), "env {i}, step {k}");
+            assert!(obs2[OBS_DIM].abs() < 1e-6, "steering error stays zero");
+        }
+    }
+}
+
+/// Env `i` of a batch stepped with `action` (the others with zero torques and their own angle).
+fn step_observed_at(env: &mut BatchEnv, i: usize, action: &[f32]) -> (f64, [f64; INFO_WIDTH], Vec<f32>) {
+    let (n, dim, obs_dim) = (env.len(), action.len(), env.obs_dim());
+    let mut actions = vec![0f32; n * dim];
+    for j in 0..n {
+        if dim == 3 {
+            actions[j * dim] = (env.target(j).unwrap().steering / SERVO.max_angle) as f32;
+        }
+    }
+    actions[i * dim..(i + 1) * dim].copy_from_slice(action);
+    let (mut obs, mut final_obs) = (vec![0f32; n * obs_dim], vec![0f32; n * obs_dim]);
+    let (mut reward, mut terminated, mut truncated) = (vec![0.0; n], vec![false; n], vec![false; n]);
+    let mut info = vec![0.0; n * INFO_WIDTH];
+    let buffers = StepBuffers {
+        obs: &mut obs,
+        reward: &mut reward,
+        terminated: &mut terminated,
+        truncated: &mut truncated,
+        final_obs: &mut final_obs,
+        info: &mut info,
+    };
+    env.step(&actions, buffers, Autoreset::SameStep).unwrap();
+    let row: [f64; INFO_WIDTH] = info[i * INFO_WIDTH..(i + 1) * INFO_WIDTH].try_into().unwrap();
+    (reward[i], row, obs[i * obs_dim..(i + 1) * obs_dim].to_vec())
+}
+
+/// A full-lock command moves the wheels no faster than the rate limit, reaches the lock, and
+/// the observation's steering error and the info's angle report it.
+#[test]
+fn the_rack_obeys_its_rate_limit() {
+    let mut env = BatchEnv::new(steered(env_config(random_family())), &[4]).unwrap();
+    env.reset_all().unwrap();
+    let dt = env.config().control_dt;
+    let target = env.target(0).unwrap().steering;
+    let mut angle = target;
+    for _ in 0..300 {
+        let (_, info, obs) = step_observed(&mut env, &[1.0, 0.0, 0.1]);
+        let now = field(&info, "steering")[0];
+        assert!(now - angle <= SERVO.rate_limit * dt * (1.0 + 1e-9) && now >= angle, "{angle} -> {now}");
+        assert!((f64::from(obs[OBS_DIM]) - (now - target) / 0.1).abs() < 1e-5);
+        angle = now;
+    }
+    assert!((angle - SERVO.max_angle).abs() < 1e-6, "at full lock after 3 s: {angle}");
+}
+
+#[test]
+fn steering_actions_refuse_the_suspension_model_and_targets_beyond_the_lock() {
+    let mut config = steered(env_config(random_family()));
+    config.model = ModelKind::Suspension;
+    let err = BatchEnv::new(config, &[0]).unwrap_err().to_string();
+    assert!(err.contains("action_mode") && err.contains("suspension"), "{err}");
+    let mut config = env_config(random_family());
+    config.steering = Some(SteeringServo { max_angle: 0.1, ..SERVO });
+    let mut env = BatchEnv::new(config, &(0..16).collect::<Vec<_>>()).unwrap();
+    env.reset_all().unwrap();
+    for i in 0..16 {
+        assert!(env.target(i).unwrap().steering.abs() <= 0.1, "the random family keeps targets within the lock");
+    }
 }

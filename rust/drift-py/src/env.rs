@@ -1,6 +1,6 @@
 //! The batched DriftCornering core (`drift_core::env::BatchEnv`) for the Python envs.
 
-use drift_core::env::{BatchEnv, EnvConfig, FixedTarget, ResetOptions, SlotSnapshot, Target, INFO_WIDTH, OBS_DIM};
+use drift_core::env::{BatchEnv, EnvConfig, FixedTarget, ResetOptions, SlotSnapshot, Target, INFO_WIDTH};
 use numpy::{PyArray1, PyReadonlyArray2, PyReadwriteArray1, PyReadwriteArray2, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 
@@ -9,10 +9,10 @@ use crate::PyVehicleParams;
 
 /// A target as Python sees it: ((V*, beta*, r*, omega_F*, omega_R*), steering, (T_F*, T_R*), R).
 type TargetTuple = ((f64, f64, f64, f64, f64), f64, (f64, f64), f64);
-/// One env's snapshot: (seed, stream, word position, state, target, plant, steps, steps in the
-/// band, done).
+/// One env's snapshot: (seed, stream, word position, state, steering, target, plant, steps,
+/// steps in the band, done).
 type SnapshotTuple =
-    (Vec<u8>, u64, u128, Vec<f64>, (Vec<f64>, f64, (f64, f64), f64), PyVehicleParams, usize, usize, bool);
+    (Vec<u8>, u64, u128, Vec<f64>, f64, (Vec<f64>, f64, (f64, f64), f64), PyVehicleParams, usize, usize, bool);
 
 /// N episodes of DriftCornering stepped in one call, writing into caller-owned NumPy buffers.
 #[pyclass(name = "BatchEnv", module = "drift_env")]
@@ -53,13 +53,30 @@ impl PyBatchEnv {
         self.inner.len()
     }
 
+    /// Values per observation: 13, and 14 when the steering is an action.
+    #[getter]
+    fn obs_dim(&self) -> usize {
+        self.inner.obs_dim()
+    }
+
+    /// Values per action: 2 (T_F, T_R), or 3 (delta, T_F, T_R) when the steering is an action.
+    #[getter]
+    fn action_dim(&self) -> usize {
+        self.inner.config().action_dim()
+    }
+
+    /// Steering angle of env `index`, rad.
+    fn steering(&self, index: usize) -> PyDriftResult<f64> {
+        Ok(self.inner.steering(index)?)
+    }
+
     /// Allow (default) or forbid multithreaded steps for large batches.
     fn set_threads(&mut self, allowed: bool) {
         self.inner.set_threads(allowed);
     }
 
     /// Starts a new episode in env `index` (reseeded with `seed` if given); writes its
-    /// observation into `obs` (shape (OBS_DIM,), float32). `target` (a mapping read as
+    /// observation into `obs` (shape (obs_dim,), float32). `target` (a mapping read as
     /// `drift_core::env::FixedTarget`) and `start` (V, beta, r) fix this episode's target and
     /// exact start.
     #[pyo3(signature = (index, obs, seed=None, target=None, start=None))]
@@ -71,7 +88,7 @@ impl PyBatchEnv {
         target: Option<&Bound<'_, PyAny>>,
         start: Option<[f64; 3]>,
     ) -> PyDriftResult<()> {
-        vec_of("obs", &obs, OBS_DIM)?;
+        vec_of("obs", &obs, self.inner.obs_dim())?;
         let target = match target {
             None => None,
             Some(mapping) => {
@@ -88,7 +105,7 @@ impl PyBatchEnv {
 
     /// Steps every env; see `drift_core::env::BatchEnv::step`. `autoreset` is "same_step",
     /// "next_step" or "disabled". Buffers: obs and final_obs
-    /// (N, OBS_DIM) float32; reward (N,) float64; terminated, truncated (N,) bool; info
+    /// (N, obs_dim) float32; reward (N,) float64; terminated, truncated (N,) bool; info
     /// (N, INFO_WIDTH) float64, its fields as `INFO_FIELDS` lists them.
     #[allow(clippy::too_many_arguments)]
     #[pyo3(signature = (actions, obs, reward, terminated, truncated, final_obs, info, autoreset))]
@@ -106,11 +123,12 @@ impl PyBatchEnv {
     ) -> PyDriftResult<()> {
         let autoreset = drift_core::env::Autoreset::parse(autoreset)?;
         let n = self.inner.len();
-        if actions.shape() != [n, 2] {
-            return Err(invalid("actions", format!("must have shape ({n}, 2), got {:?}", actions.shape())));
+        let (action_dim, obs_dim) = (self.inner.config().action_dim(), self.inner.obs_dim());
+        if actions.shape() != [n, action_dim] {
+            return Err(invalid("actions", format!("must have shape ({n}, {action_dim}), got {:?}", actions.shape())));
         }
-        rows_of("obs", &obs, n, OBS_DIM)?;
-        rows_of("final_obs", &final_obs, n, OBS_DIM)?;
+        rows_of("obs", &obs, n, obs_dim)?;
+        rows_of("final_obs", &final_obs, n, obs_dim)?;
         rows_of("info", &info, n, INFO_WIDTH)?;
         vec_of("reward", &reward, n)?;
         vec_of("terminated", &terminated, n)?;
@@ -165,13 +183,14 @@ impl PyBatchEnv {
     }
 
     /// The raw Rust kernel for benchmarks: one autoresetting step per row of `actions`
-    /// (shape (steps, N, 2)), with no Python in between; returns the seconds spent stepping
-    /// (GIL released).
+    /// (shape (steps, N, action_dim)), with no Python in between; returns the seconds spent
+    /// stepping (GIL released).
     fn bench(&mut self, py: Python<'_>, actions: numpy::PyReadonlyArray3<'_, f32>) -> PyDriftResult<f64> {
         let n = self.inner.len();
+        let dim = self.inner.config().action_dim();
         let shape = actions.shape();
-        if shape.len() != 3 || shape[1] != n || shape[2] != 2 {
-            return Err(invalid("actions", format!("must have shape (steps, {n}, 2), got {shape:?}")));
+        if shape.len() != 3 || shape[1] != n || shape[2] != dim {
+            return Err(invalid("actions", format!("must have shape (steps, {n}, {dim}), got {shape:?}")));
         }
         let flat: Vec<f32> = actions.as_array().iter().copied().collect();
         let inner = &mut self.inner;
@@ -196,6 +215,7 @@ impl PyBatchEnv {
                     s.stream,
                     s.word_pos,
                     s.state.to_vec(),
+                    s.steering,
                     (t.state.to_vec(), t.steering, t.torques.into(), t.radius),
                     PyVehicleParams { inner: s.plant },
                     s.steps,
@@ -217,6 +237,7 @@ impl PyBatchEnv {
                     stream,
                     word_pos,
                     state,
+                    slot_steering,
                     (ts, steering, torques, radius),
                     plant,
                     steps,
@@ -228,6 +249,7 @@ impl PyBatchEnv {
                         stream,
                         word_pos,
                         state: state.try_into().map_err(|_| bad("state"))?,
+                        steering: slot_steering,
                         target: Target {
                             state: ts.try_into().map_err(|_| bad("target"))?,
                             steering,

@@ -623,6 +623,9 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let observation: Vec<_> =
         drift_core::env::OBSERVATION.iter().map(|f| (f.name, f.meaning, f.unit, f.scale)).collect();
     m.add("OBSERVATION", observation)?;
+    let steering_observation: Vec<_> =
+        drift_core::env::STEERING_OBSERVATION.iter().map(|f| (f.name, f.meaning, f.unit, f.scale)).collect();
+    m.add("STEERING_OBSERVATION", steering_observation)?;
     let reward_terms: Vec<_> = drift_core::env::REWARD_TERMS.iter().map(|t| (t.name, t.formula)).collect();
     m.add("REWARD_TERMS", reward_terms)?;
     m.add("INFO_FIELDS", drift_core::env::info_fields())?;

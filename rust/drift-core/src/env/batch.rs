@@ -10,12 +10,14 @@ use rayon::prelude::*;
 
 use crate::error::{DriftError, Result};
 use crate::integrate::Integrator;
-use crate::model::{BaseModel, Dynamics, SuspensionModel, BASE_STATES, SUSPENSION_STATES};
+use crate::model::{
+    BaseModel, Dynamics, Steered, SteeringServo, SuspensionModel, BASE_STATES, STEERED_BASE_STATES, SUSPENSION_STATES,
+};
 use crate::params::VehicleParams;
 use crate::sim::{initial_state, planar_state, ModelKind};
 
 use super::config::EnvConfig;
-use super::task::{self, ResetOptions, StepInfo, Target, INFO_WIDTH, OBS_DIM};
+use super::task::{self, ResetOptions, StepInfo, Target, INFO_WIDTH};
 
 /// Most envs in one batch (2²⁰; about 1 GB with the Python buffers).
 pub const MAX_ENVS: usize = 1 << 20;
@@ -65,10 +67,13 @@ impl Autoreset {
 #[derive(Debug, Clone)]
 struct Slot {
     rng: ChaCha8Rng,
-    /// The plant; its `base` is the base model, so either model steps without a copy.
+    /// The plant; its `base` is the base model, so either model steps without a copy. Its
+    /// steering is the current angle.
     plant: SuspensionModel,
     target: Target,
     state: [f64; SUSPENSION_STATES],
+    /// Steering angle δ, rad: the target's, or a state when the steering is an input.
+    steering: f64,
     steps: usize,
     /// Consecutive steps, up to the last, within the success band.
     in_band_steps: usize,
@@ -88,6 +93,8 @@ pub struct SlotSnapshot {
     pub word_pos: u128,
     /// Integrator state.
     pub state: [f64; SUSPENSION_STATES],
+    /// Steering angle, rad.
+    pub steering: f64,
     /// Target.
     pub target: Target,
     /// Plant parameters of the episode.
@@ -145,6 +152,7 @@ impl BatchEnv {
                 plant: plant.clone(),
                 target: placeholder,
                 state: [0.0; SUSPENSION_STATES],
+                steering: placeholder.steering,
                 steps: 0,
                 in_band_steps: 0,
                 done: true,
@@ -205,11 +213,21 @@ impl BatchEnv {
         reset_slot_with(&self.config, self.fixed.as_ref(), options, slot)
     }
 
-    /// Writes env `i`'s observation into `obs` (OBS_DIM values).
+    /// Writes env `i`'s observation into `obs` ([`task::obs_dim`] values).
     pub fn observe(&self, i: usize, obs: &mut [f32]) -> Result<()> {
         let slot = self.slot(i)?;
-        task::write_observation(&slot.target, &planar_state(&slot.state), obs);
+        observe_slot(&self.config, slot, obs);
         Ok(())
+    }
+
+    /// Values per observation.
+    pub fn obs_dim(&self) -> usize {
+        task::obs_dim(&self.config)
+    }
+
+    /// Steering angle of env `i`, rad.
+    pub fn steering(&self, i: usize) -> Result<f64> {
+        Ok(self.slot(i)?.steering)
     }
 
     /// Full integrator state of env `i`: (V_x, V_y, r, ω_F, ω_R, X, Y, ψ, z, ż, θ, θ̇).
@@ -244,16 +262,17 @@ impl BatchEnv {
         std::mem::size_of::<Slot>()
     }
 
-    /// Steps the batch once per row of `actions` (each N × 2, row-major, all rows concatenated),
+    /// Steps the batch once per row of `actions` (each N × action_dim, row-major, all rows concatenated),
     /// autoresetting, into internal buffers: the raw kernel that the Python envs wrap, for
     /// benchmarks. Returns the seconds spent stepping.
     pub fn bench(&mut self, actions: &[f32]) -> Result<f64> {
         let n = self.slots.len();
-        let (mut obs, mut final_obs) = (vec![0f32; n * OBS_DIM], vec![0f32; n * OBS_DIM]);
+        let dim = self.obs_dim();
+        let (mut obs, mut final_obs) = (vec![0f32; n * dim], vec![0f32; n * dim]);
         let (mut reward, mut terminated, mut truncated) = (vec![0.0; n], vec![false; n], vec![false; n]);
         let mut info = vec![0.0; n * INFO_WIDTH];
         let start = std::time::Instant::now();
-        for step_actions in actions.chunks_exact(2 * n) {
+        for step_actions in actions.chunks_exact(self.config.action_dim() * n) {
             let buffers = StepBuffers {
                 obs: &mut obs,
                 reward: &mut reward,
@@ -276,6 +295,7 @@ impl BatchEnv {
                 stream: s.rng.get_stream(),
                 word_pos: s.rng.get_word_pos(),
                 state: s.state,
+                steering: s.steering,
                 target: s.target,
                 plant: s.plant.base.params.clone(),
                 steps: s.steps,
@@ -296,7 +316,8 @@ impl BatchEnv {
         }
         for (i, snap) in snapshots.iter().enumerate() {
             let t = &snap.target;
-            let finite = snap.state.iter().chain(&t.state).chain(&t.torques).chain([&t.steering, &t.radius]);
+            let finite =
+                snap.state.iter().chain(&t.state).chain(&t.torques).chain([&t.steering, &t.radius, &snap.steering]);
             if let Some(bad) = finite.copied().find(|v| !v.is_finite()) {
                 return Err(DriftError::invalid("snapshot", format!("env {i} holds a non-finite value ({bad})")));
             }
@@ -309,9 +330,10 @@ impl BatchEnv {
                 rng.set_word_pos(snap.word_pos);
                 Ok(Slot {
                     rng,
-                    plant: SuspensionModel { base: BaseModel::new(snap.plant.clone(), snap.target.steering)? },
+                    plant: SuspensionModel { base: BaseModel::new(snap.plant.clone(), snap.steering)? },
                     target: snap.target,
                     state: snap.state,
+                    steering: snap.steering,
                     steps: snap.steps,
                     in_band_steps: snap.in_band_steps,
                     done: snap.done,
@@ -323,14 +345,15 @@ impl BatchEnv {
         Ok(())
     }
 
-    /// Steps every env with `actions` (N × 2, in [−1, 1]; clipped); `autoreset` says what
-    /// happens to envs whose episode ends (see [`Autoreset`]).
+    /// Steps every env with `actions` (N × action_dim, in [−1, 1]; clipped); `autoreset` says
+    /// what happens to envs whose episode ends (see [`Autoreset`]).
     pub fn step(&mut self, actions: &[f32], out: StepBuffers<'_>, autoreset: Autoreset) -> Result<()> {
         let n = self.slots.len();
-        if actions.len() != 2 * n {
+        let dim = self.config.action_dim();
+        if actions.len() != dim * n {
             return Err(DriftError::invalid(
                 "actions",
-                format!("must have shape ({n}, 2), got {} values", actions.len()),
+                format!("must have shape ({n}, {dim}), got {} values", actions.len()),
             ));
         }
         if let Some(bad) = actions.iter().find(|a| !a.is_finite()) {
@@ -350,9 +373,9 @@ impl BatchEnv {
         }
         let (config, fixed, integrator) = (&self.config, self.fixed.as_ref(), &self.integrator);
         let work = |(i, slot): (usize, &mut Slot), row: OutRow<'_>| {
-            step_slot(config, fixed, integrator, slot, [actions[2 * i], actions[2 * i + 1]], row, autoreset)
+            step_slot(config, fixed, integrator, slot, &actions[dim * i..dim * (i + 1)], row, autoreset)
         };
-        let rows = OutRow::split(out);
+        let rows = OutRow::split(out, self.obs_dim());
         if self.threads && n >= PARALLEL_MIN_BATCH && thread_pool_usable() {
             self.slots.par_iter_mut().enumerate().zip(rows.into_par_iter()).try_for_each(|(s, r)| work(s, r))
         } else {
@@ -372,13 +395,13 @@ struct OutRow<'a> {
 }
 
 impl<'a> OutRow<'a> {
-    fn split(b: StepBuffers<'a>) -> Vec<OutRow<'a>> {
+    fn split(b: StepBuffers<'a>, obs_dim: usize) -> Vec<OutRow<'a>> {
         b.obs
-            .chunks_exact_mut(OBS_DIM)
+            .chunks_exact_mut(obs_dim)
             .zip(b.reward.iter_mut())
             .zip(b.terminated.iter_mut())
             .zip(b.truncated.iter_mut())
-            .zip(b.final_obs.chunks_exact_mut(OBS_DIM))
+            .zip(b.final_obs.chunks_exact_mut(obs_dim))
             .zip(b.info.chunks_exact_mut(INFO_WIDTH))
             .map(|(((((obs, reward), terminated), truncated), final_obs), info)| OutRow {
                 obs,
@@ -400,6 +423,7 @@ fn reset_slot_with(config: &EnvConfig, fixed: Option<&Target>, options: &ResetOp
     let episode = task::new_episode(config, fixed, options, &mut slot.rng)?;
     slot.plant = SuspensionModel { base: BaseModel::new(episode.plant, episode.target.steering)? };
     slot.state = initial_state(episode.start);
+    slot.steering = episode.target.steering;
     slot.target = episode.target;
     slot.steps = 0;
     slot.in_band_steps = 0;
@@ -408,22 +432,41 @@ fn reset_slot_with(config: &EnvConfig, fixed: Option<&Target>, options: &ResetOp
     Ok(())
 }
 
+/// Writes the observation of a slot: with the steering error when the steering is an input.
+fn observe_slot(config: &EnvConfig, slot: &Slot, out: &mut [f32]) {
+    let steering = config.steering.map(|_| slot.steering);
+    task::write_observation(&slot.target, &planar_state(&slot.state), steering, out);
+}
+
+/// Advances a slot's state by `dt` under torques `u`, and its steering toward `command` when
+/// the steering is an input.
 fn advance(
-    kind: ModelKind,
+    config: &EnvConfig,
     integrator: &Integrator,
-    plant: &SuspensionModel,
-    state: &mut [f64; SUSPENSION_STATES],
+    slot: &mut Slot,
     u: [f64; 2],
-    dt: f64,
+    command: Option<(SteeringServo, f64)>,
 ) -> Result<()> {
-    match kind {
-        ModelKind::Base => {
-            let mut x: [f64; BASE_STATES] = std::array::from_fn(|k| state[k]);
-            integrator.advance(&plant.base, &mut x, u, dt)?;
-            state[..BASE_STATES].copy_from_slice(&x);
+    let dt = config.control_dt;
+    match (config.model, command) {
+        (ModelKind::Base, None) => {
+            let mut x: [f64; BASE_STATES] = std::array::from_fn(|k| slot.state[k]);
+            integrator.advance(&slot.plant.base, &mut x, u, dt)?;
+            slot.state[..BASE_STATES].copy_from_slice(&x);
         }
-        ModelKind::Suspension => {
-            integrator.advance(plant, state, u, dt)?;
+        (ModelKind::Suspension, None) => {
+            integrator.advance(&slot.plant, &mut slot.state, u, dt)?;
+        }
+        (ModelKind::Base, Some((servo, command))) => {
+            let model = Steered { plant: slot.plant.base.clone(), servo, command };
+            let mut x: [f64; STEERED_BASE_STATES] =
+                std::array::from_fn(|k| if k < BASE_STATES { slot.state[k] } else { slot.steering });
+            integrator.advance(&model, &mut x, u, dt)?;
+            slot.state[..BASE_STATES].copy_from_slice(&x[..BASE_STATES]);
+            slot.steering = x[BASE_STATES];
+        }
+        (ModelKind::Suspension, Some(_)) => {
+            unreachable!("EnvConfig::validate refuses steering with the suspension model")
         }
     }
     Ok(())
@@ -434,7 +477,7 @@ fn step_slot(
     fixed: Option<&Target>,
     integrator: &Integrator,
     slot: &mut Slot,
-    action: [f32; 2],
+    action: &[f32],
     out: OutRow<'_>,
     autoreset: Autoreset,
 ) -> Result<()> {
@@ -447,22 +490,31 @@ fn step_slot(
         StepInfo {
             state: planar,
             target: slot.target.state,
+            steering: slot.steering,
             pose: [slot.state[5], slot.state[6], slot.state[7]],
             ..StepInfo::default()
         }
         .write(out.info);
-        task::write_observation(&slot.target, &planar, out.obs);
+        observe_slot(config, slot, out.obs);
         out.final_obs.copy_from_slice(out.obs);
         return Ok(());
     }
-    let a = action.map(|v| f64::from(v).clamp(-1.0, 1.0));
+    let clipped = |k: usize| f64::from(action[k]).clamp(-1.0, 1.0);
+    let (command, a) = match config.steering {
+        None => (None, [clipped(0), clipped(1)]),
+        Some(servo) => (Some((servo, clipped(0) * servo.max_angle)), [clipped(1), clipped(2)]),
+    };
     let u = [a[0] * config.torque_limit, a[1] * config.torque_limit];
-    let before = slot.state;
-    advance(config.model, integrator, &slot.plant, &mut slot.state, u, config.control_dt)?;
+    let (before, steering_before) = (slot.state, slot.steering);
+    advance(config, integrator, slot, u, command)?;
     slot.steps += 1;
-    let finite = slot.state.iter().all(|v| v.is_finite());
+    let finite = slot.state.iter().all(|v| v.is_finite()) && slot.steering.is_finite();
     if !finite {
         slot.state = before;
+        slot.steering = steering_before;
+    }
+    if command.is_some() {
+        slot.plant.base = slot.plant.base.at_steering(slot.steering);
     }
     let planar = planar_state(&slot.state);
     let target = slot.target;
@@ -481,17 +533,18 @@ fn step_slot(
         state: planar,
         target: target.state,
         torques: u,
+        steering: slot.steering,
         reward_terms,
         pose: [slot.state[5], slot.state[6], slot.state[7]],
         is_success: f64::from(u8::from(is_success)),
         termination: termination.map_or(0.0, |t| f64::from(t as u8)),
     }
     .write(out.info);
-    task::write_observation(&target, &planar, out.final_obs);
+    observe_slot(config, slot, out.final_obs);
     slot.done = terminated || truncated;
     if slot.done && autoreset == Autoreset::SameStep {
         reset_slot(config, fixed, slot)?;
-        task::write_observation(&slot.target, &planar_state(&slot.state), out.obs);
+        observe_slot(config, slot, out.obs);
     } else {
         out.obs.copy_from_slice(out.final_obs);
     }

@@ -9,6 +9,7 @@ use serde::Deserialize;
 
 use crate::equilibrium::{drifting_equilibrium, steady_states, Equilibrium};
 use crate::error::{require_positive, DriftError, Result};
+use crate::model::SteeringServo;
 use crate::params::VehicleParams;
 use crate::sim::ModelKind;
 
@@ -43,6 +44,9 @@ pub struct EnvConfig {
     pub reward: RewardWeights,
     /// Speed below which the car has stalled (terminates), m/s.
     pub speed_floor: f64,
+    /// `None`: the steering is held at the target's angle and the actions are (T_F, T_R).
+    /// Some rack: the actions are (δ_cmd, T_F, T_R) and δ is a state (task.rs, [`SteeringServo`]).
+    pub steering: Option<SteeringServo>,
 }
 
 /// Which target steady states episodes use.
@@ -199,6 +203,17 @@ impl EnvConfig {
         }
         self.reward.validate()?;
         require_positive("speed_floor", self.speed_floor)?;
+        if let Some(servo) = &self.steering {
+            servo.validate()?;
+            if self.model == ModelKind::Suspension {
+                // tests/accuracy.rs: the base model with the steering as an input meets the
+                // accuracy bound; the suspension model with it does not (1.2e-5).
+                return Err(DriftError::invalid(
+                    "action_mode",
+                    "\"steering_and_torques\" needs model=\"base\" (the suspension model with the steering as an input misses the integrator's accuracy bound)",
+                ));
+            }
+        }
         if let Scenario::Random(f) = &self.scenario {
             for (name, range) in [("radius range", f.radius), ("speed range", f.speed), ("sideslip range", f.sideslip)]
             {
@@ -206,6 +221,15 @@ impl EnvConfig {
             }
         }
         Ok(())
+    }
+
+    /// Values per action: (T_F, T_R), or (δ_cmd, T_F, T_R) with the steering as an input.
+    pub fn action_dim(&self) -> usize {
+        if self.steering.is_some() {
+            3
+        } else {
+            2
+        }
     }
 
     /// The fixed scenario's target equilibrium, or `None` for the random family.

@@ -13,6 +13,6 @@ pub mod task;
 pub use batch::{Autoreset, BatchEnv, SlotSnapshot, StepBuffers, MAX_ENVS, PARALLEL_MIN_BATCH};
 pub use config::{EnvConfig, FixedTarget, RandomFamily, Scenario, StartFactors, StartNoise};
 pub use task::{
-    info_fields, ResetOptions, RewardWeights, Target, Termination, INFO_WIDTH, OBSERVATION, OBS_DIM, OBS_LIMIT,
-    REWARD_TERMS, TERMINATIONS,
+    info_fields, obs_dim, ResetOptions, RewardWeights, Target, Termination, INFO_WIDTH, OBSERVATION, OBS_DIM,
+    OBS_LIMIT, REWARD_TERMS, STEERING_OBSERVATION, TERMINATIONS,
 };

@@ -76,6 +76,14 @@ pub const OBSERVATION: [ObservationField; OBS_DIM] = [
     obs("target_torque_rear", "T_R*", "N m", 5000.0),
 ];
 
+/// Entries appended to [`OBSERVATION`] when the steering is an action (`EnvConfig::steering`).
+pub const STEERING_OBSERVATION: [ObservationField; 1] = [obs("steering_error", "delta - delta*", "rad", 0.1)];
+
+/// Length of the observation vector of `config`.
+pub fn obs_dim(config: &EnvConfig) -> usize {
+    OBS_DIM + if config.steering.is_some() { STEERING_OBSERVATION.len() } else { 0 }
+}
+
 /// The unscaled values of [`OBSERVATION`], in its order.
 fn observation_values(target: &Target, planar: &[f64; 5]) -> [f64; OBS_DIM] {
     let [v, beta, r, wf, wr] = std::array::from_fn(|k| planar[k] - target.state[k]);
@@ -89,9 +97,12 @@ fn observation_values(target: &Target, planar: &[f64; 5]) -> [f64; OBS_DIM] {
 /// wheel.
 pub const OBS_LIMIT: f32 = 100.0;
 
-/// Writes the observation of a car at `planar` = (V, β, r, ω_F, ω_R) aiming for `target`.
-pub fn write_observation(target: &Target, planar: &[f64; 5], out: &mut [f32]) {
-    for ((o, value), field) in out.iter_mut().zip(observation_values(target, planar)).zip(&OBSERVATION) {
+/// Writes the observation of a car at `planar` = (V, β, r, ω_F, ω_R) aiming for `target`;
+/// `steering` is the angle δ when it is a state (then `out` holds [`STEERING_OBSERVATION`] too).
+pub fn write_observation(target: &Target, planar: &[f64; 5], steering: Option<f64>, out: &mut [f32]) {
+    let extra = steering.map(|delta| [delta - target.steering]);
+    let values = observation_values(target, planar).into_iter().chain(extra.into_iter().flatten());
+    for ((o, value), field) in out.iter_mut().zip(values).zip(OBSERVATION.iter().chain(&STEERING_OBSERVATION)) {
         *o = ((value / field.scale) as f32).clamp(-OBS_LIMIT, OBS_LIMIT);
     }
 }
@@ -162,7 +173,8 @@ fn gaussian(err: [f64; 3], scale: [f64; 3]) -> f64 {
 }
 
 /// The weighted reward terms of a step that did not terminate, for the (V, β, r) errors and
-/// the clipped action `a`; the reward is their sum, in [0, 1].
+/// the clipped torque actions `a` (the steering command costs nothing); the reward is their
+/// sum, in [0, 1].
 pub fn reward_terms(w: &RewardWeights, err: [f64; 3], a: [f64; 2]) -> [f64; N_REWARD_TERMS] {
     [
         w.narrow * gaussian(err, w.narrow_scale),
@@ -180,6 +192,8 @@ pub struct StepInfo {
     pub target: [f64; 5],
     /// Applied torques (T_F, T_R), N m.
     pub torques: [f64; 2],
+    /// Steering angle δ at the end of the step (the target's when it is held), rad.
+    pub steering: f64,
     /// [`REWARD_TERMS`], weighted.
     pub reward_terms: [f64; N_REWARD_TERMS],
     /// Planar pose (X, Y, ψ) at the end of the step: m, m, rad.
@@ -192,12 +206,12 @@ pub struct StepInfo {
 }
 
 /// Values per env in one row of the info buffer.
-pub const INFO_WIDTH: usize = 5 + 5 + 2 + N_REWARD_TERMS + 3 + 2;
+pub const INFO_WIDTH: usize = 5 + 5 + 2 + 1 + N_REWARD_TERMS + 3 + 2;
 
 impl StepInfo {
     /// The row's values, field by field in buffer order (no allocation: this runs every step).
     fn columns(&self) -> impl Iterator<Item = &[f64]> {
-        [&self.state[..], &self.target[..], &self.torques[..]]
+        [&self.state[..], &self.target[..], &self.torques[..], std::slice::from_ref(&self.steering)]
             .into_iter()
             .chain(self.reward_terms.iter().map(std::slice::from_ref))
             .chain([&self.pose[..], std::slice::from_ref(&self.is_success), std::slice::from_ref(&self.termination)])
@@ -216,7 +230,7 @@ impl StepInfo {
 /// (name, width) of each info field, in buffer order ([`StepInfo`]'s fields; each reward term
 /// is its own field `reward_<name>`).
 pub fn info_fields() -> Vec<(String, usize)> {
-    let names = ["state", "target", "torques"]
+    let names = ["state", "target", "torques", "steering"]
         .map(str::to_owned)
         .into_iter()
         .chain(REWARD_TERMS.iter().map(|t| format!("reward_{}", t.name)))
@@ -226,6 +240,11 @@ pub fn info_fields() -> Vec<(String, usize)> {
 }
 
 const RANDOM_TRIES: usize = 10_000;
+
+/// Whether a target's steering angle is one the rack can hold (always, when it is not an input).
+fn within_steering_lock(config: &EnvConfig, steering: f64) -> bool {
+    config.steering.is_none_or(|servo| steering.abs() <= servo.max_angle)
+}
 /// Starts are clamped to |β| ≤ 80°, short of the spin-out termination at 90°.
 const MAX_START_SIDESLIP: f64 = 80.0 * std::f64::consts::PI / 180.0;
 
@@ -281,8 +300,10 @@ pub fn new_episode(
             for _ in 0..RANDOM_TRIES {
                 let (r, v, b) = (sample(rng, family.radius), sample(rng, family.speed), sample(rng, family.sideslip));
                 if let Ok(eq) = drifting_equilibrium(r, v, b, p) {
-                    found = Some(Target::of(&eq));
-                    break;
+                    if within_steering_lock(config, eq.steering) {
+                        found = Some(Target::of(&eq));
+                        break;
+                    }
                 }
             }
             let t = found.ok_or_else(|| {
@@ -294,6 +315,13 @@ pub fn new_episode(
             return Err(DriftError::invalid("scenario", "a fixed scenario needs its target"))
         }
     };
+    if !within_steering_lock(config, target.steering) {
+        return Err(DriftError::invalid_argument(
+            "max_steering",
+            config.steering.map_or(0.0, |s| s.max_angle),
+            &format!("the target's steering ({:.4} rad) lies beyond it", target.steering),
+        ));
+    }
     let [v, beta, r] = match options.start {
         Some(start) => start,
         None => {

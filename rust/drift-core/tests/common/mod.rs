@@ -37,5 +37,6 @@ pub fn env_config(scenario: Scenario) -> EnvConfig {
             wide_scale: [2.0, 20f64.to_radians(), 0.5],
         },
         speed_floor: 1.0,
+        steering: None,
     }
 }

@@ -163,6 +163,8 @@ def sliding_mode_torques(
 
 OBSERVATION: list[tuple[str, str, str, float]]
 STEERING_OBSERVATION: list[tuple[str, str, str, float]]
+COURSE_OBSERVATION: list[tuple[str, str, str, float]]
+COURSES: list[tuple[str, str, list[tuple[float, float, float, float, float]]]]
 REWARD_TERMS: list[tuple[str, str]]
 INFO_FIELDS: list[tuple[str, int]]
 INFO_WIDTH: int

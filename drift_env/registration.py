@@ -7,6 +7,7 @@
 | ``DriftCorneringPaperA-v0`` | the paper's case (a), from its start distribution |
 | ``DriftCorneringPaperB-v0`` | the paper's case (b) |
 | ``DriftCorneringRandomised-v0`` | the random family with the tire friction and mass drawn per episode (``DOMAIN_RANDOMISATION``, the shipped domain-randomised policy's training ranges) |
+| ``DriftCourse-v0`` | drift along a course with the steering as an action (``COURSE_DEFAULTS``): a random course each episode; ``course="transition"``, ``"radius_change"`` or ``"figure8"`` for the named ones |
 """
 
 from __future__ import annotations
@@ -20,11 +21,24 @@ DEFAULT_EPISODE_STEPS = 500  # 5 s at 100 Hz, the defaults of the env
 DOMAIN_RANDOMISATION: dict[str, Any] = {"friction_scale": (0.75, 1.05), "mass_scale": (0.9, 1.3)}
 """Per-episode factors on the plant's tire friction D and mass."""
 
+COURSE_ID = "DriftCourse-v0"
+COURSE_EPISODE_STEPS = 3000  # 30 s at 100 Hz: every course of the random family ends within 25 s
+COURSE_DEFAULTS: dict[str, Any] = {
+    "course": "random",
+    "action_mode": "steering_and_torques",
+    "episode_seconds": COURSE_EPISODE_STEPS / 100,
+    "reward_narrow": 0.3,
+    "reward_wide": 0.3,
+    "reward_path": 0.3,
+}
+"""The keywords of ``DriftCourse-v0`` that differ from ``DriftCornering-v0``'s."""
+
 VARIANTS: dict[str, dict[str, Any]] = {
     ENV_ID: {},
     "DriftCorneringPaperA-v0": {"scenario": "a"},
     "DriftCorneringPaperB-v0": {"scenario": "b"},
     "DriftCorneringRandomised-v0": DOMAIN_RANDOMISATION,
+    COURSE_ID: COURSE_DEFAULTS,
 }
 
 
@@ -36,6 +50,6 @@ def register() -> None:
             id=env_id,
             entry_point="drift_env.envs.drift_cornering:DriftCorneringEnv",
             vector_entry_point="drift_env.envs.vector:DriftCorneringVectorEnv",
-            max_episode_steps=DEFAULT_EPISODE_STEPS,
+            max_episode_steps=COURSE_EPISODE_STEPS if env_id == COURSE_ID else DEFAULT_EPISODE_STEPS,
             kwargs=dict(kwargs),
         )

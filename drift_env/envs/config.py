@@ -18,6 +18,7 @@ import numbers
 from dataclasses import dataclass, field, fields
 from typing import Any
 
+from drift_env import _core
 from drift_env._core import MAX_ENVS, VehicleParams
 from drift_env.errors import InvalidArgumentError
 from drift_env.scenarios import PAPER_CASES
@@ -43,6 +44,22 @@ ACTIONS = {
     "steering_and_torques": "(delta / max_steering, T_F / torque_limit, T_R / torque_limit)",
 }
 """What each action mode's action holds, entry by entry."""
+COURSES: dict[str, tuple[str, list[tuple[float, float, float, float, float]]]] = {
+    name: (meaning, legs) for name, meaning, legs in _core.COURSES
+}
+"""The named courses (``drift_core::env::course::COURSES``): name -> (what it is, its legs as
+(radius m, direction +1 counter-clockwise / -1 clockwise, V* m/s, beta* rad of the
+counter-clockwise drift, turn rad))."""
+LEG_KEYS = ("radius", "direction", "speed", "sideslip", "turn")
+DEFAULT_COURSE_FAMILY: dict[str, Any] = {
+    "legs": (3, 5),
+    "radius": (5.0, 15.0),
+    "speed": (5.0, 10.0),
+    "sideslip": (math.radians(-40.0), math.radians(-10.0)),
+    "duration": (2.0, 5.0),
+    "reverse_probability": 0.3,
+}
+DEFAULT_CORRIDOR = 3.0
 DEFAULT_RANDOM_FAMILY = {
     "radius": (5.0, 20.0),
     "speed": (4.0, 12.0),
@@ -196,6 +213,24 @@ class DriftConfig:
     )
     reward_wide_scale: Any = _keyword((2.0, math.radians(20.0), 0.5), "sigmas of the wide Gaussian", "(2, 20 deg, 0.5)")
     speed_floor: float = _keyword(1.0, "stall speed, m/s: below it the episode terminates", "1.0")
+    course: Any = _keyword(
+        None,
+        'None (hold one target), a named course ("transition", "radius_change", "figure8"), "random" (new legs '
+        "each episode from ``course_family``) or a list of legs, each a dict with keys radius (m), direction (+1 "
+        "counter-clockwise, -1 clockwise), speed (m/s), sideslip (rad, of the counter-clockwise drift) and turn (rad); "
+        "replaces ``scenario`` (see Courses)",
+    )
+    course_family: Any = _keyword(
+        None,
+        'override of the random course family (course="random"): dict with keys among legs (an int range), radius, '
+        "speed, sideslip (ranges, m, m/s, rad), duration (range, s per leg at its speed) and reverse_probability",
+        "legs 3-5, R 5-15 m, V 5-10 m/s, beta -40 to -10 deg, 2-5 s per leg, reverse 0.3",
+    )
+    corridor: Any = _keyword(
+        None, "half-width of the corridor about a course's path, m: farther off, the episode terminates", "3.0"
+    )
+    reward_path: float = _keyword(0.0, "weight of the path term (courses only)", "0")
+    reward_path_scale: float = _keyword(0.5, "sigma of the path term, m", "0.5")
     action_mode: str = _keyword(
         "torques",
         '"torques": the action is (T_F, T_R) and the steering is held at the target\'s angle; '
@@ -223,6 +258,8 @@ class DriftConfig:
             "reward_narrow",
             "reward_wide",
             "reward_effort",
+            "reward_path",
+            "reward_path_scale",
             "speed_floor",
         ):
             _real(name, getattr(self, name))
@@ -297,6 +334,8 @@ class DriftConfig:
                 "narrow": float(self.reward_narrow),
                 "wide": float(self.reward_wide),
                 "effort": float(self.reward_effort),
+                "path": float(self.reward_path),
+                "path_scale": float(self.reward_path_scale),
                 "narrow_scale": _triple("reward_narrow_scale", self.reward_narrow_scale),
                 "wide_scale": _triple("reward_wide_scale", self.reward_wide_scale),
             },
@@ -316,7 +355,20 @@ class DriftConfig:
         max_angle, rate_limit, time_constant = (float(default if v is None else v) for v, default in chosen)
         return {"max_angle": max_angle, "rate_limit": rate_limit, "time_constant": time_constant}
 
+    @property
+    def is_course(self) -> bool:
+        """Whether the episodes drive a course."""
+        return self.course is not None
+
     def _scenario(self) -> dict[str, Any]:
+        if self.course is not None:
+            if self.scenario != "random" or self.random_family is not None:
+                raise InvalidArgumentError("course replaces scenario and random_family: pass one or the other")
+            corridor = DEFAULT_CORRIDOR if self.corridor is None else _real("corridor", self.corridor)
+            return {"course": {"course": self._course(), "corridor": corridor}}
+        for name in ("course_family", "corridor"):
+            if getattr(self, name) is not None:
+                raise InvalidArgumentError(f"{name} applies only to a course (the keyword course)")
         if self.random_family is not None and self.scenario != "random":
             raise InvalidArgumentError(
                 f"random_family applies only to scenario='random', got scenario={self.scenario!r}"
@@ -324,6 +376,43 @@ class DriftConfig:
         if isinstance(self.scenario, str) and self.scenario == "random":
             return {"random": self._random_family()}
         return {"fixed": fixed_target("scenario", self.scenario)}
+
+    def _course(self) -> dict[str, Any]:
+        """The course as the core reads it (``drift_core::env::course::CourseSpec``)."""
+        if self.course_family is not None and self.course != "random":
+            raise InvalidArgumentError(f"course_family applies only to course='random', got course={self.course!r}")
+        if isinstance(self.course, str):
+            if self.course == "random":
+                return {"random": self._course_family()}
+            if self.course not in COURSES:
+                raise InvalidArgumentError(
+                    f"course must be None, 'random', one of {sorted(COURSES)} or a list of legs, got {self.course!r}"
+                )
+            return {"legs": [dict(zip(LEG_KEYS, leg, strict=True)) for leg in COURSES[self.course][1]]}
+        if not isinstance(self.course, (list, tuple)) or not all(isinstance(leg, dict) for leg in self.course):
+            raise InvalidArgumentError(f"course legs must be a list of dicts with keys {LEG_KEYS}, got {self.course!r}")
+        legs = []
+        for k, leg in enumerate(self.course):
+            if set(leg) != set(LEG_KEYS):
+                raise InvalidArgumentError(f"course leg {k} must have exactly the keys {LEG_KEYS}, got {sorted(leg)}")
+            legs.append({key: _real(f"course leg {k} {key}", leg[key]) for key in LEG_KEYS})
+        return {"legs": legs}
+
+    def _course_family(self) -> dict[str, Any]:
+        family = dict(DEFAULT_COURSE_FAMILY)
+        if self.course_family is not None:
+            if not isinstance(self.course_family, dict) or set(self.course_family) - set(family):
+                raise InvalidArgumentError(
+                    f"course_family must be a dict with keys among {sorted(family)}, got {self.course_family!r}"
+                )
+            for key, value in self.course_family.items():
+                if key == "reverse_probability":
+                    family[key] = _real("course_family['reverse_probability']", value)
+                elif key == "legs":
+                    family[key] = _legs_range(value)
+                else:
+                    family[key] = _range(f"course_family[{key!r}]", value, family[key])
+        return family
 
     def _random_family(self) -> dict[str, Range]:
         family = dict(DEFAULT_RANDOM_FAMILY)
@@ -339,6 +428,15 @@ class DriftConfig:
                 )
             family.update({k: _range(f"random_family[{k!r}]", v, family[k]) for k, v in self.random_family.items()})
         return family
+
+
+def _legs_range(value: Any) -> tuple[int, int]:
+    """A range of leg counts: an int or an (low, high) pair of ints."""
+    pair = (value, value) if isinstance(value, numbers.Integral) else value
+    ints = isinstance(pair, (tuple, list)) and len(pair) == 2
+    if not (ints and all(isinstance(v, numbers.Integral) and not isinstance(v, bool) for v in pair)):
+        raise InvalidArgumentError(f"course_family['legs'] must be an int or a (low, high) pair of ints, got {value!r}")
+    return (int(pair[0]), int(pair[1]))
 
 
 def fixed_target(name: str, value: Any) -> dict[str, Any]:

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import threading
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -32,12 +32,9 @@ class ObservationField:
 
 
 OBSERVATION = tuple(ObservationField(i, *entry) for i, entry in enumerate(_core.OBSERVATION))
-"""The observation of action_mode="torques"; the other modes start with it."""
+"""The observation of one held target with the torques as the action; every other observation
+starts with it."""
 OBS_DIM = len(OBSERVATION)
-STEERING_OBSERVATION = tuple(
-    ObservationField(OBS_DIM + i, *entry) for i, entry in enumerate(_core.STEERING_OBSERVATION)
-)
-"""Entries that follow ``OBSERVATION`` when the steering is an action."""
 OBS_INDEX = {f.name: f.index for f in OBSERVATION}
 OBS_SCALE = np.array([f.scale for f in OBSERVATION])
 REWARD_TERMS: tuple[tuple[str, str], ...] = tuple(_core.REWARD_TERMS)
@@ -74,18 +71,28 @@ def decode(observation: NDArray[Any], names: tuple[str, ...]) -> NDArray[np.floa
     return np.asarray(observation, dtype=np.float64)[..., idx] * OBS_SCALE[idx]
 
 
+def _appended(entries: list[tuple[str, str, str, float]]) -> tuple[ObservationField, ...]:
+    return tuple(ObservationField(-1, *entry) for entry in entries)
+
+
+COURSE_OBSERVATION = _appended(_core.COURSE_OBSERVATION)
+"""Entries that follow ``OBSERVATION`` on a course (their index depends on the config)."""
+STEERING_OBSERVATION = _appended(_core.STEERING_OBSERVATION)
+"""Entries that follow (on a course, after ``COURSE_OBSERVATION``) when the steering is an action."""
+
+
 def observation_fields(config: DriftConfig) -> tuple[ObservationField, ...]:
-    """The observation entries of an env of ``config``."""
-    return OBSERVATION + (STEERING_OBSERVATION if config.action_dim == 3 else ())
+    """The observation entries of an env of ``config``, indexed (the core's
+    ``observation_fields``)."""
+    extra = (COURSE_OBSERVATION if config.is_course else ()) + (STEERING_OBSERVATION if config.action_dim == 3 else ())
+    return OBSERVATION + tuple(replace(f, index=OBS_DIM + k) for k, f in enumerate(extra))
 
 
 def observation_table() -> str:
     """The Markdown table of the observation (for the env's docstring)."""
     rows = [f"| {f.index} | {f.name} | {f.meaning} | {f.scale:g} {f.unit} |" for f in OBSERVATION]
-    rows += [
-        f"| {f.index} | {f.name} | {f.meaning} (steering_and_torques only) | {f.scale:g} {f.unit} |"
-        for f in STEERING_OBSERVATION
-    ]
+    for when, extra in (("courses", COURSE_OBSERVATION), ("steering_and_torques", STEERING_OBSERVATION)):
+        rows += [f"| then | {f.name} | {f.meaning} ({when} only) | {f.scale:g} {f.unit} |" for f in extra]
     return "\n".join(["| index | name | value | scale |", "|---|---|---|---|", *rows])
 
 

@@ -137,6 +137,23 @@ class DriftCorneringEnv(RebuildsCore, gym.Env):
       ``control_hz`` or ``episode_seconds`` pass the matching ``max_episode_steps`` too (both
       refuse a limit that disagrees, naming the value to pass).
 
+    ## Courses
+
+    With ``course`` (``DriftCourse-v0`` sets it, with the steering as an action) an episode
+    drives a path of circular legs instead of holding one target: each leg has a radius, a
+    direction (counter-clockwise or clockwise, whose drift is the mirror image), a speed and a
+    sideslip, and the target is the drifting equilibrium of the leg the car is on; legs meet in
+    position and heading. The path starts at the origin heading along +X, and the car starts on
+    it, its velocity along the path. The observation gains the lateral offset from the path (m,
+    left positive), the heading error psi - (path tangent - beta*), and the signed curvature,
+    V* and beta* 2, 5 and 10 m ahead; the reward gains ``reward_path`` exp(-(offset /
+    ``reward_path_scale``)^2 / 2). Reaching the end terminates the episode with
+    ``info["termination"] == "completed"`` and ``info["is_success"]``; farther than
+    ``corridor`` from the path terminates it ("left_corridor"). ``info["path_errors"]`` holds
+    (offset, heading error), ``info["path_point"]`` the nearest path point (X, Y) and the
+    distance along the path. docs/model.md section 10 lists the named courses and the random
+    family.
+
     ## Arguments
 
     <arguments table>

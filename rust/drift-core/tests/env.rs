@@ -96,6 +96,8 @@ fn info_row_follows_its_fields() {
             "steering" => assert_eq!(values, [env.target(0).unwrap().steering], "held at the target's"),
             "pose" => assert_eq!(values, &env.full_state(0).unwrap()[5..8]),
             "is_success" | "termination" => assert_eq!(values, [0.0], "{name} after one step"),
+            "path_errors" | "path_point" => assert!(values.iter().all(|&v| v == 0.0), "{name} off a course"),
+            "reward_path" => assert_eq!(values, [0.0], "no path term off a course"),
             _ => assert!(name.starts_with("reward_") && (0.0..=1.0).contains(&values[0]), "{name}"),
         }
         at += width;

@@ -1,5 +1,6 @@
 //! The batched DriftCornering core (`drift_core::env::BatchEnv`) for the Python envs.
 
+use drift_core::env::course::{Leg, Progress};
 use drift_core::env::{BatchEnv, EnvConfig, FixedTarget, ResetOptions, SlotSnapshot, Target, INFO_WIDTH};
 use numpy::{PyArray1, PyReadonlyArray2, PyReadwriteArray1, PyReadwriteArray2, PyUntypedArrayMethods};
 use pyo3::prelude::*;
@@ -9,10 +10,24 @@ use crate::PyVehicleParams;
 
 /// A target as Python sees it: ((V*, beta*, r*, omega_F*, omega_R*), steering, (T_F*, T_R*), R).
 type TargetTuple = ((f64, f64, f64, f64, f64), f64, (f64, f64), f64);
-/// One env's snapshot: (seed, stream, word position, state, steering, target, plant, steps,
-/// steps in the band, done).
-type SnapshotTuple =
-    (Vec<u8>, u64, u128, Vec<f64>, f64, (Vec<f64>, f64, (f64, f64), f64), PyVehicleParams, usize, usize, bool);
+/// A course in a snapshot: its legs (radius, direction, speed, sideslip, turn) and the car's
+/// progress (arc, along, distance, angle).
+type CourseTuple = (Vec<(f64, f64, f64, f64, f64)>, (usize, f64, f64, f64));
+/// One env's snapshot: (seed, stream, word position, state, steering, course, target, plant,
+/// steps, steps in the band, done).
+type SnapshotTuple = (
+    Vec<u8>,
+    u64,
+    u128,
+    Vec<f64>,
+    f64,
+    Option<CourseTuple>,
+    (Vec<f64>, f64, (f64, f64), f64),
+    PyVehicleParams,
+    usize,
+    usize,
+    bool,
+);
 
 /// N episodes of DriftCornering stepped in one call, writing into caller-owned NumPy buffers.
 #[pyclass(name = "BatchEnv", module = "drift_env")]
@@ -216,6 +231,10 @@ impl PyBatchEnv {
                     s.word_pos,
                     s.state.to_vec(),
                     s.steering,
+                    s.course.map(|(legs, p)| {
+                        let legs = legs.iter().map(|l| (l.radius, l.direction, l.speed, l.sideslip, l.turn)).collect();
+                        (legs, (p.arc, p.along, p.distance, p.angle))
+                    }),
                     (t.state.to_vec(), t.steering, t.torques.into(), t.radius),
                     PyVehicleParams { inner: s.plant },
                     s.steps,
@@ -238,6 +257,7 @@ impl PyBatchEnv {
                     word_pos,
                     state,
                     slot_steering,
+                    course,
                     (ts, steering, torques, radius),
                     plant,
                     steps,
@@ -250,6 +270,19 @@ impl PyBatchEnv {
                         word_pos,
                         state: state.try_into().map_err(|_| bad("state"))?,
                         steering: slot_steering,
+                        course: course.map(|(legs, (arc, along, distance, angle))| {
+                            let legs = legs
+                                .into_iter()
+                                .map(|(radius, direction, speed, sideslip, turn)| Leg {
+                                    radius,
+                                    direction,
+                                    speed,
+                                    sideslip,
+                                    turn,
+                                })
+                                .collect();
+                            (legs, Progress { arc, along, distance, angle })
+                        }),
                         target: Target {
                             state: ts.try_into().map_err(|_| bad("target"))?,
                             steering,

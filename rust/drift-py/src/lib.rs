@@ -626,6 +626,17 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let steering_observation: Vec<_> =
         drift_core::env::STEERING_OBSERVATION.iter().map(|f| (f.name, f.meaning, f.unit, f.scale)).collect();
     m.add("STEERING_OBSERVATION", steering_observation)?;
+    let course_observation: Vec<_> =
+        drift_core::env::COURSE_OBSERVATION.iter().map(|f| (f.name, f.meaning, f.unit, f.scale)).collect();
+    m.add("COURSE_OBSERVATION", course_observation)?;
+    let courses: Vec<_> = drift_core::env::course::COURSES
+        .iter()
+        .map(|(name, meaning, legs)| {
+            let legs: Vec<_> = legs.iter().map(|l| (l.radius, l.direction, l.speed, l.sideslip, l.turn)).collect();
+            (*name, *meaning, legs)
+        })
+        .collect();
+    m.add("COURSES", courses)?;
     let reward_terms: Vec<_> = drift_core::env::REWARD_TERMS.iter().map(|t| (t.name, t.formula)).collect();
     m.add("REWARD_TERMS", reward_terms)?;
     m.add("INFO_FIELDS", drift_core::env::info_fields())?;

@@ -17,6 +17,7 @@ use crate::params::VehicleParams;
 use crate::sim::{initial_state, planar_state, ModelKind};
 
 use super::config::EnvConfig;
+use super::course::{course_values, Course, Leg, PathErrors, Progress};
 use super::task::{self, ResetOptions, StepInfo, Target, INFO_WIDTH};
 
 /// Most envs in one batch (2²⁰; about 1 GB with the Python buffers).
@@ -74,6 +75,8 @@ struct Slot {
     state: [f64; SUSPENSION_STATES],
     /// Steering angle δ, rad: the target's, or a state when the steering is an input.
     steering: f64,
+    /// On a course scenario: the episode's course and the car's progress along it.
+    course: Option<(Course, Progress)>,
     steps: usize,
     /// Consecutive steps, up to the last, within the success band.
     in_band_steps: usize,
@@ -95,6 +98,8 @@ pub struct SlotSnapshot {
     pub state: [f64; SUSPENSION_STATES],
     /// Steering angle, rad.
     pub steering: f64,
+    /// On a course: the episode's legs and the car's progress.
+    pub course: Option<(Vec<Leg>, Progress)>,
     /// Target.
     pub target: Target,
     /// Plant parameters of the episode.
@@ -153,6 +158,7 @@ impl BatchEnv {
                 target: placeholder,
                 state: [0.0; SUSPENSION_STATES],
                 steering: placeholder.steering,
+                course: None,
                 steps: 0,
                 in_band_steps: 0,
                 done: true,
@@ -296,6 +302,7 @@ impl BatchEnv {
                 word_pos: s.rng.get_word_pos(),
                 state: s.state,
                 steering: s.steering,
+                course: s.course.as_ref().map(|(c, p)| (c.arcs.iter().map(|a| a.leg).collect(), *p)),
                 target: s.target,
                 plant: s.plant.base.params.clone(),
                 steps: s.steps,
@@ -322,9 +329,20 @@ impl BatchEnv {
                 return Err(DriftError::invalid("snapshot", format!("env {i} holds a non-finite value ({bad})")));
             }
         }
+        let lock = self.config.steering.map_or(std::f64::consts::FRAC_PI_2, |s| s.max_angle);
         let restored = snapshots
             .iter()
             .map(|snap| {
+                let course = match &snap.course {
+                    None => None,
+                    Some((legs, progress)) => {
+                        let course = Course::new(legs, &self.config.params, lock)?;
+                        if progress.arc >= course.arcs.len() {
+                            return Err(DriftError::invalid("snapshot", "a course's progress lies beyond its arcs"));
+                        }
+                        Some((course, *progress))
+                    }
+                };
                 let mut rng = ChaCha8Rng::from_seed(snap.seed);
                 rng.set_stream(snap.stream);
                 rng.set_word_pos(snap.word_pos);
@@ -334,6 +352,7 @@ impl BatchEnv {
                     target: snap.target,
                     state: snap.state,
                     steering: snap.steering,
+                    course,
                     steps: snap.steps,
                     in_band_steps: snap.in_band_steps,
                     done: snap.done,
@@ -425,6 +444,12 @@ fn reset_slot_with(config: &EnvConfig, fixed: Option<&Target>, options: &ResetOp
     slot.state = initial_state(episode.start);
     slot.steering = episode.target.steering;
     slot.target = episode.target;
+    slot.course = episode.course.map(|course| {
+        // The car starts on the path's start, its velocity along the path's tangent (+X).
+        slot.state[7] = -episode.start[1];
+        let progress = Progress::start(&course, [0.0, 0.0]);
+        (course, progress)
+    });
     slot.steps = 0;
     slot.in_band_steps = 0;
     slot.done = false;
@@ -432,10 +457,36 @@ fn reset_slot_with(config: &EnvConfig, fixed: Option<&Target>, options: &ResetOp
     Ok(())
 }
 
-/// Writes the observation of a slot: with the steering error when the steering is an input.
+/// The car's errors from its course, if it is on one.
+fn path_errors(slot: &Slot) -> Option<PathErrors> {
+    let (course, progress) = slot.course.as_ref()?;
+    Some(progress.errors(course, [slot.state[5], slot.state[6]], slot.state[7]))
+}
+
+/// Writes the observation of a slot: with the course's entries on a course, and the steering
+/// error when the steering is an input.
 fn observe_slot(config: &EnvConfig, slot: &Slot, out: &mut [f32]) {
     let steering = config.steering.map(|_| slot.steering);
-    task::write_observation(&slot.target, &planar_state(&slot.state), steering, out);
+    let course = slot.course.as_ref().zip(path_errors(slot)).map(|((c, p), e)| course_values(c, p, &e));
+    task::write_observation(config, &slot.target, &planar_state(&slot.state), course.as_ref(), steering, out);
+}
+
+/// Moves a slot's car along its course (if it is on one) after a step: its progress, and
+/// the target of the arc it is now on. Returns the path errors and whether it has passed the
+/// course's end.
+fn follow_course(config: &EnvConfig, slot: &mut Slot) -> Option<(PathErrors, bool)> {
+    let (course, progress) = slot.course.as_mut()?;
+    let position = [slot.state[5], slot.state[6]];
+    let completed = progress.update(course, position);
+    let target = course.arcs[progress.arc].target;
+    if target != slot.target {
+        slot.target = target;
+        if config.steering.is_none() {
+            slot.plant.base = slot.plant.base.at_steering(target.steering); // held at each arc's angle
+            slot.steering = target.steering;
+        }
+    }
+    Some((progress.errors(course, position, slot.state[7]), completed))
 }
 
 /// Advances a slot's state by `dt` under torques `u`, and its steering toward `command` when
@@ -516,16 +567,31 @@ fn step_slot(
     if command.is_some() {
         slot.plant.base = slot.plant.base.at_steering(slot.steering);
     }
+    let path = if finite { follow_course(config, slot) } else { None };
     let planar = planar_state(&slot.state);
     let target = slot.target;
-    let termination = task::termination(config, &planar, finite);
+    let termination = task::termination(config, &planar, finite, path.as_ref().map(|(e, done)| (e, *done)));
     let terminated = termination.is_some();
     let truncated = !terminated && slot.steps >= config.episode_steps;
     slot.in_band_steps = if task::in_band(&planar, &target) { slot.in_band_steps + 1 } else { 0 };
-    let is_success = truncated && slot.in_band_steps >= task::success_window(config);
+    let is_success = match &slot.course {
+        Some(_) => termination == Some(task::Termination::Completed),
+        None => truncated && slot.in_band_steps >= task::success_window(config),
+    };
     let err = [planar[0] - target.state[0], planar[1] - target.state[1], planar[2] - target.state[2]];
-    let reward_terms =
-        if terminated { [0.0; task::N_REWARD_TERMS] } else { task::reward_terms(&config.reward, err, a) };
+    let errors = path.map(|(e, _)| e).unwrap_or_default();
+    let reward_terms = if terminated && termination != Some(task::Termination::Completed) {
+        [0.0; task::N_REWARD_TERMS]
+    } else {
+        task::reward_terms(&config.reward, err, errors.lateral, a)
+    };
+    let path_point = match &slot.course {
+        Some((course, progress)) => {
+            let [x, y] = progress.point(course, [slot.state[5], slot.state[6]]);
+            [x, y, progress.distance]
+        }
+        None => [0.0; 3],
+    };
     *out.reward = reward_terms.iter().sum();
     *out.terminated = terminated;
     *out.truncated = truncated;
@@ -536,6 +602,8 @@ fn step_slot(
         steering: slot.steering,
         reward_terms,
         pose: [slot.state[5], slot.state[6], slot.state[7]],
+        path_errors: [errors.lateral, errors.heading],
+        path_point,
         is_success: f64::from(u8::from(is_success)),
         termination: termination.map_or(0.0, |t| f64::from(t as u8)),
     }

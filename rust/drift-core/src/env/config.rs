@@ -13,6 +13,7 @@ use crate::model::SteeringServo;
 use crate::params::VehicleParams;
 use crate::sim::ModelKind;
 
+use super::course::{CourseScenario, CourseSpec};
 use super::task::RewardWeights;
 
 /// Everything fixed across the episodes of a batch.
@@ -57,6 +58,8 @@ pub enum Scenario {
     Fixed(FixedTarget),
     /// A new equilibrium each episode, from [`RandomFamily`], started around itself.
     Random(RandomFamily),
+    /// A course: a path of legs, each with its equilibrium (course.rs).
+    Course(CourseScenario),
 }
 
 /// One equilibrium of the triple (R, V, β): its drifting equilibrium, or the `branch`-th of
@@ -214,6 +217,35 @@ impl EnvConfig {
                 ));
             }
         }
+        if let Some(course) = self.course() {
+            require_positive("corridor", course.corridor)?;
+            if let CourseSpec::Random(f) = &course.course {
+                let ranges = [("radius", f.radius), ("speed", f.speed), ("duration", f.duration)];
+                for (name, range) in ranges {
+                    require_range(&format!("course family {name}"), range, Low::Positive)?;
+                }
+                require_range("course family sideslip", f.sideslip, Low::Any)?;
+                if !(1 <= f.legs.0 && f.legs.0 <= f.legs.1 && f.legs.1 <= super::course::MAX_LEGS) {
+                    return Err(DriftError::invalid(
+                        "course family legs",
+                        format!("got {:?}, must be 1 <= low <= high <= {}", f.legs, super::course::MAX_LEGS),
+                    ));
+                }
+                if !(0.0..=1.0).contains(&f.reverse_probability) {
+                    return Err(DriftError::invalid_argument(
+                        "course family reverse_probability",
+                        f.reverse_probability,
+                        "must be in [0, 1]",
+                    ));
+                }
+            }
+        } else if self.reward.path > 0.0 {
+            return Err(DriftError::invalid_argument(
+                "reward_path",
+                self.reward.path,
+                "applies to courses only: must be 0",
+            ));
+        }
         if let Scenario::Random(f) = &self.scenario {
             for (name, range) in [("radius range", f.radius), ("speed range", f.speed), ("sideslip range", f.sideslip)]
             {
@@ -232,11 +264,19 @@ impl EnvConfig {
         }
     }
 
-    /// The fixed scenario's target equilibrium, or `None` for the random family.
+    /// The fixed scenario's target equilibrium, or `None` for the random family and courses.
     pub fn fixed_target(&self) -> Result<Option<Equilibrium>> {
         match &self.scenario {
             Scenario::Fixed(fixed) => fixed.equilibrium(&self.params).map(Some),
-            Scenario::Random(_) => Ok(None),
+            Scenario::Random(_) | Scenario::Course(_) => Ok(None),
+        }
+    }
+
+    /// The course scenario, if this is one.
+    pub fn course(&self) -> Option<&CourseScenario> {
+        match &self.scenario {
+            Scenario::Course(course) => Some(course),
+            _ => None,
         }
     }
 }

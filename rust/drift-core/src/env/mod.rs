@@ -4,15 +4,17 @@
 //!
 //! - [`config`]: the settings fixed across a batch's episodes, read by field name;
 //! - [`task`]: targets, starts, observation, reward and termination (what a researcher edits);
+//! - [`course`]: courses: paths of arcs with their equilibria, and a car's progress along them;
 //! - [`batch`]: slots, buffers, snapshot and restore, threads.
 
 pub mod batch;
 pub mod config;
+pub mod course;
 pub mod task;
 
 pub use batch::{Autoreset, BatchEnv, SlotSnapshot, StepBuffers, MAX_ENVS, PARALLEL_MIN_BATCH};
 pub use config::{EnvConfig, FixedTarget, RandomFamily, Scenario, StartFactors, StartNoise};
 pub use task::{
-    info_fields, obs_dim, ResetOptions, RewardWeights, Target, Termination, INFO_WIDTH, OBSERVATION, OBS_DIM,
-    OBS_LIMIT, REWARD_TERMS, STEERING_OBSERVATION, TERMINATIONS,
+    info_fields, obs_dim, observation_fields, ResetOptions, RewardWeights, Target, Termination, COURSE_OBSERVATION,
+    INFO_WIDTH, MAX_OBS_DIM, OBSERVATION, OBS_DIM, OBS_LIMIT, REWARD_TERMS, STEERING_OBSERVATION, TERMINATIONS,
 };

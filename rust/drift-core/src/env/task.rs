@@ -15,6 +15,7 @@ use crate::params::VehicleParams;
 use crate::sim::rolling_wheel_speeds;
 
 use super::config::{EnvConfig, Scenario};
+use super::course::{Course, CourseSpec, PathErrors};
 use crate::paper::SUCCESS_BAND;
 
 /// The target of an episode, as the observation and `info["target"]` report it.
@@ -76,13 +77,40 @@ pub const OBSERVATION: [ObservationField; OBS_DIM] = [
     obs("target_torque_rear", "T_R*", "N m", 5000.0),
 ];
 
-/// Entries appended to [`OBSERVATION`] when the steering is an action (`EnvConfig::steering`).
+/// Entries that follow [`OBSERVATION`] on a course (`Scenario::Course`): the path errors
+/// ([`PathErrors`]), then the course ahead at [`super::course::PREVIEW_DISTANCES`] (2, 5 and 10 m).
+pub const COURSE_OBSERVATION: [ObservationField; 11] = [
+    obs("lateral_error", "offset from the path, left positive", "m", 1.0),
+    obs("heading_error", "psi - (path tangent - beta*)", "rad", 1.0),
+    obs("preview_curvature_2m", "signed curvature 2 m ahead (left positive)", "1/m", 0.1),
+    obs("preview_speed_2m", "V* 2 m ahead", "m/s", 10.0),
+    obs("preview_sideslip_2m", "beta* 2 m ahead", "rad", 1.0),
+    obs("preview_curvature_5m", "signed curvature 5 m ahead", "1/m", 0.1),
+    obs("preview_speed_5m", "V* 5 m ahead", "m/s", 10.0),
+    obs("preview_sideslip_5m", "beta* 5 m ahead", "rad", 1.0),
+    obs("preview_curvature_10m", "signed curvature 10 m ahead", "1/m", 0.1),
+    obs("preview_speed_10m", "V* 10 m ahead", "m/s", 10.0),
+    obs("preview_sideslip_10m", "beta* 10 m ahead", "rad", 1.0),
+];
+
+/// Entries that follow (on a course, after [`COURSE_OBSERVATION`]) when the steering is an
+/// action (`EnvConfig::steering`).
 pub const STEERING_OBSERVATION: [ObservationField; 1] = [obs("steering_error", "delta - delta*", "rad", 0.1)];
+
+/// The observation entries of `config`, in order.
+pub fn observation_fields(config: &EnvConfig) -> impl Iterator<Item = &'static ObservationField> {
+    let course: &[ObservationField] = if config.course().is_some() { &COURSE_OBSERVATION } else { &[] };
+    let steering: &[ObservationField] = if config.steering.is_some() { &STEERING_OBSERVATION } else { &[] };
+    OBSERVATION.iter().chain(course).chain(steering)
+}
 
 /// Length of the observation vector of `config`.
 pub fn obs_dim(config: &EnvConfig) -> usize {
-    OBS_DIM + if config.steering.is_some() { STEERING_OBSERVATION.len() } else { 0 }
+    observation_fields(config).count()
 }
+
+/// Most entries any observation has.
+pub const MAX_OBS_DIM: usize = OBS_DIM + COURSE_OBSERVATION.len() + STEERING_OBSERVATION.len();
 
 /// The unscaled values of [`OBSERVATION`], in its order.
 fn observation_values(target: &Target, planar: &[f64; 5]) -> [f64; OBS_DIM] {
@@ -97,12 +125,23 @@ fn observation_values(target: &Target, planar: &[f64; 5]) -> [f64; OBS_DIM] {
 /// wheel.
 pub const OBS_LIMIT: f32 = 100.0;
 
-/// Writes the observation of a car at `planar` = (V, β, r, ω_F, ω_R) aiming for `target`;
-/// `steering` is the angle δ when it is a state (then `out` holds [`STEERING_OBSERVATION`] too).
-pub fn write_observation(target: &Target, planar: &[f64; 5], steering: Option<f64>, out: &mut [f32]) {
-    let extra = steering.map(|delta| [delta - target.steering]);
-    let values = observation_values(target, planar).into_iter().chain(extra.into_iter().flatten());
-    for ((o, value), field) in out.iter_mut().zip(values).zip(OBSERVATION.iter().chain(&STEERING_OBSERVATION)) {
+/// Writes the observation of a car at `planar` = (V, β, r, ω_F, ω_R) aiming for `target`:
+/// `course` holds the [`COURSE_OBSERVATION`] values on a course, `steering` the angle δ when
+/// it is a state ([`STEERING_OBSERVATION`]); `out` has [`obs_dim`] entries.
+pub fn write_observation(
+    config: &EnvConfig,
+    target: &Target,
+    planar: &[f64; 5],
+    course: Option<&[f64; COURSE_OBSERVATION.len()]>,
+    steering: Option<f64>,
+    out: &mut [f32],
+) {
+    let steering_error = steering.map(|delta| delta - target.steering);
+    let values = observation_values(target, planar)
+        .into_iter()
+        .chain(course.into_iter().flatten().copied())
+        .chain(steering_error);
+    for ((o, value), field) in out.iter_mut().zip(values).zip(observation_fields(config)) {
         *o = ((value / field.scale) as f32).clamp(-OBS_LIMIT, OBS_LIMIT);
     }
 }
@@ -117,6 +156,10 @@ pub struct RewardWeights {
     pub wide: f64,
     /// Weight of the effort bonus.
     pub effort: f64,
+    /// Weight of the path term (courses).
+    pub path: f64,
+    /// σ of the path term, m.
+    pub path_scale: f64,
     /// σ of the narrow Gaussian (m/s, rad, rad/s).
     pub narrow_scale: [f64; 3],
     /// σ of the wide Gaussian (m/s, rad, rad/s).
@@ -126,12 +169,18 @@ pub struct RewardWeights {
 impl RewardWeights {
     /// Checks the weights and scales; `Err` names the Python keyword.
     pub fn validate(&self) -> Result<()> {
-        for (name, v) in [("reward_narrow", self.narrow), ("reward_wide", self.wide), ("reward_effort", self.effort)] {
+        let weights = [
+            ("reward_narrow", self.narrow),
+            ("reward_wide", self.wide),
+            ("reward_effort", self.effort),
+            ("reward_path", self.path),
+        ];
+        for (name, v) in weights {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(DriftError::invalid_argument(name, v, "must be finite and >= 0"));
             }
         }
-        let sum = self.narrow + self.wide + self.effort;
+        let sum = self.narrow + self.wide + self.effort + self.path;
         if sum > 1.0 + 1e-12 {
             return Err(DriftError::invalid(
                 "reward weights",
@@ -142,6 +191,9 @@ impl RewardWeights {
             if scale.iter().any(|s| !(s.is_finite() && *s > 0.0)) {
                 return Err(DriftError::invalid(name, format!("got {scale:?}, must be finite and > 0")));
             }
+        }
+        if !(self.path_scale.is_finite() && self.path_scale > 0.0) {
+            return Err(DriftError::invalid_argument("reward_path_scale", self.path_scale, "must be finite and > 0"));
         }
         Ok(())
     }
@@ -157,13 +209,14 @@ pub struct RewardTerm {
 }
 
 /// Number of reward terms.
-pub const N_REWARD_TERMS: usize = 3;
+pub const N_REWARD_TERMS: usize = 4;
 
 /// The reward's terms, in the order [`reward_terms`] computes them.
 pub const REWARD_TERMS: [RewardTerm; N_REWARD_TERMS] = [
     RewardTerm { name: "narrow", formula: "G(reward_narrow_scale)" },
     RewardTerm { name: "wide", formula: "G(reward_wide_scale)" },
     RewardTerm { name: "effort", formula: "1 - |a|^2 / 2" },
+    RewardTerm { name: "path", formula: "exp(-(lateral_error / reward_path_scale)^2 / 2), courses only" },
 ];
 
 /// G(σ) = exp(−½ Σ (e_k / σ_k)²) of the (V, β, r) errors.
@@ -172,14 +225,15 @@ fn gaussian(err: [f64; 3], scale: [f64; 3]) -> f64 {
     (-0.5 * q).exp()
 }
 
-/// The weighted reward terms of a step that did not terminate, for the (V, β, r) errors and
-/// the clipped torque actions `a` (the steering command costs nothing); the reward is their
-/// sum, in [0, 1].
-pub fn reward_terms(w: &RewardWeights, err: [f64; 3], a: [f64; 2]) -> [f64; N_REWARD_TERMS] {
+/// The weighted reward terms of a step that did not terminate, for the (V, β, r) errors, the
+/// lateral offset from the path (0 off a course) and the clipped torque actions `a` (the
+/// steering command costs nothing); the reward is their sum, in [0, 1].
+pub fn reward_terms(w: &RewardWeights, err: [f64; 3], lateral: f64, a: [f64; 2]) -> [f64; N_REWARD_TERMS] {
     [
         w.narrow * gaussian(err, w.narrow_scale),
         w.wide * gaussian(err, w.wide_scale),
         w.effort * (1.0 - 0.5 * (a[0] * a[0] + a[1] * a[1])),
+        w.path * (-0.5 * (lateral / w.path_scale).powi(2)).exp(),
     ]
 }
 
@@ -198,6 +252,11 @@ pub struct StepInfo {
     pub reward_terms: [f64; N_REWARD_TERMS],
     /// Planar pose (X, Y, ψ) at the end of the step: m, m, rad.
     pub pose: [f64; 3],
+    /// On a course: (lateral, heading) errors from the path (m, rad); zero otherwise.
+    pub path_errors: [f64; 2],
+    /// On a course: the path point the car is nearest, (X, Y) in m, and its distance from the
+    /// course's start along the path, m; zero otherwise.
+    pub path_point: [f64; 3],
     /// 1 on the step that truncates an episode whose last [`success_window`] steps were all
     /// in the band, else 0.
     pub is_success: f64,
@@ -206,7 +265,7 @@ pub struct StepInfo {
 }
 
 /// Values per env in one row of the info buffer.
-pub const INFO_WIDTH: usize = 5 + 5 + 2 + 1 + N_REWARD_TERMS + 3 + 2;
+pub const INFO_WIDTH: usize = 5 + 5 + 2 + 1 + N_REWARD_TERMS + 3 + 2 + 3 + 2;
 
 impl StepInfo {
     /// The row's values, field by field in buffer order (no allocation: this runs every step).
@@ -214,7 +273,13 @@ impl StepInfo {
         [&self.state[..], &self.target[..], &self.torques[..], std::slice::from_ref(&self.steering)]
             .into_iter()
             .chain(self.reward_terms.iter().map(std::slice::from_ref))
-            .chain([&self.pose[..], std::slice::from_ref(&self.is_success), std::slice::from_ref(&self.termination)])
+            .chain([
+                &self.pose[..],
+                &self.path_errors[..],
+                &self.path_point[..],
+                std::slice::from_ref(&self.is_success),
+                std::slice::from_ref(&self.termination),
+            ])
     }
 
     /// Writes the row (INFO_WIDTH values).
@@ -234,7 +299,7 @@ pub fn info_fields() -> Vec<(String, usize)> {
         .map(str::to_owned)
         .into_iter()
         .chain(REWARD_TERMS.iter().map(|t| format!("reward_{}", t.name)))
-        .chain(["pose", "is_success", "termination"].map(str::to_owned));
+        .chain(["pose", "path_errors", "path_point", "is_success", "termination"].map(str::to_owned));
     // A missing name would drop a column: tests/env.rs checks that the widths sum to INFO_WIDTH.
     names.zip(StepInfo::default().columns()).map(|(name, values)| (name, values.len())).collect()
 }
@@ -256,6 +321,8 @@ pub struct Episode {
     pub plant: VehicleParams,
     /// Initial (V, β, r, ω_F, ω_R), wheels rolling freely.
     pub start: [f64; 5],
+    /// The course, on a course scenario; the target is its first arc's.
+    pub course: Option<Course>,
 }
 
 fn sample(rng: &mut ChaCha8Rng, (lo, hi): (f64, f64)) -> f64 {
@@ -292,8 +359,25 @@ pub fn new_episode(
     rng: &mut ChaCha8Rng,
 ) -> Result<Episode> {
     let p = &config.params;
+    let mut course = None;
     let (target, centre) = match (options.target, &config.scenario, fixed) {
+        (Some(_), Scenario::Course(_), _) => {
+            return Err(DriftError::invalid(
+                "options",
+                "a course's targets are its legs': the option 'target' does not apply",
+            ))
+        }
         (Some(chosen), _, _) => chosen,
+        (None, Scenario::Course(scenario), _) => {
+            let lock = config.steering.map_or(std::f64::consts::FRAC_PI_2, |s| s.max_angle);
+            let built = match &scenario.course {
+                CourseSpec::Legs(legs) => Course::new(legs, p, lock)?,
+                CourseSpec::Random(family) => Course::random(family, p, lock, rng)?,
+            };
+            let t = built.arcs[0].target;
+            course = Some(built);
+            (t, [t.state[0], t.state[1], t.state[2]])
+        }
         (None, Scenario::Fixed(chosen), Some(target)) => (*target, chosen.start),
         (None, Scenario::Random(family), _) => {
             let mut found = None;
@@ -342,7 +426,7 @@ pub fn new_episode(
     let mass = sample(rng, config.mass_scale);
     let plant = VehicleParams { tire_d: p.tire_d * friction, mass: p.mass * mass, ..p.clone() };
     let [wf, wr] = rolling_wheel_speeds(p, target.steering, v, beta, r)?;
-    Ok(Episode { target, plant, start: [v, beta, r, wf, wr] })
+    Ok(Episode { target, plant, start: [v, beta, r, wf, wr], course })
 }
 
 /// Why an episode terminated; `info["termination"]` holds its index in [`TERMINATIONS`].
@@ -354,19 +438,34 @@ pub enum Termination {
     Stalled = 2,
     /// The state left the finite numbers (it is kept at its last finite value).
     NonFinite = 3,
+    /// The car is farther from its course's path than the corridor allows.
+    LeftCorridor = 4,
+    /// The car has reached its course's end (a success).
+    Completed = 5,
 }
 
 /// Names of the termination codes, by code (0: the episode goes on or was truncated).
-pub const TERMINATIONS: [&str; 4] = ["none", "spun_out", "stalled", "non_finite"];
+pub const TERMINATIONS: [&str; 6] = ["none", "spun_out", "stalled", "non_finite", "left_corridor", "completed"];
 
-/// Whether a car at `planar` = (V, β, r, ω_F, ω_R) ends its episode, and why.
-pub fn termination(config: &EnvConfig, planar: &[f64; 5], finite: bool) -> Option<Termination> {
+/// Whether a car at `planar` = (V, β, r, ω_F, ω_R) ends its episode, and why; on a course,
+/// `path` holds its errors from the path and whether it has passed the course's end.
+pub fn termination(
+    config: &EnvConfig,
+    planar: &[f64; 5],
+    finite: bool,
+    path: Option<(&PathErrors, bool)>,
+) -> Option<Termination> {
+    let corridor = config.course().map_or(f64::INFINITY, |c| c.corridor);
     if !finite {
         Some(Termination::NonFinite)
     } else if planar[1].abs() >= std::f64::consts::FRAC_PI_2 {
         Some(Termination::SpunOut)
     } else if planar[0] < config.speed_floor {
         Some(Termination::Stalled)
+    } else if path.is_some_and(|(errors, _)| errors.lateral.abs() > corridor) {
+        Some(Termination::LeftCorridor)
+    } else if path.is_some_and(|(_, completed)| completed) {
+        Some(Termination::Completed)
     } else {
         None
     }

@@ -35,6 +35,8 @@ pub fn env_config(scenario: Scenario) -> EnvConfig {
             effort: 0.1,
             narrow_scale: [0.5, 5f64.to_radians(), 0.2],
             wide_scale: [2.0, 20f64.to_radians(), 0.5],
+            path: 0.0,
+            path_scale: 0.5,
         },
         speed_floor: 1.0,
         steering: None,

@@ -1,0 +1,449 @@
+//! Drift courses (docs/model.md §10, courses): a path of circular arcs, each with the
+//! equilibrium the car should hold on it, and the car's progress along the path.
+//!
+//! An arc is a leg of constant radius driven clockwise or counter-clockwise; consecutive arcs
+//! share their end point and tangent (the path is continuous in position and heading), while
+//! radius, direction, speed and sideslip may change from one leg to the next. A clockwise leg
+//! holds the mirror image of the counter-clockwise equilibrium (β, r and δ change sign): the
+//! single-track model is symmetric. The path starts at the origin heading along +X.
+
+use std::f64::consts::{PI, TAU};
+
+use rand::Rng;
+use rand_chacha::ChaCha8Rng;
+use serde::Deserialize;
+
+use crate::equilibrium::drifting_equilibrium;
+use crate::error::{DriftError, Result};
+use crate::params::VehicleParams;
+
+use super::task::Target;
+
+/// One leg of a course: an arc and the drift held on it.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Leg {
+    /// Radius R, m (> 0).
+    pub radius: f64,
+    /// +1 counter-clockwise (turning left), −1 clockwise.
+    pub direction: f64,
+    /// Target speed V*, m/s.
+    pub speed: f64,
+    /// Target sideslip of the counter-clockwise drift, rad (negative; a clockwise leg holds −β).
+    pub sideslip: f64,
+    /// Angle the leg turns through, rad (> 0): its length is R · turn.
+    pub turn: f64,
+}
+
+/// The random course family: `legs` legs, each with radius, speed, sideslip and duration (at
+/// the target speed) uniform in their ranges, kept when the triple has a drifting equilibrium;
+/// the first leg's direction is a coin flip, and each later leg reverses it with probability
+/// `reverse_probability`.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RandomCourseFamily {
+    /// Range of the number of legs (inclusive).
+    pub legs: (usize, usize),
+    /// Radius range, m.
+    pub radius: (f64, f64),
+    /// Speed range, m/s.
+    pub speed: (f64, f64),
+    /// Sideslip range (counter-clockwise convention), rad.
+    pub sideslip: (f64, f64),
+    /// Range of a leg's duration at its target speed, s (its turn is duration · V / R).
+    pub duration: (f64, f64),
+    /// Chance that a leg drives the other way round from the one before.
+    pub reverse_probability: f64,
+}
+
+/// A course scenario: what its episodes drive, and how far off the path the car may go.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CourseScenario {
+    /// The course.
+    pub course: CourseSpec,
+    /// Half-width of the corridor about the path, m: farther off, the episode terminates.
+    pub corridor: f64,
+}
+
+/// What the episodes of a course scenario drive.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum CourseSpec {
+    /// The same legs every episode.
+    Legs(Vec<Leg>),
+    /// New legs every episode.
+    Random(RandomCourseFamily),
+}
+
+/// A named course: (name, what it is, its legs).
+pub type NamedCourse = (&'static str, &'static str, &'static [Leg]);
+
+const fn leg(radius: f64, direction: f64, speed: f64, sideslip_deg: f64, turn: f64) -> Leg {
+    Leg { radius, direction, speed, sideslip: sideslip_deg * PI / 180.0, turn }
+}
+
+/// The named courses (the Python keyword `course`).
+pub const COURSES: [NamedCourse; 3] = [
+    (
+        "transition",
+        "the paper's (a) -> (b) -> (a) on R = 7 m at 7 m/s: sideslip -10.4 deg, -51 deg, -10.4 deg, 5 rad each",
+        &[leg(7.0, 1.0, 7.0, -10.4, 5.0), leg(7.0, 1.0, 7.0, -51.0, 5.0), leg(7.0, 1.0, 7.0, -10.4, 5.0)],
+    ),
+    (
+        "radius_change",
+        "R = 7 m at 7 m/s, then R = 12 m at 9 m/s, then back, all at -30 deg sideslip",
+        &[leg(7.0, 1.0, 7.0, -30.0, 4.0), leg(12.0, 1.0, 9.0, -30.0, 3.0), leg(7.0, 1.0, 7.0, -30.0, 4.0)],
+    ),
+    (
+        "figure8",
+        "two tangent circles of R = 7 m at 7 m/s, counter-clockwise then clockwise, at -35 deg (+35 deg) sideslip",
+        &[leg(7.0, 1.0, 7.0, -35.0, TAU), leg(7.0, -1.0, 7.0, -35.0, TAU)],
+    ),
+];
+
+/// The legs of the named course `name`.
+pub fn named_course(name: &str) -> Option<&'static [Leg]> {
+    COURSES.iter().find(|(n, _, _)| *n == name).map(|(_, _, legs)| *legs)
+}
+
+/// One arc of a course, its geometry solved.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Arc {
+    /// The leg it drives.
+    pub leg: Leg,
+    /// Its equilibrium (mirrored for a clockwise leg).
+    pub target: Target,
+    /// Centre of the circle, m.
+    pub centre: [f64; 2],
+    /// Start point, m.
+    pub start: [f64; 2],
+    /// Heading of the path at the start, rad.
+    pub heading: f64,
+    /// Arc length, m.
+    pub length: f64,
+    /// Distance along the path from the course's start to the arc's start, m.
+    pub offset: f64,
+}
+
+impl Arc {
+    /// Signed curvature, 1/m (positive turning left).
+    pub fn curvature(&self) -> f64 {
+        self.leg.direction / self.leg.radius
+    }
+
+    /// End point and heading.
+    fn end(&self) -> ([f64; 2], f64) {
+        let angle = polar_angle(self.centre, self.start) + self.leg.direction * self.leg.turn;
+        let r = self.leg.radius;
+        (
+            [self.centre[0] + r * angle.cos(), self.centre[1] + r * angle.sin()],
+            self.heading + self.leg.direction * self.leg.turn,
+        )
+    }
+}
+
+fn polar_angle(centre: [f64; 2], p: [f64; 2]) -> f64 {
+    (p[1] - centre[1]).atan2(p[0] - centre[0])
+}
+
+/// `a` wrapped into [−π, π).
+pub fn wrap(a: f64) -> f64 {
+    (a + PI).rem_euclid(TAU) - PI
+}
+
+/// The mirror image of a counter-clockwise target: the same drift driven clockwise.
+fn mirrored(t: Target) -> Target {
+    let [v, beta, r, wf, wr] = t.state;
+    Target { state: [v, -beta, -r, wf, wr], steering: -t.steering, ..t }
+}
+
+/// A course: its arcs in order.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Course {
+    /// The arcs, end to end.
+    pub arcs: Vec<Arc>,
+}
+
+/// Longest course (legs), so that a course's size is bounded.
+pub const MAX_LEGS: usize = 64;
+
+impl Course {
+    /// The course of `legs` for the car `params`; `lock` is the largest |δ*| a leg may need
+    /// (the rack's lock when the steering is an action).
+    pub fn new(legs: &[Leg], params: &VehicleParams, lock: f64) -> Result<Self> {
+        if legs.is_empty() || legs.len() > MAX_LEGS {
+            return Err(DriftError::invalid("course", format!("has {} legs, must have 1 to {MAX_LEGS}", legs.len())));
+        }
+        let (mut start, mut heading, mut offset): ([f64; 2], f64, f64) = ([0.0, 0.0], 0.0, 0.0);
+        let mut arcs = Vec::with_capacity(legs.len());
+        for (k, leg) in legs.iter().enumerate() {
+            let fields = [("radius", leg.radius), ("speed", leg.speed), ("turn", leg.turn)];
+            if let Some((name, v)) = fields.iter().find(|(_, v)| !(v.is_finite() && *v > 0.0)) {
+                return Err(DriftError::invalid("course", format!("leg {k}: {name} must be finite and > 0, got {v}")));
+            }
+            if leg.direction != 1.0 && leg.direction != -1.0 {
+                return Err(DriftError::invalid(
+                    "course",
+                    format!("leg {k}: direction must be 1 or -1, got {}", leg.direction),
+                ));
+            }
+            let eq = drifting_equilibrium(leg.radius, leg.speed, leg.sideslip, params).map_err(|e| {
+                DriftError::invalid(
+                    "course",
+                    format!("leg {k} (R, V, beta) = ({}, {}, {}): {e}", leg.radius, leg.speed, leg.sideslip),
+                )
+            })?;
+            if eq.steering.abs() > lock {
+                return Err(DriftError::invalid(
+                    "max_steering",
+                    format!("course leg {k} needs steering {:.4} rad, beyond the lock {lock:.4} rad", eq.steering),
+                ));
+            }
+            let ccw = Target::of(&eq);
+            let target = if leg.direction > 0.0 { ccw } else { mirrored(ccw) };
+            let normal = [-heading.sin(), heading.cos()]; // to the left of the path
+            let to_centre = leg.direction * leg.radius;
+            let centre = [start[0] + to_centre * normal[0], start[1] + to_centre * normal[1]];
+            let arc = Arc { leg: *leg, target, centre, start, heading, length: leg.radius * leg.turn, offset };
+            (start, heading) = arc.end();
+            offset += arc.length;
+            arcs.push(arc);
+        }
+        Ok(Self { arcs })
+    }
+
+    /// A random course of `family` (retrying legs without a drifting equilibrium).
+    pub fn random(
+        family: &RandomCourseFamily,
+        params: &VehicleParams,
+        lock: f64,
+        rng: &mut ChaCha8Rng,
+    ) -> Result<Self> {
+        let (lo, hi) = family.legs;
+        let count = if hi > lo { rng.random_range(lo..=hi) } else { lo };
+        let draw = |rng: &mut ChaCha8Rng, (lo, hi): (f64, f64)| if hi > lo { rng.random_range(lo..hi) } else { lo };
+        let mut legs = Vec::with_capacity(count);
+        let mut direction = if rng.random_bool(0.5) { 1.0 } else { -1.0 };
+        for k in 0..count {
+            if k > 0 && rng.random_bool(family.reverse_probability) {
+                direction = -direction;
+            }
+            let duration = draw(rng, family.duration);
+            let found = (0..RANDOM_LEG_TRIES).find_map(|_| {
+                let (radius, speed, sideslip) =
+                    (draw(rng, family.radius), draw(rng, family.speed), draw(rng, family.sideslip));
+                drifting_equilibrium(radius, speed, sideslip, params)
+                    .ok()
+                    .filter(|eq| eq.steering.abs() <= lock)
+                    .map(|_| Leg { radius, direction, speed, sideslip, turn: duration * speed / radius })
+            });
+            legs.push(found.ok_or_else(|| {
+                DriftError::invalid("course", "the random course family's ranges hold no drifting equilibrium")
+            })?);
+        }
+        Self::new(&legs, params, lock)
+    }
+
+    /// Total length, m.
+    pub fn length(&self) -> f64 {
+        self.arcs.iter().map(|a| a.length).sum()
+    }
+
+    /// The arc at distance `s` (m) from the start (the last one past the end).
+    pub fn arc_at(&self, mut s: f64) -> &Arc {
+        for arc in &self.arcs {
+            if s < arc.length {
+                return arc;
+            }
+            s -= arc.length;
+        }
+        self.arcs.last().expect("a course has at least one arc")
+    }
+}
+
+const RANDOM_LEG_TRIES: usize = 10_000;
+
+/// Where a car is along its course.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Progress {
+    /// Index of the current arc.
+    pub arc: usize,
+    /// Distance along the current arc, m.
+    pub along: f64,
+    /// Distance from the course's start, m.
+    pub distance: f64,
+    /// The car's polar angle about the current arc's centre at the last update, rad.
+    pub angle: f64,
+}
+
+/// The car's errors from its course.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct PathErrors {
+    /// Lateral offset from the path, m, positive to the left of the direction of travel.
+    pub lateral: f64,
+    /// ψ − ψ*, with ψ* = (path tangent) − β* the heading that holds the target's sideslip
+    /// while the velocity follows the path, wrapped to [−π, π).
+    pub heading: f64,
+}
+
+impl Progress {
+    /// At the start of `course`, the car at `position`.
+    pub fn start(course: &Course, position: [f64; 2]) -> Self {
+        Self { arc: 0, along: 0.0, distance: 0.0, angle: polar_angle(course.arcs[0].centre, position) }
+    }
+
+    /// Advances to the car's new `position`; returns whether it has passed the end.
+    ///
+    /// The distance along an arc grows by R times the change of the car's polar angle about
+    /// its centre (a step moves the car far less than half a turn), so a full circle counts as
+    /// one. Past an arc's end, the car's distance along the next arc is measured from that
+    /// arc's start.
+    pub fn update(&mut self, course: &Course, position: [f64; 2]) -> bool {
+        let arc = &course.arcs[self.arc];
+        let angle = polar_angle(arc.centre, position);
+        self.along += arc.leg.direction * arc.leg.radius * wrap(angle - self.angle);
+        self.angle = angle;
+        while self.along >= course.arcs[self.arc].length {
+            if self.arc + 1 == course.arcs.len() {
+                self.distance = course.arcs[self.arc].offset + self.along;
+                return true;
+            }
+            self.arc += 1;
+            let next = &course.arcs[self.arc];
+            self.angle = polar_angle(next.centre, position);
+            self.along = next.leg.direction * next.leg.radius * wrap(self.angle - polar_angle(next.centre, next.start));
+        }
+        self.distance = course.arcs[self.arc].offset + self.along;
+        false
+    }
+
+    /// The path point nearest the car at `position` (on the current arc's circle), m.
+    pub fn point(&self, course: &Course, position: [f64; 2]) -> [f64; 2] {
+        let arc = &course.arcs[self.arc];
+        let angle = polar_angle(arc.centre, position);
+        [arc.centre[0] + arc.leg.radius * angle.cos(), arc.centre[1] + arc.leg.radius * angle.sin()]
+    }
+
+    /// The car's errors at `position` with heading `psi`.
+    pub fn errors(&self, course: &Course, position: [f64; 2], psi: f64) -> PathErrors {
+        let arc = &course.arcs[self.arc];
+        let (dx, dy) = (position[0] - arc.centre[0], position[1] - arc.centre[1]);
+        let tangent = dy.atan2(dx) + arc.leg.direction * 0.5 * PI;
+        PathErrors {
+            lateral: arc.leg.direction * (arc.leg.radius - dx.hypot(dy)),
+            heading: wrap(psi + arc.target.state[1] - tangent),
+        }
+    }
+}
+
+/// Distances ahead along the path at which the observation previews the course, m.
+pub const PREVIEW_DISTANCES: [f64; 3] = [2.0, 5.0, 10.0];
+
+/// What a car on its course observes beyond the target: the path errors, then (curvature,
+/// V*, β*) at each preview distance, in [`super::task::COURSE_OBSERVATION`]'s order.
+pub fn course_values(
+    course: &Course,
+    progress: &Progress,
+    errors: &PathErrors,
+) -> [f64; 2 + 3 * PREVIEW_DISTANCES.len()] {
+    let mut out = [0.0; 2 + 3 * PREVIEW_DISTANCES.len()];
+    out[0] = errors.lateral;
+    out[1] = errors.heading;
+    for (k, d) in PREVIEW_DISTANCES.iter().enumerate() {
+        let arc = course.arc_at(progress.distance + d);
+        out[2 + 3 * k..5 + 3 * k].copy_from_slice(&[arc.curvature(), arc.target.state[0], arc.target.state[1]]);
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn figure8() -> Course {
+        Course::new(named_course("figure8").unwrap(), &VehicleParams::paper(), PI / 2.0).unwrap()
+    }
+
+    fn close(a: [f64; 2], b: [f64; 2]) -> bool {
+        (a[0] - b[0]).abs() < 1e-9 && (a[1] - b[1]).abs() < 1e-9
+    }
+
+    #[test]
+    fn a_figure_eight_is_two_tangent_circles_through_the_origin() {
+        let course = figure8();
+        let [first, second] = [course.arcs[0], course.arcs[1]];
+        assert!(close(first.centre, [0.0, 7.0]) && close(second.centre, [0.0, -7.0]));
+        assert!(close(second.start, [0.0, 0.0]) && (wrap(second.heading)).abs() < 1e-12);
+        assert!((course.length() - 4.0 * PI * 7.0).abs() < 1e-9);
+        // The clockwise leg holds the mirror image of the counter-clockwise drift.
+        let (a, b) = (first.target, second.target);
+        assert_eq!([b.state[0], -b.state[1], -b.state[2], b.state[3], b.state[4]], a.state);
+        assert_eq!((b.steering, b.torques), (-a.steering, a.torques));
+        assert!(a.state[1] < 0.0 && a.state[2] > 0.0 && second.curvature() < 0.0);
+    }
+
+    /// A car placed on the path all along it has no path error, its distance is the path's,
+    /// and it completes the course exactly at its end.
+    #[test]
+    fn progress_follows_a_car_on_the_path() {
+        let course = figure8();
+        let mut progress = Progress::start(&course, [0.0, 0.0]);
+        let steps = 2000;
+        let step = course.length() / steps as f64;
+        for k in 1..=steps {
+            let s = (k as f64 - 0.5) * step; // just short of each point's end
+            let arc_index = if s < course.arcs[0].length { 0 } else { 1 };
+            let arc = &course.arcs[arc_index];
+            let along = s - if arc_index == 0 { 0.0 } else { course.arcs[0].length };
+            let angle = polar_angle(arc.centre, arc.start) + arc.leg.direction * along / arc.leg.radius;
+            let position = [arc.centre[0] + 7.0 * angle.cos(), arc.centre[1] + 7.0 * angle.sin()];
+            let tangent = angle + arc.leg.direction * 0.5 * PI;
+            assert!(!progress.update(&course, position), "not done at {s}");
+            assert_eq!(progress.arc, arc_index);
+            assert!((progress.distance - s).abs() < 1e-9, "{} vs {s}", progress.distance);
+            let errors = progress.errors(&course, position, tangent - arc.target.state[1]);
+            assert!(errors.lateral.abs() < 1e-9 && errors.heading.abs() < 1e-9, "{errors:?}");
+        }
+        let end = [0.0, 1e-6]; // past the end of the second loop
+        assert!(progress.update(&course, end));
+    }
+
+    #[test]
+    fn the_lateral_error_is_positive_to_the_left() {
+        let course = figure8();
+        let progress = Progress::start(&course, [0.0, 0.0]);
+        // Counter-clockwise first leg, centre (0, 7): y = 0.5 lies inside, to the left.
+        assert!((progress.errors(&course, [0.0, 0.5], 0.0).lateral - 0.5).abs() < 1e-12);
+        let second = Progress { arc: 1, ..progress };
+        // Clockwise second leg, centre (0, -7): y = 0.5 lies outside, to the left.
+        assert!((second.errors(&course, [0.0, 0.5], 0.0).lateral - 0.5).abs() < 1e-12);
+    }
+
+    #[test]
+    fn random_courses_are_seeded_and_within_the_family() {
+        use rand::SeedableRng;
+        let family = RandomCourseFamily {
+            legs: (3, 5),
+            radius: (5.0, 15.0),
+            speed: (5.0, 10.0),
+            sideslip: (-0.7, -0.17),
+            duration: (2.0, 5.0),
+            reverse_probability: 0.3,
+        };
+        let params = VehicleParams::paper();
+        let draw = |seed| Course::random(&family, &params, 0.8, &mut ChaCha8Rng::seed_from_u64(seed)).unwrap();
+        assert_eq!(draw(1), draw(1));
+        assert_ne!(draw(1), draw(2));
+        for seed in 0..20 {
+            let course = draw(seed);
+            assert!((3..=5).contains(&course.arcs.len()));
+            for arc in &course.arcs {
+                let leg = arc.leg;
+                let duration = leg.radius * leg.turn / leg.speed;
+                assert!((2.0..=5.0).contains(&duration) && (5.0..15.0).contains(&leg.radius));
+                assert!(arc.target.steering.abs() <= 0.8);
+            }
+        }
+    }
+}

@@ -1,0 +1,147 @@
+"""DriftCourse-v0: the course scenarios through every env flavour. The geometry (arcs, progress,
+errors, mirrored targets) is tested in rust/drift-core/src/env/course.rs."""
+
+from __future__ import annotations
+
+import math
+import pickle
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+from drift_env.envs import DriftCorneringEnv, DriftCorneringVectorEnv
+from drift_env.envs.config import COURSES
+from drift_env.envs.core import OBS_DIM
+from drift_env.errors import InvalidArgumentError
+from drift_env.registration import COURSE_DEFAULTS, COURSE_EPISODE_STEPS
+from drift_env.sb3 import DriftVecEnv
+
+COURSE_NAMES = [*COURSES, "random"]
+
+
+@pytest.mark.parametrize("course", COURSE_NAMES)
+@pytest.mark.parametrize("action_mode", ["torques", "steering_and_torques"])
+def test_checkers_pass_without_warnings(course, action_mode):
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        env = gym.make("DriftCourse-v0", course=course, action_mode=action_mode)
+        check_env(env.unwrapped, skip_render_check=True)
+        sb3_check_env(env.unwrapped)
+    assert env.spec.max_episode_steps == COURSE_EPISODE_STEPS
+    structure = env.unwrapped.observation_structure
+    assert structure["lateral_error"] == OBS_DIM
+    assert ("steering_error" in structure) == (action_mode == "steering_and_torques")
+    assert env.observation_space.shape == (len(structure),)
+
+
+def test_a_course_is_driven_and_reported():
+    env = gym.make("DriftCourse-v0", course="transition", start_noise=0)
+    obs, _ = env.reset(seed=0)
+    structure = env.unwrapped.observation_structure
+    assert obs[structure["lateral_error"]] == 0.0, "the car starts on the path"
+    assert abs(obs[structure["heading_error"]]) < 1e-7, "heading along the path at the target's sideslip"
+    held = np.array([obs[structure["steering"]] / math.radians(50.0), 0.0, 0.2], dtype=np.float32)
+    distances = []
+    for _ in range(100):
+        obs, _, terminated, _, info = env.step(held)
+        distances.append(info["path_point"][2])
+        assert info["reward_path"] > 0.0
+        np.testing.assert_allclose(info["path_errors"][0], obs[structure["lateral_error"]], atol=1e-6)
+        if terminated:
+            break
+    assert np.all(np.diff(distances) > 0), "the car moves along the path"
+    assert info["termination"] in ("none", "left_corridor", "spun_out", "stalled")
+
+
+def test_leaving_the_corridor_terminates():
+    env = DriftCorneringEnv(**{**COURSE_DEFAULTS, "course": "figure8"}, corridor=0.5)
+    env.reset(seed=1)
+    for _ in range(2000):
+        *_, terminated, truncated, info = env.step(np.array([1.0, -1.0, 1.0], dtype=np.float32))
+        if terminated or truncated:
+            break
+    assert terminated and info["termination"] in ("left_corridor", "spun_out")
+    assert not info["is_success"]
+
+
+def test_vector_env_i_equals_single_env_seeded_alike():
+    n, steps, seed = 3, 400, 6
+    actions = np.random.default_rng(3).uniform(-0.3, 0.3, size=(steps, n, 3)).astype(np.float32)
+    venv = gym.make_vec("DriftCourse-v0", num_envs=n)
+    assert isinstance(venv, DriftCorneringVectorEnv)
+    obs, _ = venv.reset(seed=seed)
+    vec = [obs]
+    for a in actions:
+        vec.append(venv.step(a)[0])
+    for i in range(n):
+        env = gym.make("DriftCourse-v0").unwrapped
+        obs, _ = env.reset(seed=seed + i)
+        np.testing.assert_array_equal(obs, vec[0][i])
+        for k in range(steps):
+            obs, _, term, trunc, _ = env.step(actions[k, i])
+            if term or trunc:
+                obs, _ = env.reset()
+            np.testing.assert_array_equal(obs, vec[k + 1][i])
+
+
+@pytest.mark.parametrize("kind", ["single", "sb3"])
+def test_pickles_mid_course_and_continues_identically(kind):
+    if kind == "single":
+        env = DriftCorneringEnv(**COURSE_DEFAULTS)
+        env.reset(seed=3)
+        shape: tuple[int, ...] = (3,)
+    else:
+        env = DriftVecEnv(n_envs=2, seed=1, **COURSE_DEFAULTS)
+        env.reset()
+        shape = (2, 3)
+    actions = np.random.default_rng(5).uniform(-0.3, 0.3, size=(80, *shape)).astype(np.float32)
+    for a in actions[:30]:
+        env.step(a)
+    clone = pickle.loads(pickle.dumps(env))
+    for a in actions[30:]:
+        np.testing.assert_array_equal(env.step(a)[0], clone.step(a)[0])
+
+
+def test_random_courses_differ_by_seed_and_repeat_with_it():
+    def legs(seed):
+        env = DriftCorneringEnv(**COURSE_DEFAULTS)
+        env.reset(seed=seed)
+        return env._core.snapshot()[0][5][0]
+
+    assert legs(1) == legs(1) and legs(1) != legs(2)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "name"),
+    [
+        ({"course": "oval"}, "course"),
+        ({"course": [{"radius": 7.0}]}, "course leg 0"),
+        ({"course": [{"radius": 7.0, "direction": 1, "speed": 7, "sideslip": -0.2, "turn": "x"}]}, "turn"),
+        ({"course": [{"radius": 7.0, "direction": 2, "speed": 7, "sideslip": -0.2, "turn": 1}]}, "direction"),
+        ({"course": [{"radius": 7.0, "direction": 1, "speed": 7, "sideslip": 0.4, "turn": 1}]}, "leg 0"),
+        ({"course": "figure8", "scenario": "a"}, "course replaces scenario"),
+        ({"corridor": 2.0}, "corridor"),
+        ({"course_family": {"legs": 3}}, "course_family"),
+        ({"course": "figure8", "course_family": {"legs": 3}}, "course_family"),
+        ({"course": "random", "course_family": {"legs": (0, 2)}}, "legs"),
+        ({"course": "random", "course_family": {"legs": 2.5}}, "legs"),
+        ({"course": "random", "course_family": {"reverse_probability": 2.0}}, "reverse_probability"),
+        ({"course": "figure8", "corridor": -1.0}, "corridor"),
+        ({"reward_path": 0.2, "reward_narrow": 0.25}, "reward_path"),
+        ({"course": "transition", "action_mode": "steering_and_torques", "max_steering": 0.5}, "max_steering"),
+    ],
+)
+def test_bad_course_settings_get_a_typed_error_naming_them(kwargs, name):
+    with pytest.raises(InvalidArgumentError, match=name):
+        env = DriftCorneringEnv(**kwargs)
+        env.reset(seed=0)  # a course's legs are solved when its episode starts
+
+
+def test_reset_options_cannot_replace_a_courses_target():
+    env = DriftCorneringEnv(**COURSE_DEFAULTS)
+    with pytest.raises(InvalidArgumentError, match="target"):
+        env.reset(seed=0, options={"target": "a"})

@@ -51,10 +51,11 @@ lint-python: setup
 	$(VENV)/bin/mypy
 	$(PY) -m mypy.stubtest drift_env._core --allowlist .mypy-stubtest-allowlist
 
-# The measured pages: evaluation (results/, docs/results.md), the paper's experiment
+# The measured pages: evaluation (results/, docs/results.md), the courses (docs/courses.md), the paper's experiment
 # (docs/paper/), the speed table (docs/speed.md).
 results: setup
 	$(PY) -m training.evaluate
+	$(PY) -m training.courses
 
 # The evidence over seeds (about two hours on 2 cores): 5 seeds of each config of the sweep as
 # Ray tasks into results/sweep/, the median trial by validation score of each shipped config

@@ -18,7 +18,7 @@ import numpy as np
 
 from drift_env._core import SlidingModeController, VehicleParams, sliding_mode_torques, steady_states
 from drift_env.envs.config import DriftConfig, params_of
-from drift_env.envs.core import OBS_DIM, decode, obs_indices
+from drift_env.envs.core import OBS_DIM, decode, obs_indices, observation_fields
 from drift_env.errors import InvalidArgumentError, NoSteadyStateError
 
 STATE_ERRORS = ("speed_error", "sideslip_error", "yaw_rate_error", "omega_front_error", "omega_rear_error")
@@ -136,6 +136,69 @@ class EquilibriumTorquePolicy:
         obs, single = _batch(observation)
         torques = decode(obs, ("target_torque_front", "target_torque_rear"))
         actions = np.clip(torques / self.torque_limit, -1.0, 1.0).astype(np.float32)
+        return (actions[0] if single else actions), None
+
+
+# Counter-clockwise <-> clockwise: the entries that change sign in the mirror image of a drift.
+MIRRORED = ("sideslip_error", "yaw_rate_error", "target_sideslip", "target_yaw_rate", "steering")
+COURSE_LATERAL_GAIN = 0.2  # rad of steering per m of lateral offset
+COURSE_HEADING_GAIN = 0.5  # rad of steering per rad of heading error
+
+
+class CourseController:
+    """The paper's controller scheduled along a course (``DriftCourse-v0``), acting on the
+    observation alone: on each leg, the sliding-mode torques of that leg's equilibrium (the
+    observation's target; a clockwise leg is mirrored to the counter-clockwise drift the
+    controller is designed for, whose torques are the same), and, when the steering is an
+    action, the leg's equilibrium steering as feed-forward plus a path feedback of our own:
+
+        delta = delta* - lateral_gain * e - heading_gain * e_psi
+
+    with e the lateral offset (m, left positive) and e_psi the heading error (docs/model.md
+    section 10, courses). Steering toward the path's centre when the car is outside it; the
+    paper has no path controller. With ``action_mode="torques"`` the env holds each leg's
+    delta* and only the torques are returned.
+
+    Args:
+        config: the env's settings (``env.config``): the layout of its observation, its car,
+            torque limit and steering lock.
+        lateral_gain, heading_gain: the feedback gains (rad/m, rad/rad).
+    """
+
+    def __init__(
+        self, config: DriftConfig, lateral_gain: float = COURSE_LATERAL_GAIN, heading_gain: float = COURSE_HEADING_GAIN
+    ) -> None:
+        if not config.is_course:
+            raise InvalidArgumentError("CourseController drives courses: the env's config has no course")
+        self.config = config
+        self.torques = SlidingModePolicy(config.vehicle, config.torque_limit)
+        self.gains = (float(lateral_gain), float(heading_gain))
+        fields = {f.name: f for f in observation_fields(config)}
+        self._dim = len(fields)
+        self._path = [fields[name].index for name in ("lateral_error", "heading_error")]
+        self._path_scale = np.array([fields[name].scale for name in ("lateral_error", "heading_error")])
+        steering = config.core_settings()["steering"]
+        self._max_steering = None if steering is None else steering["max_angle"]
+
+    def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
+        raw = np.asarray(observation, dtype=np.float64)
+        single = raw.ndim == 1
+        obs = raw.reshape(1, -1) if single else raw
+        if obs.ndim != 2 or obs.shape[1] != self._dim:
+            raise InvalidArgumentError(
+                f"observation must have shape ({self._dim},) or (n, {self._dim}) for this course env, got {raw.shape}"
+            )
+        target = obs[:, :OBS_DIM].copy()
+        clockwise = decode(target, ("target_yaw_rate",))[:, 0] < 0
+        target[np.ix_(clockwise, obs_indices(*MIRRORED))] *= -1
+        torques, _ = self.torques.predict(target)
+        if self._max_steering is None:
+            actions = torques
+        else:
+            lateral, heading = (obs[:, self._path] * self._path_scale).T
+            delta = decode(obs, ("steering",))[:, 0] - self.gains[0] * lateral - self.gains[1] * heading
+            command = np.clip(delta / self._max_steering, -1.0, 1.0)
+            actions = np.concatenate([command[:, None], torques], axis=1).astype(np.float32)
         return (actions[0] if single else actions), None
 
 

@@ -13,6 +13,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
+from drift_env.baselines import CourseController
 from drift_env.envs import DriftCorneringEnv, DriftCorneringVectorEnv
 from drift_env.envs.config import COURSES
 from drift_env.envs.core import OBS_DIM
@@ -145,3 +146,37 @@ def test_reset_options_cannot_replace_a_courses_target():
     env = DriftCorneringEnv(**COURSE_DEFAULTS)
     with pytest.raises(InvalidArgumentError, match="target"):
         env.reset(seed=0, options={"target": "a"})
+
+
+def drive(policy, venv, seed=1_000_000):
+    """Runs every env of ``venv`` to its first episode's end: (completed, max |lateral error|)."""
+    obs, _ = venv.reset(seed=seed)
+    n = venv.num_envs
+    alive, completed, worst = np.ones(n, bool), np.zeros(n, bool), np.zeros(n)
+    for _ in range(venv.config.episode_steps):
+        obs, _, terminated, truncated, info = venv.step(policy.predict(obs)[0])
+        worst = np.where(alive, np.maximum(worst, np.abs(info["path_errors"][:, 0])), worst)
+        completed |= alive & info["is_success"]
+        alive &= ~(terminated | truncated)
+        if not alive.any():
+            break
+    return completed, worst
+
+
+@pytest.mark.parametrize("course", ["transition", "radius_change"])
+def test_the_scheduled_controller_completes_the_transitions(course):
+    venv = DriftCorneringVectorEnv(num_envs=4, **{**COURSE_DEFAULTS, "course": course})
+    completed, worst = drive(CourseController(venv.config), venv)
+    assert completed.all() and worst.max() < 3.0
+    # Without its path feedback the same controller loses the paper's (a) -> (b) transition.
+    if course == "transition":
+        open_path = CourseController(venv.config, lateral_gain=0.0, heading_gain=0.0)
+        assert not drive(open_path, venv)[0].any()
+
+
+def test_the_controller_refuses_envs_it_was_not_built_for():
+    with pytest.raises(InvalidArgumentError, match="course"):
+        CourseController(DriftCorneringEnv().config)
+    controller = CourseController(DriftCorneringEnv(**COURSE_DEFAULTS).config)
+    with pytest.raises(InvalidArgumentError, match=r"\(25,\)"):
+        controller.predict(np.zeros(24, dtype=np.float32))

@@ -14,7 +14,7 @@ def python_blocks(path: Path) -> list[str]:
     return re.findall(r"```python\n(.*?)```", path.read_text(), flags=re.DOTALL)
 
 
-@pytest.mark.parametrize("page", ["python-api.md"])
+@pytest.mark.parametrize("page", ["python-api.md", "courses.md"])
 def test_examples_run(page):
     blocks = python_blocks(DOCS / page)
     assert blocks

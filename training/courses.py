@@ -1,0 +1,195 @@
+"""Evaluate the course baselines on the course suites; write docs/courses.md and the figure.
+
+    python -m training.courses                 # -> results/courses/, docs/courses.md
+    python -m training.courses --episodes 10 --out /tmp/courses
+
+Suites (starts and random courses from seed 1,000,000 on; every policy sees the same ones),
+each course with the steering as an action (``DriftCourse-v0``'s defaults):
+
+| suite | course | plant |
+|---|---|---|
+| transition, radius_change, figure8 | the named course, the default start distribution | nominal |
+| random | a held-out random course per episode | nominal |
+| random_same_direction | the same family without direction reversals | nominal |
+| {course}_friction_0.9 | as above | tire friction D x 0.9 |
+
+Policies: ``course_controller`` (``drift_env.baselines.CourseController``: the sliding-mode
+torques of each leg's equilibrium, its steering as feed-forward plus our path feedback) and
+``feed_forward`` (each leg's equilibrium steering and torques, no feedback: the open-loop floor).
+
+Metrics per policy and suite: completion rate (the episode ends at the course's end), mean
+fraction of the course covered, RMS and maximum lateral error (m) over the episode, RMS sideslip
+and yaw-rate errors from the current leg's target (deg, rad/s) over the episode, and the same
+only over completed episodes.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from drift_env.baselines import CourseController
+from drift_env.envs import DriftCorneringVectorEnv
+from drift_env.envs.config import COURSES, DriftConfig
+from drift_env.envs.core import OBS_DIM, decode
+from drift_env.registration import COURSE_DEFAULTS
+
+EVAL_SEED = 1_000_000
+ROOT = Path(__file__).resolve().parents[1]
+PAGE = ROOT / "docs" / "courses.md"
+IN_SOURCE_TREE = (ROOT / "Cargo.toml").exists()
+BEGIN, END = "<!-- results:begin -->", "<!-- results:end -->"
+COURSE_SUITES = (*COURSES, "random")
+PLANTS = {"": {}, "_friction_0.9": {"friction_scale": 0.9}}
+
+
+class FeedForward:
+    """Each leg's equilibrium steering and torques, no feedback (the open-loop floor)."""
+
+    def __init__(self, config: DriftConfig) -> None:
+        self.torque_limit = config.torque_limit
+        self.max_steering = config.core_settings()["steering"]["max_angle"]
+
+    def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
+        obs = np.atleast_2d(observation)[:, :OBS_DIM]
+        steering = decode(obs, ("steering",)) / self.max_steering
+        torques = decode(obs, ("target_torque_front", "target_torque_rear")) / self.torque_limit
+        return np.clip(np.concatenate([steering, torques], axis=1), -1, 1).astype(np.float32), None
+
+
+POLICIES = {"course_controller": CourseController, "feed_forward": FeedForward}
+
+
+@dataclass(frozen=True)
+class Suite:
+    name: str
+    env_kwargs: dict[str, Any]
+
+
+def suites() -> list[Suite]:
+    out = [
+        Suite(f"{course}{label}", {**COURSE_DEFAULTS, "course": course, **plant})
+        for label, plant in PLANTS.items()
+        for course in COURSE_SUITES
+    ]
+    # The random family without direction reversals, to show what the reversals cost.
+    same_direction = {**COURSE_DEFAULTS, "course": "random", "course_family": {"reverse_probability": 0.0}}
+    out.insert(len(COURSE_SUITES), Suite("random_same_direction", same_direction))
+    return out
+
+
+def run_suite(policy_name: str, suite: Suite, episodes: int) -> dict[str, float]:
+    venv = DriftCorneringVectorEnv(num_envs=episodes, **suite.env_kwargs)
+    policy = POLICIES[policy_name](venv.config)
+    obs, _ = venv.reset(seed=EVAL_SEED)
+    alive = np.ones(episodes, dtype=bool)
+    completed = np.zeros(episodes, dtype=bool)
+    covered = np.zeros(episodes)
+    length = np.array([_course_length(venv, i) for i in range(episodes)])
+    sums = {k: np.zeros(episodes) for k in ("lateral", "sideslip", "yaw_rate")}
+    worst, steps = np.zeros(episodes), np.zeros(episodes)
+    for _ in range(venv.config.episode_steps):
+        obs, _, terminated, truncated, info = venv.step(policy.predict(obs)[0])
+        err = info["state"] - info["target"]
+        lateral = info["path_errors"][:, 0]
+        for key, value in (("lateral", lateral), ("sideslip", np.degrees(err[:, 1])), ("yaw_rate", err[:, 2])):
+            sums[key] += np.where(alive, value**2, 0.0)
+        worst = np.where(alive, np.maximum(worst, np.abs(lateral)), worst)
+        covered = np.where(alive, info["path_point"][:, 2], covered)
+        steps += alive
+        completed |= alive & info["is_success"]
+        alive &= ~(terminated | truncated)
+        if not alive.any():
+            break
+    rms = {k: np.sqrt(v / np.maximum(steps, 1)) for k, v in sums.items()}
+    row = {
+        "completed": float(completed.mean()),
+        "covered": float(np.mean(np.clip(covered / length, 0.0, 1.0))),
+        "rms_lateral_m": float(rms["lateral"].mean()),
+        "max_lateral_m": float(worst.mean()),
+        "rms_dbeta_deg": float(rms["sideslip"].mean()),
+        "rms_dr": float(rms["yaw_rate"].mean()),
+    }
+    for key, name in (("rms_lateral_m", "lateral"), ("rms_dbeta_deg", "sideslip"), ("rms_dr", "yaw_rate")):
+        row[f"{key}_completed"] = float(rms[name][completed].mean()) if completed.any() else float("nan")
+    return row
+
+
+def _course_length(venv: DriftCorneringVectorEnv, index: int) -> float:
+    """Length of env ``index``'s course, m (from its snapshot's legs)."""
+    legs = venv._core.snapshot()[index][5][0]
+    return float(sum(radius * turn for radius, _, _, _, turn in legs))
+
+
+COLUMNS = (
+    "completed",
+    "covered",
+    "rms_lateral_m",
+    "max_lateral_m",
+    "rms_dbeta_deg",
+    "rms_dr",
+    "rms_lateral_m_completed",
+    "rms_dbeta_deg_completed",
+    "rms_dr_completed",
+)
+
+
+def table(rows: list[dict[str, Any]]) -> str:
+    head = "| suite | policy | completed | covered | RMS lateral (m) | max lateral (m) | RMS dbeta (deg) | RMS dr (rad/s) |"
+    lines = [head, "|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        lines.append(
+            f"| {r['suite']} | {r['policy']} | {r['completed']:.0%} | {r['covered']:.0%} | {r['rms_lateral_m']:.2f} | "
+            f"{r['max_lateral_m']:.2f} | {r['rms_dbeta_deg']:.1f} | {r['rms_dr']:.3f} |"
+        )
+    return "\n".join(lines)
+
+
+def write_page(rows: list[dict[str, Any]], episodes: int) -> None:
+    """Replaces the block between the page's results markers."""
+    before, rest = PAGE.read_text().split(BEGIN)
+    after = rest.split(END)[1]
+    body = (
+        f"{BEGIN}\nWritten by `python -m training.courses` ({episodes} episodes per suite, seed "
+        f"{EVAL_SEED:,} on; RMS and maximum over each episode, averaged over episodes).\n\n{table(rows)}\n{END}"
+    )
+    PAGE.write_text(before + body + after)
+
+
+def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--episodes", type=int, default=100, help="episodes per suite (default 100)")
+    parser.add_argument("--out", type=Path, default=ROOT / "results" / "courses")
+    args = parser.parse_args(argv)
+    if args.episodes < 1:
+        parser.error("--episodes must be >= 1")
+    rows = []
+    for suite in suites():
+        n = args.episodes
+        for name in POLICIES:
+            row = {"suite": suite.name, "policy": name, **run_suite(name, suite, n)}
+            rows.append(row)
+            print(
+                f"{suite.name:26s} {name:18s} completed {row['completed']:.0%}, max lateral {row['max_lateral_m']:.2f} m"
+            )
+    args.out.mkdir(parents=True, exist_ok=True)
+    with (args.out / "metrics.csv").open("w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=["suite", "policy", *COLUMNS])
+        writer.writeheader()
+        writer.writerows({k: (f"{v:.4g}" if isinstance(v, float) else v) for k, v in r.items()} for r in rows)
+    if IN_SOURCE_TREE and args.out == ROOT / "results" / "courses":
+        write_page(rows, args.episodes)
+    return rows
+
+
+def cli() -> None:
+    main()
+
+
+if __name__ == "__main__":
+    cli()

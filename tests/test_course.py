@@ -180,3 +180,16 @@ def test_the_controller_refuses_envs_it_was_not_built_for():
     controller = CourseController(DriftCorneringEnv(**COURSE_DEFAULTS).config)
     with pytest.raises(InvalidArgumentError, match=r"\(25,\)"):
         controller.predict(np.zeros(24, dtype=np.float32))
+
+
+def test_frames_show_the_path_and_its_preview():
+    from drift_env.envs.rendering import PREVIEW
+
+    env = gym.make("DriftCourse-v0", course="figure8", render_mode="rgb_array")
+    env.reset(seed=0)
+    frame = env.render()
+    assert frame.shape == (500, 500, 3)
+    assert (frame == np.array(PREVIEW, dtype=np.uint8)).all(axis=2).sum() > 20, "preview points drawn"
+    plain = gym.make("DriftCornering-v0", render_mode="rgb_array")
+    plain.reset(seed=0)
+    assert not (plain.render() == np.array(PREVIEW, dtype=np.uint8)).all(axis=2).any()

@@ -1,5 +1,6 @@
-"""Top-down frames of DriftCornering: car body and wheels, the target circle, the trail,
-tire-force arrows and a readout of V, beta and the torques.
+"""Top-down frames of DriftCornering: car body and wheels, the target circle (on a course: the
+path, its corridor and the preview points), the trail, tire-force arrows and a readout of V,
+beta and the torques.
 
 Frames are rasterised with Pillow (a few milliseconds each, so ``RecordVideo`` records in real
 time); ``render_mode="human"`` shows them in a pygame window (the ``render`` extra).
@@ -24,7 +25,7 @@ FORCE_SCALE = 1.0 / 2500.0  # m of arrow per N
 TRAIL_LENGTH = 2000  # samples kept
 GRID = 5.0  # m between grid lines
 
-BACKGROUND, GRID_COLOUR, TARGET, TRAIL, BODY, WHEEL, FORCE, TEXT = (
+BACKGROUND, GRID_COLOUR, TARGET, TRAIL, BODY, WHEEL, FORCE, TEXT, CORRIDOR, PREVIEW = (
     (250, 250, 250),
     (225, 225, 225),
     (140, 140, 140),
@@ -33,7 +34,11 @@ BACKGROUND, GRID_COLOUR, TARGET, TRAIL, BODY, WHEEL, FORCE, TEXT = (
     (20, 20, 20),
     (214, 39, 40),
     (30, 30, 30),
+    (200, 200, 200),
+    (44, 160, 44),
 )
+PREVIEW_DISTANCES = (2.0, 5.0, 10.0)  # m ahead, as the course observation previews the path
+PATH_STEP = 0.25  # m between the points of a drawn path
 
 
 def _box(cx: float, cy: float, heading: float, length: float, width: float) -> NDArray[np.float64]:
@@ -55,13 +60,54 @@ class Scene:
     body_forces: tuple[tuple[float, float], tuple[float, float]]
     torques: NDArray[np.float64]
     trail: NDArray[np.float64]  # (k, 2) positions
+    course: CourseView | None = None
 
     @classmethod
     def of(cls, core: BatchEnv, index: int, torques: NDArray[np.float64], trail: NDArray[np.float64]) -> Scene:
-        _, steering, _, radius = core.target(index)
+        _, _, _, radius = core.target(index)
+        course = core.course(index)
         return cls(
-            core.full_state(index), steering, radius, core.plant_params(index), core.body_forces(index), torques, trail
+            core.full_state(index),
+            core.steering(index),
+            radius,
+            core.plant_params(index),
+            core.body_forces(index),
+            torques,
+            trail,
+            None if course is None else CourseView(*course),
         )
+
+
+@dataclass(frozen=True)
+class CourseView:
+    """A course as a frame draws it: its arcs (centre x, centre y, radius, direction, start
+    angle, turn), the car's distance along it and the corridor's half-width, m."""
+
+    arcs: list[tuple[float, float, float, float, float, float]]
+    distance: float
+    corridor: float
+
+    def points(self, offset: float = 0.0) -> NDArray[np.float64]:
+        """(k, 2) points along the path, shifted ``offset`` m to its left."""
+        out = []
+        for cx, cy, radius, direction, start, turn in self.arcs:
+            angles = start + direction * np.linspace(0.0, turn, max(2, math.ceil(radius * turn / PATH_STEP)))
+            r = radius - direction * offset
+            out.append(np.stack([cx + r * np.cos(angles), cy + r * np.sin(angles)], axis=1))
+        return np.concatenate(out)
+
+    def point_at(self, distance: float) -> tuple[float, float]:
+        """The path point ``distance`` m from the start (the end past it)."""
+        arc, along = self.arcs[-1], self.arcs[-1][2] * self.arcs[-1][5]  # past the end: the end
+        for candidate in self.arcs:
+            length = candidate[2] * candidate[5]
+            if distance <= length:
+                arc, along = candidate, distance
+                break
+            distance -= length
+        cx, cy, radius, direction, start, _ = arc
+        angle = start + direction * along / radius
+        return (cx + radius * math.cos(angle), cy + radius * math.sin(angle))
 
 
 def draw(scene: Scene) -> NDArray[np.uint8]:
@@ -82,13 +128,22 @@ def draw(scene: Scene) -> NDArray[np.uint8]:
     for k in range(math.floor((py - VIEW_HALF_WIDTH) / GRID), math.ceil((py + VIEW_HALF_WIDTH) / GRID) + 1):
         y = SIZE / 2 - (k * GRID - py) * SCALE
         canvas.line([(0, y), (SIZE, y)], fill=GRID_COLOUR)
-    # Target circle: radius R, tangent to the current velocity, centre to its left.
-    course = heading + beta
-    (cx, cy), r = (
-        pixels(np.array([px - scene.radius * math.sin(course), py + scene.radius * math.cos(course)]))[0],
-        scene.radius * SCALE,
-    )
-    canvas.ellipse([cx - r, cy - r, cx + r, cy + r], outline=TARGET, width=1)
+    if scene.course is None:
+        # Target circle: radius R, tangent to the current velocity, centre to its left.
+        course = heading + beta
+        (cx, cy), r = (
+            pixels(np.array([px - scene.radius * math.sin(course), py + scene.radius * math.cos(course)]))[0],
+            scene.radius * SCALE,
+        )
+        canvas.ellipse([cx - r, cy - r, cx + r, cy + r], outline=TARGET, width=1)
+    else:
+        path = scene.course
+        for side in (-1.0, 1.0):
+            canvas.line(pixels(path.points(side * path.corridor)), fill=CORRIDOR, width=1)
+        canvas.line(pixels(path.points()), fill=TARGET, width=2)
+        for d in PREVIEW_DISTANCES:
+            (x, y) = pixels(np.array(path.point_at(path.distance + d)))[0]
+            canvas.ellipse([x - 4, y - 4, x + 4, y + 4], fill=PREVIEW)
     if len(scene.trail) > 1:
         canvas.line(pixels(scene.trail), fill=TRAIL, width=2)
     offset = 0.5 * (p.l_front - p.l_rear)
@@ -126,9 +181,12 @@ def draw(scene: Scene) -> NDArray[np.uint8]:
     )
     canvas.rectangle([4, 4, 130, 78], fill=(255, 255, 255), outline=(180, 180, 180))
     canvas.multiline_text((8, 7), readout, fill=TEXT, spacing=2)
-    canvas.text(
-        (SIZE - 8, SIZE - 8), f"R = {scene.radius:.1f} m, target dashed grey, forces red", fill=TEXT, anchor="rd"
+    legend = (
+        f"R = {scene.radius:.1f} m, target dashed grey, forces red"
+        if scene.course is None
+        else f"path grey, corridor +-{scene.course.corridor:g} m, preview green, forces red"
     )
+    canvas.text((SIZE - 8, SIZE - 8), legend, fill=TEXT, anchor="rd")
     return np.asarray(image)
 
 

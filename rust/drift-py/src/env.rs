@@ -80,6 +80,25 @@ impl PyBatchEnv {
         self.inner.config().action_dim()
     }
 
+    /// Env `index`'s course: (arcs, distance along the path in m, corridor half-width in m), each
+    /// arc (centre x, centre y, radius, direction, start angle about the centre, turn); None off
+    /// a course.
+    #[allow(clippy::type_complexity)]
+    fn course(&self, index: usize) -> PyDriftResult<Option<(Vec<(f64, f64, f64, f64, f64, f64)>, f64, f64)>> {
+        let corridor = self.inner.config().course().map_or(0.0, |c| c.corridor);
+        Ok(self.inner.course(index)?.map(|(course, progress)| {
+            let arcs = course
+                .arcs
+                .iter()
+                .map(|a| {
+                    let start = (a.start[1] - a.centre[1]).atan2(a.start[0] - a.centre[0]);
+                    (a.centre[0], a.centre[1], a.leg.radius, a.leg.direction, start, a.leg.turn)
+                })
+                .collect();
+            (arcs, progress.distance, corridor)
+        }))
+    }
+
     /// Steering angle of env `index`, rad.
     fn steering(&self, index: usize) -> PyDriftResult<f64> {
         Ok(self.inner.steering(index)?)

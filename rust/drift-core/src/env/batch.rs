@@ -231,6 +231,11 @@ impl BatchEnv {
         task::obs_dim(&self.config)
     }
 
+    /// Env `i`'s course and the car's progress along it, if it drives one.
+    pub fn course(&self, i: usize) -> Result<Option<&(Course, Progress)>> {
+        Ok(self.slot(i)?.course.as_ref())
+    }
+
     /// Steering angle of env `i`, rad.
     pub fn steering(&self, i: usize) -> Result<f64> {
         Ok(self.slot(i)?.steering)

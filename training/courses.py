@@ -46,6 +46,8 @@ IN_SOURCE_TREE = (ROOT / "Cargo.toml").exists()
 BEGIN, END = "<!-- results:begin -->", "<!-- results:end -->"
 COURSE_SUITES = (*COURSES, "random")
 PLANTS = {"": {}, "_friction_0.9": {"friction_scale": 0.9}}
+# The car's outline in the figures, m from the centre of mass: forward, left (as the frames draw it).
+FOOTPRINT = np.array([[2.6, 0.85], [-2.0, 0.85], [-2.0, -0.85], [2.6, -0.85]])
 
 
 class FeedForward:
@@ -161,6 +163,93 @@ def write_page(rows: list[dict[str, Any]], episodes: int) -> None:
     PAGE.write_text(before + body + after)
 
 
+def record(course: str) -> dict[str, Any]:
+    """One episode of the course controller on ``course`` (seed EVAL_SEED): per step the pose,
+    state, target, steering, its target, torques and their targets, and the course's geometry."""
+    from drift_env.envs.rendering import CourseView
+
+    venv = DriftCorneringVectorEnv(num_envs=1, **{**COURSE_DEFAULTS, "course": course})
+    policy = CourseController(venv.config)
+    obs, _ = venv.reset(seed=EVAL_SEED)
+    view = CourseView(*venv._core.course(0))
+    keys = ("pose", "state", "target", "steering", "steering_target", "torques", "torque_targets")
+    rows: dict[str, list[Any]] = {k: [] for k in keys}
+    for _ in range(venv.config.episode_steps):
+        targets = decode(obs[:, :OBS_DIM], ("steering", "target_torque_front", "target_torque_rear"))[0]
+        obs, _, terminated, truncated, info = venv.step(policy.predict(obs)[0])
+        for key, value in (
+            ("pose", info["pose"][0]),
+            ("state", info["state"][0]),
+            ("target", info["target"][0]),
+            ("steering", info["steering"][0]),
+            ("steering_target", targets[0]),
+            ("torques", info["torques"][0]),
+            ("torque_targets", targets[1:]),
+        ):
+            rows[key].append(value)
+        if terminated[0] or truncated[0]:
+            break
+    out = {k: np.array(v) for k, v in rows.items()}
+    out.update(view=view, dt=venv.config.control_dt, termination=str(info["termination"][0]))
+    return out
+
+
+def plot_courses(out: Path) -> Path:
+    """The course controller on each named course: the path with the corridor and the car's
+    footprint every second, and the time series of V, beta, r, delta, T_F, T_R against their
+    targets."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.patches import Polygon
+
+    names = list(COURSES)
+    fig, axes = plt.subplots(len(names), 3, figsize=(15, 4.2 * len(names)), gridspec_kw={"width_ratios": [1.2, 1, 1]})
+    for row, name in zip(axes, names, strict=True):
+        run = record(name)
+        view, pose = run["view"], run["pose"]
+        xy = row[0]
+        for side in (-1.0, 1.0):
+            xy.plot(*view.points(side * view.corridor).T, color="0.8", lw=0.8)
+        xy.plot(*view.points().T, color="0.4", lw=1.2, label="path")
+        xy.plot(pose[:, 0], pose[:, 1], color="tab:orange", lw=1.2, label="car")
+        every = round(1.0 / run["dt"])
+        for x, y, psi in pose[::every]:
+            c, s = np.cos(psi), np.sin(psi)
+            corners = FOOTPRINT @ np.array([[c, s], [-s, c]])
+            xy.add_patch(Polygon(np.add(corners, (x, y)), closed=True, fill=False, color="tab:blue", lw=0.8))
+        xy.set_aspect("equal")
+        xy.set_title(f"{name}: {run['termination']}")
+        xy.legend(loc="upper right", fontsize=8)
+        t = np.arange(1, len(pose) + 1) * run["dt"]
+        state, target = run["state"], run["target"]
+        ax = row[1]
+        ax.plot(t, np.degrees(state[:, 1]), color="tab:blue", label="beta (deg)")
+        ax.plot(t, np.degrees(target[:, 1]), color="tab:blue", ls="--", lw=0.8)
+        ax.plot(t, np.degrees(run["steering"]), color="tab:green", label="delta (deg)")
+        ax.plot(t, np.degrees(run["steering_target"]), color="tab:green", ls="--", lw=0.8)
+        ax.plot(t, 10 * state[:, 2], color="tab:red", label="10 r (rad/s)")
+        ax.plot(t, 10 * target[:, 2], color="tab:red", ls="--", lw=0.8)
+        ax.plot(t, state[:, 0], color="k", label="V (m/s)")
+        ax.plot(t, target[:, 0], color="k", ls="--", lw=0.8)
+        ax.set_xlabel("t (s)")
+        ax.legend(fontsize=8, ncol=2)
+        ax.set_title("state (solid) and target (dashed)")
+        ax = row[2]
+        for k, (label, colour) in enumerate((("T_F", "tab:purple"), ("T_R", "tab:brown"))):
+            ax.plot(t, run["torques"][:, k], color=colour, lw=0.8, label=f"{label} (N m)")
+            ax.plot(t, run["torque_targets"][:, k], color=colour, ls="--")
+        ax.set_xlabel("t (s)")
+        ax.legend(fontsize=8)
+        ax.set_title("torques and the legs' equilibrium torques (dashed)")
+    fig.tight_layout()
+    path = out / "fig_courses.png"
+    fig.savefig(path, dpi=80)
+    plt.close(fig)
+    return path
+
+
 def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--episodes", type=int, default=100, help="episodes per suite (default 100)")
@@ -182,6 +271,7 @@ def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
         writer = csv.DictWriter(f, fieldnames=["suite", "policy", *COLUMNS])
         writer.writeheader()
         writer.writerows({k: (f"{v:.4g}" if isinstance(v, float) else v) for k, v in r.items()} for r in rows)
+    print(f"figure: {plot_courses(args.out)}")
     if IN_SOURCE_TREE and args.out == ROOT / "results" / "courses":
         write_page(rows, args.episodes)
     return rows

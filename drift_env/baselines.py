@@ -229,7 +229,7 @@ class ResidualPolicy:
 
 
 POLICY_DIR = Path(__file__).resolve().parent / "policies"
-PPO_VARIANTS = ("nominal", "domain_randomised", "residual_narrow_reward")
+PPO_VARIANTS = ("nominal", "domain_randomised", "small_residual_narrow_reward")
 
 
 class PPOPolicy:
@@ -323,8 +323,8 @@ def _stable_baselines3():
 def load_ppo(variant: str = "nominal") -> PPOPolicy | ResidualPolicy:
     """The PPO policy shipped with drift_env: ``"nominal"`` (trained on the random family),
     ``"domain_randomised"`` (the same with tire friction and mass randomised) or
-    ``"residual_narrow_reward"`` (a ``ResidualPolicy``: a learned correction of the
-    sliding-mode controller, trained with the narrow reward). Needs stable-baselines3 (and so
+    ``"small_residual_narrow_reward"`` (a ``ResidualPolicy``: a learned correction of the
+    sliding-mode controller of at most 0.1 per action, trained with the narrow reward). Needs stable-baselines3 (and so
     PyTorch)."""
     if variant not in PPO_VARIANTS:
         raise InvalidArgumentError(f"variant must be one of {PPO_VARIANTS}, got {variant!r}")

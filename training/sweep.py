@@ -26,8 +26,9 @@ Layout of ``--out``:
   the test starts.
 
 The default configs are nominal, domain_randomised and the precision levers of
-``training/configs.py`` (residual, narrow_reward, residual_narrow_reward); nominal,
-domain_randomised and residual_narrow_reward are shipped.
+``training/configs.py`` (residual, narrow_reward, residual_narrow_reward,
+small_residual_narrow_reward, residual_narrow_reward_6m); nominal, domain_randomised and
+small_residual_narrow_reward are shipped.
 
 Shipping rule (``--ship``): for each shipped config, the trial with the median validation score (mean
 return over all validation episodes; the lower median for an even count) becomes
@@ -54,7 +55,15 @@ from drift_env.baselines import PPO_VARIANTS
 from training.configs import CONFIGS
 
 SHIPPED_CONFIGS = PPO_VARIANTS  # the configs behind drift_env/policies/ppo_<config>
-DEFAULT_CONFIGS = ("nominal", "domain_randomised", "residual", "narrow_reward", "residual_narrow_reward")
+DEFAULT_CONFIGS = (
+    "nominal",
+    "domain_randomised",
+    "residual",
+    "narrow_reward",
+    "residual_narrow_reward",
+    "small_residual_narrow_reward",
+    "residual_narrow_reward_6m",
+)
 DEFAULT_SEEDS = (0, 1, 2, 3, 4)
 VALIDATION_SEED = 2_000_000
 BASELINES = "baselines"

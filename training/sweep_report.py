@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from training.evaluate import EPISODE_COLUMNS, suites
-from training.sweep import BASELINES, DEFAULT_CONFIGS, VALIDATION_SEED, Trial, read_record
+from training.sweep import BASELINES, DEFAULT_CONFIGS, SHIPPED_CONFIGS, VALIDATION_SEED, Trial, read_record
 
 CONTROLLER = "sliding_mode"
 BOOTSTRAP_REPS = 2000
@@ -206,8 +206,9 @@ def policies(data: SweepData) -> list[str]:
     return [*data.families, *data.baselines]
 
 
-def table(data: SweepData, metric: str, group: str | None = None) -> str:
-    shown = policies(data)
+def table(data: SweepData, metric: str, group: str | None = None, shown: list[str] | None = None) -> str:
+    """``metric`` per suite (of ``group``, or all) for the policies ``shown`` (default: all)."""
+    shown = policies(data) if shown is None else shown
     lines = ["| suite | " + " | ".join(shown) + " |", "|---|" + "---|" * len(shown)]
     for suite in data.suites:
         if group is None or data.groups[suite] == group:
@@ -406,7 +407,9 @@ def report(sweep: Path, page: Path | None, readme_block: tuple[Path, str, str] |
     data = load(sweep)
     write_csv(data, sweep / "intervals.csv")
     plot(data, sweep / "fig_intervals.png")
-    headline = table(data, "success", "nominal")
+    # The README's table: the shipped families and the baselines (docs/sweep.md has every family).
+    shipped = [p for p in policies(data) if p.removeprefix("ppo_") in SHIPPED_CONFIGS or p in data.baselines]
+    headline = table(data, "success", "nominal", shipped)
     if page is not None:
         runs = "; ".join(f"{family}, seeds {', '.join(map(str, seeds))}" for family, seeds in data.trials.items())
         timesteps = data.settings["timesteps"]

@@ -18,7 +18,9 @@ torques of each leg's equilibrium, its steering as feed-forward plus our path fe
 ``feed_forward`` (each leg's equilibrium steering and torques, no feedback: the open-loop floor).
 
 Metrics per policy and suite: completion rate (the episode ends at the course's end), mean
-fraction of the course covered, RMS and maximum lateral error (m) over the episode, RMS sideslip
+fraction of the course covered, the fraction of the episode's steps within the success band
+of the current leg's target (|dV| <= 0.25 m/s, |dbeta| <= 2 deg, |dr| <= 0.1 rad/s: whether
+the car drifts as the leg asks, which completion alone does not say), RMS and maximum lateral error (m) over the episode, RMS sideslip
 and yaw-rate errors from the current leg's target (deg, rad/s) over the episode, and the same
 only over completed episodes.
 """
@@ -38,8 +40,10 @@ from drift_env.envs import DriftCorneringVectorEnv
 from drift_env.envs.config import COURSES, DriftConfig
 from drift_env.envs.core import OBS_DIM, decode
 from drift_env.registration import COURSE_DEFAULTS
+from drift_env.scenarios import SUCCESS_BAND
 
 EVAL_SEED = 1_000_000
+BAND = np.array(SUCCESS_BAND)
 ROOT = Path(__file__).resolve().parents[1]
 PAGE = ROOT / "docs" / "courses.md"
 IN_SOURCE_TREE = (ROOT / "Cargo.toml").exists()
@@ -85,15 +89,16 @@ def suites() -> list[Suite]:
     return out
 
 
-def run_suite(policy_name: str, suite: Suite, episodes: int) -> dict[str, float]:
+def run_suite(policy_name: str, suite: Suite, episodes: int, seed: int = EVAL_SEED) -> dict[str, float]:
     venv = DriftCorneringVectorEnv(num_envs=episodes, **suite.env_kwargs)
     policy = POLICIES[policy_name](venv.config)
-    obs, _ = venv.reset(seed=EVAL_SEED)
+    obs, _ = venv.reset(seed=seed)
     alive = np.ones(episodes, dtype=bool)
     completed = np.zeros(episodes, dtype=bool)
     covered = np.zeros(episodes)
     length = np.array([_course_length(venv, i) for i in range(episodes)])
     sums = {k: np.zeros(episodes) for k in ("lateral", "sideslip", "yaw_rate")}
+    in_band = np.zeros(episodes)
     worst, steps = np.zeros(episodes), np.zeros(episodes)
     for _ in range(venv.config.episode_steps):
         obs, _, terminated, truncated, info = venv.step(policy.predict(obs)[0])
@@ -102,6 +107,7 @@ def run_suite(policy_name: str, suite: Suite, episodes: int) -> dict[str, float]
         for key, value in (("lateral", lateral), ("sideslip", np.degrees(err[:, 1])), ("yaw_rate", err[:, 2])):
             sums[key] += np.where(alive, value**2, 0.0)
         worst = np.where(alive, np.maximum(worst, np.abs(lateral)), worst)
+        in_band += alive & np.all(np.abs(err[:, :3]) <= BAND, axis=1)
         covered = np.where(alive, info["path_point"][:, 2], covered)
         steps += alive
         completed |= alive & info["is_success"]
@@ -112,6 +118,7 @@ def run_suite(policy_name: str, suite: Suite, episodes: int) -> dict[str, float]
     row = {
         "completed": float(completed.mean()),
         "covered": float(np.mean(np.clip(covered / length, 0.0, 1.0))),
+        "in_band": float(np.mean(in_band / np.maximum(steps, 1))),
         "rms_lateral_m": float(rms["lateral"].mean()),
         "max_lateral_m": float(worst.mean()),
         "rms_dbeta_deg": float(rms["sideslip"].mean()),
@@ -131,6 +138,7 @@ def _course_length(venv: DriftCorneringVectorEnv, index: int) -> float:
 COLUMNS = (
     "completed",
     "covered",
+    "in_band",
     "rms_lateral_m",
     "max_lateral_m",
     "rms_dbeta_deg",
@@ -142,11 +150,15 @@ COLUMNS = (
 
 
 def table(rows: list[dict[str, Any]]) -> str:
-    head = "| suite | policy | completed | covered | RMS lateral (m) | max lateral (m) | RMS dbeta (deg) | RMS dr (rad/s) |"
-    lines = [head, "|---|---|---|---|---|---|---|---|"]
+    head = (
+        "| suite | policy | completed | covered | in band | RMS lateral (m) | max lateral (m) | RMS dbeta (deg) "
+        "| RMS dr (rad/s) |"
+    )
+    lines = [head, "|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         lines.append(
-            f"| {r['suite']} | {r['policy']} | {r['completed']:.0%} | {r['covered']:.0%} | {r['rms_lateral_m']:.2f} | "
+            f"| {r['suite']} | {r['policy']} | {r['completed']:.0%} | {r['covered']:.0%} | {r['in_band']:.0%} | "
+            f"{r['rms_lateral_m']:.2f} | "
             f"{r['max_lateral_m']:.2f} | {r['rms_dbeta_deg']:.1f} | {r['rms_dr']:.3f} |"
         )
     return "\n".join(lines)
@@ -254,6 +266,13 @@ def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--episodes", type=int, default=100, help="episodes per suite (default 100)")
     parser.add_argument("--out", type=Path, default=ROOT / "results" / "courses")
+    parser.add_argument(
+        "--seed",
+        type=int,
+        default=EVAL_SEED,
+        help=f"first seed of the starts and random courses (default {EVAL_SEED:,}, the test set; other seeds "
+        "write only --out)",
+    )
     args = parser.parse_args(argv)
     if args.episodes < 1:
         parser.error("--episodes must be >= 1")
@@ -261,7 +280,7 @@ def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
     for suite in suites():
         n = args.episodes
         for name in POLICIES:
-            row = {"suite": suite.name, "policy": name, **run_suite(name, suite, n)}
+            row = {"suite": suite.name, "policy": name, **run_suite(name, suite, n, args.seed)}
             rows.append(row)
             print(
                 f"{suite.name:26s} {name:18s} completed {row['completed']:.0%}, max lateral {row['max_lateral_m']:.2f} m"
@@ -272,7 +291,7 @@ def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
         writer.writeheader()
         writer.writerows({k: (f"{v:.4g}" if isinstance(v, float) else v) for k, v in r.items()} for r in rows)
     print(f"figure: {plot_courses(args.out)}")
-    if IN_SOURCE_TREE and args.out == ROOT / "results" / "courses":
+    if IN_SOURCE_TREE and args.out == ROOT / "results" / "courses" and args.seed == EVAL_SEED:
         write_page(rows, args.episodes)
     return rows
 

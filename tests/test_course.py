@@ -193,3 +193,20 @@ def test_frames_show_the_path_and_its_preview():
     plain = gym.make("DriftCornering-v0", render_mode="rgb_array")
     plain.reset(seed=0)
     assert not (plain.render() == np.array(PREVIEW, dtype=np.uint8)).all(axis=2).any()
+
+
+def test_settling_counts_the_time_from_a_transition_to_staying_in_the_band():
+    from training.courses import Settling, settling_fraction
+
+    s = Settling(2, dt=0.1)
+    alive = np.ones(2, bool)
+    inside_steps = {0: [True, True], 1: [True, True], 2: [False, False], 3: [False, True], 4: [False, True]}
+    for k in range(10):
+        changed = np.array([k == 2, k == 2])
+        inside = np.array(inside_steps.get(k, [True, k < 9]))
+        ended = np.array([k == 9, k == 9])
+        s.record(k, changed, inside, alive, ended, completed=np.array([True, False]))
+    # Env 0: out of the band on steps 2-4 after the transition at 2, in it to the end: 0.3 s.
+    # Env 1: its episode ended outside the band: the transition never settled.
+    assert s.transitions == 2 and s.times == pytest.approx([0.3])
+    assert settling_fraction(s) == 0.5

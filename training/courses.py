@@ -20,7 +20,9 @@ torques of each leg's equilibrium, its steering as feed-forward plus our path fe
 Metrics per policy and suite: completion rate (the episode ends at the course's end), mean
 fraction of the course covered, the fraction of the episode's steps within the success band
 of the current leg's target (|dV| <= 0.25 m/s, |dbeta| <= 2 deg, |dr| <= 0.1 rad/s: whether
-the car drifts as the leg asks, which completion alone does not say), RMS and maximum lateral error (m) over the episode, RMS sideslip
+the car drifts as the leg asks, which completion alone does not say), the fraction of the
+transitions (target changes between legs) after which the car settled into the band for the
+rest of the leg and the mean time that took, RMS and maximum lateral error (m) over the episode, RMS sideslip
 and yaw-rate errors from the current leg's target (deg, rad/s) over the episode, and the same
 only over completed episodes.
 """
@@ -34,6 +36,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from drift_env.baselines import CourseController
 from drift_env.envs import DriftCorneringVectorEnv
@@ -89,6 +92,35 @@ def suites() -> list[Suite]:
     return out
 
 
+class Settling:
+    """Settling after each transition (a change of the target between legs): the time from the
+    transition until the car stays in the success band for the rest of the leg. A transition
+    settles if the leg's last step is in the band and its episode did not terminate early."""
+
+    def __init__(self, n: int, dt: float) -> None:
+        self.dt = dt
+        self.joint = np.full(n, -1)  # step of the last transition (-1: none yet)
+        self.last_out = np.full(n, -1)  # last step out of the band since it
+        self.times: list[float] = []
+        self.transitions = 0
+
+    def close(self, indices: NDArray[np.intp], last_step: int, settled: NDArray[np.bool_]) -> None:
+        for i in indices:
+            if self.joint[i] >= 0:
+                self.transitions += 1
+                if settled[i] and self.last_out[i] < last_step:
+                    self.times.append((self.last_out[i] + 1 - self.joint[i]) * self.dt)
+            self.joint[i] = -1
+
+    def record(self, step: int, changed, inside, alive, ended, completed) -> None:
+        """After step ``step``: ``changed`` envs entered a new leg on it, ``ended`` ones ended."""
+        self.close(np.flatnonzero(alive & changed), step - 1, np.ones_like(changed))
+        self.joint[alive & changed] = step
+        self.last_out[alive & changed] = step - 1
+        self.last_out[alive & ~inside] = step
+        self.close(np.flatnonzero(alive & ended), step, completed)
+
+
 def run_suite(policy_name: str, suite: Suite, episodes: int, seed: int = EVAL_SEED) -> dict[str, float]:
     venv = DriftCorneringVectorEnv(num_envs=episodes, **suite.env_kwargs)
     policy = POLICIES[policy_name](venv.config)
@@ -100,14 +132,21 @@ def run_suite(policy_name: str, suite: Suite, episodes: int, seed: int = EVAL_SE
     sums = {k: np.zeros(episodes) for k in ("lateral", "sideslip", "yaw_rate")}
     in_band = np.zeros(episodes)
     worst, steps = np.zeros(episodes), np.zeros(episodes)
-    for _ in range(venv.config.episode_steps):
+    settling = Settling(episodes, venv.config.control_dt)
+    previous = None
+    for k in range(venv.config.episode_steps):
         obs, _, terminated, truncated, info = venv.step(policy.predict(obs)[0])
         err = info["state"] - info["target"]
+        inside = np.all(np.abs(err[:, :3]) <= BAND, axis=1)
+        changed = np.zeros(episodes, bool) if previous is None else np.any(info["target"] != previous, axis=1)
+        previous = info["target"]
+        ended = terminated | truncated
+        settling.record(k, changed, inside, alive, ended, info["is_success"])
         lateral = info["path_errors"][:, 0]
         for key, value in (("lateral", lateral), ("sideslip", np.degrees(err[:, 1])), ("yaw_rate", err[:, 2])):
             sums[key] += np.where(alive, value**2, 0.0)
         worst = np.where(alive, np.maximum(worst, np.abs(lateral)), worst)
-        in_band += alive & np.all(np.abs(err[:, :3]) <= BAND, axis=1)
+        in_band += alive & inside
         covered = np.where(alive, info["path_point"][:, 2], covered)
         steps += alive
         completed |= alive & info["is_success"]
@@ -119,6 +158,8 @@ def run_suite(policy_name: str, suite: Suite, episodes: int, seed: int = EVAL_SE
         "completed": float(completed.mean()),
         "covered": float(np.mean(np.clip(covered / length, 0.0, 1.0))),
         "in_band": float(np.mean(in_band / np.maximum(steps, 1))),
+        "settled": settling_fraction(settling),
+        "settle_s": float(np.mean(settling.times)) if settling.times else float("nan"),
         "rms_lateral_m": float(rms["lateral"].mean()),
         "max_lateral_m": float(worst.mean()),
         "rms_dbeta_deg": float(rms["sideslip"].mean()),
@@ -127,6 +168,11 @@ def run_suite(policy_name: str, suite: Suite, episodes: int, seed: int = EVAL_SE
     for key, name in (("rms_lateral_m", "lateral"), ("rms_dbeta_deg", "sideslip"), ("rms_dr", "yaw_rate")):
         row[f"{key}_completed"] = float(rms[name][completed].mean()) if completed.any() else float("nan")
     return row
+
+
+def settling_fraction(settling: Settling) -> float:
+    """Fraction of the transitions that settled (nan for courses without transitions)."""
+    return len(settling.times) / settling.transitions if settling.transitions else float("nan")
 
 
 def _course_length(venv: DriftCorneringVectorEnv, index: int) -> float:
@@ -139,6 +185,8 @@ COLUMNS = (
     "completed",
     "covered",
     "in_band",
+    "settled",
+    "settle_s",
     "rms_lateral_m",
     "max_lateral_m",
     "rms_dbeta_deg",
@@ -151,17 +199,21 @@ COLUMNS = (
 
 def table(rows: list[dict[str, Any]]) -> str:
     head = (
-        "| suite | policy | completed | covered | in band | RMS lateral (m) | max lateral (m) | RMS dbeta (deg) "
-        "| RMS dr (rad/s) |"
+        "| suite | policy | completed | covered | in band | settled | settling (s) | RMS lateral (m) | max lateral (m) "
+        "| RMS dbeta (deg) | RMS dr (rad/s) |"
     )
-    lines = [head, "|---|---|---|---|---|---|---|---|---|"]
+    lines = [head, "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         lines.append(
             f"| {r['suite']} | {r['policy']} | {r['completed']:.0%} | {r['covered']:.0%} | {r['in_band']:.0%} | "
-            f"{r['rms_lateral_m']:.2f} | "
+            f"{_shown(r['settled'], '.0%')} | {_shown(r['settle_s'], '.2f')} | {r['rms_lateral_m']:.2f} | "
             f"{r['max_lateral_m']:.2f} | {r['rms_dbeta_deg']:.1f} | {r['rms_dr']:.3f} |"
         )
     return "\n".join(lines)
+
+
+def _shown(value: float, spec: str) -> str:
+    return "–" if np.isnan(value) else format(value, spec)
 
 
 def write_page(rows: list[dict[str, Any]], episodes: int) -> None:

@@ -116,7 +116,8 @@ class DriftCorneringEnv(RebuildsCore, gym.Env):
     where G(s) = exp(-((dV/s_V)^2 + (dbeta/s_beta)^2 + (dr/s_r)^2) / 2) of the errors of V, beta
     and r. The narrow Gaussian rewards holding the drift tightly, the wide one gives a signal far
     from the target, the effort term prefers small actions. Weights must be >= 0 with a sum of
-    at most 1. The terminating step earns 0 and nothing follows it.
+    at most 1. The terminating step earns 0 (but the step that completes a course its reward) and
+    nothing follows it.
 
     ## Starting State
 

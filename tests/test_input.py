@@ -251,3 +251,36 @@ def test_submodules_are_attributes_of_the_package():
     assert out.startswith("SlidingModePolicy")
     with pytest.raises(AttributeError, match="no attribute 'baseline'"):
         drift_env.baseline  # noqa: B018 (the access is the test)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "name"),
+    [
+        ({"yaw_inertia_scale": 0.0}, "yaw_inertia_scale"),
+        ({"tire_b_scale": (0.5, -1.0)}, "tire_b_scale"),
+        ({"tire_c_scale": 1.5}, "tire_c_scale"),  # C = 2.4: outside the magic formula's (0, 2)
+        ({"torque_gain": 0.0}, "torque_gain"),
+        ({"torque_gain": "high"}, "torque_gain"),
+    ],
+)
+def test_randomisation_axes_are_validated_by_name(kwargs, name):
+    with pytest.raises(InvalidArgumentError, match=name):
+        DriftCorneringEnv(**kwargs)
+
+
+def test_randomisation_axes_change_the_plant_and_the_torques_as_drawn():
+    env = DriftCorneringEnv(
+        scenario="a", yaw_inertia_scale=(0.8, 1.2), tire_b_scale=0.9, tire_c_scale=(1.0, 1.1), torque_gain=0.5
+    )
+    nominal = VehicleParams.paper()
+    seen = set()
+    for seed in range(5):
+        env.reset(seed=seed)
+        plant = env._core.plant_params(0)
+        assert 0.8 <= plant.yaw_inertia / nominal.yaw_inertia <= 1.2
+        assert plant.tire_b == pytest.approx(0.9 * nominal.tire_b)
+        assert 1.0 <= plant.tire_c / nominal.tire_c <= 1.1
+        seen.add(plant.yaw_inertia)
+        info = env.step(np.array([0.4, -0.2], dtype=np.float32))[4]
+        np.testing.assert_allclose(info["torques"], [0.5 * 0.4 * 5000.0, -0.5 * 0.2 * 5000.0], rtol=1e-6)
+    assert len(seen) == 5, "the yaw inertia is drawn per episode"

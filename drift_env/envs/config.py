@@ -202,6 +202,14 @@ class DriftConfig:
         "randomisation); the targets keep the nominal D",
     )
     mass_scale: Any = _keyword(None, "the same for the plant's mass")
+    yaw_inertia_scale: Any = _keyword(None, "the same for the plant's yaw inertia")
+    tire_b_scale: Any = _keyword(None, "the same for the plant's tire stiffness factor B (both axles)")
+    tire_c_scale: Any = _keyword(None, "the same for the plant's tire shape factor C (both axles)")
+    torque_gain: Any = _keyword(
+        None,
+        "factor on the torques the wheels receive, a number or a (low, high) range sampled per episode (a torque "
+        "gain error); info['torques'] reports the received torques",
+    )
     reward_narrow: float = _keyword(0.45, "weight of the narrow Gaussian")
     reward_wide: float = _keyword(0.45, "weight of the wide Gaussian")
     reward_effort: float = _keyword(0.1, "weight of the effort term")
@@ -330,6 +338,10 @@ class DriftConfig:
             "start_factors": _start_factors(self.start_factors),
             "friction_scale": _range("friction_scale", self.friction_scale, (1.0, 1.0)),
             "mass_scale": _range("mass_scale", self.mass_scale, (1.0, 1.0)),
+            **{
+                name: _range(name, getattr(self, name), (1.0, 1.0))
+                for name in ("yaw_inertia_scale", "tire_b_scale", "tire_c_scale", "torque_gain")
+            },
             "reward": {
                 "narrow": float(self.reward_narrow),
                 "wide": float(self.reward_wide),

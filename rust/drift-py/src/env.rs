@@ -14,7 +14,7 @@ type TargetTuple = ((f64, f64, f64, f64, f64), f64, (f64, f64), f64);
 /// progress (arc, along, distance, angle).
 type CourseTuple = (Vec<(f64, f64, f64, f64, f64)>, (usize, f64, f64, f64));
 /// One env's snapshot: (seed, stream, word position, state, steering, course, target, plant,
-/// steps, steps in the band, done).
+/// torque gain, steps, steps in the band, done).
 type SnapshotTuple = (
     Vec<u8>,
     u64,
@@ -24,6 +24,7 @@ type SnapshotTuple = (
     Option<CourseTuple>,
     (Vec<f64>, f64, (f64, f64), f64),
     PyVehicleParams,
+    f64,
     usize,
     usize,
     bool,
@@ -256,6 +257,7 @@ impl PyBatchEnv {
                     }),
                     (t.state.to_vec(), t.steering, t.torques.into(), t.radius),
                     PyVehicleParams { inner: s.plant },
+                    s.torque_gain,
                     s.steps,
                     s.in_band_steps,
                     s.done,
@@ -279,6 +281,7 @@ impl PyBatchEnv {
                     course,
                     (ts, steering, torques, radius),
                     plant,
+                    torque_gain,
                     steps,
                     in_band_steps,
                     done,
@@ -309,6 +312,7 @@ impl PyBatchEnv {
                             radius,
                         },
                         plant: plant.inner,
+                        torque_gain,
                         steps,
                         in_band_steps,
                         done,

@@ -77,6 +77,8 @@ struct Slot {
     steering: f64,
     /// On a course scenario: the episode's course and the car's progress along it.
     course: Option<(Course, Progress)>,
+    /// Factor on the torques the wheels receive this episode.
+    torque_gain: f64,
     steps: usize,
     /// Consecutive steps, up to the last, within the success band.
     in_band_steps: usize,
@@ -100,6 +102,8 @@ pub struct SlotSnapshot {
     pub steering: f64,
     /// On a course: the episode's legs and the car's progress.
     pub course: Option<(Vec<Leg>, Progress)>,
+    /// Factor on the torques the wheels receive.
+    pub torque_gain: f64,
     /// Target.
     pub target: Target,
     /// Plant parameters of the episode.
@@ -159,6 +163,7 @@ impl BatchEnv {
                 state: [0.0; SUSPENSION_STATES],
                 steering: placeholder.steering,
                 course: None,
+                torque_gain: 1.0,
                 steps: 0,
                 in_band_steps: 0,
                 done: true,
@@ -308,6 +313,7 @@ impl BatchEnv {
                 state: s.state,
                 steering: s.steering,
                 course: s.course.as_ref().map(|(c, p)| (c.arcs.iter().map(|a| a.leg).collect(), *p)),
+                torque_gain: s.torque_gain,
                 target: s.target,
                 plant: s.plant.base.params.clone(),
                 steps: s.steps,
@@ -332,6 +338,9 @@ impl BatchEnv {
                 snap.state.iter().chain(&t.state).chain(&t.torques).chain([&t.steering, &t.radius, &snap.steering]);
             if let Some(bad) = finite.copied().find(|v| !v.is_finite()) {
                 return Err(DriftError::invalid("snapshot", format!("env {i} holds a non-finite value ({bad})")));
+            }
+            if !(snap.torque_gain.is_finite() && snap.torque_gain > 0.0) {
+                return Err(DriftError::invalid("snapshot", format!("env {i} holds torque gain {}", snap.torque_gain)));
             }
         }
         let lock = self.config.steering.map_or(std::f64::consts::FRAC_PI_2, |s| s.max_angle);
@@ -358,6 +367,7 @@ impl BatchEnv {
                     state: snap.state,
                     steering: snap.steering,
                     course,
+                    torque_gain: snap.torque_gain,
                     steps: snap.steps,
                     in_band_steps: snap.in_band_steps,
                     done: snap.done,
@@ -449,6 +459,7 @@ fn reset_slot_with(config: &EnvConfig, fixed: Option<&Target>, options: &ResetOp
     slot.state = initial_state(episode.start);
     slot.steering = episode.target.steering;
     slot.target = episode.target;
+    slot.torque_gain = episode.torque_gain;
     slot.course = episode.course.map(|course| {
         // The car starts on the path's start, its velocity along the path's tangent (+X).
         slot.state[7] = -episode.start[1];
@@ -560,7 +571,8 @@ fn step_slot(
         None => (None, [clipped(0), clipped(1)]),
         Some(servo) => (Some((servo, clipped(0) * servo.max_angle)), [clipped(1), clipped(2)]),
     };
-    let u = [a[0] * config.torque_limit, a[1] * config.torque_limit];
+    let gain = config.torque_limit * slot.torque_gain;
+    let u = [a[0] * gain, a[1] * gain];
     let (before, steering_before) = (slot.state, slot.steering);
     advance(config, integrator, slot, u, command)?;
     slot.steps += 1;

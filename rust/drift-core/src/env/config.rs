@@ -41,6 +41,14 @@ pub struct EnvConfig {
     pub friction_scale: (f64, f64),
     /// Per-episode factor on the plant's mass (uniform in the range); (1, 1) for none.
     pub mass_scale: (f64, f64),
+    /// Per-episode factor on the plant's yaw inertia; (1, 1) for none.
+    pub yaw_inertia_scale: (f64, f64),
+    /// Per-episode factor on the plant's tire stiffness factor B (both axles); (1, 1) for none.
+    pub tire_b_scale: (f64, f64),
+    /// Per-episode factor on the plant's tire shape factor C (both axles); (1, 1) for none.
+    pub tire_c_scale: (f64, f64),
+    /// Per-episode factor on the torques the wheels receive (a torque gain error); (1, 1) for none.
+    pub torque_gain: (f64, f64),
     /// Reward weights and scales.
     pub reward: RewardWeights,
     /// Speed below which the car has stalled (terminates), m/s.
@@ -49,6 +57,9 @@ pub struct EnvConfig {
     /// Some rack: the actions are (δ_cmd, T_F, T_R) and δ is a state (task.rs, [`SteeringServo`]).
     pub steering: Option<SteeringServo>,
 }
+
+/// A car with one per-episode factor applied to one of its parameters.
+pub type PlantFactor = fn(&VehicleParams, f64) -> VehicleParams;
 
 /// Which target steady states episodes use.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
@@ -181,22 +192,17 @@ impl EnvConfig {
                 return Err(DriftError::invalid_argument(name, v, "must be finite and >= 0"));
             }
         }
-        for (name, range) in [("friction_scale", self.friction_scale), ("mass_scale", self.mass_scale)] {
-            require_range(name, range, Low::Positive)?;
-        }
+        require_range("torque_gain", self.torque_gain, Low::Positive)?;
         // Every plant an episode can draw must itself be a valid car (e.g. a larger D needs
-        // l_F, l_R > h D). Validity in D and in m are independent, so the ends of each range
-        // cover every plant; the error names the keyword.
-        let p = &self.params;
-        let ends = |(lo, hi): (f64, f64)| [lo, hi];
-        let plants = ends(self.friction_scale)
-            .map(|f| ("friction_scale", f, VehicleParams { tire_d: p.tire_d * f, ..p.clone() }))
-            .into_iter()
-            .chain(ends(self.mass_scale).map(|m| ("mass_scale", m, VehicleParams { mass: p.mass * m, ..p.clone() })));
-        for (name, factor, plant) in plants {
-            plant
-                .validate()
-                .map_err(|e| DriftError::invalid(name, format!("factor {factor:?} gives an invalid plant: {e}")))?;
+        // l_F, l_R > h D). Validity in each parameter is independent of the others, so the
+        // ends of each range cover every plant; the error names the keyword.
+        for (name, range, apply) in self.plant_factors() {
+            require_range(name, range, Low::Positive)?;
+            for factor in [range.0, range.1] {
+                apply(&self.params, factor)
+                    .validate()
+                    .map_err(|e| DriftError::invalid(name, format!("factor {factor:?} gives an invalid plant: {e}")))?;
+            }
         }
         if let Some(factors) = &self.start_factors {
             let names = ["start_factors.speed", "start_factors.sideslip", "start_factors.yaw_rate"];
@@ -253,6 +259,21 @@ impl EnvConfig {
             }
         }
         Ok(())
+    }
+
+    /// The per-episode factors on the plant, in the order episodes draw them: (keyword, range,
+    /// the car with the factor applied).
+    pub fn plant_factors(&self) -> [(&'static str, (f64, f64), PlantFactor); 5] {
+        [
+            ("friction_scale", self.friction_scale, |p, f| VehicleParams { tire_d: p.tire_d * f, ..p.clone() }),
+            ("mass_scale", self.mass_scale, |p, f| VehicleParams { mass: p.mass * f, ..p.clone() }),
+            ("yaw_inertia_scale", self.yaw_inertia_scale, |p, f| VehicleParams {
+                yaw_inertia: p.yaw_inertia * f,
+                ..p.clone()
+            }),
+            ("tire_b_scale", self.tire_b_scale, |p, f| VehicleParams { tire_b: p.tire_b * f, ..p.clone() }),
+            ("tire_c_scale", self.tire_c_scale, |p, f| VehicleParams { tire_c: p.tire_c * f, ..p.clone() }),
+        ]
     }
 
     /// Values per action: (T_F, T_R), or (δ_cmd, T_F, T_R) with the steering as an input.

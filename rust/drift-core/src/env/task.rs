@@ -317,12 +317,14 @@ const MAX_START_SIDESLIP: f64 = 80.0 * std::f64::consts::PI / 180.0;
 pub struct Episode {
     /// What the car should hold.
     pub target: Target,
-    /// The plant (the nominal car with the episode's friction and mass factors).
+    /// The plant (the nominal car with the episode's factors, `EnvConfig::plant_factors`).
     pub plant: VehicleParams,
     /// Initial (V, β, r, ω_F, ω_R), wheels rolling freely.
     pub start: [f64; 5],
     /// The course, on a course scenario; the target is its first arc's.
     pub course: Option<Course>,
+    /// Factor on the torques the wheels receive.
+    pub torque_gain: f64,
 }
 
 fn sample(rng: &mut ChaCha8Rng, (lo, hi): (f64, f64)) -> f64 {
@@ -422,11 +424,12 @@ pub fn new_episode(
             [v, beta, centre[2] + symmetric(rng, noise.yaw_rate)]
         }
     };
-    let friction = sample(rng, config.friction_scale);
-    let mass = sample(rng, config.mass_scale);
-    let plant = VehicleParams { tire_d: p.tire_d * friction, mass: p.mass * mass, ..p.clone() };
+    // A range of one value draws nothing, so a config without a factor keeps its random stream.
+    let plant =
+        config.plant_factors().iter().fold(p.clone(), |plant, (_, range, apply)| apply(&plant, sample(rng, *range)));
+    let torque_gain = sample(rng, config.torque_gain);
     let [wf, wr] = rolling_wheel_speeds(p, target.steering, v, beta, r)?;
-    Ok(Episode { target, plant, start: [v, beta, r, wf, wr], course })
+    Ok(Episode { target, plant, start: [v, beta, r, wf, wr], course, torque_gain })
 }
 
 /// Why an episode terminated; `info["termination"]` holds its index in [`TERMINATIONS`].

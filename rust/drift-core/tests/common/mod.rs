@@ -29,6 +29,10 @@ pub fn env_config(scenario: Scenario) -> EnvConfig {
         start_factors: None,
         friction_scale: (1.0, 1.0),
         mass_scale: (1.0, 1.0),
+        yaw_inertia_scale: (1.0, 1.0),
+        tire_b_scale: (1.0, 1.0),
+        tire_c_scale: (1.0, 1.0),
+        torque_gain: (1.0, 1.0),
         reward: RewardWeights {
             narrow: 0.45,
             wide: 0.45,

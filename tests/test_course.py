@@ -11,6 +11,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
+from helpers import assert_vector_env_equals_single_envs
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 from drift_env.baselines import CourseController
@@ -70,23 +71,8 @@ def test_leaving_the_corridor_terminates():
 
 
 def test_vector_env_i_equals_single_env_seeded_alike():
-    n, steps, seed = 3, 400, 6
-    actions = np.random.default_rng(3).uniform(-0.3, 0.3, size=(steps, n, 3)).astype(np.float32)
-    venv = gym.make_vec("DriftCourse-v0", num_envs=n)
-    assert isinstance(venv, DriftCorneringVectorEnv)
-    obs, _ = venv.reset(seed=seed)
-    vec = [obs]
-    for a in actions:
-        vec.append(venv.step(a)[0])
-    for i in range(n):
-        env = gym.make("DriftCourse-v0").unwrapped
-        obs, _ = env.reset(seed=seed + i)
-        np.testing.assert_array_equal(obs, vec[0][i])
-        for k in range(steps):
-            obs, _, term, trunc, _ = env.step(actions[k, i])
-            if term or trunc:
-                obs, _ = env.reset()
-            np.testing.assert_array_equal(obs, vec[k + 1][i])
+    actions = np.random.default_rng(3).uniform(-0.3, 0.3, size=(400, 3, 3)).astype(np.float32)
+    assert_vector_env_equals_single_envs("DriftCourse-v0", {}, actions, seed=6)
 
 
 @pytest.mark.parametrize("kind", ["single", "sb3"])

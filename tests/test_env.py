@@ -10,6 +10,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
+from helpers import assert_vector_env_equals_single_envs
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 from drift_env.baselines import EquilibriumTorquePolicy, SlidingModePolicy
@@ -64,26 +65,9 @@ def test_same_seed_same_actions_same_trajectory():
 
 
 def test_vector_env_i_equals_single_env_seeded_alike():
-    n, steps, seed = 4, 400, 11
-    rng = np.random.default_rng(1)
-    actions = rng.uniform(-1, 1, size=(steps, n, 2)).astype(np.float32)
-    venv = gym.make_vec("DriftCornering-v0", num_envs=n, scenario="a")
-    obs, _ = venv.reset(seed=seed)
-    vec_obs, vec_rew, vec_done = [obs], [], []
-    for a in actions:
-        obs, rew, term, trunc, _ = venv.step(a)
-        vec_obs.append(obs), vec_rew.append(rew), vec_done.append(term | trunc)
-    assert np.any(vec_done), "random actions should end some episodes (autoreset covered)"
-    for i in range(n):
-        env = DriftCorneringEnv(scenario="a")
-        obs, _ = env.reset(seed=seed + i)
-        np.testing.assert_array_equal(obs, vec_obs[0][i])
-        for k in range(steps):
-            obs, rew, term, trunc, _ = env.step(actions[k, i])
-            if term or trunc:
-                obs, _ = env.reset()
-            np.testing.assert_array_equal(obs, vec_obs[k + 1][i])
-            assert rew == vec_rew[k][i]
+    actions = np.random.default_rng(1).uniform(-1, 1, size=(400, 4, 2)).astype(np.float32)
+    ended = assert_vector_env_equals_single_envs("DriftCornering-v0", {"scenario": "a"}, actions, seed=11)
+    assert ended, "random actions should end some episodes (autoreset covered)"
 
 
 def test_env_pickles_mid_episode_and_continues_identically():

@@ -12,6 +12,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
+from helpers import assert_vector_env_equals_single_envs
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 from drift_env.baselines import SlidingModePolicy
@@ -65,23 +66,8 @@ def test_the_paper_controller_with_the_equilibrium_steering_holds_case_a():
 
 
 def test_vector_env_i_equals_single_env_seeded_alike():
-    n, steps, seed = 3, 300, 4
-    actions = np.random.default_rng(2).uniform(-1, 1, size=(steps, n, 3)).astype(np.float32)
-    venv = gym.make_vec("DriftCornering-v0", num_envs=n, **STEERING)
-    assert isinstance(venv, DriftCorneringVectorEnv)
-    obs, _ = venv.reset(seed=seed)
-    vec = [obs]
-    for a in actions:
-        vec.append(venv.step(a)[0])
-    for i in range(n):
-        env = DriftCorneringEnv(**STEERING)
-        obs, _ = env.reset(seed=seed + i)
-        np.testing.assert_array_equal(obs, vec[0][i])
-        for k in range(steps):
-            obs, _, term, trunc, _ = env.step(actions[k, i])
-            if term or trunc:
-                obs, _ = env.reset()
-            np.testing.assert_array_equal(obs, vec[k + 1][i])
+    actions = np.random.default_rng(2).uniform(-1, 1, size=(300, 3, 3)).astype(np.float32)
+    assert_vector_env_equals_single_envs("DriftCornering-v0", STEERING, actions, seed=4)
 
 
 def test_full_lock_turns_at_the_rate_limit():

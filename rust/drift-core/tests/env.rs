@@ -16,8 +16,21 @@ fn step_one(env: &mut BatchEnv, action: [f32; 2]) -> (f64, [f64; INFO_WIDTH]) {
 /// One step of a batch of one without autoreset, with any action width: (reward, info row,
 /// observation).
 fn step_observed(env: &mut BatchEnv, action: &[f32]) -> (f64, [f64; INFO_WIDTH], Vec<f32>) {
-    let (mut obs, mut final_obs) = (vec![0f32; env.obs_dim()], vec![0f32; env.obs_dim()]);
-    let (mut reward, mut terminated, mut truncated, mut info) = ([0.0], [false], [false], [0.0; INFO_WIDTH]);
+    step_batch(env, action, Autoreset::Disabled, 0)
+}
+
+/// One step of a whole batch with `actions` (N × action_dim): (reward, info row, observation)
+/// of env `i`.
+fn step_batch(
+    env: &mut BatchEnv,
+    actions: &[f32],
+    autoreset: Autoreset,
+    i: usize,
+) -> (f64, [f64; INFO_WIDTH], Vec<f32>) {
+    let (n, obs_dim) = (env.len(), env.obs_dim());
+    let (mut obs, mut final_obs) = (vec![0f32; n * obs_dim], vec![0f32; n * obs_dim]);
+    let (mut reward, mut terminated, mut truncated) = (vec![0.0; n], vec![false; n], vec![false; n]);
+    let mut info = vec![0.0; n * INFO_WIDTH];
     let buffers = StepBuffers {
         obs: &mut obs,
         reward: &mut reward,
@@ -26,8 +39,9 @@ fn step_observed(env: &mut BatchEnv, action: &[f32]) -> (f64, [f64; INFO_WIDTH],
         final_obs: &mut final_obs,
         info: &mut info,
     };
-    env.step(action, buffers, Autoreset::Disabled).unwrap();
-    (reward[0], info, obs)
+    env.step(actions, buffers, autoreset).unwrap();
+    let row: [f64; INFO_WIDTH] = info[i * INFO_WIDTH..(i + 1) * INFO_WIDTH].try_into().unwrap();
+    (reward[i], row, obs[i * obs_dim..(i + 1) * obs_dim].to_vec())
 }
 
 #[test]
@@ -168,7 +182,7 @@ fn steering_held_at_the_target_matches_the_torque_mode() {
 
 /// Env `i` of a batch stepped with `action` (the others with zero torques and their own angle).
 fn step_observed_at(env: &mut BatchEnv, i: usize, action: &[f32]) -> (f64, [f64; INFO_WIDTH], Vec<f32>) {
-    let (n, dim, obs_dim) = (env.len(), action.len(), env.obs_dim());
+    let (n, dim) = (env.len(), action.len());
     let mut actions = vec![0f32; n * dim];
     for j in 0..n {
         if dim == 3 {
@@ -176,20 +190,7 @@ fn step_observed_at(env: &mut BatchEnv, i: usize, action: &[f32]) -> (f64, [f64;
         }
     }
     actions[i * dim..(i + 1) * dim].copy_from_slice(action);
-    let (mut obs, mut final_obs) = (vec![0f32; n * obs_dim], vec![0f32; n * obs_dim]);
-    let (mut reward, mut terminated, mut truncated) = (vec![0.0; n], vec![false; n], vec![false; n]);
-    let mut info = vec![0.0; n * INFO_WIDTH];
-    let buffers = StepBuffers {
-        obs: &mut obs,
-        reward: &mut reward,
-        terminated: &mut terminated,
-        truncated: &mut truncated,
-        final_obs: &mut final_obs,
-        info: &mut info,
-    };
-    env.step(&actions, buffers, Autoreset::SameStep).unwrap();
-    let row: [f64; INFO_WIDTH] = info[i * INFO_WIDTH..(i + 1) * INFO_WIDTH].try_into().unwrap();
-    (reward[i], row, obs[i * obs_dim..(i + 1) * obs_dim].to_vec())
+    step_batch(env, &actions, Autoreset::SameStep, i)
 }
 
 /// A full-lock command moves the wheels no faster than the rate limit, reaches the lock, and

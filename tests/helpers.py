@@ -1,0 +1,36 @@
+"""Checks shared by the env tests."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from drift_env.envs import DriftCorneringVectorEnv
+
+
+def assert_vector_env_equals_single_envs(env_id: str, kwargs: dict[str, Any], actions: np.ndarray, seed: int) -> bool:
+    """``gymnasium.make_vec(env_id)`` is the native vector env, and its env i steps bit for bit
+    (observations and rewards) as ``gymnasium.make(env_id)`` reset with ``seed + i``, autoresets
+    included; ``actions`` is (steps, num_envs, action_dim). Returns whether any episode ended."""
+    steps, n, _ = actions.shape
+    venv = gym.make_vec(env_id, num_envs=n, **kwargs)
+    assert isinstance(venv, DriftCorneringVectorEnv)
+    obs, _ = venv.reset(seed=seed)
+    vec, rewards, ended = [obs], [], False
+    for a in actions:
+        obs, reward, terminated, truncated, _ = venv.step(a)
+        vec.append(obs), rewards.append(reward)
+        ended |= bool(np.any(terminated | truncated))
+    for i in range(n):
+        env = gym.make(env_id, **kwargs).unwrapped
+        obs, _ = env.reset(seed=seed + i)
+        np.testing.assert_array_equal(obs, vec[0][i])
+        for k in range(steps):
+            obs, reward, terminated, truncated, _ = env.step(actions[k, i])
+            if terminated or truncated:
+                obs, _ = env.reset()
+            np.testing.assert_array_equal(obs, vec[k + 1][i])
+            assert reward == rewards[k][i]
+    return ended

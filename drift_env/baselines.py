@@ -43,16 +43,17 @@ STEERING_MATCH = 1e-4
 TORQUE_MATCH = 1.0
 
 
-def _batch(observation: Any) -> tuple[np.ndarray, bool]:
+def _batch(observation: Any, width: int = OBS_DIM) -> tuple[np.ndarray, bool]:
+    """Observations as (n, width) float64, and whether a single one was given."""
     raw = np.asarray(observation)
     if raw.dtype.kind not in "iuf":
         raise InvalidArgumentError(f"observation must hold real numbers, got dtype {raw.dtype}")
     obs = raw.astype(np.float64)
     single = obs.ndim == 1
     obs = obs.reshape(1, -1) if single else obs
-    if obs.ndim != 2 or obs.shape[1] != OBS_DIM:
+    if obs.ndim != 2 or obs.shape[1] != width:
         raise InvalidArgumentError(
-            f"observation must have shape ({OBS_DIM},) or (n, {OBS_DIM}), got {np.shape(observation)}"
+            f"observation must have shape ({width},) or (n, {width}), got {np.shape(observation)}"
         )
     if not np.all(np.isfinite(obs)):
         raise InvalidArgumentError("observation must be finite")
@@ -246,7 +247,7 @@ class PPOPolicy:
         return np.clip((observation - self.obs_mean) / self.obs_std, -self.clip_obs, self.clip_obs).astype(np.float32)
 
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
-        obs, single = _batch(observation)
+        obs, single = _batch(observation, len(self.obs_mean))  # the observation it was trained on
         actions, _ = self.model.predict(self.normalize(obs), deterministic=deterministic)
         actions = np.clip(actions, -1.0, 1.0).astype(np.float32)
         return (actions[0] if single else actions), None
@@ -257,14 +258,15 @@ class PPOPolicy:
         env (None: the model saw raw observations)."""
         PPO = _stable_baselines3().PPO
         model = PPO.load(str(model_path), device="cpu")
+        width = model.observation_space.shape[0]
         if vecnormalize_path is None:
-            return cls(model, np.zeros(OBS_DIM), np.ones(OBS_DIM), np.inf, 0.0)
+            return cls(model, np.zeros(width), np.ones(width), np.inf, 0.0)
         # VecNormalize.load does the same unpickling, then needs an env to wrap; only the
         # statistics are used here.
         with open(vecnormalize_path, "rb") as f:
             norm = pickle.load(f)
         if not norm.norm_obs:
-            return cls(model, np.zeros(OBS_DIM), np.ones(OBS_DIM), np.inf, 0.0)
+            return cls(model, np.zeros(width), np.ones(width), np.inf, 0.0)
         return cls(model, norm.obs_rms.mean, norm.obs_rms.var, norm.clip_obs, norm.epsilon)
 
     @classmethod

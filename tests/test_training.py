@@ -260,3 +260,16 @@ def test_a_residual_run_evaluates_as_the_controller_plus_its_correction(tmp_path
     correction, _ = policy.correction.predict(obs)
     base, _ = policy.base.predict(obs)
     np.testing.assert_allclose(action, np.clip(base + 0.2 * correction, -1, 1), rtol=1e-6)
+
+
+@pytest.mark.slow
+def test_a_course_policy_trains_and_is_evaluated_beside_the_course_baselines(tmp_path):
+    from training import courses
+
+    run_dir = train.main(["--config", "smoke_course", "--out", str(tmp_path / "runs"), "--no-progress"])
+    out = tmp_path / "courses"
+    rows = courses.main(["--episodes", "2", "--suites", "transition", "--ppo", str(run_dir), "--out", str(out)])
+    assert [r["policy"] for r in rows] == ["course_controller", "feed_forward", "ppo"]
+    ppo = rows[2]
+    assert 0.0 <= ppo["completed"] <= 1.0 and 0.0 < ppo["covered"] <= 1.0 and ppo["max_lateral_m"] >= 0.0
+    assert (out / "metrics.csv").exists() and (out / "fig_courses.png").exists()

@@ -17,6 +17,7 @@ from drift_env.presets import (
     TOTAL_TIMESTEPS,
     PPOSettings,
 )
+from drift_env.registration import COURSE_DEFAULTS
 
 
 @dataclass(frozen=True)
@@ -95,6 +96,9 @@ RESIDUAL_NARROW_REWARD = replace(NARROW_REWARD, name="residual_narrow_reward", r
 SMALL_RESIDUAL_NARROW_REWARD = replace(RESIDUAL_NARROW_REWARD, name="small_residual_narrow_reward", residual_scale=0.1)
 RESIDUAL_NARROW_REWARD_6M = replace(RESIDUAL_NARROW_REWARD, name="residual_narrow_reward_6m", total_timesteps=6_000_000)
 SMOKE_RESIDUAL = replace(SMOKE, name="smoke_residual", residual_scale=0.2)
+# One policy for the course family (DriftCourse-v0's keywords: random courses, steering as an action).
+COURSE = TrainConfig(name="course", env_kwargs=dict(COURSE_DEFAULTS))
+SMOKE_COURSE = replace(SMOKE, name="smoke_course", env_kwargs=dict(COURSE_DEFAULTS))
 
 CONFIGS = {
     c.name: c
@@ -106,7 +110,9 @@ CONFIGS = {
         RESIDUAL_NARROW_REWARD,
         SMALL_RESIDUAL_NARROW_REWARD,
         RESIDUAL_NARROW_REWARD_6M,
+        COURSE,
         SMOKE,
         SMOKE_RESIDUAL,
+        SMOKE_COURSE,
     )
 }

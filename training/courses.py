@@ -2,6 +2,7 @@
 
     python -m training.courses                 # -> results/courses/, docs/courses.md
     python -m training.courses --episodes 10 --out /tmp/courses
+    python -m training.courses --ppo runs/course-0-.../   # a PPO course policy beside the baselines
 
 Suites (starts and random courses from seed 1,000,000 on; every policy sees the same ones),
 each course with the steering as an action (``DriftCourse-v0``'s defaults):
@@ -38,7 +39,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from drift_env.baselines import CourseController
+from drift_env.baselines import CourseController, policy_of_run
 from drift_env.envs import DriftCorneringVectorEnv
 from drift_env.envs.config import COURSES, DriftConfig
 from drift_env.envs.core import OBS_DIM, decode
@@ -121,9 +122,11 @@ class Settling:
         self.close(np.flatnonzero(alive & ended), step, completed)
 
 
-def run_suite(policy_name: str, suite: Suite, episodes: int, seed: int = EVAL_SEED) -> dict[str, float]:
+def run_suite(
+    policy_name: str, suite: Suite, episodes: int, seed: int = EVAL_SEED, ppo: Path | None = None
+) -> dict[str, float]:
     venv = DriftCorneringVectorEnv(num_envs=episodes, **suite.env_kwargs)
-    policy = POLICIES[policy_name](venv.config)
+    policy = policy_of_run(ppo) if policy_name == "ppo" else POLICIES[policy_name](venv.config)
     obs, _ = venv.reset(seed=seed)
     alive = np.ones(episodes, dtype=bool)
     completed = np.zeros(episodes, dtype=bool)
@@ -318,6 +321,10 @@ def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--episodes", type=int, default=100, help="episodes per suite (default 100)")
     parser.add_argument("--out", type=Path, default=ROOT / "results" / "courses")
+    parser.add_argument("--suites", nargs="+", choices=[s.name for s in suites()], help="only these suites")
+    parser.add_argument(
+        "--ppo", type=Path, help="a training.train run folder of a course config, evaluated beside the baselines"
+    )
     parser.add_argument(
         "--seed",
         type=int,
@@ -329,10 +336,11 @@ def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
     if args.episodes < 1:
         parser.error("--episodes must be >= 1")
     rows = []
-    for suite in suites():
+    names = [*POLICIES, *(["ppo"] if args.ppo else [])]
+    for suite in (s for s in suites() if args.suites is None or s.name in args.suites):
         n = args.episodes
-        for name in POLICIES:
-            row = {"suite": suite.name, "policy": name, **run_suite(name, suite, n, args.seed)}
+        for name in names:
+            row = {"suite": suite.name, "policy": name, **run_suite(name, suite, n, args.seed, args.ppo)}
             rows.append(row)
             print(
                 f"{suite.name:26s} {name:18s} completed {row['completed']:.0%}, max lateral {row['max_lateral_m']:.2f} m"
@@ -343,7 +351,8 @@ def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
         writer.writeheader()
         writer.writerows({k: (f"{v:.4g}" if isinstance(v, float) else v) for k, v in r.items()} for r in rows)
     print(f"figure: {plot_courses(args.out)}")
-    if IN_SOURCE_TREE and args.out == ROOT / "results" / "courses" and args.seed == EVAL_SEED:
+    complete = args.seed == EVAL_SEED and not args.ppo and args.suites is None
+    if IN_SOURCE_TREE and args.out == ROOT / "results" / "courses" and complete:
         write_page(rows, args.episodes)
     return rows
 

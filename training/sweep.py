@@ -55,6 +55,9 @@ from drift_env.baselines import PPO_VARIANTS
 from training.configs import CONFIGS
 
 SHIPPED_CONFIGS = PPO_VARIANTS  # the configs behind drift_env/policies/ppo_<config>
+# The trials are evaluated on the suites of training.evaluate, which hold one target each; the
+# course configs are evaluated by training.courses instead.
+SWEEPABLE = sorted(name for name, c in CONFIGS.items() if "course" not in c.env_kwargs)
 DEFAULT_CONFIGS = (
     "nominal",
     "domain_randomised",
@@ -230,7 +233,7 @@ def check_settings(out: Path, settings: SweepSettings) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--configs", nargs="+", choices=sorted(CONFIGS), default=list(DEFAULT_CONFIGS))
+    parser.add_argument("--configs", nargs="+", choices=SWEEPABLE, default=list(DEFAULT_CONFIGS))
     parser.add_argument("--seeds", nargs="+", type=int, default=list(DEFAULT_SEEDS))
     parser.add_argument("--timesteps", type=int, help="training budget of every trial (default: each config's own)")
     parser.add_argument("--episodes", type=int, default=100, help="episodes per suite with a start distribution")

@@ -178,17 +178,11 @@ class CourseController:
         self._dim = len(fields)
         self._path = [fields[name].index for name in ("lateral_error", "heading_error")]
         self._path_scale = np.array([fields[name].scale for name in ("lateral_error", "heading_error")])
-        steering = config.core_settings()["steering"]
-        self._max_steering = None if steering is None else steering["max_angle"]
+        rack = config.steering_rack
+        self._max_steering = None if rack is None else rack["max_angle"]
 
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
-        raw = np.asarray(observation, dtype=np.float64)
-        single = raw.ndim == 1
-        obs = raw.reshape(1, -1) if single else raw
-        if obs.ndim != 2 or obs.shape[1] != self._dim:
-            raise InvalidArgumentError(
-                f"observation must have shape ({self._dim},) or (n, {self._dim}) for this course env, got {raw.shape}"
-            )
+        obs, single = _batch(observation, self._dim)
         target = obs[:, :OBS_DIM].copy()
         clockwise = decode(target, ("target_yaw_rate",))[:, 0] < 0
         target[np.ix_(clockwise, obs_indices(*MIRRORED))] *= -1

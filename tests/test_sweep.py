@@ -156,7 +156,7 @@ def test_a_killed_trial_is_retried_a_lost_one_reported_and_a_rerun_finishes_it(t
 
 @pytest.mark.slow
 def test_the_committed_sweep_records_give_the_committed_pages(tmp_path):
-    from training.evaluate import README, README_BEGIN, README_END, ROOT, SWEEP, SWEEP_PAGE
+    from training.evaluate import README, RESULTS_BEGIN, RESULTS_END, ROOT, SWEEP, SWEEP_PAGE
     from training.sweep_report import report
 
     copy = tmp_path / SWEEP.relative_to(ROOT)
@@ -169,7 +169,7 @@ def test_the_committed_sweep_records_give_the_committed_pages(tmp_path):
     assert page.read_text() == SWEEP_PAGE.read_text()
     assert (copy / "intervals.csv").read_text() == (SWEEP / "intervals.csv").read_text()
     readme = README.read_text()
-    assert f"{README_BEGIN}\n{headline}\n{README_END}" in readme
+    assert f"{RESULTS_BEGIN}\n{headline}\n{RESULTS_END}" in readme
 
 
 @pytest.mark.slow

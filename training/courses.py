@@ -39,19 +39,14 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from drift_env.baselines import CourseController, policy_of_run
+from drift_env.baselines import CourseController, EquilibriumTorquePolicy, policy_of_run
 from drift_env.envs import DriftCorneringVectorEnv
 from drift_env.envs.config import COURSES, DriftConfig
 from drift_env.envs.core import OBS_DIM, decode
 from drift_env.registration import COURSE_DEFAULTS
-from drift_env.scenarios import SUCCESS_BAND
+from training.evaluate import BAND, EVAL_SEED, IN_SOURCE_TREE, ROOT, write_results_block
 
-EVAL_SEED = 1_000_000
-BAND = np.array(SUCCESS_BAND)
-ROOT = Path(__file__).resolve().parents[1]
 PAGE = ROOT / "docs" / "courses.md"
-IN_SOURCE_TREE = (ROOT / "Cargo.toml").exists()
-BEGIN, END = "<!-- results:begin -->", "<!-- results:end -->"
 COURSE_SUITES = (*COURSES, "random")
 PLANTS = {"": {}, "_friction_0.9": {"friction_scale": 0.9}}
 # The car's outline in the figures, m from the centre of mass: forward, left (as the frames draw it).
@@ -62,14 +57,13 @@ class FeedForward:
     """Each leg's equilibrium steering and torques, no feedback (the open-loop floor)."""
 
     def __init__(self, config: DriftConfig) -> None:
-        self.torque_limit = config.torque_limit
-        self.max_steering = config.core_settings()["steering"]["max_angle"]
+        self.torques = EquilibriumTorquePolicy(config.torque_limit)
+        self.max_steering = config.steering_rack["max_angle"]
 
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
         obs = np.atleast_2d(observation)[:, :OBS_DIM]
-        steering = decode(obs, ("steering",)) / self.max_steering
-        torques = decode(obs, ("target_torque_front", "target_torque_rear")) / self.torque_limit
-        return np.clip(np.concatenate([steering, torques], axis=1), -1, 1).astype(np.float32), None
+        steering = np.clip(decode(obs, ("steering",)) / self.max_steering, -1, 1).astype(np.float32)
+        return np.concatenate([steering, self.torques.predict(obs)[0]], axis=1), None
 
 
 POLICIES = {"course_controller": CourseController, "feed_forward": FeedForward}
@@ -131,7 +125,7 @@ def run_suite(
     alive = np.ones(episodes, dtype=bool)
     completed = np.zeros(episodes, dtype=bool)
     covered = np.zeros(episodes)
-    length = np.array([_course_length(venv, i) for i in range(episodes)])
+    length = np.array([sum(arc[2] * arc[5] for arc in venv._core.course(i)[0]) for i in range(episodes)])  # R * turn
     sums = {k: np.zeros(episodes) for k in ("lateral", "sideslip", "yaw_rate")}
     in_band = np.zeros(episodes)
     worst, steps = np.zeros(episodes), np.zeros(episodes)
@@ -178,12 +172,6 @@ def settling_fraction(settling: Settling) -> float:
     return len(settling.times) / settling.transitions if settling.transitions else float("nan")
 
 
-def _course_length(venv: DriftCorneringVectorEnv, index: int) -> float:
-    """Length of env ``index``'s course, m (from its snapshot's legs)."""
-    legs = venv._core.snapshot()[index][5][0]
-    return float(sum(radius * turn for radius, _, _, _, turn in legs))
-
-
 COLUMNS = (
     "completed",
     "covered",
@@ -220,14 +208,12 @@ def _shown(value: float, spec: str) -> str:
 
 
 def write_page(rows: list[dict[str, Any]], episodes: int) -> None:
-    """Replaces the block between the page's results markers."""
-    before, rest = PAGE.read_text().split(BEGIN)
-    after = rest.split(END)[1]
-    body = (
-        f"{BEGIN}\nWritten by `python -m training.courses` ({episodes} episodes per suite, seed "
-        f"{EVAL_SEED:,} on; RMS and maximum over each episode, averaged over episodes).\n\n{table(rows)}\n{END}"
+    """Replaces the page's results block."""
+    write_results_block(
+        PAGE,
+        f"Written by `python -m training.courses` ({episodes} episodes per suite, seed {EVAL_SEED:,} on; RMS and "
+        f"maximum over each episode, averaged over episodes).\n\n{table(rows)}",
     )
-    PAGE.write_text(before + body + after)
 
 
 def record(course: str) -> dict[str, Any]:

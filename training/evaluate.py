@@ -59,9 +59,19 @@ README = ROOT / "README.md"
 # docs/results.md, docs/sweep.md and the README's table are rewritten only in a source checkout,
 # not from an installed package.
 IN_SOURCE_TREE = (ROOT / "Cargo.toml").exists()
-README_BEGIN, README_END = "<!-- results:begin -->", "<!-- results:end -->"  # the sweep's headline
+# The markers of the generated block of a page (the README's headline table, docs/courses.md).
+RESULTS_BEGIN, RESULTS_END = "<!-- results:begin -->", "<!-- results:end -->"
 # Digits kept in metrics.csv: what the number means (more digits only record float noise).
 DIGITS = {"mean_return": 2, "rms_dV": 4, "rms_dbeta_deg": 3, "rms_dr": 4, "settling_time": 3, "mean_abs_torque": 1}
+
+
+def write_results_block(page: Path, body: str) -> None:
+    """Replaces the text between ``page``'s results markers with ``body``."""
+    text = page.read_text()
+    i, j = text.find(RESULTS_BEGIN), text.find(RESULTS_END)
+    if i < 0 or j < i:
+        raise RuntimeError(f"{page} has no {RESULTS_BEGIN} ... {RESULTS_END} block")
+    page.write_text(text[:i] + f"{RESULTS_BEGIN}\n{body}\n{RESULTS_END}" + text[j + len(RESULTS_END) :])
 
 
 @dataclass(frozen=True)
@@ -488,7 +498,7 @@ def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
 
         sweep = args.sweep.resolve()
         pages = IN_SOURCE_TREE and not args.no_pages and sweep == SWEEP
-        print(report(sweep, SWEEP_PAGE if pages else None, (README, README_BEGIN, README_END) if pages else None, ROOT))
+        print(report(sweep, SWEEP_PAGE if pages else None, README if pages else None, ROOT))
         print(
             f"wrote {sweep / 'intervals.csv'}, {sweep / 'fig_intervals.png'}"
             + (f", {SWEEP_PAGE}, {README}" if pages else "")

@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from training.evaluate import EPISODE_COLUMNS, suites
+from training.evaluate import EPISODE_COLUMNS, suites, write_results_block
 from training.sweep import BASELINES, DEFAULT_CONFIGS, SHIPPED_CONFIGS, VALIDATION_SEED, Trial, read_record
 
 CONTROLLER = "sliding_mode"
@@ -401,9 +401,9 @@ Yaw rate (rad/s):
 """
 
 
-def report(sweep: Path, page: Path | None, readme_block: tuple[Path, str, str] | None, root: Path) -> str:
-    """Writes intervals.csv and fig_intervals.png into the sweep folder; with page, the docs page
-    (and the README's headline block between its markers). Returns the headline table."""
+def report(sweep: Path, page: Path | None, readme: Path | None, root: Path) -> str:
+    """Writes intervals.csv and fig_intervals.png into the sweep folder; with page, the docs page,
+    and with readme, its headline block between the results markers. Returns the headline table."""
     data = load(sweep)
     write_csv(data, sweep / "intervals.csv")
     plot(data, sweep / "fig_intervals.png")
@@ -437,11 +437,6 @@ def report(sweep: Path, page: Path | None, readme_block: tuple[Path, str, str] |
                 figure=Path("..") / shown_sweep / "fig_intervals.png",
             )
         )
-    if readme_block is not None:
-        readme, begin, end = readme_block
-        text = readme.read_text()
-        i, j = text.find(begin), text.find(end)
-        if i < 0 or j < i:
-            raise RuntimeError(f"{readme} has no {begin} ... {end} block for the headline table")
-        readme.write_text(text[:i] + f"{begin}\n{headline}\n{end}" + text[j + len(end) :])
+    if readme is not None:
+        write_results_block(readme, headline)
     return headline

@@ -283,17 +283,15 @@ class DriftConfig:
             raise InvalidArgumentError(f"model must be 'base' or 'suspension', got {self.model!r}")
         if self.action_mode not in ACTION_MODES:
             raise InvalidArgumentError(f"action_mode must be one of {ACTION_MODES}, got {self.action_mode!r}")
-        if self.action_mode == "torques":
-            for name in ("max_steering", "steering_rate_limit", "steering_time_constant"):
-                if getattr(self, name) is not None:
-                    raise InvalidArgumentError(
-                        f"{name} applies only to action_mode='steering_and_torques' (the steering is held in "
-                        "action_mode='torques')"
-                    )
-        else:
-            for name in ("max_steering", "steering_rate_limit", "steering_time_constant"):
-                if getattr(self, name) is not None:
-                    _real(name, getattr(self, name))
+        for name in ("max_steering", "steering_rate_limit", "steering_time_constant"):
+            if getattr(self, name) is None:
+                continue
+            if self.action_mode == "torques":
+                raise InvalidArgumentError(
+                    f"{name} applies only to action_mode='steering_and_torques' (the steering is held in "
+                    "action_mode='torques')"
+                )
+            _real(name, getattr(self, name))
         self.core_settings()  # parses every keyword, so that a bad one fails here
 
     @property
@@ -352,11 +350,13 @@ class DriftConfig:
                 "wide_scale": _triple("reward_wide_scale", self.reward_wide_scale),
             },
             "speed_floor": float(self.speed_floor),
-            "steering": self._steering(),
+            "steering": self.steering_rack,
         }
 
-    def _steering(self) -> dict[str, float] | None:
-        """The rack (``drift_core::model::SteeringServo``), or None when the steering is held."""
+    @property
+    def steering_rack(self) -> dict[str, float] | None:
+        """The rack (``drift_core::model::SteeringServo``: max_angle, rate_limit, time_constant),
+        or None when the steering is held."""
         if self.action_mode == "torques":
             return None
         chosen = (

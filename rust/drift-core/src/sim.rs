@@ -100,16 +100,7 @@ pub fn closed_loop(
     integrator: &Integrator,
     policy: impl FnMut(usize, [f64; 5]) -> Result<[f64; 2]>,
 ) -> Result<(Vec<f64>, Vec<[f64; 2]>)> {
-    crate::error::require_positive("dt", dt)?;
-    if let Some(bad) = initial.iter().find(|v| !v.is_finite()) {
-        return Err(DriftError::invalid_argument("initial_state", *bad, "must be finite"));
-    }
-    if steps > MAX_STEPS {
-        return Err(DriftError::invalid(
-            "steps",
-            format!("got {steps}, at most {MAX_STEPS} per call (the rows are kept in memory)"),
-        ));
-    }
+    check_run(dt, &initial, steps)?;
     let base = BaseModel::new(params.clone(), steering)?;
     match kind {
         ModelKind::Base => run::<BASE_STATES, _>(&base, initial, dt, steps, integrator, policy),
@@ -134,8 +125,8 @@ pub fn steered_rollout(
     integrator: &Integrator,
 ) -> Result<Vec<f64>> {
     servo.validate()?;
-    crate::error::require_positive("dt", dt)?;
-    if let Some(bad) = controls.iter().flatten().chain(&initial).find(|v| !v.is_finite()) {
+    check_run(dt, &initial, controls.len())?;
+    if let Some(bad) = controls.iter().flatten().find(|v| !v.is_finite()) {
         return Err(DriftError::invalid_argument("controls", *bad, "must be finite"));
     }
     if let Some(bad) = controls.iter().map(|c| c[0]).find(|d| d.abs() > servo.max_angle) {
@@ -175,11 +166,41 @@ where
 {
     let mut x: [f64; N] = initial_state(initial);
     x[N - 1] = model.command;
-    let mut out = vec![0.0; (controls.len() + 1) * N];
-    write_row(&x, &mut out[..N]);
-    for (k, &[command, tf, tr]) in controls.iter().enumerate() {
+    record(x, controls.len(), dt, |k, x| {
+        let [command, tf, tr] = controls[k];
         model.command = command;
-        integrator.advance(&model, &mut x, [tf, tr], dt)?;
+        integrator.advance(&model, x, [tf, tr], dt).map(|_| ())
+    })
+}
+
+/// Refuses a run's settings: a step `dt` that is not positive, a non-finite start, or more
+/// steps than [`MAX_STEPS`].
+fn check_run(dt: f64, initial: &[f64; 5], steps: usize) -> Result<()> {
+    crate::error::require_positive("dt", dt)?;
+    if let Some(bad) = initial.iter().find(|v| !v.is_finite()) {
+        return Err(DriftError::invalid_argument("initial_state", *bad, "must be finite"));
+    }
+    if steps > MAX_STEPS {
+        return Err(DriftError::invalid(
+            "steps",
+            format!("got {steps}, at most {MAX_STEPS} per call (the rows are kept in memory)"),
+        ));
+    }
+    Ok(())
+}
+
+/// The rows of `steps` control steps of `dt` s from `x`, `step(k, x)` advancing step k; a
+/// state that leaves the finite numbers is an error.
+fn record<const N: usize>(
+    mut x: [f64; N],
+    steps: usize,
+    dt: f64,
+    mut step: impl FnMut(usize, &mut [f64; N]) -> Result<()>,
+) -> Result<Vec<f64>> {
+    let mut out = vec![0.0; (steps + 1) * N];
+    write_row(&x, &mut out[..N]);
+    for k in 0..steps {
+        step(k, &mut x)?;
         if x.iter().any(|v| !v.is_finite()) {
             return Err(DriftError::NonFinite { time: (k + 1) as f64 * dt, reason: format!("state {x:?}") });
         }
@@ -204,20 +225,14 @@ fn run<const N: usize, M: Dynamics<N>>(
     integrator: &Integrator,
     mut policy: impl FnMut(usize, [f64; 5]) -> Result<[f64; 2]>,
 ) -> Result<(Vec<f64>, Vec<[f64; 2]>)> {
-    let mut x: [f64; N] = initial_state(initial);
-    let mut out = vec![0.0; (steps + 1) * N];
     let mut applied = Vec::with_capacity(steps);
-    write_row(&x, &mut out[..N]);
-    for k in 0..steps {
-        let u = policy(k, planar_state(&x))?;
-        integrator.advance(model, &mut x, u, dt)?;
-        if x.iter().any(|v| !v.is_finite()) {
-            return Err(DriftError::NonFinite { time: (k + 1) as f64 * dt, reason: format!("state {x:?}") });
-        }
+    let rows = record(initial_state(initial), steps, dt, |k, x| {
+        let u = policy(k, planar_state(x))?;
+        integrator.advance(model, x, u, dt)?;
         applied.push(u);
-        write_row(&x, &mut out[(k + 1) * N..(k + 2) * N]);
-    }
-    Ok((out, applied))
+        Ok(())
+    })?;
+    Ok((rows, applied))
 }
 
 /// Wheel speeds (ω_F, ω_R) of free rolling (zero longitudinal slip, ω_i = V_ix / r_i) at

@@ -85,22 +85,35 @@ fn starts() -> Vec<(f64, [f64; 5])> {
     starts
 }
 
-fn worst_error(kind: ModelKind) -> (f64, String) {
-    let params = VehicleParams::paper();
-    let reference = Integrator::fixed(1e-5);
-    let fast = Integrator::default();
+/// The worst relative error, and where, of the default integrator against the RK4 reference
+/// over every start and every program `programs(start's steering)`, each run by `run` into
+/// rows of `columns` values.
+fn worst_over<P: std::fmt::Debug>(
+    programs: impl Fn(f64) -> Vec<Vec<P>>,
+    columns: usize,
+    run: impl Fn(f64, [f64; 5], &[P], &Integrator) -> Vec<f64>,
+) -> (f64, String) {
+    let (reference, fast) = (Integrator::fixed(1e-5), Integrator::default());
     let mut worst = (0.0, String::new());
     for (steering, start) in starts() {
-        for torques in torque_programs() {
-            let want = rollout(&params, steering, start, &torques, CONTROL_DT, kind, &reference).unwrap();
-            let got = rollout(&params, steering, start, &torques, CONTROL_DT, kind, &fast).unwrap();
-            let err = relative_error(&got, &want, kind.columns());
+        for program in programs(steering) {
+            let (want, got) = (run(steering, start, &program, &reference), run(steering, start, &program, &fast));
+            let err = relative_error(&got, &want, columns);
             if err > worst.0 {
-                worst = (err, format!("start {start:?}, steering {steering:.3}, torques {:?}", &torques[..2]));
+                worst = (err, format!("start {start:?}, steering {steering:.3}, program {:?}", &program[..2]));
             }
         }
     }
     worst
+}
+
+fn worst_error(kind: ModelKind) -> (f64, String) {
+    let params = VehicleParams::paper();
+    worst_over(
+        |_| torque_programs(),
+        kind.columns(),
+        |steering, start, torques, i| rollout(&params, steering, start, torques, CONTROL_DT, kind, i).unwrap(),
+    )
 }
 
 #[test]
@@ -145,19 +158,9 @@ fn steered_programs(steering: f64) -> Vec<Vec<[f64; 3]>> {
 
 fn worst_steered_error(kind: ModelKind) -> (f64, String) {
     let params = VehicleParams::paper();
-    let (reference, fast) = (Integrator::fixed(1e-5), Integrator::default());
-    let mut worst = (0.0, String::new());
-    for (steering, start) in starts() {
-        for controls in steered_programs(steering) {
-            let run = |i: &Integrator| steered_rollout(&params, SERVO, steering, start, &controls, CONTROL_DT, kind, i);
-            let (want, got) = (run(&reference).unwrap(), run(&fast).unwrap());
-            let err = relative_error(&got, &want, kind.columns() + 1);
-            if err > worst.0 {
-                worst = (err, format!("start {start:?}, steering {steering:.3}, controls {:?}", &controls[..2]));
-            }
-        }
-    }
-    worst
+    worst_over(steered_programs, kind.columns() + 1, |steering, start, controls, i| {
+        steered_rollout(&params, SERVO, steering, start, controls, CONTROL_DT, kind, i).unwrap()
+    })
 }
 
 #[test]

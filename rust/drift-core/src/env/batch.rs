@@ -343,14 +343,13 @@ impl BatchEnv {
                 return Err(DriftError::invalid("snapshot", format!("env {i} holds torque gain {}", snap.torque_gain)));
             }
         }
-        let lock = self.config.steering.map_or(std::f64::consts::FRAC_PI_2, |s| s.max_angle);
         let restored = snapshots
             .iter()
             .map(|snap| {
                 let course = match &snap.course {
                     None => None,
                     Some((legs, progress)) => {
-                        let course = Course::new(legs, &self.config.params, lock)?;
+                        let course = Course::new(legs, &self.config.params, self.config.steering_lock())?;
                         if progress.arc >= course.arcs.len() {
                             return Err(DriftError::invalid("snapshot", "a course's progress lies beyond its arcs"));
                         }
@@ -533,7 +532,8 @@ fn advance(
             slot.steering = x[BASE_STATES];
         }
         (ModelKind::Suspension, Some(_)) => {
-            unreachable!("EnvConfig::validate refuses steering with the suspension model")
+            // EnvConfig::validate refuses this pair; an error rather than a panic all the same.
+            return Err(DriftError::invalid("action_mode", "steering actions need model=\"base\""));
         }
     }
     Ok(())

@@ -276,6 +276,12 @@ impl EnvConfig {
         ]
     }
 
+    /// The largest |δ| a target may need, rad: the rack's lock when the steering is an input,
+    /// else π/2 (which every model's steering is below).
+    pub fn steering_lock(&self) -> f64 {
+        self.steering.map_or(std::f64::consts::FRAC_PI_2, |s| s.max_angle)
+    }
+
     /// Values per action: (T_F, T_R), or (δ_cmd, T_F, T_R) with the steering as an input.
     pub fn action_dim(&self) -> usize {
         if self.steering.is_some() {

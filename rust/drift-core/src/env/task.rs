@@ -306,10 +306,6 @@ pub fn info_fields() -> Vec<(String, usize)> {
 
 const RANDOM_TRIES: usize = 10_000;
 
-/// Whether a target's steering angle is one the rack can hold (always, when it is not an input).
-fn within_steering_lock(config: &EnvConfig, steering: f64) -> bool {
-    config.steering.is_none_or(|servo| steering.abs() <= servo.max_angle)
-}
 /// Starts are clamped to |β| ≤ 80°, short of the spin-out termination at 90°.
 const MAX_START_SIDESLIP: f64 = 80.0 * std::f64::consts::PI / 180.0;
 
@@ -371,10 +367,9 @@ pub fn new_episode(
         }
         (Some(chosen), _, _) => chosen,
         (None, Scenario::Course(scenario), _) => {
-            let lock = config.steering.map_or(std::f64::consts::FRAC_PI_2, |s| s.max_angle);
             let built = match &scenario.course {
-                CourseSpec::Legs(legs) => Course::new(legs, p, lock)?,
-                CourseSpec::Random(family) => Course::random(family, p, lock, rng)?,
+                CourseSpec::Legs(legs) => Course::new(legs, p, config.steering_lock())?,
+                CourseSpec::Random(family) => Course::random(family, p, config.steering_lock(), rng)?,
             };
             let t = built.arcs[0].target;
             course = Some(built);
@@ -386,7 +381,7 @@ pub fn new_episode(
             for _ in 0..RANDOM_TRIES {
                 let (r, v, b) = (sample(rng, family.radius), sample(rng, family.speed), sample(rng, family.sideslip));
                 if let Ok(eq) = drifting_equilibrium(r, v, b, p) {
-                    if within_steering_lock(config, eq.steering) {
+                    if eq.steering.abs() <= config.steering_lock() {
                         found = Some(Target::of(&eq));
                         break;
                     }
@@ -401,10 +396,10 @@ pub fn new_episode(
             return Err(DriftError::invalid("scenario", "a fixed scenario needs its target"))
         }
     };
-    if !within_steering_lock(config, target.steering) {
+    if target.steering.abs() > config.steering_lock() {
         return Err(DriftError::invalid_argument(
             "max_steering",
-            config.steering.map_or(0.0, |s| s.max_angle),
+            config.steering_lock(),
             &format!("the target's steering ({:.4} rad) lies beyond it", target.steering),
         ));
     }

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import pickle
 from typing import Any
 
 import gymnasium as gym
@@ -34,3 +35,13 @@ def assert_vector_env_equals_single_envs(env_id: str, kwargs: dict[str, Any], ac
             np.testing.assert_array_equal(obs, vec[k + 1][i])
             assert reward == rewards[k][i]
     return ended
+
+
+def assert_pickled_copy_continues_identically(env: Any, actions: np.ndarray, warmup: int) -> None:
+    """After ``warmup`` of ``actions``, a pickled copy of ``env`` steps the rest exactly as
+    ``env`` does."""
+    for a in actions[:warmup]:
+        env.step(a)
+    clone = pickle.loads(pickle.dumps(env))
+    for a in actions[warmup:]:
+        np.testing.assert_array_equal(env.step(a)[0], clone.step(a)[0])

@@ -4,14 +4,13 @@ errors, mirrored targets) is tested in rust/drift-core/src/env/course.rs."""
 from __future__ import annotations
 
 import math
-import pickle
 import warnings
 
 import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
-from helpers import assert_vector_env_equals_single_envs
+from helpers import assert_pickled_copy_continues_identically, assert_vector_env_equals_single_envs
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 from drift_env.baselines import CourseController
@@ -86,11 +85,7 @@ def test_pickles_mid_course_and_continues_identically(kind):
         env.reset()
         shape = (2, 3)
     actions = np.random.default_rng(5).uniform(-0.3, 0.3, size=(80, *shape)).astype(np.float32)
-    for a in actions[:30]:
-        env.step(a)
-    clone = pickle.loads(pickle.dumps(env))
-    for a in actions[30:]:
-        np.testing.assert_array_equal(env.step(a)[0], clone.step(a)[0])
+    assert_pickled_copy_continues_identically(env, actions, warmup=30)
 
 
 def test_random_courses_differ_by_seed_and_repeat_with_it():

@@ -5,14 +5,13 @@ with the held steering) is tested in rust/drift-core/tests."""
 from __future__ import annotations
 
 import math
-import pickle
 import warnings
 
 import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
-from helpers import assert_vector_env_equals_single_envs
+from helpers import assert_pickled_copy_continues_identically, assert_vector_env_equals_single_envs
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 from drift_env.baselines import SlidingModePolicy
@@ -87,11 +86,7 @@ def test_pickles_mid_episode_and_continues_identically(kind):
     env.reset(seed=3) if kind == "single" else env.reset()
     shape = (3,) if kind == "single" else (2, 3)
     actions = np.random.default_rng(5).uniform(-1, 1, size=(60, *shape)).astype(np.float32)
-    for a in actions[:20]:
-        env.step(a)
-    clone = pickle.loads(pickle.dumps(env))
-    for a in actions[20:]:
-        np.testing.assert_array_equal(env.step(a)[0], clone.step(a)[0])
+    assert_pickled_copy_continues_identically(env, actions, warmup=20)
 
 
 @pytest.mark.parametrize(

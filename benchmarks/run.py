@@ -155,12 +155,17 @@ def sb3_env(n: int, steps: int, repeats: int) -> float:
     return batched_rate(make, n, steps, repeats)
 
 
-def kernel(n: int, steps: int, repeats: int, threads: bool) -> float:
-    """The same work as ``vector_env`` (same seed, same actions) stepped inside Rust."""
+def kernel(n: int, steps: int, repeats: int, threads: bool, lanes: bool = True) -> float:
+    """The same work as ``vector_env`` (same seed, same actions) stepped inside Rust; with
+    ``lanes=False`` on the scalar integrator (the same trajectories, bit for bit)."""
     actions = batch_actions(n, steps)
-    return statistics.median(
-        steps * n / fresh_vector_env(n, threads).unwrapped._core.bench(actions) for _ in range(repeats)
-    )
+
+    def seconds() -> float:
+        core = fresh_vector_env(n, threads).unwrapped._core
+        core.set_lanes(lanes)
+        return core.bench(actions)
+
+    return statistics.median(steps * n / seconds() for _ in range(repeats))
 
 
 def evaluations_per_step(n: int, steps: int, env_id: str = "DriftCornering-v0") -> float:
@@ -240,6 +245,9 @@ def main() -> None:
     rows.append(("raw Rust kernel, N = 1", kernel(1, steps(1), reps, threads=False)))
     for n in (1024,):
         rows.append((f"raw Rust kernel, N = {n}, one thread", kernel(n, steps(n), reps, threads=False)))
+        rows.append(
+            (f"raw Rust kernel, N = {n}, one thread, scalar integrator", kernel(n, steps(n), reps, False, lanes=False))
+        )
         rows.append((f"raw Rust kernel, N = {n}, all cores", kernel(n, steps(n), reps, threads=True)))
     per_env, total = memory_per_env()
     frames_per_second = render_rate(int(500 * scale) + 10, reps)
@@ -260,6 +268,8 @@ def main() -> None:
     notes.append(
         f"Python share of a single env's step via gymnasium.make: {100 * (1 - single / table['raw Rust kernel, N = 1']):.0f} %"
     )
+    scalar = table["raw Rust kernel, N = 1024, one thread, scalar integrator"]
+    notes.append(f"SIMD lanes / scalar integrator, raw kernel at N = 1024, one thread: {raw / scalar:.2f}x")
     notes.append(
         f"all cores / one thread at N = 1024: {table['vector env via make_vec, N = 1024, all cores'] / one:.2f}x"
     )

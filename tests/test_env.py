@@ -553,3 +553,32 @@ def test_the_core_counts_the_integrators_model_evaluations():
     for _ in range(10):
         again.step(np.full((4, 2), 1.0, np.float32))
     assert again._core.evaluations() / 40 == counts[1]
+
+
+@pytest.mark.parametrize("env_id", ["DriftCornering-v0", "DriftCorneringTenthScale-v0"])
+def test_simd_lanes_step_exactly_as_the_scalar_integrator(env_id):
+    """The vector env integrates the base model on SIMD lanes (docs/model.md §12): every output
+    equals the scalar integrator's bit for bit, with every plant different and resets mid-run."""
+    n, steps = 9, 150
+    actions = np.random.default_rng(4).uniform(-1, 1, size=(steps, n, 2)).astype(np.float32)
+    runs = []
+    for lanes in (True, False):
+        venv = gym.make_vec(
+            env_id,
+            num_envs=n,
+            friction_scale=(0.8, 1.1),
+            torque_lag=(0.0, 0.03),
+            episode_seconds=0.4,
+            max_episode_steps=40,
+        )
+        venv.unwrapped._core.set_lanes(lanes)
+        outputs = [venv.reset(seed=3)[0]]
+        for a in actions:
+            obs, reward, terminated, truncated, info = venv.step(a)
+            outputs += [obs, reward, terminated, truncated, info["state"]]
+        runs.append((outputs, venv.unwrapped._core.evaluations()))
+    (lanes, lanes_count), (scalar, scalar_count) = runs
+    assert any(o.any() for o in scalar[4::5]), "episodes should end (resets covered)"
+    for got, want in zip(lanes, scalar, strict=True):
+        np.testing.assert_array_equal(got, want)
+    assert lanes_count == scalar_count

@@ -6,13 +6,61 @@
 #![allow(clippy::excessive_precision)]
 
 use std::f64::consts::{FRAC_PI_2, FRAC_PI_4, PI};
+use std::ops::{Add, Mul};
 
 /// π/2 − f64(π/2): the bits of π/2 a double drops.
-const PI_2_LOW: f64 = 6.123233995736765886130e-17;
+pub(crate) const PI_2_LOW: f64 = 6.123233995736765886130e-17;
 /// π − f64(π).
-const PI_LOW: f64 = 1.2246467991473531772e-16;
+pub(crate) const PI_LOW: f64 = 1.2246467991473531772e-16;
 /// tan(3π/8).
-const TAN_3PI_8: f64 = 2.41421356237309504880;
+pub(crate) const TAN_3PI_8: f64 = 2.41421356237309504880;
+
+/// Numerator of atan's rational on the reduced argument, in t² (highest power first).
+pub(crate) const ATAN_P: [f64; 5] = [
+    -8.750608600031904122785e-1,
+    -1.615753718733365076637e1,
+    -7.500855792314704667340e1,
+    -1.228866684490136173410e2,
+    -6.485021904942025371773e1,
+];
+/// Its denominator, monic.
+pub(crate) const ATAN_Q: [f64; 6] = [
+    1.0,
+    2.485846490142306297962e1,
+    1.650270098316988542046e2,
+    4.328810604912902668951e2,
+    4.853903996359136964868e2,
+    1.945506571482613964425e2,
+];
+/// cos t = 1 − t²/2 + t⁴ P(t²) on [0, π/4].
+pub(crate) const COS_P: [f64; 6] = [
+    -1.13585365213876817300e-11,
+    2.08757008419747316778e-9,
+    -2.75573141792967388112e-7,
+    2.48015872888517045348e-5,
+    -1.38888888888730564116e-3,
+    4.16666666666665929218e-2,
+];
+/// sin t = t + t³ P(t²) on [0, π/4].
+pub(crate) const SIN_P: [f64; 6] = [
+    1.58962301576546568060e-10,
+    -2.50507477628578072866e-8,
+    2.75573136213857245213e-6,
+    -1.98412698295895385996e-4,
+    8.33333333332211858878e-3,
+    -1.66666666666666307295e-1,
+];
+
+/// The polynomial with coefficients `c` (highest power first) at `z`, by Horner's rule: the
+/// scalar and the SIMD-lane kernels share it, so both round alike.
+#[inline(always)]
+pub(crate) fn horner<T: Copy + Mul<Output = T> + Mul<f64, Output = T> + Add<f64, Output = T>>(z: T, c: &[f64]) -> T {
+    let mut acc = z * c[0] + c[1];
+    for &k in &c[2..] {
+        acc = acc * z + k;
+    }
+    acc
+}
 
 /// atan x (Cephes atan: reduction to |t| ≤ 0.66, then a 4/5 rational in t²).
 pub fn atan(x: f64) -> f64 {
@@ -25,15 +73,7 @@ pub fn atan(x: f64) -> f64 {
         (0.0, 0.0, a)
     };
     let z = t * t;
-    let p = (((-8.750608600031904122785e-1 * z - 1.615753718733365076637e1) * z - 7.500855792314704667340e1) * z
-        - 1.228866684490136173410e2)
-        * z
-        - 6.485021904942025371773e1;
-    let q = ((((z + 2.485846490142306297962e1) * z + 1.650270098316988542046e2) * z + 4.328810604912902668951e2) * z
-        + 4.853903996359136964868e2)
-        * z
-        + 1.945506571482613964425e2;
-    let r = base + ((t * (z * p / q) + t) + low);
+    let r = base + ((t * (z * horner(z, &ATAN_P) / horner(z, &ATAN_Q)) + t) + low);
     if x < 0.0 {
         -r
     } else {
@@ -48,22 +88,10 @@ pub fn sin_0_pi(theta: f64) -> f64 {
     if t > FRAC_PI_4 {
         let c = (FRAC_PI_2 - t) + PI_2_LOW;
         let z = c * c;
-        let p = ((((-1.13585365213876817300e-11 * z + 2.08757008419747316778e-9) * z - 2.75573141792967388112e-7) * z
-            + 2.48015872888517045348e-5)
-            * z
-            - 1.38888888888730564116e-3)
-            * z
-            + 4.16666666666665929218e-2;
-        1.0 - 0.5 * z + z * z * p
+        1.0 - 0.5 * z + z * z * horner(z, &COS_P)
     } else {
         let z = t * t;
-        let p = ((((1.58962301576546568060e-10 * z - 2.50507477628578072866e-8) * z + 2.75573136213857245213e-6) * z
-            - 1.98412698295895385996e-4)
-            * z
-            + 8.33333333332211858878e-3)
-            * z
-            - 1.66666666666666307295e-1;
-        t + t * z * p
+        t + t * z * horner(z, &SIN_P)
     }
 }
 

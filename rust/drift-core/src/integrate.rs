@@ -16,7 +16,8 @@
 //! 0.9 (1/err)^(1/5) (between 0.2x and 5x) after every attempt, and the last step of a control
 //! interval is cut to end exactly on its boundary. Every control interval starts afresh from
 //! `first_step` (the torques jump there), so a step depends only on the state and torques: no
-//! hidden integrator state to snapshot. Nothing is allocated.
+//! hidden integrator state to snapshot. Nothing is allocated. [`crate::lanes`] runs the same
+//! scheme on SIMD lanes for the batch's base model, with the same results bit for bit.
 //!
 //! Accuracy (tested in `tests/accuracy.rs`): over 1 s at a 10 ms control step, from starts
 //! with V in [2, 15] m/s, |β| ≤ 60°, wheels rolling, locked or spinning, under constant and
@@ -106,34 +107,34 @@ fn rk4_step<M: Dynamics<N>, const N: usize>(model: &M, x: &mut [f64; N], u: [f64
 
 // Dormand–Prince 5(4) coefficients: nodes c_i, a_ij, fifth-order weights b_i. The terms in
 // k₁ drop out: in Lawson form k₁ = 0.
-const C2: f64 = 1.0 / 5.0;
-const C3: f64 = 3.0 / 10.0;
-const C4: f64 = 4.0 / 5.0;
-const C5: f64 = 8.0 / 9.0;
-const A32: f64 = 9.0 / 40.0;
-const A42: f64 = -56.0 / 15.0;
-const A43: f64 = 32.0 / 9.0;
-const A52: f64 = -25360.0 / 2187.0;
-const A53: f64 = 64448.0 / 6561.0;
-const A54: f64 = -212.0 / 729.0;
-const A62: f64 = -355.0 / 33.0;
-const A63: f64 = 46732.0 / 5247.0;
-const A64: f64 = 49.0 / 176.0;
-const A65: f64 = -5103.0 / 18656.0;
-const B3: f64 = 500.0 / 1113.0;
-const B4: f64 = 125.0 / 192.0;
-const B5: f64 = -2187.0 / 6784.0;
-const B6: f64 = 11.0 / 84.0;
+pub(crate) const C2: f64 = 1.0 / 5.0;
+pub(crate) const C3: f64 = 3.0 / 10.0;
+pub(crate) const C4: f64 = 4.0 / 5.0;
+pub(crate) const C5: f64 = 8.0 / 9.0;
+pub(crate) const A32: f64 = 9.0 / 40.0;
+pub(crate) const A42: f64 = -56.0 / 15.0;
+pub(crate) const A43: f64 = 32.0 / 9.0;
+pub(crate) const A52: f64 = -25360.0 / 2187.0;
+pub(crate) const A53: f64 = 64448.0 / 6561.0;
+pub(crate) const A54: f64 = -212.0 / 729.0;
+pub(crate) const A62: f64 = -355.0 / 33.0;
+pub(crate) const A63: f64 = 46732.0 / 5247.0;
+pub(crate) const A64: f64 = 49.0 / 176.0;
+pub(crate) const A65: f64 = -5103.0 / 18656.0;
+pub(crate) const B3: f64 = 500.0 / 1113.0;
+pub(crate) const B4: f64 = 125.0 / 192.0;
+pub(crate) const B5: f64 = -2187.0 / 6784.0;
+pub(crate) const B6: f64 = 11.0 / 84.0;
 // Fifth- minus fourth-order weights: the local error estimate.
-const E3: f64 = -71.0 / 16695.0;
-const E4: f64 = 71.0 / 1920.0;
-const E5: f64 = -17253.0 / 339200.0;
-const E6: f64 = 22.0 / 525.0;
-const E7: f64 = -1.0 / 40.0;
+pub(crate) const E3: f64 = -71.0 / 16695.0;
+pub(crate) const E4: f64 = 71.0 / 1920.0;
+pub(crate) const E5: f64 = -17253.0 / 339200.0;
+pub(crate) const E6: f64 = 22.0 / 525.0;
+pub(crate) const E7: f64 = -1.0 / 40.0;
 
 /// Largest h |λ| a wheel's linear part may have; a faster mode (a wheel near lock, where the
 /// linearisation changes within the step) is left to the plain Dormand–Prince stages.
-const MAX_LINEAR_STEP: f64 = 2.0;
+pub(crate) const MAX_LINEAR_STEP: f64 = 2.0;
 
 /// The linear part of one step: each wheel's λ_w = ∂ω̇_w/∂ω_w (zero when not used) and, at a
 /// stage fraction c, e^{c h λ} and φ₁(c h λ) = (e^{c h λ} − 1)/(c h λ).

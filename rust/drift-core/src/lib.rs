@@ -13,6 +13,7 @@ pub mod equilibrium;
 pub mod error;
 mod fastmath;
 pub mod integrate;
+pub mod lanes;
 pub mod model;
 pub mod paper;
 pub mod params;

@@ -21,7 +21,7 @@ use crate::Real;
 pub const SLIP_SPEED_FLOOR: f64 = 0.1;
 
 /// Below this slip magnitude μ(s)/s is evaluated by its Taylor series (exact to 1e-13).
-const SMALL_SLIP: f64 = 1e-4;
+pub(crate) const SMALL_SLIP: f64 = 1e-4;
 
 /// The slip denominator: |ω r| where |ω r| ≥ ε, and below it the even quartic
 /// 3ε/8 + 3w²/(4ε) − w⁴/(8ε³), which meets |w| at ±ε with equal value, slope and curvature.
@@ -73,14 +73,17 @@ impl MagicFormula {
         self.d * self.c * (self.c * x.atan()).cos() / (1.0 + x * x) * dx_ds
     }
 
+    /// k of the small-slip series μ(s)/s ≈ D B (C − k s²): sin(C atan x)/(B s) =
+    /// C − (B s)² (C/3 + C³/6 + E C/3) + O(s⁴), as x = B s − E (B s)³/3 + O(s⁵).
+    pub(crate) fn series_coefficient(&self) -> f64 {
+        let c = self.c;
+        self.b * self.b * (c / 3.0 + c * c * c / 6.0 + self.e * c / 3.0)
+    }
+
     /// μ(s)/s, finite at s = 0 (where it is D C B), from s² so that it is smooth there.
     pub fn mu_over_slip<T: Real>(&self, slip_sq: T) -> T {
         if slip_sq.re() < SMALL_SLIP * SMALL_SLIP {
-            // sin(C atan x)/(B s) = C − (B s)² (C/3 + C³/6 + E C/3) + O(s⁴), as
-            // x = B s − E (B s)³/3 + O(s⁵).
-            let c = self.c;
-            let k = self.b * self.b * (c / 3.0 + c * c * c / 6.0 + self.e * c / 3.0);
-            (T::from(c) - slip_sq * k) * (self.d * self.b)
+            (T::from(self.c) - slip_sq * self.series_coefficient()) * (self.d * self.b)
         } else {
             let s = slip_sq.sqrt();
             self.mu(s) / s

@@ -6,6 +6,8 @@ use common::{env_config, random_family};
 use drift_core::env::{info_fields, Autoreset, BatchEnv, StepBuffers, INFO_WIDTH, OBSERVATION, OBS_DIM, REWARD_TERMS};
 use drift_core::model::{Dynamics, SteeringServo, SuspensionModel, BASE_STATES};
 use drift_core::sim::ModelKind;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
 
 /// One step of a batch of one without autoreset: (reward, info row).
 fn step_one(env: &mut BatchEnv, action: [f32; 2]) -> (f64, [f64; INFO_WIDTH]) {
@@ -225,4 +227,64 @@ fn steering_actions_refuse_the_suspension_model_and_targets_beyond_the_lock() {
     for i in 0..16 {
         assert!(env.target(i).unwrap().steering.abs() <= 0.1, "the random family keeps targets within the lock");
     }
+}
+
+/// One step's outputs as bits: observations (then final observations), rewards, flags
+/// (terminated then truncated), info.
+type StepBits = (Vec<u32>, Vec<u64>, Vec<bool>, Vec<u64>);
+
+/// Every output buffer of `steps` autoresetting steps of `env` under uniform random actions.
+fn random_run(env: &mut BatchEnv, steps: usize) -> Vec<StepBits> {
+    let (n, obs_dim) = (env.len(), env.obs_dim());
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    (0..steps)
+        .map(|_| {
+            let actions: Vec<f32> = (0..2 * n).map(|_| rng.random_range(-1.0..1.0)).collect();
+            let (mut obs, mut final_obs) = (vec![0f32; n * obs_dim], vec![0f32; n * obs_dim]);
+            let (mut reward, mut terminated, mut truncated) = (vec![0.0; n], vec![false; n], vec![false; n]);
+            let mut info = vec![0.0; n * INFO_WIDTH];
+            let buffers = StepBuffers {
+                obs: &mut obs,
+                reward: &mut reward,
+                terminated: &mut terminated,
+                truncated: &mut truncated,
+                final_obs: &mut final_obs,
+                info: &mut info,
+            };
+            env.step(&actions, buffers, Autoreset::SameStep).unwrap();
+            let flags = terminated.into_iter().chain(truncated).collect();
+            let obs = obs.iter().chain(&final_obs).map(|v| v.to_bits()).collect();
+            (obs, reward.iter().map(|v| v.to_bits()).collect(), flags, info.iter().map(|v| v.to_bits()).collect())
+        })
+        .collect()
+}
+
+#[test]
+fn the_simd_lanes_step_the_batch_exactly_as_the_scalar_integrator() {
+    // Every plant different (friction, mass, torque response, wheel disturbances), noisy
+    // observations, short episodes: terminations, truncations and resets mid-run.
+    let config = drift_core::env::EnvConfig {
+        friction_scale: (0.8, 1.1),
+        mass_scale: (0.9, 1.1),
+        torque_lag: (0.0, 0.03),
+        observation_noise: [0.1, 0.01, 0.01, 0.5, 0.5],
+        disturbance: Some(drift_core::env::config::Disturbance { force: 200.0, correlation_time: 0.2 }),
+        episode_steps: 60,
+        ..env_config(random_family())
+    };
+    let seeds: Vec<u64> = (0..300).collect();
+    let mut runs = [true, false].map(|lanes| {
+        let mut env = BatchEnv::new(config.clone(), &seeds).unwrap();
+        env.reset_all().unwrap();
+        // The lanes on all cores (chunks of the batch), the scalar path on one thread.
+        env.set_lanes(lanes);
+        env.set_threads(lanes);
+        let outputs = random_run(&mut env, 150);
+        (outputs, env.snapshot(), env.evaluations())
+    });
+    let (scalar, lanes) = (runs[1].clone(), std::mem::take(&mut runs[0].0));
+    assert!(scalar.0.iter().any(|(_, _, flags, _)| flags.iter().any(|&f| f)), "some episode ended");
+    assert!(lanes == scalar.0, "outputs differ");
+    assert_eq!(runs[0].1, scalar.1);
+    assert_eq!(runs[0].2, scalar.2);
 }

@@ -111,6 +111,12 @@ impl PyBatchEnv {
         self.inner.set_threads(allowed);
     }
 
+    /// Allow (default) or forbid the SIMD-lane integrator of the base model; the trajectories
+    /// are the same either way, bit for bit (for benchmarks).
+    fn set_lanes(&mut self, allowed: bool) {
+        self.inner.set_lanes(allowed);
+    }
+
     /// Starts a new episode in env `index` (reseeded with `seed` if given); writes its
     /// observation into `obs` (shape (obs_dim,), float32). `target` (a mapping read as
     /// `drift_core::env::FixedTarget`) and `start` (V, beta, r) fix this episode's target and

@@ -10,6 +10,7 @@ use rayon::prelude::*;
 
 use crate::error::{DriftError, Result};
 use crate::integrate::Integrator;
+use crate::lanes::{advance_base, LaneJob, LANES};
 use crate::model::{
     BaseModel, Dynamics, FourWheelModel, Steered, SteeringServo, SuspensionModel, BASE_STATES, STEERED_BASE_STATES,
     SUSPENSION_STATES,
@@ -159,6 +160,8 @@ pub struct BatchEnv {
     integrator: Integrator,
     slots: Vec<Slot>,
     threads: bool,
+    /// Whether the base model may be integrated on SIMD lanes ([`crate::lanes`]).
+    lanes: bool,
 }
 
 impl BatchEnv {
@@ -192,7 +195,7 @@ impl BatchEnv {
                 evaluations: 0,
             })
             .collect();
-        Ok(Self { config, fixed, integrator: Integrator::default(), slots, threads: true })
+        Ok(Self { config, fixed, integrator: Integrator::default(), slots, threads: true, lanes: true })
     }
 
     /// Starts a new episode in every env, each from its own stream.
@@ -218,6 +221,12 @@ impl BatchEnv {
     /// Allow (default) or forbid stepping large batches on several threads.
     pub fn set_threads(&mut self, allowed: bool) {
         self.threads = allowed;
+    }
+
+    /// Allow (default) or forbid the SIMD-lane integrator ([`crate::lanes`]); either way the
+    /// trajectories are the same, bit for bit.
+    pub fn set_lanes(&mut self, allowed: bool) {
+        self.lanes = allowed;
     }
 
     fn slot(&self, i: usize) -> Result<&Slot> {
@@ -450,16 +459,88 @@ impl BatchEnv {
                 return Err(DriftError::invalid("step", format!("env {i} has ended: call reset() first")));
             }
         }
-        let (config, fixed, integrator) = (&self.config, self.fixed.as_ref(), &self.integrator);
-        let work = |(i, slot): (usize, &mut Slot), row: OutRow<'_>| {
-            step_slot(config, fixed, integrator, slot, &actions[dim * i..dim * (i + 1)], row, autoreset)
+        let kernel = Kernel {
+            config: &self.config,
+            fixed: self.fixed.as_ref(),
+            integrator: &self.integrator,
+            lanes: self.lanes,
+            actions,
+            autoreset,
         };
-        let rows = OutRow::split(out, self.obs_dim());
+        let mut rows = OutRow::split(out, self.obs_dim());
         if self.threads && n >= PARALLEL_MIN_BATCH && thread_pool_usable() {
-            self.slots.par_iter_mut().enumerate().zip(rows.into_par_iter()).try_for_each(|(s, r)| work(s, r))
+            let chunk = n.div_ceil(4 * rayon::current_num_threads()).max(LANES);
+            self.slots
+                .par_chunks_mut(chunk)
+                .zip(rows.par_chunks_mut(chunk))
+                .enumerate()
+                .try_for_each(|(c, (slots, rows))| kernel.step(c * chunk, slots, rows))
         } else {
-            self.slots.iter_mut().enumerate().zip(rows).try_for_each(|(s, r)| work(s, r))
+            kernel.step(0, &mut self.slots, &mut rows)
         }
+    }
+}
+
+/// What stepping a run of a batch's envs needs.
+struct Kernel<'a> {
+    config: &'a EnvConfig,
+    fixed: Option<&'a Target>,
+    integrator: &'a Integrator,
+    /// Whether the base model's intervals may be integrated on SIMD lanes.
+    lanes: bool,
+    /// The whole batch's actions.
+    actions: &'a [f32],
+    autoreset: Autoreset,
+}
+
+impl Kernel<'_> {
+    /// Steps `slots`, the batch's envs from index `first`, into `rows`.
+    fn step(&self, first: usize, slots: &mut [Slot], rows: &mut [OutRow<'_>]) -> Result<()> {
+        let (config, fixed, autoreset) = (self.config, self.fixed, self.autoreset);
+        let dim = config.action_dim();
+        let action = |i: usize| &self.actions[dim * (first + i)..dim * (first + i + 1)];
+        let lanes = match *self.integrator {
+            Integrator::Adaptive { tolerance, first_step }
+                if self.lanes
+                    && slots.len() >= LANES
+                    && config.model == ModelKind::Base
+                    && config.steering.is_none() =>
+            {
+                Some((tolerance, first_step))
+            }
+            _ => None,
+        };
+        let Some((tolerance, first_step)) = lanes else {
+            return slots.iter_mut().zip(rows).enumerate().try_for_each(|(i, (slot, row))| {
+                step_slot(config, fixed, self.integrator, slot, action(i), row, autoreset)
+            });
+        };
+        // Every env's step starts, then the lanes advance all of them, then each ends: in the
+        // envs' order, so the first error stops the run where the scalar path would.
+        let pending = slots
+            .iter_mut()
+            .zip(rows.iter_mut())
+            .enumerate()
+            .map(|(i, (slot, row))| begin_step(config, fixed, slot, action(i), row, autoreset))
+            .collect::<Result<Vec<_>>>()?;
+        let mut states: Vec<[f64; BASE_STATES]> = slots.iter().map(|s| std::array::from_fn(|k| s.state[k])).collect();
+        let mut jobs: Vec<LaneJob<'_>> = slots
+            .iter()
+            .zip(&mut states)
+            .zip(&pending)
+            .filter_map(|((slot, state), p)| {
+                p.as_ref().map(|p| LaneJob { model: &slot.plant.base, state, torques: p.torques })
+            })
+            .collect();
+        let mut results = advance_base(&mut jobs, config.control_dt, tolerance, first_step).into_iter();
+        for ((slot, row), (state, pending)) in slots.iter_mut().zip(rows).zip(states.iter().zip(&pending)) {
+            let Some(pending) = pending else { continue };
+            let evaluations = results.next().expect("one result per job")?;
+            slot.state[..BASE_STATES].copy_from_slice(state);
+            slot.evaluations += evaluations as u64;
+            end_step(config, fixed, slot, pending, row, autoreset)?;
+        }
+        Ok(())
     }
 }
 
@@ -620,15 +701,44 @@ fn advance(
     Ok(evaluations)
 }
 
+/// A step's work between its start and its end: the actions as the task reads them, the
+/// torques the wheels receive, the steering command, and the state before the step.
+struct PendingStep {
+    /// The torque actions, clipped to [−1, 1].
+    actions: [f64; 2],
+    torques: [f64; 2],
+    command: Option<(SteeringServo, f64)>,
+    before: [f64; SUSPENSION_STATES],
+    steering_before: f64,
+}
+
+/// Steps one env: [`begin_step`], [`advance`], [`end_step`].
 fn step_slot(
     config: &EnvConfig,
     fixed: Option<&Target>,
     integrator: &Integrator,
     slot: &mut Slot,
     action: &[f32],
-    out: OutRow<'_>,
+    out: &mut OutRow<'_>,
     autoreset: Autoreset,
 ) -> Result<()> {
+    if let Some(pending) = begin_step(config, fixed, slot, action, out, autoreset)? {
+        advance(config, integrator, slot, pending.torques, pending.command)?;
+        end_step(config, fixed, slot, &pending, out, autoreset)?;
+    }
+    Ok(())
+}
+
+/// The start of an env's step: the torques and steering command from its action, or, for an
+/// ended env under [`Autoreset::NextStep`], its reset (then there is nothing to advance).
+fn begin_step(
+    config: &EnvConfig,
+    fixed: Option<&Target>,
+    slot: &mut Slot,
+    action: &[f32],
+    out: &mut OutRow<'_>,
+    autoreset: Autoreset,
+) -> Result<Option<PendingStep>> {
     if slot.done && autoreset == Autoreset::NextStep {
         reset_slot(config, fixed, slot)?;
         let planar = planar_state(&slot.state);
@@ -645,7 +755,7 @@ fn step_slot(
         .write(out.info);
         observe_slot(config, slot, out.obs);
         out.final_obs.copy_from_slice(out.obs);
-        return Ok(());
+        return Ok(None);
     }
     let clipped = |k: usize| f64::from(action[k]).clamp(-1.0, 1.0);
     let (command, a) = match config.steering {
@@ -663,8 +773,20 @@ fn step_slot(
         commanded
     };
     slot.applied = u;
-    let (before, steering_before) = (slot.state, slot.steering);
-    advance(config, integrator, slot, u, command)?;
+    Ok(Some(PendingStep { actions: a, torques: u, command, before: slot.state, steering_before: slot.steering }))
+}
+
+/// The end of an env's step, once its state has been advanced: disturbances, termination,
+/// reward, info, observations and the autoreset.
+fn end_step(
+    config: &EnvConfig,
+    fixed: Option<&Target>,
+    slot: &mut Slot,
+    pending: &PendingStep,
+    out: &mut OutRow<'_>,
+    autoreset: Autoreset,
+) -> Result<()> {
+    let PendingStep { actions: a, torques: u, command, before, steering_before } = *pending;
     if let Some(d) = config.disturbance {
         let phi = (-config.control_dt / d.correlation_time).exp();
         let kick = d.force * (1.0 - phi * phi).sqrt();

@@ -1,0 +1,645 @@
+//! The batch's integrator on SIMD lanes: [`LANES`] envs of the base model advanced together,
+//! one per lane of an `f64` vector, by the adaptive scheme of [`crate::integrate`].
+//!
+//! Each lane keeps its own step size, accepts or rejects its own steps, and when its env's
+//! control interval ends it takes the next env of the batch at once ("lane refill"), so the
+//! lanes stay busy although the envs need different numbers of steps. Every operation is the
+//! scalar path's, in the same order, lane by lane: the model's branches become blends that
+//! compute both sides, and where the scalar path calls libm (exp_m1 and powf in the step
+//! control, sin and cos of the heading, atan in the tire's curvature term) each lane calls it. So a lane's trajectory, its evaluation count and its errors are
+//! those of [`Integrator::advance`](crate::integrate::Integrator::advance) bit for bit
+//! (tested), and no result depends on which path stepped an env.
+//!
+//! The vector width is what the compiler makes of `[f64; LANES]` arithmetic: AVX2 where the
+//! CPU has it (detected at run time), SSE2 otherwise.
+
+use std::ops::{Add, Div, Mul, Neg, Sub};
+
+use crate::error::{DriftError, Result};
+use crate::integrate::{
+    A32, A42, A43, A52, A53, A54, A62, A63, A64, A65, B3, B4, B5, B6, C2, C3, C4, C5, E3, E4, E5, E6, E7,
+    MAX_LINEAR_STEP, MIN_STEP,
+};
+use crate::model::{BaseModel, BASE_STATES, WHEEL_SPEEDS};
+use crate::tire::{MagicFormula, SLIP_SPEED_FLOOR, SMALL_SLIP};
+
+/// Envs advanced together.
+pub const LANES: usize = 4;
+
+const N: usize = BASE_STATES;
+
+/// One value per lane.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct V([f64; LANES]);
+
+/// Lane `l` of a vector of lane values.
+#[inline(always)]
+fn lane_of<const K: usize>(v: &[V; K], l: usize) -> [f64; K] {
+    v.map(|value| value.0[l])
+}
+
+/// Sets lane `l` of a vector of lane values.
+#[inline(always)]
+fn set_lane<const K: usize>(v: &mut [V; K], l: usize, values: &[f64; K]) {
+    for (value, &new) in v.iter_mut().zip(values) {
+        value.0[l] = new;
+    }
+}
+
+/// One flag per lane.
+type Mask = [bool; LANES];
+
+impl V {
+    #[inline(always)]
+    fn splat(v: f64) -> Self {
+        Self([v; LANES])
+    }
+
+    #[inline(always)]
+    fn map(self, f: impl Fn(f64) -> f64) -> Self {
+        Self(self.0.map(f))
+    }
+
+    #[inline(always)]
+    fn abs(self) -> Self {
+        self.map(f64::abs)
+    }
+
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        self.map(f64::sqrt)
+    }
+
+    #[inline(always)]
+    fn gt(self, other: f64) -> Mask {
+        self.0.map(|v| v > other)
+    }
+
+    #[inline(always)]
+    fn lt(self, other: f64) -> Mask {
+        self.0.map(|v| v < other)
+    }
+
+    /// `yes` where `mask` is set, else `no` (both already computed: a blend, not a branch).
+    #[inline(always)]
+    fn select(mask: Mask, yes: Self, no: Self) -> Self {
+        Self(std::array::from_fn(|l| if mask[l] { yes.0[l] } else { no.0[l] }))
+    }
+}
+
+macro_rules! lane_op {
+    ($trait:ident, $method:ident, $op:tt) => {
+        impl $trait for V {
+            type Output = V;
+            #[inline(always)]
+            fn $method(self, rhs: V) -> V {
+                V(std::array::from_fn(|l| self.0[l] $op rhs.0[l]))
+            }
+        }
+        impl $trait<f64> for V {
+            type Output = V;
+            #[inline(always)]
+            fn $method(self, rhs: f64) -> V {
+                V(std::array::from_fn(|l| self.0[l] $op rhs))
+            }
+        }
+        impl $trait<V> for f64 {
+            type Output = V;
+            #[inline(always)]
+            fn $method(self, rhs: V) -> V {
+                V(std::array::from_fn(|l| self $op rhs.0[l]))
+            }
+        }
+    };
+}
+
+lane_op!(Add, add, +);
+lane_op!(Sub, sub, -);
+lane_op!(Mul, mul, *);
+lane_op!(Div, div, /);
+
+impl Neg for V {
+    type Output = V;
+    #[inline(always)]
+    fn neg(self) -> V {
+        self.map(|v| -v)
+    }
+}
+
+/// [`crate::fastmath::atan`], lane by lane with its branches blended.
+#[inline(always)]
+fn atan(x: V) -> V {
+    use crate::fastmath::{horner, ATAN_P, ATAN_Q, PI_2_LOW, TAN_3PI_8};
+    use std::f64::consts::{FRAC_PI_2, FRAC_PI_4};
+    let a = x.abs();
+    let (far, mid) = (a.gt(TAN_3PI_8), a.gt(0.66));
+    let pick = |far_v: V, mid_v: V, near_v: V| V::select(far, far_v, V::select(mid, mid_v, near_v));
+    let base = pick(V::splat(FRAC_PI_2), V::splat(FRAC_PI_4), V::splat(0.0));
+    let low = pick(V::splat(PI_2_LOW), V::splat(0.5 * PI_2_LOW), V::splat(0.0));
+    let t = pick(-1.0 / a, (a - 1.0) / (a + 1.0), a);
+    let z = t * t;
+    let r = base + ((t * (z * horner(z, &ATAN_P) / horner(z, &ATAN_Q)) + t) + low);
+    V::select(x.lt(0.0), -r, r)
+}
+
+/// [`crate::fastmath::sin_0_pi`], lane by lane with its branches blended.
+#[inline(always)]
+fn sin_0_pi(theta: V) -> V {
+    use crate::fastmath::{horner, COS_P, PI_2_LOW, PI_LOW, SIN_P};
+    use std::f64::consts::{FRAC_PI_2, FRAC_PI_4, PI};
+    let t = V::select(theta.gt(FRAC_PI_2), (PI - theta) + PI_LOW, theta);
+    let c = (FRAC_PI_2 - t) + PI_2_LOW;
+    let zc = c * c;
+    let cos_branch = 1.0 - zc * 0.5 + zc * zc * horner(zc, &COS_P);
+    let z = t * t;
+    let sin_branch = t + t * z * horner(z, &SIN_P);
+    V::select(t.gt(FRAC_PI_4), cos_branch, sin_branch)
+}
+
+/// One axle's tire per lane: the [`MagicFormula`] coefficients and the constants its
+/// small-slip series is computed with.
+#[derive(Debug, Clone, Copy)]
+struct LaneTire {
+    b: V,
+    c: V,
+    d: V,
+    e: V,
+    /// Whether some lane's tire has E ≠ 0 (else the curvature term is skipped, as the scalar
+    /// path skips it).
+    any_curved: bool,
+    /// (B² (C/3 + C³/6 + E C/3), D B) of the small-slip series.
+    series: [V; 2],
+}
+
+impl LaneTire {
+    #[inline(always)]
+    fn mu_over_slip(&self, slip_sq: V) -> V {
+        let series = (self.c - slip_sq * self.series[0]) * self.series[1];
+        let s = slip_sq.sqrt();
+        let bs = s * self.b;
+        // The curvature term takes libm's atan, as the scalar path's generic code does.
+        let x = if self.any_curved {
+            V::select(self.e.0.map(|e| e == 0.0), bs, bs - (bs - bs.map(f64::atan)) * self.e)
+        } else {
+            bs
+        };
+        // sin(C atan x) with the sign of x (fastmath::sin_c_atan).
+        let sin = sin_0_pi(self.c * atan(x.abs()));
+        let mu = V::select(x.lt(0.0), -sin, sin) * self.d;
+        V::select(slip_sq.lt(SMALL_SLIP * SMALL_SLIP), series, mu / s)
+    }
+
+    /// (μ_x, μ_y) of a wheel ([`MagicFormula::friction`]).
+    #[inline(always)]
+    fn friction(&self, v_x: V, v_y: V, rim_speed: V) -> [V; 2] {
+        let eps = SLIP_SPEED_FLOOR;
+        let w2 = rim_speed * rim_speed;
+        let blend = w2 * (w2 * (-1.0 / (8.0 * eps * eps * eps)) + 3.0 / (4.0 * eps)) + 3.0 * eps / 8.0;
+        let denom = V::select(rim_speed.abs().0.map(|w| w >= eps), rim_speed.abs(), blend);
+        let (sx, sy) = ((v_x - rim_speed) / denom, v_y / denom);
+        let g = self.mu_over_slip(sx * sx + sy * sy);
+        [-sx * g, -sy * g]
+    }
+}
+
+/// The base model's parameters per lane, as [`BaseModel`]'s rates read them.
+#[derive(Debug, Clone, Copy)]
+struct LaneModel {
+    sin: V,
+    cos: V,
+    l_front: V,
+    l_rear: V,
+    mass: V,
+    yaw_inertia: V,
+    cg_height: V,
+    wheelbase: V,
+    weight: V,
+    radius: [V; 2],
+    wheel_inertia: [V; 2],
+    /// External forces [front x, front y, rear x, rear y], N.
+    external: [V; 4],
+    tires: [LaneTire; 2],
+}
+
+impl LaneModel {
+    fn new(model: &BaseModel) -> Self {
+        let mut lanes = Self {
+            sin: V::splat(0.0),
+            cos: V::splat(0.0),
+            l_front: V::splat(0.0),
+            l_rear: V::splat(0.0),
+            mass: V::splat(0.0),
+            yaw_inertia: V::splat(0.0),
+            cg_height: V::splat(0.0),
+            wheelbase: V::splat(0.0),
+            weight: V::splat(0.0),
+            radius: [V::splat(0.0); 2],
+            wheel_inertia: [V::splat(0.0); 2],
+            external: [V::splat(0.0); 4],
+            tires: [LaneTire {
+                b: V::splat(0.0),
+                c: V::splat(0.0),
+                d: V::splat(0.0),
+                e: V::splat(0.0),
+                any_curved: false,
+                series: [V::splat(0.0); 2],
+            }; 2],
+        };
+        for l in 0..LANES {
+            lanes.load(l, model);
+        }
+        lanes
+    }
+
+    /// Puts `model` in lane `l`.
+    fn load(&mut self, l: usize, model: &BaseModel) {
+        let p = &model.params;
+        self.sin.0[l] = model.steering.sin;
+        self.cos.0[l] = model.steering.cos;
+        self.l_front.0[l] = p.l_front;
+        self.l_rear.0[l] = p.l_rear;
+        self.mass.0[l] = p.mass;
+        self.yaw_inertia.0[l] = p.yaw_inertia;
+        self.cg_height.0[l] = p.cg_height;
+        self.wheelbase.0[l] = p.wheelbase();
+        self.weight.0[l] = p.mass * p.gravity;
+        self.radius[0].0[l] = p.wheel_radius_front;
+        self.radius[1].0[l] = p.wheel_radius_rear;
+        self.wheel_inertia[0].0[l] = p.wheel_inertia_front;
+        self.wheel_inertia[1].0[l] = p.wheel_inertia_rear;
+        for (k, f) in model.external.as_flattened().iter().enumerate() {
+            self.external[k].0[l] = *f;
+        }
+        for (lane_tire, tire) in self.tires.iter_mut().zip(&model.tires) {
+            let MagicFormula { b, c, d, e } = *tire;
+            lane_tire.b.0[l] = b;
+            lane_tire.c.0[l] = c;
+            lane_tire.d.0[l] = d;
+            lane_tire.e.0[l] = e;
+            lane_tire.series[0].0[l] = tire.series_coefficient();
+            lane_tire.series[1].0[l] = d * b;
+            lane_tire.any_curved = lane_tire.e.0.iter().any(|&e| e != 0.0);
+        }
+    }
+
+    /// [`BaseModel`]'s rates of (V_x, V_y, r, ω_F, ω_R, X, Y, ψ), lane by lane.
+    #[inline(always)]
+    fn rates(&self, s: &[V; N], torques: &[V; 2]) -> [V; N] {
+        let [vx, vy, r, wf, wr, _, _, heading] = *s;
+        // Axle contact velocities (BaseModel::axle_velocities).
+        let lateral_front = vy + r * self.l_front;
+        let front_v = [vx * self.cos + lateral_front * self.sin, lateral_front * self.cos - vx * self.sin];
+        let rear_v = [vx, vy - r * self.l_rear];
+        let mu_f = self.tires[0].friction(front_v[0], front_v[1], wf * self.radius[0]);
+        let mu_r = self.tires[1].friction(rear_v[0], rear_v[1], wr * self.radius[1]);
+        // Static load transfer (BaseModel::transfer_loads).
+        let denom = (mu_f[0] * self.cos - mu_f[1] * self.sin - mu_r[0]) * self.cg_height + self.wheelbase;
+        let load_f = (-mu_r[0] * self.cg_height + self.l_rear) * self.weight / denom;
+        let load_r = -load_f + self.weight;
+        // Forces and accelerations (BaseModel::rates_with_loads, chassis_accelerations).
+        let front = [mu_f[0] * load_f, mu_f[1] * load_f];
+        let rear = [mu_r[0] * load_r, mu_r[1] * load_r];
+        let [ext_fx, ext_fy, ext_rx, ext_ry] = self.external;
+        let body_fx = front[0] * self.cos - front[1] * self.sin + ext_fx;
+        let body_fy = front[0] * self.sin + front[1] * self.cos + ext_fy;
+        let (rear_x, rear_y) = (rear[0] + ext_rx, rear[1] + ext_ry);
+        // Pose (model::pose_rates), with libm's sin and cos per lane.
+        let mut sin_h = V::splat(0.0);
+        let mut cos_h = V::splat(0.0);
+        for l in 0..LANES {
+            (sin_h.0[l], cos_h.0[l]) = heading.0[l].sin_cos();
+        }
+        [
+            (body_fx + rear_x) / self.mass + vy * r,
+            (body_fy + rear_y) / self.mass - vx * r,
+            (body_fy * self.l_front - rear_y * self.l_rear) / self.yaw_inertia,
+            (torques[0] - front[0] * self.radius[0]) / self.wheel_inertia[0],
+            (torques[1] - rear[0] * self.radius[1]) / self.wheel_inertia[1],
+            vx * cos_h - vy * sin_h,
+            vx * sin_h + vy * cos_h,
+            r,
+        ]
+    }
+}
+
+/// One env's control interval for [`advance_base`]: its model, its state (advanced in
+/// place) and the torques held over the interval.
+pub struct LaneJob<'a> {
+    /// The env's base model.
+    pub model: &'a BaseModel,
+    /// (V_x, V_y, r, ω_F, ω_R, X, Y, ψ), advanced by the interval.
+    pub state: &'a mut [f64; BASE_STATES],
+    /// (T_F, T_R), N m.
+    pub torques: [f64; 2],
+}
+
+/// Advances every job by `dt` with the adaptive scheme (`tolerance`, `first_step`: see
+/// [`crate::integrate::Integrator::Adaptive`]), [`LANES`] at a time; returns each job's model
+/// evaluations, or its error, exactly as the scalar path would.
+pub fn advance_base(jobs: &mut [LaneJob<'_>], dt: f64, tolerance: f64, first_step: f64) -> Vec<Result<usize>> {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2 (checked just above), the only requirement of a
+            // `target_feature` function.
+            #[allow(unsafe_code)]
+            return unsafe { advance_base_avx2(jobs, dt, tolerance, first_step) };
+        }
+    }
+    advance_base_lanes(jobs, dt, tolerance, first_step)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn advance_base_avx2(jobs: &mut [LaneJob<'_>], dt: f64, tolerance: f64, first_step: f64) -> Vec<Result<usize>> {
+    advance_base_lanes(jobs, dt, tolerance, first_step)
+}
+
+/// The linear part of a lane's step ([`crate::integrate`]'s `WheelLinearPart`): e^{c h λ}
+/// and φ₁(c h λ) per wheel at a stage fraction c, from libm's exp_m1 per lane.
+#[inline(always)]
+fn linear_part(lambda: &[V; 2], h: V, c: f64) -> ([V; 2], [V; 2]) {
+    let mut exp = [V::splat(1.0); 2];
+    let mut phi1 = [V::splat(1.0); 2];
+    for w in 0..2 {
+        for l in 0..LANES {
+            let z = c * h.0[l] * lambda[w].0[l];
+            if z != 0.0 {
+                let m = z.exp_m1();
+                exp[w].0[l] = m + 1.0;
+                phi1[w].0[l] = m / z;
+            }
+        }
+    }
+    (exp, phi1)
+}
+
+/// Where a lane is in its env's interval.
+#[derive(Debug, Clone, Copy)]
+struct Lane {
+    /// The job it advances.
+    job: usize,
+    /// Its rates at the current state are not known yet (it has just taken this job).
+    fresh: bool,
+    h: f64,
+    remaining: f64,
+    /// The wheels' self-derivatives at the current state, once known.
+    lambda: Option<[f64; 2]>,
+    evaluations: usize,
+}
+
+#[inline(always)]
+fn advance_base_lanes(jobs: &mut [LaneJob<'_>], dt: f64, tolerance: f64, first_step: f64) -> Vec<Result<usize>> {
+    let mut results: Vec<Result<usize>> = (0..jobs.len()).map(|_| Ok(0)).collect();
+    let Some(first) = jobs.first() else { return results };
+    let mut model = LaneModel::new(first.model);
+    let mut x = [V::splat(0.0); N];
+    let mut f0 = [V::splat(0.0); N];
+    let mut u = [V::splat(0.0); 2];
+    let mut lambda = [V::splat(0.0); 2];
+    let mut lanes: [Option<Lane>; LANES] = [None; LANES];
+    let mut next_job = 0;
+    loop {
+        // Refill: an idle lane takes the next job.
+        for (l, lane) in lanes.iter_mut().enumerate() {
+            if lane.is_none() && next_job < jobs.len() {
+                let job = &jobs[next_job];
+                model.load(l, job.model);
+                set_lane(&mut x, l, job.state);
+                set_lane(&mut u, l, &job.torques);
+                *lane = Some(Lane {
+                    job: next_job,
+                    fresh: true,
+                    h: first_step.min(dt),
+                    remaining: dt,
+                    lambda: None,
+                    evaluations: 0,
+                });
+                next_job += 1;
+            }
+        }
+        if lanes.iter().all(Option::is_none) {
+            return results;
+        }
+        if lanes.iter().flatten().any(|lane| lane.fresh) {
+            let f = model.rates(&x, &u);
+            for (l, lane) in lanes.iter_mut().enumerate() {
+                if let Some(lane) = lane.as_mut().filter(|lane| lane.fresh) {
+                    set_lane(&mut f0, l, &lane_of(&f, l));
+                    lane.fresh = false;
+                    lane.evaluations += 1;
+                }
+            }
+        }
+        let mut last = [false; LANES];
+        let mut h = V::splat(0.0);
+        for (l, lane) in lanes.iter_mut().enumerate() {
+            if let Some(lane) = lane {
+                last[l] = lane.h >= lane.remaining * (1.0 - 1e-9);
+                if last[l] {
+                    lane.h = lane.remaining;
+                }
+                h.0[l] = lane.h;
+            }
+        }
+        let x0 = x;
+        if lanes.iter().flatten().any(|lane| lane.lambda.is_none()) {
+            // The wheels' self-derivatives by one forward difference (integrate's
+            // wheel_self_derivatives).
+            let step = WHEEL_SPEEDS.map(|i| x0[i].abs().map(|v| 1e-6 * v.max(1.0)));
+            let mut shifted = x0;
+            for (w, &i) in WHEEL_SPEEDS.iter().enumerate() {
+                shifted[i] = shifted[i] + step[w];
+            }
+            let g = model.rates(&shifted, &u);
+            for (l, lane) in lanes.iter_mut().enumerate() {
+                if let Some(lane) = lane.as_mut().filter(|lane| lane.lambda.is_none()) {
+                    lane.lambda = Some(std::array::from_fn(|w| {
+                        let i = WHEEL_SPEEDS[w];
+                        (g[i].0[l] - f0[i].0[l]) / step[w].0[l]
+                    }));
+                    lane.evaluations += 1;
+                }
+            }
+        }
+        for (l, lane) in lanes.iter().enumerate() {
+            let lambda_0 = lane.and_then(|lane| lane.lambda).unwrap_or([0.0; 2]);
+            for w in 0..2 {
+                let value = lambda_0[w];
+                lambda[w].0[l] = if value < 0.0 && -value * h.0[l] <= MAX_LINEAR_STEP { value } else { 0.0 };
+            }
+        }
+        let end = linear_part(&lambda, h, 1.0);
+        let stage = |c: f64, (exp, phi1): ([V; 2], [V; 2]), y: [V; N]| -> ([V; N], [V; N], [V; N]) {
+            let ch = c * h;
+            let mut at: [V; N] = std::array::from_fn(|i| x0[i] + ch * f0[i] + y[i]);
+            for (w, &i) in WHEEL_SPEEDS.iter().enumerate() {
+                at[i] = x0[i] + ch * phi1[w] * f0[i] + exp[w] * y[i];
+            }
+            let f = model.rates(&at, &u);
+            let mut k: [V; N] = std::array::from_fn(|i| f[i] - f0[i]);
+            for (w, &i) in WHEEL_SPEEDS.iter().enumerate() {
+                k[i] = (f[i] - f0[i] - lambda[w] * (at[i] - x0[i])) / exp[w];
+            }
+            (k, f, at)
+        };
+        let (k2, _, _) = stage(C2, linear_part(&lambda, h, C2), [V::splat(0.0); N]);
+        let (k3, _, _) = stage(C3, linear_part(&lambda, h, C3), std::array::from_fn(|i| h * (k2[i] * A32)));
+        let (k4, _, _) =
+            stage(C4, linear_part(&lambda, h, C4), std::array::from_fn(|i| h * (k2[i] * A42 + k3[i] * A43)));
+        let (k5, _, _) = stage(
+            C5,
+            linear_part(&lambda, h, C5),
+            std::array::from_fn(|i| h * (k2[i] * A52 + k3[i] * A53 + k4[i] * A54)),
+        );
+        let (k6, _, _) =
+            stage(1.0, end, std::array::from_fn(|i| h * (k2[i] * A62 + k3[i] * A63 + k4[i] * A64 + k5[i] * A65)));
+        let y_next: [V; N] = std::array::from_fn(|i| h * (k3[i] * B3 + k4[i] * B4 + k5[i] * B5 + k6[i] * B6));
+        let (k7, f_next, next) = stage(1.0, end, y_next);
+        let mut estimate: [V; N] =
+            std::array::from_fn(|i| h * (k3[i] * E3 + k4[i] * E4 + k5[i] * E5 + k6[i] * E6 + k7[i] * E7));
+        for (w, &i) in WHEEL_SPEEDS.iter().enumerate() {
+            estimate[i] = estimate[i] * end.0[w];
+        }
+        // Each lane's decision, as integrate's dopri5 takes it.
+        for (l, slot) in lanes.iter_mut().enumerate() {
+            let Some(lane) = slot.as_mut() else { continue };
+            lane.evaluations += 6;
+            let accept = |x: &mut [V; N], f0: &mut [V; N]| {
+                set_lane(x, l, &lane_of(&next, l));
+                set_lane(f0, l, &lane_of(&f_next, l));
+            };
+            let mut finished = None;
+            if (0..N).any(|i| !next[i].0[l].is_finite()) {
+                accept(&mut x, &mut f0);
+                finished = Some(Ok(lane.evaluations));
+            } else {
+                let err = (0..N)
+                    .map(|i| estimate[i].0[l].abs() / (x0[i].0[l].abs().max(next[i].0[l].abs()).max(1.0)))
+                    .fold(0.0, f64::max)
+                    / tolerance;
+                if err <= 1.0 {
+                    accept(&mut x, &mut f0);
+                    lane.lambda = None;
+                    lane.remaining -= lane.h;
+                    if last[l] {
+                        finished = Some(Ok(lane.evaluations));
+                    } else {
+                        lane.h *= (0.9 * err.powf(-0.2)).clamp(0.2, 5.0);
+                    }
+                } else if lane.h <= MIN_STEP {
+                    let lambda_0 = lane.lambda.unwrap_or([0.0; 2]);
+                    finished = Some(Err(DriftError::StepTooSmall {
+                        min_step: MIN_STEP,
+                        reason: format!("the wheels' self-derivatives are {lambda_0:?} 1/s"),
+                    }));
+                } else {
+                    lane.h = (lane.h * (0.9 * err.powf(-0.2)).max(0.2)).max(MIN_STEP);
+                }
+            }
+            if let Some(result) = finished {
+                *jobs[lane.job].state = lane_of(&x, l);
+                results[lane.job] = result;
+                *slot = None;
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::integrate::Integrator;
+    use crate::params::VehicleParams;
+    use crate::sim::initial_state;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    /// `count` envs with their own plants (friction, mass, steering, external forces) and
+    /// starts across the regimes: wheels rolling, locked, spinning and reversed.
+    fn envs(count: usize, params: &VehicleParams, seed: u64) -> Vec<(BaseModel, [f64; N])> {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        (0..count)
+            .map(|_| {
+                let mut p = params.clone();
+                p.tire_d *= rng.random_range(0.7..1.2);
+                p.rear_tire_d_ratio *= rng.random_range(0.8..1.2);
+                p.mass *= rng.random_range(0.8..1.2);
+                let weight = p.mass * p.gravity;
+                let mut model = BaseModel::new(p, rng.random_range(-0.5..0.5)).expect("valid plant");
+                for f in model.external.as_flattened_mut() {
+                    *f = 0.02 * weight * rng.random_range(-1.0..1.0);
+                }
+                let v: f64 = rng.random_range(2.0..15.0);
+                let beta = rng.random_range(-1.0..1.0);
+                let rolling = v / params.wheel_radius_rear;
+                let wheel = |rng: &mut ChaCha8Rng| rolling * [1.0, 0.0, 2.5, -0.3][rng.random_range(0..4)];
+                let (wf, wr) = (wheel(&mut rng), wheel(&mut rng));
+                let mut x: [f64; N] = initial_state([v, beta, rng.random_range(-2.0..2.0), wf, wr]);
+                x[5..].copy_from_slice(&[
+                    rng.random_range(-50.0..50.0),
+                    rng.random_range(-50.0..50.0),
+                    rng.random_range(-7.0..7.0),
+                ]);
+                (model, x)
+            })
+            .collect()
+    }
+
+    /// 40 control steps of 10 ms under random torques switching every step: every env's state,
+    /// evaluation count and error from the lanes equal the scalar integrator's, bit for bit.
+    fn lanes_equal_the_scalar_path(params: VehicleParams) {
+        // The paper car's ±5 kN m relative to its weight times wheel radius.
+        let torque_limit = 1.2 * params.mass * params.gravity * params.wheel_radius_rear;
+        let Integrator::Adaptive { tolerance, first_step } = Integrator::default() else { unreachable!() };
+        let dt = 0.01;
+        // 13 envs: the lanes refill unevenly and the last group is partial.
+        let mut envs = envs(13, &params, 5);
+        let mut scalar: Vec<[f64; N]> = envs.iter().map(|(_, x)| *x).collect();
+        let mut rng = ChaCha8Rng::seed_from_u64(9);
+        let mut compared = 0;
+        for _ in 0..40 {
+            let torques: Vec<[f64; 2]> =
+                (0..envs.len()).map(|_| std::array::from_fn(|_| torque_limit * rng.random_range(-1.0..1.0))).collect();
+            let expected: Vec<Result<usize>> = envs
+                .iter()
+                .zip(&mut scalar)
+                .zip(&torques)
+                .map(|(((model, _), x), &u)| Integrator::default().advance(model, x, u, dt))
+                .collect();
+            let mut jobs: Vec<LaneJob<'_>> = envs
+                .iter_mut()
+                .zip(&torques)
+                .map(|((model, state), &torques)| LaneJob { model, state, torques })
+                .collect();
+            let got = advance_base(&mut jobs, dt, tolerance, first_step);
+            for (i, (want, got)) in expected.iter().zip(&got).enumerate() {
+                match (want, got) {
+                    (Ok(a), Ok(b)) => assert_eq!(a, b, "env {i}: evaluations"),
+                    (Err(a), Err(b)) => assert_eq!(a.to_string(), b.to_string()),
+                    _ => panic!("env {i}: scalar {want:?}, lanes {got:?}"),
+                }
+                let bits = |x: &[f64; N]| x.map(f64::to_bits);
+                assert_eq!(bits(&envs[i].1), bits(&scalar[i]), "env {i}: state");
+                compared += 1;
+            }
+        }
+        assert_eq!(compared, 13 * 40);
+    }
+
+    #[test]
+    fn lanes_equal_the_scalar_path_on_the_paper_car() {
+        lanes_equal_the_scalar_path(VehicleParams::paper());
+    }
+
+    #[test]
+    fn lanes_equal_the_scalar_path_on_the_tenth_scale_car() {
+        // Its tire has E = 1: the curvature term's branch.
+        lanes_equal_the_scalar_path(VehicleParams::tenth_scale());
+    }
+
+    #[test]
+    fn no_jobs_is_no_work() {
+        assert!(advance_base(&mut [], 0.01, 1e-9, 1e-3).is_empty());
+    }
+}

@@ -181,6 +181,7 @@ TERMINATIONS: list[str]
 OBS_LIMIT: float
 PARALLEL_MIN_BATCH: int
 MAX_ENVS: int
+MAX_TARGET_POOL: int
 PAPER_CASES: list[tuple[str, tuple[float, float, float], list[float], tuple[float, float, float]]]
 SUCCESS_BAND: list[float]
 OBSERVATION_NOISE_KEYS: list[str]

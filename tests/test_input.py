@@ -414,3 +414,34 @@ def test_wheel_disturbances_are_an_ar1_process_pushing_the_car():
     assert_vector_env_equals_single_envs("DriftCornering-v0", kwargs, actions, seed=9)
     env.reset(seed=1)
     assert_pickled_copy_continues_identically(env, actions[:40, 0], warmup=20)
+
+
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        {"target_pool": -1},
+        {"target_pool": 2.5},
+        {"target_pool": True},
+        {"target_pool": 1 << 17},
+        {"target_pool": 8, "scenario": "a"},
+        {"target_pool": 8, "course": "figure8"},
+    ],
+)
+def test_target_pool_is_validated_by_name(kwargs):
+    with pytest.raises(InvalidArgumentError, match="target_pool"):
+        DriftCorneringEnv(**kwargs)
+
+
+def test_resets_draw_from_the_target_pool_the_same_for_the_same_seed():
+    """With target_pool, every reset's target is one of the pool's, which depends on the config
+    alone (docs/model.md §10): envs built apart share it, and a seed repeats its draws."""
+    targets = []
+    for n, seed in ((64, 0), (64, 0), (64, 100)):
+        venv = DriftCorneringVectorEnv(num_envs=n, target_pool=32)
+        venv.reset(seed=seed)
+        targets.append({tuple(venv._core.target(i)[0]) for i in range(n)})
+    assert targets[0] == targets[1]
+    assert len(targets[0] | targets[2]) <= 32 < len(targets[0]) + len(targets[2])
+    solved = DriftCorneringVectorEnv(num_envs=64)
+    solved.reset(seed=0)
+    assert len({tuple(solved._core.target(i)[0]) for i in range(64)}) == 64

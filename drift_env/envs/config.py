@@ -19,7 +19,7 @@ from dataclasses import dataclass, field, fields
 from typing import Any
 
 from drift_env import _core
-from drift_env._core import MAX_ENVS, VehicleParams
+from drift_env._core import MAX_ENVS, MAX_TARGET_POOL, VehicleParams
 from drift_env.errors import InvalidArgumentError
 from drift_env.scenarios import PAPER_CASES, SUCCESS_BAND
 
@@ -104,6 +104,12 @@ def env_count(name: str, value: Any) -> int:
     """A number of envs: an int in [1, MAX_ENVS] (checked before anything is allocated)."""
     if isinstance(value, bool) or not isinstance(value, numbers.Integral) or not 1 <= int(value) <= MAX_ENVS:
         raise InvalidArgumentError(f"{name} must be an int in [1, {MAX_ENVS}], got {value!r}")
+    return int(value)
+
+
+def _pool_size(value: Any) -> int:
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or not 0 <= int(value) <= MAX_TARGET_POOL:
+        raise InvalidArgumentError(f"target_pool must be an int in [0, {MAX_TARGET_POOL}], got {value!r}")
     return int(value)
 
 
@@ -210,6 +216,12 @@ class DriftConfig:
     random_family: Any = _keyword(
         None,
         'override of the "random" ranges: dict with keys among radius, speed, sideslip (m, m/s, rad), each a (low, high) range',
+    )
+    target_pool: int = _keyword(
+        0,
+        "with scenario='random', how many of the family's targets are solved once per process (about 0.5 ms each) for "
+        "each reset to draw one from, uniformly: a reset then costs microseconds (docs/model.md section 10); 0 solves "
+        "each reset's own",
     )
     control_hz: float = _keyword(100.0, "control rate, Hz; torques are held between steps", "100")
     episode_seconds: float = _keyword(5.0, "episode length, s", "5")
@@ -439,6 +451,7 @@ class DriftConfig:
             "speed_floor": float(self.speed_floor),
             "success_band": _triple("success_band", self.success_band),
             "steering": self.steering_rack,
+            "target_pool": _pool_size(self.target_pool),
         }
 
     @property

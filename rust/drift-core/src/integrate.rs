@@ -30,7 +30,7 @@
 //! 10 µs differ by as much: the reference is not converged.
 
 use crate::error::{DriftError, Result};
-use crate::model::{Dynamics, WHEEL_SPEEDS};
+use crate::model::{pose_derivatives, Dynamics, POSE, WHEEL_SPEEDS};
 
 /// How to advance the model over one control interval.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -41,6 +41,8 @@ pub enum Integrator {
         tolerance: f64,
         /// First trial step of each control interval, s.
         first_step: f64,
+        /// How the pose (X, Y, ψ) is integrated.
+        pose: PoseMethod,
     },
     /// Classical RK4 with a fixed step: the reference.
     Rk4 {
@@ -49,10 +51,22 @@ pub enum Integrator {
     },
 }
 
+/// How the adaptive scheme integrates the pose (X, Y, ψ), which nothing else depends on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PoseMethod {
+    /// In the Dormand–Prince stages with the rest of the state, inside the error control.
+    Stages,
+    /// Outside the stages and the error control: after each accepted step, by the two-point
+    /// Hermite quadrature x₁ = x₀ + h/2 (ẋ₀ + ẋ₁) + h²/12 (ẍ₀ − ẍ₁) (fourth order) from
+    /// the step's ends, ψ first, then X and Y at the new heading. One sine and cosine per step
+    /// instead of one per stage, and the pose no longer sets the step size.
+    Quadrature,
+}
+
 impl Default for Integrator {
     /// The defaults meet the accuracy bound of the module docs.
     fn default() -> Self {
-        Self::Adaptive { tolerance: 1e-9, first_step: 1e-3 }
+        Self::Adaptive { tolerance: 1e-9, first_step: 1e-3, pose: PoseMethod::Stages }
     }
 }
 
@@ -86,7 +100,9 @@ impl Integrator {
                 }
                 Ok(4 * count)
             }
-            Self::Adaptive { tolerance, first_step } => dopri5(model, state, torques, dt, tolerance, first_step),
+            Self::Adaptive { tolerance, first_step, pose } => {
+                dopri5(model, state, torques, dt, tolerance, first_step, pose)
+            }
         }
     }
 }
@@ -175,8 +191,13 @@ fn dopri5<M: Dynamics<N>, const N: usize>(
     dt: f64,
     tolerance: f64,
     first_step: f64,
+    pose: PoseMethod,
 ) -> Result<usize> {
-    let mut f0 = model.rates(x, u);
+    let quadrature = pose == PoseMethod::Quadrature;
+    let rates = |x: &[f64; N]| if quadrature { model.rates_without_pose(x, u) } else { model.rates(x, u) };
+    let mut f0 = rates(x);
+    // The pose's derivatives at the step's start (used by the quadrature only).
+    let mut pose_start = if quadrature { pose_at(x, &f0) } else { ([0.0; 3], [0.0; 3]) };
     let mut evaluations = 1;
     let mut h = first_step.min(dt);
     let mut remaining = dt;
@@ -189,7 +210,7 @@ fn dopri5<M: Dynamics<N>, const N: usize>(
         let x0 = *x;
         let lambda_0 = *lambda.get_or_insert_with(|| {
             evaluations += 1;
-            wheel_self_derivatives(model, &x0, &f0, u)
+            wheel_self_derivatives(&rates, &x0, &f0)
         });
         let linear = WheelLinearPart::new(lambda_0, h);
         // At the step's end (stages 6 and 7 and the error estimate).
@@ -201,7 +222,7 @@ fn dopri5<M: Dynamics<N>, const N: usize>(
             for (w, &i) in WHEEL_SPEEDS.iter().enumerate() {
                 at[i] = x0[i] + c * h * phi1[w] * f0[i] + exp[w] * y[i];
             }
-            let f = model.rates(&at, u);
+            let f = rates(&at);
             let mut k: [f64; N] = std::array::from_fn(|i| f[i] - f0[i]);
             for (w, &i) in WHEEL_SPEEDS.iter().enumerate() {
                 k[i] = (f[i] - f0[i] - linear.lambda[w] * (at[i] - x0[i])) / exp[w];
@@ -217,7 +238,7 @@ fn dopri5<M: Dynamics<N>, const N: usize>(
         let (k6, _, _) =
             stage(1.0, end, std::array::from_fn(|i| h * (A62 * k2[i] + A63 * k3[i] + A64 * k4[i] + A65 * k5[i])));
         let y_next: [f64; N] = std::array::from_fn(|i| h * (B3 * k3[i] + B4 * k4[i] + B5 * k5[i] + B6 * k6[i]));
-        let (k7, f_next, next) = stage(1.0, end, y_next);
+        let (k7, f_next, mut next) = stage(1.0, end, y_next);
         evaluations += 6;
         if next.iter().any(|v| !v.is_finite()) {
             // Nothing to adapt to: hand the non-finite state to the caller, which reports it.
@@ -230,9 +251,15 @@ fn dopri5<M: Dynamics<N>, const N: usize>(
         for (w, &i) in WHEEL_SPEEDS.iter().enumerate() {
             estimate[i] *= end.0[w];
         }
-        let err = (0..N).map(|i| estimate[i].abs() / (x0[i].abs().max(next[i].abs()).max(1.0))).fold(0.0, f64::max)
+        let err = (0..N)
+            .filter(|i| !(quadrature && POSE.contains(i)))
+            .map(|i| estimate[i].abs() / (x0[i].abs().max(next[i].abs()).max(1.0)))
+            .fold(0.0, f64::max)
             / tolerance;
         if err <= 1.0 {
+            if quadrature {
+                pose_start = pose_quadrature(&x0, pose_start, &mut next, &f_next, h);
+            }
             *x = next;
             f0 = f_next;
             lambda = None;
@@ -252,19 +279,45 @@ fn dopri5<M: Dynamics<N>, const N: usize>(
     }
 }
 
-/// ∂ω̇_w/∂ω_w for both wheels from one forward difference (both wheels perturbed at once; the
-/// cross terms through the load transfer are small, and L need not be exact).
-fn wheel_self_derivatives<M: Dynamics<N>, const N: usize>(
-    model: &M,
+/// The pose's first and second derivatives at state `x` with rates `f`.
+pub(crate) fn pose_at<const N: usize>(x: &[f64; N], f: &[f64; N]) -> ([f64; 3], [f64; 3]) {
+    pose_derivatives([x[0], x[1], x[2]], [f[0], f[1], f[2]], x[POSE[2]])
+}
+
+/// [`PoseMethod::Quadrature`]: the pose at the end `x1` (rates `f1`) of a step of `h` from `x0`,
+/// whose pose derivatives were `start`; writes it into `x1` and returns the derivatives there.
+pub(crate) fn pose_quadrature<const N: usize>(
+    x0: &[f64; N],
+    start: ([f64; 3], [f64; 3]),
+    x1: &mut [f64; N],
+    f1: &[f64; N],
+    h: f64,
+) -> ([f64; 3], [f64; 3]) {
+    let hermite = |k: usize, d0: ([f64; 3], [f64; 3]), d1: ([f64; 3], [f64; 3])| {
+        x0[POSE[k]] + 0.5 * h * (d0.0[k] + d1.0[k]) + h * h / 12.0 * (d0.1[k] - d1.1[k])
+    };
+    // ψ̇ = r and ψ̈ = ṙ are known at the end before the heading is.
+    let heading_rates = ([0.0, 0.0, x1[2]], [0.0, 0.0, f1[2]]);
+    x1[POSE[2]] = hermite(2, start, heading_rates);
+    let end = pose_at(x1, f1);
+    for k in 0..2 {
+        x1[POSE[k]] = hermite(k, start, end);
+    }
+    end
+}
+
+/// ∂ω̇_w/∂ω_w for both wheels from one forward difference of `rates` (both wheels perturbed at
+/// once; the cross terms through the load transfer are small, and L need not be exact).
+fn wheel_self_derivatives<const N: usize>(
+    rates: &impl Fn(&[f64; N]) -> [f64; N],
     x: &[f64; N],
     f: &[f64; N],
-    u: [f64; 2],
 ) -> [f64; 2] {
     let step = WHEEL_SPEEDS.map(|i| 1e-6 * x[i].abs().max(1.0));
     let mut shifted = *x;
     for (w, &i) in WHEEL_SPEEDS.iter().enumerate() {
         shifted[i] += step[w];
     }
-    let g = model.rates(&shifted, u);
+    let g = rates(&shifted);
     std::array::from_fn(|w| (g[WHEEL_SPEEDS[w]] - f[WHEEL_SPEEDS[w]]) / step[w])
 }

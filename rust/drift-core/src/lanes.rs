@@ -17,10 +17,10 @@ use std::ops::{Add, Div, Mul, Neg, Sub};
 
 use crate::error::{DriftError, Result};
 use crate::integrate::{
-    A32, A42, A43, A52, A53, A54, A62, A63, A64, A65, B3, B4, B5, B6, C2, C3, C4, C5, E3, E4, E5, E6, E7,
-    MAX_LINEAR_STEP, MIN_STEP,
+    pose_at, pose_quadrature, PoseMethod, A32, A42, A43, A52, A53, A54, A62, A63, A64, A65, B3, B4, B5, B6, C2, C3, C4,
+    C5, E3, E4, E5, E6, E7, MAX_LINEAR_STEP, MIN_STEP,
 };
-use crate::model::{BaseModel, BASE_STATES, WHEEL_SPEEDS};
+use crate::model::{BaseModel, BASE_STATES, POSE, WHEEL_SPEEDS};
 use crate::tire::{MagicFormula, SLIP_SPEED_FLOOR, SMALL_SLIP};
 
 /// Envs advanced together.
@@ -282,9 +282,10 @@ impl LaneModel {
         }
     }
 
-    /// [`BaseModel`]'s rates of (V_x, V_y, r, ω_F, ω_R, X, Y, ψ), lane by lane.
+    /// [`BaseModel`]'s rates of (V_x, V_y, r, ω_F, ω_R, X, Y, ψ), lane by lane; the pose's are
+    /// zero unless `with_pose` ([`crate::model::Dynamics::rates_without_pose`]).
     #[inline(always)]
-    fn rates(&self, s: &[V; N], torques: &[V; 2]) -> [V; N] {
+    fn rates(&self, s: &[V; N], torques: &[V; 2], with_pose: bool) -> [V; N] {
         let [vx, vy, r, wf, wr, _, _, heading] = *s;
         // Axle contact velocities (BaseModel::axle_velocities).
         let lateral_front = vy + r * self.l_front;
@@ -306,8 +307,10 @@ impl LaneModel {
         // Pose (model::pose_rates), with libm's sin and cos per lane.
         let mut sin_h = V::splat(0.0);
         let mut cos_h = V::splat(0.0);
-        for l in 0..LANES {
-            (sin_h.0[l], cos_h.0[l]) = heading.0[l].sin_cos();
+        if with_pose {
+            for l in 0..LANES {
+                (sin_h.0[l], cos_h.0[l]) = heading.0[l].sin_cos();
+            }
         }
         [
             (body_fx + rear_x) / self.mass + vy * r,
@@ -317,7 +320,7 @@ impl LaneModel {
             (torques[1] - rear[0] * self.radius[1]) / self.wheel_inertia[1],
             vx * cos_h - vy * sin_h,
             vx * sin_h + vy * cos_h,
-            r,
+            if with_pose { r } else { V::splat(0.0) },
         ]
     }
 }
@@ -333,26 +336,38 @@ pub struct LaneJob<'a> {
     pub torques: [f64; 2],
 }
 
-/// Advances every job by `dt` with the adaptive scheme (`tolerance`, `first_step`: see
+/// Advances every job by `dt` with the adaptive scheme (`tolerance`, `first_step`, `pose`: see
 /// [`crate::integrate::Integrator::Adaptive`]), [`LANES`] at a time; returns each job's model
 /// evaluations, or its error, exactly as the scalar path would.
-pub fn advance_base(jobs: &mut [LaneJob<'_>], dt: f64, tolerance: f64, first_step: f64) -> Vec<Result<usize>> {
+pub fn advance_base(
+    jobs: &mut [LaneJob<'_>],
+    dt: f64,
+    tolerance: f64,
+    first_step: f64,
+    pose: PoseMethod,
+) -> Vec<Result<usize>> {
     #[cfg(target_arch = "x86_64")]
     {
         if std::is_x86_feature_detected!("avx2") {
             // SAFETY: the CPU supports AVX2 (checked just above), the only requirement of a
             // `target_feature` function.
             #[allow(unsafe_code)]
-            return unsafe { advance_base_avx2(jobs, dt, tolerance, first_step) };
+            return unsafe { advance_base_avx2(jobs, dt, tolerance, first_step, pose) };
         }
     }
-    advance_base_lanes(jobs, dt, tolerance, first_step)
+    advance_base_lanes(jobs, dt, tolerance, first_step, pose)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-fn advance_base_avx2(jobs: &mut [LaneJob<'_>], dt: f64, tolerance: f64, first_step: f64) -> Vec<Result<usize>> {
-    advance_base_lanes(jobs, dt, tolerance, first_step)
+fn advance_base_avx2(
+    jobs: &mut [LaneJob<'_>],
+    dt: f64,
+    tolerance: f64,
+    first_step: f64,
+    pose: PoseMethod,
+) -> Vec<Result<usize>> {
+    advance_base_lanes(jobs, dt, tolerance, first_step, pose)
 }
 
 /// The linear part of a lane's step ([`crate::integrate`]'s `WheelLinearPart`): e^{c h λ}
@@ -385,11 +400,20 @@ struct Lane {
     remaining: f64,
     /// The wheels' self-derivatives at the current state, once known.
     lambda: Option<[f64; 2]>,
+    /// The pose's derivatives at the current state (quadrature only).
+    pose_start: ([f64; 3], [f64; 3]),
     evaluations: usize,
 }
 
 #[inline(always)]
-fn advance_base_lanes(jobs: &mut [LaneJob<'_>], dt: f64, tolerance: f64, first_step: f64) -> Vec<Result<usize>> {
+fn advance_base_lanes(
+    jobs: &mut [LaneJob<'_>],
+    dt: f64,
+    tolerance: f64,
+    first_step: f64,
+    pose: PoseMethod,
+) -> Vec<Result<usize>> {
+    let quadrature = pose == PoseMethod::Quadrature;
     let mut results: Vec<Result<usize>> = (0..jobs.len()).map(|_| Ok(0)).collect();
     let Some(first) = jobs.first() else { return results };
     let mut model = LaneModel::new(first.model);
@@ -413,6 +437,7 @@ fn advance_base_lanes(jobs: &mut [LaneJob<'_>], dt: f64, tolerance: f64, first_s
                     h: first_step.min(dt),
                     remaining: dt,
                     lambda: None,
+                    pose_start: ([0.0; 3], [0.0; 3]),
                     evaluations: 0,
                 });
                 next_job += 1;
@@ -422,10 +447,13 @@ fn advance_base_lanes(jobs: &mut [LaneJob<'_>], dt: f64, tolerance: f64, first_s
             return results;
         }
         if lanes.iter().flatten().any(|lane| lane.fresh) {
-            let f = model.rates(&x, &u);
+            let f = model.rates(&x, &u, !quadrature);
             for (l, lane) in lanes.iter_mut().enumerate() {
                 if let Some(lane) = lane.as_mut().filter(|lane| lane.fresh) {
                     set_lane(&mut f0, l, &lane_of(&f, l));
+                    if quadrature {
+                        lane.pose_start = pose_at(&lane_of(&x, l), &lane_of(&f, l));
+                    }
                     lane.fresh = false;
                     lane.evaluations += 1;
                 }
@@ -451,7 +479,7 @@ fn advance_base_lanes(jobs: &mut [LaneJob<'_>], dt: f64, tolerance: f64, first_s
             for (w, &i) in WHEEL_SPEEDS.iter().enumerate() {
                 shifted[i] = shifted[i] + step[w];
             }
-            let g = model.rates(&shifted, &u);
+            let g = model.rates(&shifted, &u, !quadrature);
             for (l, lane) in lanes.iter_mut().enumerate() {
                 if let Some(lane) = lane.as_mut().filter(|lane| lane.lambda.is_none()) {
                     lane.lambda = Some(std::array::from_fn(|w| {
@@ -476,7 +504,7 @@ fn advance_base_lanes(jobs: &mut [LaneJob<'_>], dt: f64, tolerance: f64, first_s
             for (w, &i) in WHEEL_SPEEDS.iter().enumerate() {
                 at[i] = x0[i] + ch * phi1[w] * f0[i] + exp[w] * y[i];
             }
-            let f = model.rates(&at, &u);
+            let f = model.rates(&at, &u, !quadrature);
             let mut k: [V; N] = std::array::from_fn(|i| f[i] - f0[i]);
             for (w, &i) in WHEEL_SPEEDS.iter().enumerate() {
                 k[i] = (f[i] - f0[i] - lambda[w] * (at[i] - x0[i])) / exp[w];
@@ -505,21 +533,28 @@ fn advance_base_lanes(jobs: &mut [LaneJob<'_>], dt: f64, tolerance: f64, first_s
         for (l, slot) in lanes.iter_mut().enumerate() {
             let Some(lane) = slot.as_mut() else { continue };
             lane.evaluations += 6;
-            let accept = |x: &mut [V; N], f0: &mut [V; N]| {
-                set_lane(x, l, &lane_of(&next, l));
+            let accept = |x: &mut [V; N], f0: &mut [V; N], next: &[f64; N]| {
+                set_lane(x, l, next);
                 set_lane(f0, l, &lane_of(&f_next, l));
             };
+            let mut next_l = lane_of(&next, l);
             let mut finished = None;
-            if (0..N).any(|i| !next[i].0[l].is_finite()) {
-                accept(&mut x, &mut f0);
+            if next_l.iter().any(|v| !v.is_finite()) {
+                accept(&mut x, &mut f0, &next_l);
                 finished = Some(Ok(lane.evaluations));
             } else {
                 let err = (0..N)
-                    .map(|i| estimate[i].0[l].abs() / (x0[i].0[l].abs().max(next[i].0[l].abs()).max(1.0)))
+                    .filter(|i| !(quadrature && POSE.contains(i)))
+                    .map(|i| estimate[i].0[l].abs() / (x0[i].0[l].abs().max(next_l[i].abs()).max(1.0)))
                     .fold(0.0, f64::max)
                     / tolerance;
                 if err <= 1.0 {
-                    accept(&mut x, &mut f0);
+                    if quadrature {
+                        let f_end = lane_of(&f_next, l);
+                        lane.pose_start =
+                            pose_quadrature(&lane_of(&x0, l), lane.pose_start, &mut next_l, &f_end, lane.h);
+                    }
+                    accept(&mut x, &mut f0, &next_l);
                     lane.lambda = None;
                     lane.remaining -= lane.h;
                     if last[l] {
@@ -588,10 +623,11 @@ mod tests {
 
     /// 40 control steps of 10 ms under random torques switching every step: every env's state,
     /// evaluation count and error from the lanes equal the scalar integrator's, bit for bit.
-    fn lanes_equal_the_scalar_path(params: VehicleParams) {
+    fn lanes_equal_the_scalar_path(params: VehicleParams, pose: PoseMethod) {
         // The paper car's ±5 kN m relative to its weight times wheel radius.
         let torque_limit = 1.2 * params.mass * params.gravity * params.wheel_radius_rear;
-        let Integrator::Adaptive { tolerance, first_step } = Integrator::default() else { unreachable!() };
+        let Integrator::Adaptive { tolerance, first_step, .. } = Integrator::default() else { unreachable!() };
+        let integrator = Integrator::Adaptive { tolerance, first_step, pose };
         let dt = 0.01;
         // 13 envs: the lanes refill unevenly and the last group is partial.
         let mut envs = envs(13, &params, 5);
@@ -605,14 +641,14 @@ mod tests {
                 .iter()
                 .zip(&mut scalar)
                 .zip(&torques)
-                .map(|(((model, _), x), &u)| Integrator::default().advance(model, x, u, dt))
+                .map(|(((model, _), x), &u)| integrator.advance(model, x, u, dt))
                 .collect();
             let mut jobs: Vec<LaneJob<'_>> = envs
                 .iter_mut()
                 .zip(&torques)
                 .map(|((model, state), &torques)| LaneJob { model, state, torques })
                 .collect();
-            let got = advance_base(&mut jobs, dt, tolerance, first_step);
+            let got = advance_base(&mut jobs, dt, tolerance, first_step, pose);
             for (i, (want, got)) in expected.iter().zip(&got).enumerate() {
                 match (want, got) {
                     (Ok(a), Ok(b)) => assert_eq!(a, b, "env {i}: evaluations"),
@@ -629,17 +665,21 @@ mod tests {
 
     #[test]
     fn lanes_equal_the_scalar_path_on_the_paper_car() {
-        lanes_equal_the_scalar_path(VehicleParams::paper());
+        for pose in [PoseMethod::Stages, PoseMethod::Quadrature] {
+            lanes_equal_the_scalar_path(VehicleParams::paper(), pose);
+        }
     }
 
     #[test]
     fn lanes_equal_the_scalar_path_on_the_tenth_scale_car() {
         // Its tire has E = 1: the curvature term's branch.
-        lanes_equal_the_scalar_path(VehicleParams::tenth_scale());
+        for pose in [PoseMethod::Stages, PoseMethod::Quadrature] {
+            lanes_equal_the_scalar_path(VehicleParams::tenth_scale(), pose);
+        }
     }
 
     #[test]
     fn no_jobs_is_no_work() {
-        assert!(advance_base(&mut [], 0.01, 1e-9, 1e-3).is_empty());
+        assert!(advance_base(&mut [], 0.01, 1e-9, 1e-3, PoseMethod::Stages).is_empty());
     }
 }

@@ -180,9 +180,19 @@ impl BaseModel {
 }
 
 /// Planar pose rates (Ẋ, Ẏ, ψ̇) = (V_x cos ψ − V_y sin ψ, V_x sin ψ + V_y cos ψ, r).
-fn pose_rates(vx: f64, vy: f64, r: f64, heading: f64) -> [f64; 3] {
+pub fn pose_rates(vx: f64, vy: f64, r: f64, heading: f64) -> [f64; 3] {
     let (s, c) = heading.sin_cos();
     [vx * c - vy * s, vx * s + vy * c, r]
+}
+
+/// The pose's first and second derivatives, (Ẋ, Ẏ, ψ̇) and (Ẍ, Ÿ, ψ̈), from the body velocity
+/// (V_x, V_y, r), its rates (V̇_x, V̇_y, ṙ) and the heading ψ: the quadrature of
+/// [`crate::integrate::PoseMethod::Quadrature`] needs both at each step's ends.
+pub fn pose_derivatives(velocity: [f64; 3], accel: [f64; 3], heading: f64) -> ([f64; 3], [f64; 3]) {
+    let ([vx, vy, r], [ax, ay, r_dot]) = (velocity, accel);
+    let (s, c) = heading.sin_cos();
+    let (x_dot, y_dot) = (vx * c - vy * s, vx * s + vy * c);
+    ([x_dot, y_dot, r], [ax * c - ay * s - r * y_dot, ax * s + ay * c + r * x_dot, r_dot])
 }
 
 /// Loads of the suspension model (docs/model.md §7) from heave z, pitch θ and their rates:
@@ -205,7 +215,18 @@ pub trait Dynamics<const N: usize> {
     /// Tire forces at `state` in the body frame, N: `[front (x, y), rear (x, y)]`, with the
     /// normal loads of this model.
     fn body_forces(&self, state: &[f64; N]) -> [[f64; 2]; 2];
+
+    /// [`Self::rates`] where the pose's rates (at [`POSE`]) may be left out: the integrator's
+    /// stages when it integrates the pose by quadrature ([`crate::integrate::PoseMethod`])
+    /// ignore them, and a model can skip their sine and cosine.
+    fn rates_without_pose(&self, state: &[f64; N], torques: [f64; 2]) -> [f64; N] {
+        self.rates(state, torques)
+    }
 }
+
+/// Where the pose (X, Y, ψ) sits in every model's state. Nothing else depends on it: the
+/// chassis and wheels evolve the same wherever the car is.
+pub const POSE: [usize; 3] = [5, 6, 7];
 
 /// Base-model state layout: (V_x, V_y, r, ω_F, ω_R, X, Y, ψ).
 pub const BASE_STATES: usize = 8;
@@ -217,12 +238,17 @@ pub const SUSPENSION_STATES: usize = 12;
 
 impl Dynamics<BASE_STATES> for BaseModel {
     fn rates(&self, s: &[f64; BASE_STATES], torques: [f64; 2]) -> [f64; BASE_STATES] {
+        let mut rates = self.rates_without_pose(s, torques);
+        rates[5..].copy_from_slice(&pose_rates(s[0], s[1], s[2], s[7]));
+        rates
+    }
+
+    fn rates_without_pose(&self, s: &[f64; BASE_STATES], torques: [f64; 2]) -> [f64; BASE_STATES] {
         let planar = [s[0], s[1], s[2], s[3], s[4]];
         let mu = self.friction(s[0], s[1], s[2], [s[3], s[4]]);
         let loads = self.transfer_loads(mu[0], mu[1]);
         let d = self.rates_with_loads(planar, mu, loads, torques);
-        let pose = pose_rates(s[0], s[1], s[2], s[7]);
-        [d[0], d[1], d[2], d[3], d[4], pose[0], pose[1], pose[2]]
+        [d[0], d[1], d[2], d[3], d[4], 0.0, 0.0, 0.0]
     }
 
     fn body_forces(&self, s: &[f64; BASE_STATES]) -> [[f64; 2]; 2] {

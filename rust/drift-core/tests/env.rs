@@ -288,3 +288,74 @@ fn the_simd_lanes_step_the_batch_exactly_as_the_scalar_integrator() {
     assert_eq!(runs[0].1, scalar.1);
     assert_eq!(runs[0].2, scalar.2);
 }
+
+/// Two-sample Kolmogorov–Smirnov statistic: the largest gap between the samples' empirical CDFs.
+fn ks_statistic(mut a: Vec<f64>, mut b: Vec<f64>) -> f64 {
+    a.sort_by(f64::total_cmp);
+    b.sort_by(f64::total_cmp);
+    let (mut i, mut j, mut gap) = (0, 0, 0.0f64);
+    while i < a.len() && j < b.len() {
+        let x = a[i].min(b[j]);
+        while i < a.len() && a[i] <= x {
+            i += 1;
+        }
+        while j < b.len() && b[j] <= x {
+            j += 1;
+        }
+        gap = gap.max((i as f64 / a.len() as f64 - j as f64 / b.len() as f64).abs());
+    }
+    gap
+}
+
+/// Targets (R, V, β) of `n` resets of a batch of `config`.
+fn reset_targets(config: &drift_core::env::EnvConfig, n: usize, first_seed: u64) -> Vec<[f64; 3]> {
+    let seeds: Vec<u64> = (first_seed..first_seed + n as u64).collect();
+    let mut env = BatchEnv::new(config.clone(), &seeds).unwrap();
+    env.reset_all().unwrap();
+    (0..n)
+        .map(|i| {
+            let t = env.target(i).unwrap();
+            [t.radius, t.state[0], t.state[1]]
+        })
+        .collect()
+}
+
+#[test]
+fn the_target_pool_is_a_sample_of_the_random_family() {
+    let pooled = drift_core::env::EnvConfig { target_pool: 1024, ..env_config(random_family()) };
+    // Resets of envs seeded differently draw from the pool: their targets are the pool's.
+    let from_pool = reset_targets(&pooled, 600, 0);
+    let again = reset_targets(&pooled, 600, 1000);
+    let pool: std::collections::HashSet<[u64; 3]> =
+        from_pool.iter().chain(&again).map(|t| t.map(f64::to_bits)).collect();
+    assert!(pool.len() <= 1024 && pool.len() > 500, "{} distinct targets", pool.len());
+    // The same seeds draw the same targets; the pool does not depend on the envs' seeds.
+    assert_eq!(reset_targets(&pooled, 600, 0), from_pool);
+    // Its distribution is the family's: each coordinate passes a two-sample KS test at the
+    // 0.1 % level against targets solved at each reset.
+    let solved = reset_targets(&env_config(random_family()), 1200, 0);
+    let pooled_all: Vec<[f64; 3]> = from_pool.into_iter().chain(again).collect();
+    let critical = 1.95 * ((1200.0 + 1200.0) / (1200.0 * 1200.0f64)).sqrt();
+    for (k, name) in ["radius", "speed", "sideslip"].iter().enumerate() {
+        let gap = ks_statistic(pooled_all.iter().map(|t| t[k]).collect(), solved.iter().map(|t| t[k]).collect());
+        assert!(gap < critical, "{name}: KS statistic {gap:.3} >= {critical:.3}");
+    }
+}
+
+#[test]
+fn the_target_pool_applies_to_the_random_family_only_and_is_bounded() {
+    let target = drift_core::env::FixedTarget {
+        radius: 10.0,
+        speed: 8.0,
+        sideslip: -0.3,
+        branch: None,
+        start: [8.0, -0.3, 0.8],
+    };
+    let fixed = drift_core::env::EnvConfig { target_pool: 8, ..env_config(drift_core::env::Scenario::Fixed(target)) };
+    let err = BatchEnv::new(fixed, &[0]).unwrap_err().to_string();
+    assert!(err.contains("target_pool"), "{err}");
+    let huge =
+        drift_core::env::EnvConfig { target_pool: drift_core::env::MAX_TARGET_POOL + 1, ..env_config(random_family()) };
+    let err = BatchEnv::new(huge, &[0]).unwrap_err().to_string();
+    assert!(err.contains("target_pool") && err.contains("65536"), "{err}");
+}

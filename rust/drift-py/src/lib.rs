@@ -671,5 +671,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("SUCCESS_BAND", drift_core::paper::SUCCESS_BAND.to_vec())?;
     m.add("PARALLEL_MIN_BATCH", drift_core::env::PARALLEL_MIN_BATCH)?;
     m.add("MAX_ENVS", drift_core::env::MAX_ENVS)?;
+    m.add("MAX_TARGET_POOL", drift_core::env::MAX_TARGET_POOL)?;
     Ok(())
 }

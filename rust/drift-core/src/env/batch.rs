@@ -2,8 +2,6 @@
 //! threads. All randomness of an episode comes from that env's own ChaCha8 stream, seeded
 //! from Python's `np_random`.
 
-use std::sync::OnceLock;
-
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
@@ -20,23 +18,14 @@ use crate::sim::{initial_state, planar_state, ModelKind};
 
 use super::config::EnvConfig;
 use super::course::{course_values, Course, Leg, PathErrors, Progress};
-use super::task::{self, ResetOptions, StepInfo, Target, INFO_WIDTH};
+use super::task::{self, ResetOptions, StepInfo, Target, Targets, INFO_WIDTH};
+use super::thread_pool_usable;
 
 /// Most envs in one batch (2²⁰; about 1 GB with the Python buffers).
 pub const MAX_ENVS: usize = 1 << 20;
 /// Batches at least this large are stepped on all cores (smaller ones lose more to thread
 /// hand-offs, and during training PyTorch's threads compete for the cores).
 pub const PARALLEL_MIN_BATCH: usize = 256;
-
-/// The process whose batches first used rayon's thread pool. A process forked from it (as
-/// `multiprocessing`'s fork start method, `AsyncVectorEnv` and `SubprocVecEnv` do) inherits
-/// the pool's state but none of its threads, and would wait for them forever: there batches
-/// step on the calling thread.
-static THREAD_POOL_OWNER: OnceLock<u32> = OnceLock::new();
-
-fn thread_pool_usable() -> bool {
-    *THREAD_POOL_OWNER.get_or_init(std::process::id) == std::process::id()
-}
 
 /// What a step does with envs whose episode has ended (Gymnasium's autoreset modes).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -155,8 +144,8 @@ pub struct StepBuffers<'a> {
 #[derive(Debug, Clone)]
 pub struct BatchEnv {
     config: EnvConfig,
-    /// The fixed scenario's target, solved once.
-    fixed: Option<Target>,
+    /// Where resets take their targets from.
+    targets: Targets,
     integrator: Integrator,
     slots: Vec<Slot>,
     threads: bool,
@@ -172,8 +161,13 @@ impl BatchEnv {
         if seeds.is_empty() || seeds.len() > MAX_ENVS {
             return Err(DriftError::invalid("num_envs", format!("got {}, must be in [1, {MAX_ENVS}]", seeds.len())));
         }
-        let fixed = config.fixed_target()?.as_ref().map(Target::of);
-        let placeholder = fixed.unwrap_or(Target { state: [0.0; 5], steering: 0.0, torques: [0.0; 2], radius: 1.0 });
+        let targets = Targets::of(&config)?;
+        let placeholder = targets.fixed().copied().unwrap_or(Target {
+            state: [0.0; 5],
+            steering: 0.0,
+            torques: [0.0; 2],
+            radius: 1.0,
+        });
         let plant = SuspensionModel { base: BaseModel::new(config.params.clone(), placeholder.steering)? };
         let slots = seeds
             .iter()
@@ -195,7 +189,7 @@ impl BatchEnv {
                 evaluations: 0,
             })
             .collect();
-        Ok(Self { config, fixed, integrator: Integrator::default(), slots, threads: true, lanes: true })
+        Ok(Self { config, targets, integrator: Integrator::default(), slots, threads: true, lanes: true })
     }
 
     /// Starts a new episode in every env, each from its own stream.
@@ -221,6 +215,11 @@ impl BatchEnv {
     /// Allow (default) or forbid stepping large batches on several threads.
     pub fn set_threads(&mut self, allowed: bool) {
         self.threads = allowed;
+    }
+
+    /// The integrator every env is advanced with ([`Integrator::default`] unless set).
+    pub fn set_integrator(&mut self, integrator: Integrator) {
+        self.integrator = integrator;
     }
 
     /// Allow (default) or forbid the SIMD-lane integrator ([`crate::lanes`]); either way the
@@ -252,7 +251,7 @@ impl BatchEnv {
         if let Some(s) = seed {
             slot.rng = ChaCha8Rng::seed_from_u64(s);
         }
-        reset_slot_with(&self.config, self.fixed.as_ref(), options, slot)
+        reset_slot_with(&self.config, &self.targets, options, slot)
     }
 
     /// Writes env `i`'s observation into `obs` ([`task::obs_dim`] values).
@@ -461,7 +460,7 @@ impl BatchEnv {
         }
         let kernel = Kernel {
             config: &self.config,
-            fixed: self.fixed.as_ref(),
+            targets: &self.targets,
             integrator: &self.integrator,
             lanes: self.lanes,
             actions,
@@ -484,7 +483,7 @@ impl BatchEnv {
 /// What stepping a run of a batch's envs needs.
 struct Kernel<'a> {
     config: &'a EnvConfig,
-    fixed: Option<&'a Target>,
+    targets: &'a Targets,
     integrator: &'a Integrator,
     /// Whether the base model's intervals may be integrated on SIMD lanes.
     lanes: bool,
@@ -496,23 +495,23 @@ struct Kernel<'a> {
 impl Kernel<'_> {
     /// Steps `slots`, the batch's envs from index `first`, into `rows`.
     fn step(&self, first: usize, slots: &mut [Slot], rows: &mut [OutRow<'_>]) -> Result<()> {
-        let (config, fixed, autoreset) = (self.config, self.fixed, self.autoreset);
+        let (config, targets, autoreset) = (self.config, self.targets, self.autoreset);
         let dim = config.action_dim();
         let action = |i: usize| &self.actions[dim * (first + i)..dim * (first + i + 1)];
         let lanes = match *self.integrator {
-            Integrator::Adaptive { tolerance, first_step }
+            Integrator::Adaptive { tolerance, first_step, pose }
                 if self.lanes
                     && slots.len() >= LANES
                     && config.model == ModelKind::Base
                     && config.steering.is_none() =>
             {
-                Some((tolerance, first_step))
+                Some((tolerance, first_step, pose))
             }
             _ => None,
         };
-        let Some((tolerance, first_step)) = lanes else {
+        let Some((tolerance, first_step, pose)) = lanes else {
             return slots.iter_mut().zip(rows).enumerate().try_for_each(|(i, (slot, row))| {
-                step_slot(config, fixed, self.integrator, slot, action(i), row, autoreset)
+                step_slot(config, targets, self.integrator, slot, action(i), row, autoreset)
             });
         };
         // Every env's step starts, then the lanes advance all of them, then each ends: in the
@@ -521,7 +520,7 @@ impl Kernel<'_> {
             .iter_mut()
             .zip(rows.iter_mut())
             .enumerate()
-            .map(|(i, (slot, row))| begin_step(config, fixed, slot, action(i), row, autoreset))
+            .map(|(i, (slot, row))| begin_step(config, targets, slot, action(i), row, autoreset))
             .collect::<Result<Vec<_>>>()?;
         let mut states: Vec<[f64; BASE_STATES]> = slots.iter().map(|s| std::array::from_fn(|k| s.state[k])).collect();
         let mut jobs: Vec<LaneJob<'_>> = slots
@@ -532,13 +531,13 @@ impl Kernel<'_> {
                 p.as_ref().map(|p| LaneJob { model: &slot.plant.base, state, torques: p.torques })
             })
             .collect();
-        let mut results = advance_base(&mut jobs, config.control_dt, tolerance, first_step).into_iter();
+        let mut results = advance_base(&mut jobs, config.control_dt, tolerance, first_step, pose).into_iter();
         for ((slot, row), (state, pending)) in slots.iter_mut().zip(rows).zip(states.iter().zip(&pending)) {
             let Some(pending) = pending else { continue };
             let evaluations = results.next().expect("one result per job")?;
             slot.state[..BASE_STATES].copy_from_slice(state);
             slot.evaluations += evaluations as u64;
-            end_step(config, fixed, slot, pending, row, autoreset)?;
+            end_step(config, targets, slot, pending, row, autoreset)?;
         }
         Ok(())
     }
@@ -575,12 +574,12 @@ impl<'a> OutRow<'a> {
     }
 }
 
-fn reset_slot(config: &EnvConfig, fixed: Option<&Target>, slot: &mut Slot) -> Result<()> {
-    reset_slot_with(config, fixed, &ResetOptions::default(), slot)
+fn reset_slot(config: &EnvConfig, targets: &Targets, slot: &mut Slot) -> Result<()> {
+    reset_slot_with(config, targets, &ResetOptions::default(), slot)
 }
 
-fn reset_slot_with(config: &EnvConfig, fixed: Option<&Target>, options: &ResetOptions, slot: &mut Slot) -> Result<()> {
-    let episode = task::new_episode(config, fixed, options, &mut slot.rng)?;
+fn reset_slot_with(config: &EnvConfig, targets: &Targets, options: &ResetOptions, slot: &mut Slot) -> Result<()> {
+    let episode = task::new_episode(config, targets, options, &mut slot.rng)?;
     slot.plant = SuspensionModel { base: BaseModel::new(episode.plant, episode.target.steering)? };
     slot.state = initial_state(episode.start);
     slot.steering = episode.target.steering;
@@ -715,16 +714,16 @@ struct PendingStep {
 /// Steps one env: [`begin_step`], [`advance`], [`end_step`].
 fn step_slot(
     config: &EnvConfig,
-    fixed: Option<&Target>,
+    targets: &Targets,
     integrator: &Integrator,
     slot: &mut Slot,
     action: &[f32],
     out: &mut OutRow<'_>,
     autoreset: Autoreset,
 ) -> Result<()> {
-    if let Some(pending) = begin_step(config, fixed, slot, action, out, autoreset)? {
+    if let Some(pending) = begin_step(config, targets, slot, action, out, autoreset)? {
         advance(config, integrator, slot, pending.torques, pending.command)?;
-        end_step(config, fixed, slot, &pending, out, autoreset)?;
+        end_step(config, targets, slot, &pending, out, autoreset)?;
     }
     Ok(())
 }
@@ -733,14 +732,14 @@ fn step_slot(
 /// ended env under [`Autoreset::NextStep`], its reset (then there is nothing to advance).
 fn begin_step(
     config: &EnvConfig,
-    fixed: Option<&Target>,
+    targets: &Targets,
     slot: &mut Slot,
     action: &[f32],
     out: &mut OutRow<'_>,
     autoreset: Autoreset,
 ) -> Result<Option<PendingStep>> {
     if slot.done && autoreset == Autoreset::NextStep {
-        reset_slot(config, fixed, slot)?;
+        reset_slot(config, targets, slot)?;
         let planar = planar_state(&slot.state);
         *out.reward = 0.0;
         *out.terminated = false;
@@ -780,7 +779,7 @@ fn begin_step(
 /// reward, info, observations and the autoreset.
 fn end_step(
     config: &EnvConfig,
-    fixed: Option<&Target>,
+    targets: &Targets,
     slot: &mut Slot,
     pending: &PendingStep,
     out: &mut OutRow<'_>,
@@ -848,7 +847,7 @@ fn end_step(
     observe_slot(config, slot, out.final_obs);
     slot.done = terminated || truncated;
     if slot.done && autoreset == Autoreset::SameStep {
-        reset_slot(config, fixed, slot)?;
+        reset_slot(config, targets, slot)?;
         observe_slot(config, slot, out.obs);
     } else {
         out.obs.copy_from_slice(out.final_obs);

@@ -73,7 +73,13 @@ pub struct EnvConfig {
     /// `None`: the steering is held at the target's angle and the actions are (T_F, T_R).
     /// Some rack: the actions are (δ_cmd, T_F, T_R) and δ is a state (task.rs, [`SteeringServo`]).
     pub steering: Option<SteeringServo>,
+    /// Targets of the random family precomputed once, from which each reset draws one
+    /// uniformly ([`super::task::Targets::Pool`]); 0: each reset solves its own.
+    pub target_pool: usize,
 }
+
+/// Largest target pool (2¹⁶ targets, about 5 MB, about 30 s to build on one core).
+pub const MAX_TARGET_POOL: usize = 1 << 16;
 
 /// Wheel disturbances: at each axle a body-frame force (x, y), each component an AR(1)
 /// process sampled at the control rate, d_{k+1} = φ d_k + σ √(1 − φ²) ε_k with
@@ -217,6 +223,15 @@ impl EnvConfig {
         require_positive("torque_limit", self.torque_limit)?;
         if self.episode_steps == 0 {
             return Err(DriftError::invalid("episode_seconds", "must give at least one control step"));
+        }
+        if self.target_pool > MAX_TARGET_POOL {
+            return Err(DriftError::invalid(
+                "target_pool",
+                format!("got {}, must be in [0, {MAX_TARGET_POOL}]", self.target_pool),
+            ));
+        }
+        if self.target_pool > 0 && !matches!(self.scenario, Scenario::Random(_)) {
+            return Err(DriftError::invalid("target_pool", "applies only to scenario='random' (0 otherwise)"));
         }
         let n = &self.start_noise;
         for (name, v) in

@@ -7,14 +7,27 @@
 //! - [`course`]: courses: paths of arcs with their equilibria, and a car's progress along them;
 //! - [`batch`]: slots, buffers, snapshot and restore, threads.
 
+use std::sync::OnceLock;
+
 pub mod batch;
 pub mod config;
 pub mod course;
 pub mod task;
 
 pub use batch::{Autoreset, BatchEnv, SlotSnapshot, StepBuffers, MAX_ENVS, PARALLEL_MIN_BATCH};
-pub use config::{EnvConfig, FixedTarget, RandomFamily, Scenario, StartFactors, StartNoise};
+pub use config::{EnvConfig, FixedTarget, RandomFamily, Scenario, StartFactors, StartNoise, MAX_TARGET_POOL};
 pub use task::{
-    info_fields, obs_dim, observation_fields, ResetOptions, RewardWeights, Target, Termination, COURSE_OBSERVATION,
-    INFO_WIDTH, MAX_OBS_DIM, OBSERVATION, OBS_DIM, OBS_LIMIT, REWARD_TERMS, STEERING_OBSERVATION, TERMINATIONS,
+    info_fields, obs_dim, observation_fields, ResetOptions, RewardWeights, Target, Targets, Termination,
+    COURSE_OBSERVATION, INFO_WIDTH, MAX_OBS_DIM, OBSERVATION, OBS_DIM, OBS_LIMIT, REWARD_TERMS, STEERING_OBSERVATION,
+    TERMINATIONS,
 };
+
+/// The process whose batches first used rayon's thread pool. A process forked from it (as
+/// `multiprocessing`'s fork start method, `AsyncVectorEnv` and `SubprocVecEnv` do) inherits
+/// the pool's state but none of its threads, and would wait for them forever: there batches
+/// step on the calling thread.
+static THREAD_POOL_OWNER: OnceLock<u32> = OnceLock::new();
+
+pub(crate) fn thread_pool_usable() -> bool {
+    *THREAD_POOL_OWNER.get_or_init(std::process::id) == std::process::id()
+}

@@ -5,8 +5,11 @@
 //! ([`OBSERVATION`], [`REWARD_TERMS`], [`info_fields`]) are what the Python side builds its
 //! buffers, `info` dicts, named observation slices and docstrings from.
 
-use rand::Rng;
+use std::sync::{Arc, Mutex};
+
+use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
 use serde::Deserialize;
 
 use crate::equilibrium::{drifting_equilibrium, Equilibrium};
@@ -14,7 +17,7 @@ use crate::error::{require_non_negative, DriftError, Result};
 use crate::params::VehicleParams;
 use crate::sim::rolling_wheel_speeds;
 
-use super::config::{EnvConfig, Scenario};
+use super::config::{EnvConfig, RandomFamily, Scenario};
 use super::course::{Course, CourseSpec, PathErrors};
 
 /// The target of an episode, as the observation and `info["target"]` report it.
@@ -353,17 +356,104 @@ pub struct ResetOptions {
     pub start: Option<[f64; 3]>,
 }
 
-/// Draws an episode from `rng`; `fixed` is the fixed scenario's target (see
-/// [`EnvConfig::fixed_target`]); `options` may fix the target and the start.
+/// Where a batch's resets take their targets from ([`Targets::of`] its config).
+#[derive(Debug, Clone)]
+pub enum Targets {
+    /// Each reset draws its own: (R, V, β) from the random family with its equilibrium solved,
+    /// or a new course.
+    Solved,
+    /// The fixed scenario's target, solved once.
+    Fixed(Target),
+    /// The random family's pool ([`EnvConfig::target_pool`]), from which each reset draws one.
+    Pool(Arc<[Target]>),
+}
+
+impl Targets {
+    /// The targets of `config`: its fixed target or its pool solved here (the pool once per
+    /// process and config: later batches share it).
+    pub fn of(config: &EnvConfig) -> Result<Self> {
+        if let Some(eq) = config.fixed_target()? {
+            return Ok(Self::Fixed(Target::of(&eq)));
+        }
+        match &config.scenario {
+            Scenario::Random(family) if config.target_pool > 0 => Ok(Self::Pool(target_pool(config, family)?)),
+            _ => Ok(Self::Solved),
+        }
+    }
+
+    /// The fixed scenario's target.
+    pub fn fixed(&self) -> Option<&Target> {
+        match self {
+            Self::Fixed(t) => Some(t),
+            _ => None,
+        }
+    }
+}
+
+/// The seed of every pool's random stream: a pool depends on its config alone, never on the
+/// envs' seeds, so runs seeded differently share it and one seeded alike repeats it.
+pub const TARGET_POOL_SEED: u64 = 20_091_216;
+
+/// A target of the random family: (R, V, β) drawn uniformly until one has a drifting
+/// equilibrium within the steering lock.
+fn random_target(config: &EnvConfig, family: &RandomFamily, rng: &mut ChaCha8Rng) -> Result<Target> {
+    for _ in 0..RANDOM_TRIES {
+        let (r, v, b) = (sample(rng, family.radius), sample(rng, family.speed), sample(rng, family.sideslip));
+        if let Ok(eq) = drifting_equilibrium(r, v, b, &config.params) {
+            if eq.steering.abs() <= config.steering_lock() {
+                return Ok(Target::of(&eq));
+            }
+        }
+    }
+    Err(DriftError::invalid("scenario", "the random family's ranges hold no drifting equilibrium"))
+}
+
+/// Pools already built in this process, by what they depend on.
+static POOLS: Mutex<Vec<(String, Arc<[Target]>)>> = Mutex::new(Vec::new());
+
+/// Pools kept at once (the oldest is dropped first).
+const KEPT_POOLS: usize = 16;
+
+/// The random family's pool of `config.target_pool` targets: target k is [`random_target`] on
+/// stream k of [`TARGET_POOL_SEED`], so the pool is a sample of the family's distribution,
+/// the same whichever threads build it.
+fn target_pool(config: &EnvConfig, family: &RandomFamily) -> Result<Arc<[Target]>> {
+    // Debug prints every f64 exactly (shortest round trip): equal keys, equal pools.
+    let key = format!("{:?}", (&config.params, family, config.steering_lock(), config.target_pool));
+    let lock = || POOLS.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+    if let Some((_, pool)) = lock().iter().find(|(k, _)| *k == key) {
+        return Ok(pool.clone());
+    }
+    let draw = |k: usize| {
+        let mut rng = ChaCha8Rng::seed_from_u64(TARGET_POOL_SEED);
+        rng.set_stream(k as u64);
+        random_target(config, family, &mut rng)
+    };
+    let targets: Vec<Target> = if super::thread_pool_usable() {
+        (0..config.target_pool).into_par_iter().map(draw).collect::<Result<_>>()?
+    } else {
+        (0..config.target_pool).map(draw).collect::<Result<_>>()?
+    };
+    let pool: Arc<[Target]> = targets.into();
+    let mut pools = lock();
+    if pools.len() >= KEPT_POOLS {
+        pools.remove(0);
+    }
+    pools.push((key, pool.clone()));
+    Ok(pool)
+}
+
+/// Draws an episode from `rng` with targets from `targets`; `options` may fix the target and
+/// the start.
 pub fn new_episode(
     config: &EnvConfig,
-    fixed: Option<&Target>,
+    targets: &Targets,
     options: &ResetOptions,
     rng: &mut ChaCha8Rng,
 ) -> Result<Episode> {
     let p = &config.params;
     let mut course = None;
-    let (target, centre) = match (options.target, &config.scenario, fixed) {
+    let (target, centre) = match (options.target, &config.scenario, targets.fixed()) {
         (Some(_), Scenario::Course(_), _) => {
             return Err(DriftError::invalid(
                 "options",
@@ -383,19 +473,10 @@ pub fn new_episode(
         }
         (None, Scenario::Fixed(chosen), Some(target)) => (*target, chosen.start),
         (None, Scenario::Random(family), _) => {
-            let mut found = None;
-            for _ in 0..RANDOM_TRIES {
-                let (r, v, b) = (sample(rng, family.radius), sample(rng, family.speed), sample(rng, family.sideslip));
-                if let Ok(eq) = drifting_equilibrium(r, v, b, p) {
-                    if eq.steering.abs() <= config.steering_lock() {
-                        found = Some(Target::of(&eq));
-                        break;
-                    }
-                }
-            }
-            let t = found.ok_or_else(|| {
-                DriftError::invalid("scenario", "the random family's ranges hold no drifting equilibrium")
-            })?;
+            let t = match targets {
+                Targets::Pool(pool) => pool[rng.random_range(0..pool.len())],
+                _ => random_target(config, family, rng)?,
+            };
             (t, [t.state[0], t.state[1], t.state[2]])
         }
         (None, Scenario::Fixed(_), None) => {

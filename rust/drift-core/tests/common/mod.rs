@@ -51,5 +51,6 @@ pub fn env_config(scenario: Scenario) -> EnvConfig {
         speed_floor: 1.0,
         success_band: drift_core::paper::SUCCESS_BAND,
         steering: None,
+        target_pool: 0,
     }
 }

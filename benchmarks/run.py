@@ -196,10 +196,12 @@ def construction_seconds_per_env(n: int = 2**16) -> float:
     return (time.perf_counter() - start) / n
 
 
-def reset_seconds_per_env(env_id: str, n: int, repeats: int) -> float:
+def reset_seconds_per_env(env_id: str, n: int, repeats: int, **kwargs) -> float:
     """Median wall time of a vector env's reset, per env: each reset solves its new target's
-    equilibria (a course's, every leg's and ramp's)."""
-    venv = gym.make_vec(env_id, num_envs=n, threads=False)
+    equilibria (a course's, every leg's and ramp's), or with ``target_pool`` draws one of the
+    pool's (built before the first timed reset)."""
+    venv = gym.make_vec(env_id, num_envs=n, threads=False, **kwargs)
+    venv.reset(seed=repeats)
     times = []
     for k in range(repeats):
         start = time.perf_counter()
@@ -285,8 +287,10 @@ def main() -> None:
     )
     reset_drift = reset_seconds_per_env("DriftCornering-v0", 256, reps)
     reset_course = reset_seconds_per_env("DriftCourse-v0", 16, reps)
+    reset_pool = reset_seconds_per_env("DriftCornering-v0", 256, reps, target_pool=4096)
     notes.append(
         f"reset: {1e6 * reset_drift:,.0f} µs per env (DriftCornering-v0, a new random target), "
+        f"{1e6 * reset_pool:,.0f} µs with target_pool=4096 (a target drawn from the pool), "
         f"{1e3 * reset_course:.1f} ms per env (DriftCourse-v0, a new random course), one thread"
     )
     notes.append(f"construction: {1e6 * build:.1f} µs per env (a vector env of 65,536 envs, before its first reset)")

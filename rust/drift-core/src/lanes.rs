@@ -389,6 +389,39 @@ fn linear_part(lambda: &[V; 2], h: V, c: f64) -> ([V; 2], [V; 2]) {
     (exp, phi1)
 }
 
+/// What a step's stages share: the model, the torques, the step's start and its linear part.
+struct StepStart<'a> {
+    model: &'a LaneModel,
+    u: &'a [V; 2],
+    x0: &'a [V; N],
+    f0: &'a [V; N],
+    h: V,
+    lambda: &'a [V; 2],
+    with_pose: bool,
+}
+
+impl StepStart<'_> {
+    /// The stage at fraction c (with the linear part's factors there) from the Lawson
+    /// variable y: its rate k = e^{−chL} n(X), f(X), X (integrate's dopri5). A method, not a
+    /// closure, so that it inlines into the AVX2 build (a closure is compiled on its own,
+    /// without the caller's target features).
+    #[inline(always)]
+    fn stage(&self, c: f64, (exp, phi1): ([V; 2], [V; 2]), y: [V; N]) -> ([V; N], [V; N], [V; N]) {
+        let (x0, f0) = (self.x0, self.f0);
+        let ch = c * self.h;
+        let mut at: [V; N] = std::array::from_fn(|i| x0[i] + ch * f0[i] + y[i]);
+        for (w, &i) in WHEEL_SPEEDS.iter().enumerate() {
+            at[i] = x0[i] + ch * phi1[w] * f0[i] + exp[w] * y[i];
+        }
+        let f = self.model.rates(&at, self.u, self.with_pose);
+        let mut k: [V; N] = std::array::from_fn(|i| f[i] - f0[i]);
+        for (w, &i) in WHEEL_SPEEDS.iter().enumerate() {
+            k[i] = (f[i] - f0[i] - self.lambda[w] * (at[i] - x0[i])) / exp[w];
+        }
+        (k, f, at)
+    }
+}
+
 /// Where a lane is in its env's interval.
 #[derive(Debug, Clone, Copy)]
 struct Lane {
@@ -498,32 +531,20 @@ fn advance_base_lanes(
             }
         }
         let end = linear_part(&lambda, h, 1.0);
-        let stage = |c: f64, (exp, phi1): ([V; 2], [V; 2]), y: [V; N]| -> ([V; N], [V; N], [V; N]) {
-            let ch = c * h;
-            let mut at: [V; N] = std::array::from_fn(|i| x0[i] + ch * f0[i] + y[i]);
-            for (w, &i) in WHEEL_SPEEDS.iter().enumerate() {
-                at[i] = x0[i] + ch * phi1[w] * f0[i] + exp[w] * y[i];
-            }
-            let f = model.rates(&at, &u, !quadrature);
-            let mut k: [V; N] = std::array::from_fn(|i| f[i] - f0[i]);
-            for (w, &i) in WHEEL_SPEEDS.iter().enumerate() {
-                k[i] = (f[i] - f0[i] - lambda[w] * (at[i] - x0[i])) / exp[w];
-            }
-            (k, f, at)
-        };
-        let (k2, _, _) = stage(C2, linear_part(&lambda, h, C2), [V::splat(0.0); N]);
-        let (k3, _, _) = stage(C3, linear_part(&lambda, h, C3), std::array::from_fn(|i| h * (k2[i] * A32)));
+        let start = StepStart { model: &model, u: &u, x0: &x0, f0: &f0, h, lambda: &lambda, with_pose: !quadrature };
+        let (k2, _, _) = start.stage(C2, linear_part(&lambda, h, C2), [V::splat(0.0); N]);
+        let (k3, _, _) = start.stage(C3, linear_part(&lambda, h, C3), std::array::from_fn(|i| h * (k2[i] * A32)));
         let (k4, _, _) =
-            stage(C4, linear_part(&lambda, h, C4), std::array::from_fn(|i| h * (k2[i] * A42 + k3[i] * A43)));
-        let (k5, _, _) = stage(
+            start.stage(C4, linear_part(&lambda, h, C4), std::array::from_fn(|i| h * (k2[i] * A42 + k3[i] * A43)));
+        let (k5, _, _) = start.stage(
             C5,
             linear_part(&lambda, h, C5),
             std::array::from_fn(|i| h * (k2[i] * A52 + k3[i] * A53 + k4[i] * A54)),
         );
         let (k6, _, _) =
-            stage(1.0, end, std::array::from_fn(|i| h * (k2[i] * A62 + k3[i] * A63 + k4[i] * A64 + k5[i] * A65)));
+            start.stage(1.0, end, std::array::from_fn(|i| h * (k2[i] * A62 + k3[i] * A63 + k4[i] * A64 + k5[i] * A65)));
         let y_next: [V; N] = std::array::from_fn(|i| h * (k3[i] * B3 + k4[i] * B4 + k5[i] * B5 + k6[i] * B6));
-        let (k7, f_next, next) = stage(1.0, end, y_next);
+        let (k7, f_next, next) = start.stage(1.0, end, y_next);
         let mut estimate: [V; N] =
             std::array::from_fn(|i| h * (k3[i] * E3 + k4[i] * E4 + k5[i] * E5 + k6[i] * E6 + k7[i] * E7));
         for (w, &i) in WHEEL_SPEEDS.iter().enumerate() {

@@ -155,14 +155,17 @@ def sb3_env(n: int, steps: int, repeats: int) -> float:
     return batched_rate(make, n, steps, repeats)
 
 
-def kernel(n: int, steps: int, repeats: int, threads: bool, lanes: bool = True) -> float:
+def kernel(n: int, steps: int, repeats: int, threads: bool, before: bool = False) -> float:
     """The same work as ``vector_env`` (same seed, same actions) stepped inside Rust; with
-    ``lanes=False`` on the scalar integrator (the same trajectories, bit for bit)."""
+    ``before=True`` on the kernel before the SIMD lanes and the pose quadrature (the scalar
+    integrator, the pose in the error control: the same chassis trajectories, bit for bit)."""
     actions = batch_actions(n, steps)
 
     def seconds() -> float:
         core = fresh_vector_env(n, threads).unwrapped._core
-        core.set_lanes(lanes)
+        if before:
+            core.set_lanes(False)
+            core.set_pose_method("stages")
         return core.bench(actions)
 
     return statistics.median(steps * n / seconds() for _ in range(repeats))
@@ -248,7 +251,10 @@ def main() -> None:
     for n in (1024,):
         rows.append((f"raw Rust kernel, N = {n}, one thread", kernel(n, steps(n), reps, threads=False)))
         rows.append(
-            (f"raw Rust kernel, N = {n}, one thread, scalar integrator", kernel(n, steps(n), reps, False, lanes=False))
+            (
+                f"raw Rust kernel, N = {n}, one thread, before the SIMD lanes",
+                kernel(n, steps(n), reps, False, before=True),
+            )
         )
         rows.append((f"raw Rust kernel, N = {n}, all cores", kernel(n, steps(n), reps, threads=True)))
     per_env, total = memory_per_env()
@@ -270,8 +276,11 @@ def main() -> None:
     notes.append(
         f"Python share of a single env's step via gymnasium.make: {100 * (1 - single / table['raw Rust kernel, N = 1']):.0f} %"
     )
-    scalar = table["raw Rust kernel, N = 1024, one thread, scalar integrator"]
-    notes.append(f"SIMD lanes / scalar integrator, raw kernel at N = 1024, one thread: {raw / scalar:.2f}x")
+    before = table["raw Rust kernel, N = 1024, one thread, before the SIMD lanes"]
+    notes.append(
+        f"raw kernel at N = 1024, one thread, against the kernel before the SIMD lanes and the pose quadrature "
+        f"(scalar, the pose in the error control): {raw / before:.2f}x"
+    )
     notes.append(
         f"all cores / one thread at N = 1024: {table['vector env via make_vec, N = 1024, all cores'] / one:.2f}x"
     )

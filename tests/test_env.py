@@ -582,3 +582,9 @@ def test_simd_lanes_step_exactly_as_the_scalar_integrator(env_id):
     for got, want in zip(lanes, scalar, strict=True):
         np.testing.assert_array_equal(got, want)
     assert lanes_count == scalar_count
+
+
+def test_the_pose_method_is_validated_by_name():
+    venv = DriftCorneringVectorEnv(num_envs=2)
+    with pytest.raises(InvalidArgumentError, match="method"):
+        venv._core.set_pose_method("euler")

@@ -76,6 +76,14 @@ impl Default for Integrator {
 pub const MIN_STEP: f64 = 1e-8;
 
 impl Integrator {
+    /// The default adaptive scheme with the pose integrated by `pose`.
+    pub fn with_pose(pose: PoseMethod) -> Self {
+        match Self::default() {
+            Self::Adaptive { tolerance, first_step, .. } => Self::Adaptive { tolerance, first_step, pose },
+            fixed => fixed,
+        }
+    }
+
     /// A fixed-step RK4 with step `h` (s): used as the reference.
     pub fn fixed(h: f64) -> Self {
         Self::Rk4 { step: h }

@@ -2,6 +2,8 @@
 
 use drift_core::env::course::{Leg, Progress};
 use drift_core::env::{BatchEnv, EnvConfig, FixedTarget, ResetOptions, SlotSnapshot, Target, INFO_WIDTH};
+use drift_core::integrate::PoseMethod;
+use drift_core::Integrator;
 use numpy::{PyArray1, PyReadonlyArray2, PyReadwriteArray1, PyReadwriteArray2, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 
@@ -115,6 +117,18 @@ impl PyBatchEnv {
     /// are the same either way, bit for bit (for benchmarks).
     fn set_lanes(&mut self, allowed: bool) {
         self.inner.set_lanes(allowed);
+    }
+
+    /// How the integrator advances the pose: "stages" (in the error control; the default on a
+    /// course) or "quadrature" (the default elsewhere; docs/model.md §12), for benchmarks.
+    fn set_pose_method(&mut self, method: &str) -> PyDriftResult<()> {
+        let pose = match method {
+            "stages" => PoseMethod::Stages,
+            "quadrature" => PoseMethod::Quadrature,
+            _ => return Err(invalid("method", format!("got {method:?}, expected \"stages\" or \"quadrature\""))),
+        };
+        self.inner.set_integrator(Integrator::with_pose(pose));
+        Ok(())
     }
 
     /// Starts a new episode in env `index` (reseeded with `seed` if given); writes its

@@ -7,7 +7,7 @@ use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 
 use crate::error::{DriftError, Result};
-use crate::integrate::Integrator;
+use crate::integrate::{Integrator, PoseMethod};
 use crate::lanes::{advance_base, LaneJob, LANES};
 use crate::model::{
     BaseModel, Dynamics, FourWheelModel, Steered, SteeringServo, SuspensionModel, BASE_STATES, STEERED_BASE_STATES,
@@ -189,7 +189,10 @@ impl BatchEnv {
                 evaluations: 0,
             })
             .collect();
-        Ok(Self { config, targets, integrator: Integrator::default(), slots, threads: true, lanes: true })
+        // Only a course observes the pose (its progress and path errors); elsewhere it is
+        // integrated outside the error control (docs/model.md §12).
+        let pose = if config.course().is_some() { PoseMethod::Stages } else { PoseMethod::Quadrature };
+        Ok(Self { config, targets, integrator: Integrator::with_pose(pose), slots, threads: true, lanes: true })
     }
 
     /// Starts a new episode in every env, each from its own stream.
@@ -217,7 +220,8 @@ impl BatchEnv {
         self.threads = allowed;
     }
 
-    /// The integrator every env is advanced with ([`Integrator::default`] unless set).
+    /// The integrator every env is advanced with (unless set: the default with the pose by
+    /// quadrature, or in the stages on a course).
     pub fn set_integrator(&mut self, integrator: Integrator) {
         self.integrator = integrator;
     }

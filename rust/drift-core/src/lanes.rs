@@ -336,38 +336,38 @@ pub struct LaneJob<'a> {
     pub torques: [f64; 2],
 }
 
-/// Advances every job by `dt` with the adaptive scheme (`tolerance`, `first_step`, `pose`: see
-/// [`crate::integrate::Integrator::Adaptive`]), [`LANES`] at a time; returns each job's model
-/// evaluations, or its error, exactly as the scalar path would.
-pub fn advance_base(
-    jobs: &mut [LaneJob<'_>],
-    dt: f64,
-    tolerance: f64,
-    first_step: f64,
-    pose: PoseMethod,
-) -> Vec<Result<usize>> {
+/// The adaptive scheme's settings for one batch step ([`crate::integrate::Integrator::Adaptive`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Settings {
+    /// Control interval, s.
+    pub dt: f64,
+    /// Local error allowed per step.
+    pub tolerance: f64,
+    /// First trial step of each interval, s.
+    pub first_step: f64,
+    /// How the pose is integrated.
+    pub pose: PoseMethod,
+}
+
+/// Advances every job by one interval with the adaptive scheme, [`LANES`] at a time; returns
+/// each job's model evaluations, or its error, exactly as the scalar path would.
+pub fn advance_base(jobs: &mut [LaneJob<'_>], settings: Settings) -> Vec<Result<usize>> {
     #[cfg(target_arch = "x86_64")]
     {
         if std::is_x86_feature_detected!("avx2") {
             // SAFETY: the CPU supports AVX2 (checked just above), the only requirement of a
             // `target_feature` function.
             #[allow(unsafe_code)]
-            return unsafe { advance_base_avx2(jobs, dt, tolerance, first_step, pose) };
+            return unsafe { advance_base_avx2(jobs, settings) };
         }
     }
-    advance_base_lanes(jobs, dt, tolerance, first_step, pose)
+    advance_base_lanes(jobs, settings)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-fn advance_base_avx2(
-    jobs: &mut [LaneJob<'_>],
-    dt: f64,
-    tolerance: f64,
-    first_step: f64,
-    pose: PoseMethod,
-) -> Vec<Result<usize>> {
-    advance_base_lanes(jobs, dt, tolerance, first_step, pose)
+fn advance_base_avx2(jobs: &mut [LaneJob<'_>], settings: Settings) -> Vec<Result<usize>> {
+    advance_base_lanes(jobs, settings)
 }
 
 /// The linear part of a lane's step ([`crate::integrate`]'s `WheelLinearPart`): e^{c h λ}
@@ -439,13 +439,8 @@ struct Lane {
 }
 
 #[inline(always)]
-fn advance_base_lanes(
-    jobs: &mut [LaneJob<'_>],
-    dt: f64,
-    tolerance: f64,
-    first_step: f64,
-    pose: PoseMethod,
-) -> Vec<Result<usize>> {
+fn advance_base_lanes(jobs: &mut [LaneJob<'_>], settings: Settings) -> Vec<Result<usize>> {
+    let Settings { dt, tolerance, first_step, pose } = settings;
     let quadrature = pose == PoseMethod::Quadrature;
     let mut results: Vec<Result<usize>> = (0..jobs.len()).map(|_| Ok(0)).collect();
     let Some(first) = jobs.first() else { return results };
@@ -669,7 +664,7 @@ mod tests {
                 .zip(&torques)
                 .map(|((model, state), &torques)| LaneJob { model, state, torques })
                 .collect();
-            let got = advance_base(&mut jobs, dt, tolerance, first_step, pose);
+            let got = advance_base(&mut jobs, Settings { dt, tolerance, first_step, pose });
             for (i, (want, got)) in expected.iter().zip(&got).enumerate() {
                 match (want, got) {
                     (Ok(a), Ok(b)) => assert_eq!(a, b, "env {i}: evaluations"),
@@ -701,6 +696,7 @@ mod tests {
 
     #[test]
     fn no_jobs_is_no_work() {
-        assert!(advance_base(&mut [], 0.01, 1e-9, 1e-3, PoseMethod::Stages).is_empty());
+        let settings = Settings { dt: 0.01, tolerance: 1e-9, first_step: 1e-3, pose: PoseMethod::Stages };
+        assert!(advance_base(&mut [], settings).is_empty());
     }
 }

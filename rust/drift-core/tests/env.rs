@@ -21,6 +21,39 @@ fn step_observed(env: &mut BatchEnv, action: &[f32]) -> (f64, [f64; INFO_WIDTH],
     step_batch(env, action, Autoreset::Disabled, 0)
 }
 
+/// Every output buffer of one step of a batch.
+struct Outputs {
+    obs: Vec<f32>,
+    final_obs: Vec<f32>,
+    reward: Vec<f64>,
+    terminated: Vec<bool>,
+    truncated: Vec<bool>,
+    info: Vec<f64>,
+}
+
+/// One step of a whole batch with `actions` (N × action_dim): every output.
+fn step_all(env: &mut BatchEnv, actions: &[f32], autoreset: Autoreset) -> Outputs {
+    let (n, obs_dim) = (env.len(), env.obs_dim());
+    let mut out = Outputs {
+        obs: vec![0f32; n * obs_dim],
+        final_obs: vec![0f32; n * obs_dim],
+        reward: vec![0.0; n],
+        terminated: vec![false; n],
+        truncated: vec![false; n],
+        info: vec![0.0; n * INFO_WIDTH],
+    };
+    let buffers = StepBuffers {
+        obs: &mut out.obs,
+        reward: &mut out.reward,
+        terminated: &mut out.terminated,
+        truncated: &mut out.truncated,
+        final_obs: &mut out.final_obs,
+        info: &mut out.info,
+    };
+    env.step(actions, buffers, autoreset).unwrap();
+    out
+}
+
 /// One step of a whole batch with `actions` (N × action_dim): (reward, info row, observation)
 /// of env `i`.
 fn step_batch(
@@ -29,21 +62,10 @@ fn step_batch(
     autoreset: Autoreset,
     i: usize,
 ) -> (f64, [f64; INFO_WIDTH], Vec<f32>) {
-    let (n, obs_dim) = (env.len(), env.obs_dim());
-    let (mut obs, mut final_obs) = (vec![0f32; n * obs_dim], vec![0f32; n * obs_dim]);
-    let (mut reward, mut terminated, mut truncated) = (vec![0.0; n], vec![false; n], vec![false; n]);
-    let mut info = vec![0.0; n * INFO_WIDTH];
-    let buffers = StepBuffers {
-        obs: &mut obs,
-        reward: &mut reward,
-        terminated: &mut terminated,
-        truncated: &mut truncated,
-        final_obs: &mut final_obs,
-        info: &mut info,
-    };
-    env.step(actions, buffers, autoreset).unwrap();
-    let row: [f64; INFO_WIDTH] = info[i * INFO_WIDTH..(i + 1) * INFO_WIDTH].try_into().unwrap();
-    (reward[i], row, obs[i * obs_dim..(i + 1) * obs_dim].to_vec())
+    let obs_dim = env.obs_dim();
+    let out = step_all(env, actions, autoreset);
+    let row: [f64; INFO_WIDTH] = out.info[i * INFO_WIDTH..(i + 1) * INFO_WIDTH].try_into().unwrap();
+    (out.reward[i], row, out.obs[i * obs_dim..(i + 1) * obs_dim].to_vec())
 }
 
 #[test]
@@ -235,26 +257,20 @@ type StepBits = (Vec<u32>, Vec<u64>, Vec<bool>, Vec<u64>);
 
 /// Every output buffer of `steps` autoresetting steps of `env` under uniform random actions.
 fn random_run(env: &mut BatchEnv, steps: usize) -> Vec<StepBits> {
-    let (n, obs_dim) = (env.len(), env.obs_dim());
+    let n = env.len();
     let mut rng = ChaCha8Rng::seed_from_u64(3);
     (0..steps)
         .map(|_| {
             let actions: Vec<f32> = (0..2 * n).map(|_| rng.random_range(-1.0..1.0)).collect();
-            let (mut obs, mut final_obs) = (vec![0f32; n * obs_dim], vec![0f32; n * obs_dim]);
-            let (mut reward, mut terminated, mut truncated) = (vec![0.0; n], vec![false; n], vec![false; n]);
-            let mut info = vec![0.0; n * INFO_WIDTH];
-            let buffers = StepBuffers {
-                obs: &mut obs,
-                reward: &mut reward,
-                terminated: &mut terminated,
-                truncated: &mut truncated,
-                final_obs: &mut final_obs,
-                info: &mut info,
-            };
-            env.step(&actions, buffers, Autoreset::SameStep).unwrap();
-            let flags = terminated.into_iter().chain(truncated).collect();
-            let obs = obs.iter().chain(&final_obs).map(|v| v.to_bits()).collect();
-            (obs, reward.iter().map(|v| v.to_bits()).collect(), flags, info.iter().map(|v| v.to_bits()).collect())
+            let out = step_all(env, &actions, Autoreset::SameStep);
+            let flags = out.terminated.into_iter().chain(out.truncated).collect();
+            let obs = out.obs.iter().chain(&out.final_obs).map(|v| v.to_bits()).collect();
+            (
+                obs,
+                out.reward.iter().map(|v| v.to_bits()).collect(),
+                flags,
+                out.info.iter().map(|v| v.to_bits()).collect(),
+            )
         })
         .collect()
 }

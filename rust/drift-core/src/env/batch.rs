@@ -8,7 +8,7 @@ use rayon::prelude::*;
 
 use crate::error::{DriftError, Result};
 use crate::integrate::{Integrator, PoseMethod};
-use crate::lanes::{advance_base, LaneJob, LANES};
+use crate::lanes::{self, advance_base, LaneJob, LANES};
 use crate::model::{
     BaseModel, Dynamics, FourWheelModel, Steered, SteeringServo, SuspensionModel, BASE_STATES, STEERED_BASE_STATES,
     SUSPENSION_STATES,
@@ -509,11 +509,11 @@ impl Kernel<'_> {
                     && config.model == ModelKind::Base
                     && config.steering.is_none() =>
             {
-                Some((tolerance, first_step, pose))
+                Some(lanes::Settings { dt: config.control_dt, tolerance, first_step, pose })
             }
             _ => None,
         };
-        let Some((tolerance, first_step, pose)) = lanes else {
+        let Some(settings) = lanes else {
             return slots.iter_mut().zip(rows).enumerate().try_for_each(|(i, (slot, row))| {
                 step_slot(config, targets, self.integrator, slot, action(i), row, autoreset)
             });
@@ -535,7 +535,7 @@ impl Kernel<'_> {
                 p.as_ref().map(|p| LaneJob { model: &slot.plant.base, state, torques: p.torques })
             })
             .collect();
-        let mut results = advance_base(&mut jobs, config.control_dt, tolerance, first_step, pose).into_iter();
+        let mut results = advance_base(&mut jobs, settings).into_iter();
         for ((slot, row), (state, pending)) in slots.iter_mut().zip(rows).zip(states.iter().zip(&pending)) {
             let Some(pending) = pending else { continue };
             let evaluations = results.next().expect("one result per job")?;

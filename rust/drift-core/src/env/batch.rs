@@ -155,7 +155,8 @@ pub struct BatchEnv {
 
 impl BatchEnv {
     /// A batch of `seeds.len()` envs, env i's stream seeded with `seeds[i]`. Construction does
-    /// no physics (microseconds per env): every env must be reset before its first step.
+    /// no physics (microseconds per env) but for the fixed scenario's target and, the first time
+    /// in a process, the config's target pool: every env must be reset before its first step.
     pub fn new(config: EnvConfig, seeds: &[u64]) -> Result<Self> {
         config.validate()?;
         if seeds.is_empty() || seeds.len() > MAX_ENVS {

@@ -555,12 +555,14 @@ def test_the_core_counts_the_integrators_model_evaluations():
     assert again._core.evaluations() / 40 == counts[1]
 
 
-@pytest.mark.parametrize("env_id", ["DriftCornering-v0", "DriftCorneringTenthScale-v0"])
+@pytest.mark.parametrize("env_id", ["DriftCornering-v0", "DriftCorneringTenthScale-v0", "DriftCourse-v0"])
 def test_simd_lanes_step_exactly_as_the_scalar_integrator(env_id):
     """The vector env integrates the base model on SIMD lanes (docs/model.md §12): every output
-    equals the scalar integrator's bit for bit, with every plant different and resets mid-run."""
+    equals the scalar integrator's bit for bit, with every plant different and resets mid-run
+    (on a course with the steering as an action, the rack's angle a state on the lanes)."""
     n, steps = 9, 150
-    actions = np.random.default_rng(4).uniform(-1, 1, size=(steps, n, 2)).astype(np.float32)
+    width = gym.make_vec(env_id, num_envs=1).single_action_space.shape[0]
+    actions = np.random.default_rng(4).uniform(-1, 1, size=(steps, n, width)).astype(np.float32)
     runs = []
     for lanes in (True, False):
         venv = gym.make_vec(

@@ -1,12 +1,14 @@
-//! The batch's integrator on SIMD lanes: [`LANES`] envs of the base model advanced together,
-//! one per lane of an `f64` vector, by the adaptive scheme of [`crate::integrate`].
+//! The batch's integrator on SIMD lanes: [`LANES`] envs of the base model (with the steering
+//! angle as a state too, as [`crate::model::Steered`] has it) advanced together, one per lane
+//! of an `f64` vector, by the adaptive scheme of [`crate::integrate`].
 //!
 //! Each lane keeps its own step size, accepts or rejects its own steps, and when its env's
 //! control interval ends it takes the next env of the batch at once ("lane refill"), so the
 //! lanes stay busy although the envs need different numbers of steps. Every operation is the
 //! scalar path's, in the same order, lane by lane: the model's branches become blends that
 //! compute both sides, and where the scalar path calls libm (exp_m1 and powf in the step
-//! control, sin and cos of the heading, atan in the tire's curvature term) each lane calls it. So a lane's trajectory, its evaluation count and its errors are
+//! control, sin and cos of the heading and of the steering angle, the rack's tanh, atan in the
+//! tire's curvature term) each lane calls it. So a lane's trajectory, its evaluation count and its errors are
 //! those of [`Integrator::advance`](crate::integrate::Integrator::advance) bit for bit
 //! (tested), and no result depends on which path stepped an env.
 //!
@@ -20,13 +22,11 @@ use crate::integrate::{
     pose_at, pose_quadrature, PoseMethod, A32, A42, A43, A52, A53, A54, A62, A63, A64, A65, B3, B4, B5, B6, C2, C3, C4,
     C5, E3, E4, E5, E6, E7, MAX_LINEAR_STEP, MIN_STEP,
 };
-use crate::model::{BaseModel, BASE_STATES, POSE, WHEEL_SPEEDS};
+use crate::model::{BaseModel, SteeringServo, BASE_STATES, POSE, WHEEL_SPEEDS};
 use crate::tire::{MagicFormula, SLIP_SPEED_FLOOR, SMALL_SLIP};
 
 /// Envs advanced together.
 pub const LANES: usize = 4;
-
-const N: usize = BASE_STATES;
 
 /// One value per lane.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -219,6 +219,8 @@ struct LaneModel {
     /// External forces [front x, front y, rear x, rear y], N.
     external: [V; 4],
     tires: [LaneTire; 2],
+    /// With the steering as a state: the rack's rate limit ρ, time constant τ and the command.
+    servo: [V; 3],
 }
 
 impl LaneModel {
@@ -244,15 +246,21 @@ impl LaneModel {
                 any_curved: false,
                 series: [V::splat(0.0); 2],
             }; 2],
+            servo: [V::splat(1.0); 3],
         };
         for l in 0..LANES {
-            lanes.load(l, model);
+            lanes.load(l, model, None);
         }
         lanes
     }
 
-    /// Puts `model` in lane `l`.
-    fn load(&mut self, l: usize, model: &BaseModel) {
+    /// Puts `model` in lane `l`, with the rack and its command when the steering is a state.
+    fn load(&mut self, l: usize, model: &BaseModel, servo: Option<(SteeringServo, f64)>) {
+        if let Some((rack, command)) = servo {
+            self.servo[0].0[l] = rack.rate_limit;
+            self.servo[1].0[l] = rack.time_constant;
+            self.servo[2].0[l] = command;
+        }
         let p = &model.params;
         self.sin.0[l] = model.steering.sin;
         self.cos.0[l] = model.steering.cos;
@@ -282,27 +290,38 @@ impl LaneModel {
         }
     }
 
-    /// [`BaseModel`]'s rates of (V_x, V_y, r, ω_F, ω_R, X, Y, ψ), lane by lane; the pose's are
-    /// zero unless `with_pose` ([`crate::model::Dynamics::rates_without_pose`]).
+    /// [`BaseModel`]'s rates of (V_x, V_y, r, ω_F, ω_R, X, Y, ψ), lane by lane, and with a
+    /// ninth state δ those of [`crate::model::Steered`]: the base model at that steering angle
+    /// and the rack's δ̇. The pose's rates are zero unless `with_pose`
+    /// ([`crate::model::Dynamics::rates_without_pose`]).
     #[inline(always)]
-    fn rates(&self, s: &[V; N], torques: &[V; 2], with_pose: bool) -> [V; N] {
-        let [vx, vy, r, wf, wr, _, _, heading] = *s;
+    fn rates<const N: usize>(&self, s: &[V; N], torques: &[V; 2], with_pose: bool) -> [V; N] {
+        let [vx, vy, r, wf, wr] = [s[0], s[1], s[2], s[3], s[4]];
+        let heading = s[POSE[2]];
+        // The steering's sine and cosine: the model's, or libm's of the state δ per lane (as
+        // BaseModel::at_steering takes them).
+        let (mut sin, mut cos) = (self.sin, self.cos);
+        if N > BASE_STATES {
+            for l in 0..LANES {
+                (sin.0[l], cos.0[l]) = s[BASE_STATES].0[l].sin_cos();
+            }
+        }
         // Axle contact velocities (BaseModel::axle_velocities).
         let lateral_front = vy + r * self.l_front;
-        let front_v = [vx * self.cos + lateral_front * self.sin, lateral_front * self.cos - vx * self.sin];
+        let front_v = [vx * cos + lateral_front * sin, lateral_front * cos - vx * sin];
         let rear_v = [vx, vy - r * self.l_rear];
         let mu_f = self.tires[0].friction(front_v[0], front_v[1], wf * self.radius[0]);
         let mu_r = self.tires[1].friction(rear_v[0], rear_v[1], wr * self.radius[1]);
         // Static load transfer (BaseModel::transfer_loads).
-        let denom = (mu_f[0] * self.cos - mu_f[1] * self.sin - mu_r[0]) * self.cg_height + self.wheelbase;
+        let denom = (mu_f[0] * cos - mu_f[1] * sin - mu_r[0]) * self.cg_height + self.wheelbase;
         let load_f = (-mu_r[0] * self.cg_height + self.l_rear) * self.weight / denom;
         let load_r = -load_f + self.weight;
         // Forces and accelerations (BaseModel::rates_with_loads, chassis_accelerations).
         let front = [mu_f[0] * load_f, mu_f[1] * load_f];
         let rear = [mu_r[0] * load_r, mu_r[1] * load_r];
         let [ext_fx, ext_fy, ext_rx, ext_ry] = self.external;
-        let body_fx = front[0] * self.cos - front[1] * self.sin + ext_fx;
-        let body_fy = front[0] * self.sin + front[1] * self.cos + ext_fy;
+        let body_fx = front[0] * cos - front[1] * sin + ext_fx;
+        let body_fy = front[0] * sin + front[1] * cos + ext_fy;
         let (rear_x, rear_y) = (rear[0] + ext_rx, rear[1] + ext_ry);
         // Pose (model::pose_rates), with libm's sin and cos per lane.
         let mut sin_h = V::splat(0.0);
@@ -312,7 +331,7 @@ impl LaneModel {
                 (sin_h.0[l], cos_h.0[l]) = heading.0[l].sin_cos();
             }
         }
-        [
+        let base = [
             (body_fx + rear_x) / self.mass + vy * r,
             (body_fy + rear_y) / self.mass - vx * r,
             (body_fy * self.l_front - rear_y * self.l_rear) / self.yaw_inertia,
@@ -321,19 +340,34 @@ impl LaneModel {
             vx * cos_h - vy * sin_h,
             vx * sin_h + vy * cos_h,
             if with_pose { r } else { V::splat(0.0) },
-        ]
+        ];
+        std::array::from_fn(|k| if k < BASE_STATES { base[k] } else { self.rack_rate(s[BASE_STATES]) })
+    }
+
+    /// δ̇ of each lane's rack at angle `angle` ([`SteeringServo::rate`], libm's tanh per lane).
+    #[inline(always)]
+    fn rack_rate(&self, angle: V) -> V {
+        let [rate_limit, time_constant, command] = self.servo;
+        let mut tanh = (command - angle) / (time_constant * rate_limit);
+        for l in 0..LANES {
+            tanh.0[l] = tanh.0[l].tanh();
+        }
+        rate_limit * tanh
     }
 }
 
 /// One env's control interval for [`advance_base`]: its model, its state (advanced in
-/// place) and the torques held over the interval.
-pub struct LaneJob<'a> {
+/// place), the torques held over the interval and, with the steering as a state, the rack and
+/// its command.
+pub struct LaneJob<'a, const N: usize> {
     /// The env's base model.
     pub model: &'a BaseModel,
-    /// (V_x, V_y, r, ω_F, ω_R, X, Y, ψ), advanced by the interval.
-    pub state: &'a mut [f64; BASE_STATES],
+    /// (V_x, V_y, r, ω_F, ω_R, X, Y, ψ), then δ with the steering as a state (N = 9).
+    pub state: &'a mut [f64; N],
     /// (T_F, T_R), N m.
     pub torques: [f64; 2],
+    /// The rack and the commanded δ, rad, with the steering as a state.
+    pub servo: Option<(SteeringServo, f64)>,
 }
 
 /// The adaptive scheme's settings for one batch step ([`crate::integrate::Integrator::Adaptive`]).
@@ -351,7 +385,7 @@ pub struct Settings {
 
 /// Advances every job by one interval with the adaptive scheme, [`LANES`] at a time; returns
 /// each job's model evaluations, or its error, exactly as the scalar path would.
-pub fn advance_base(jobs: &mut [LaneJob<'_>], settings: Settings) -> Vec<Result<usize>> {
+pub fn advance_base<const N: usize>(jobs: &mut [LaneJob<'_, N>], settings: Settings) -> Vec<Result<usize>> {
     #[cfg(target_arch = "x86_64")]
     {
         if std::is_x86_feature_detected!("avx2") {
@@ -366,7 +400,7 @@ pub fn advance_base(jobs: &mut [LaneJob<'_>], settings: Settings) -> Vec<Result<
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-fn advance_base_avx2(jobs: &mut [LaneJob<'_>], settings: Settings) -> Vec<Result<usize>> {
+fn advance_base_avx2<const N: usize>(jobs: &mut [LaneJob<'_, N>], settings: Settings) -> Vec<Result<usize>> {
     advance_base_lanes(jobs, settings)
 }
 
@@ -390,7 +424,7 @@ fn linear_part(lambda: &[V; 2], h: V, c: f64) -> ([V; 2], [V; 2]) {
 }
 
 /// What a step's stages share: the model, the torques, the step's start and its linear part.
-struct StepStart<'a> {
+struct StepStart<'a, const N: usize> {
     model: &'a LaneModel,
     u: &'a [V; 2],
     x0: &'a [V; N],
@@ -400,7 +434,7 @@ struct StepStart<'a> {
     with_pose: bool,
 }
 
-impl StepStart<'_> {
+impl<const N: usize> StepStart<'_, N> {
     /// The stage at fraction c (with the linear part's factors there) from the Lawson
     /// variable y: its rate k = e^{−chL} n(X), f(X), X (integrate's dopri5). A method, not a
     /// closure, so that it inlines into the AVX2 build (a closure is compiled on its own,
@@ -439,12 +473,15 @@ struct Lane {
 }
 
 #[inline(always)]
-fn advance_base_lanes(jobs: &mut [LaneJob<'_>], settings: Settings) -> Vec<Result<usize>> {
+fn advance_base_lanes<const N: usize>(jobs: &mut [LaneJob<'_, N>], settings: Settings) -> Vec<Result<usize>> {
     let Settings { dt, tolerance, first_step, pose } = settings;
     let quadrature = pose == PoseMethod::Quadrature;
     let mut results: Vec<Result<usize>> = (0..jobs.len()).map(|_| Ok(0)).collect();
     let Some(first) = jobs.first() else { return results };
     let mut model = LaneModel::new(first.model);
+    if N > BASE_STATES && jobs.iter().any(|job| job.servo.is_none()) {
+        return jobs.iter().map(|_| Err(DriftError::invalid("servo", "a steered lane job needs its rack"))).collect();
+    }
     let mut x = [V::splat(0.0); N];
     let mut f0 = [V::splat(0.0); N];
     let mut u = [V::splat(0.0); 2];
@@ -456,7 +493,7 @@ fn advance_base_lanes(jobs: &mut [LaneJob<'_>], settings: Settings) -> Vec<Resul
         for (l, lane) in lanes.iter_mut().enumerate() {
             if lane.is_none() && next_job < jobs.len() {
                 let job = &jobs[next_job];
-                model.load(l, job.model);
+                model.load(l, job.model, job.servo);
                 set_lane(&mut x, l, job.state);
                 set_lane(&mut u, l, &job.torques);
                 *lane = Some(Lane {
@@ -601,6 +638,7 @@ fn advance_base_lanes(jobs: &mut [LaneJob<'_>], settings: Settings) -> Vec<Resul
 mod tests {
     use super::*;
     use crate::integrate::Integrator;
+    use crate::model::{Steered, STEERED_BASE_STATES};
     use crate::params::VehicleParams;
     use crate::sim::initial_state;
     use rand::{Rng, SeedableRng};
@@ -608,7 +646,7 @@ mod tests {
 
     /// `count` envs with their own plants (friction, mass, steering, external forces) and
     /// starts across the regimes: wheels rolling, locked, spinning and reversed.
-    fn envs(count: usize, params: &VehicleParams, seed: u64) -> Vec<(BaseModel, [f64; N])> {
+    fn envs(count: usize, params: &VehicleParams, seed: u64) -> Vec<(BaseModel, [f64; BASE_STATES])> {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         (0..count)
             .map(|_| {
@@ -626,7 +664,7 @@ mod tests {
                 let rolling = v / params.wheel_radius_rear;
                 let wheel = |rng: &mut ChaCha8Rng| rolling * [1.0, 0.0, 2.5, -0.3][rng.random_range(0..4)];
                 let (wf, wr) = (wheel(&mut rng), wheel(&mut rng));
-                let mut x: [f64; N] = initial_state([v, beta, rng.random_range(-2.0..2.0), wf, wr]);
+                let mut x: [f64; BASE_STATES] = initial_state([v, beta, rng.random_range(-2.0..2.0), wf, wr]);
                 x[5..].copy_from_slice(&[
                     rng.random_range(-50.0..50.0),
                     rng.random_range(-50.0..50.0),
@@ -637,32 +675,56 @@ mod tests {
             .collect()
     }
 
-    /// 40 control steps of 10 ms under random torques switching every step: every env's state,
-    /// evaluation count and error from the lanes equal the scalar integrator's, bit for bit.
-    fn lanes_equal_the_scalar_path(params: VehicleParams, pose: PoseMethod) {
-        // The paper car's ±5 kN m relative to its weight times wheel radius.
-        let torque_limit = 1.2 * params.mass * params.gravity * params.wheel_radius_rear;
+    /// The env's default rack (drift_env.envs.config): 50° lock, lock to lock in one second.
+    const SERVO: SteeringServo = SteeringServo {
+        max_angle: 50.0 * std::f64::consts::PI / 180.0,
+        rate_limit: 100.0 * std::f64::consts::PI / 180.0,
+        time_constant: 0.05,
+    };
+
+    /// 40 control steps of 10 ms under random torques (and with `steered`, random steering
+    /// commands) switching every step: every env's state, evaluation count and error from the
+    /// lanes equal the scalar integrator's, bit for bit.
+    fn lanes_equal_the_scalar_path<const N: usize>(params: VehicleParams, pose: PoseMethod) {
+        let steered = N > BASE_STATES;
         let Integrator::Adaptive { tolerance, first_step, .. } = Integrator::default() else { unreachable!() };
         let integrator = Integrator::Adaptive { tolerance, first_step, pose };
+        // The paper car's ±5 kN m relative to its weight times wheel radius.
+        let torque_limit = 1.2 * params.mass * params.gravity * params.wheel_radius_rear;
         let dt = 0.01;
         // 13 envs: the lanes refill unevenly and the last group is partial.
-        let mut envs = envs(13, &params, 5);
+        let mut envs: Vec<(BaseModel, [f64; N])> = envs(13, &params, 5)
+            .into_iter()
+            .map(|(model, x)| {
+                let angle = model.steering.angle;
+                (model, std::array::from_fn(|k| if k < BASE_STATES { x[k] } else { angle }))
+            })
+            .collect();
         let mut scalar: Vec<[f64; N]> = envs.iter().map(|(_, x)| *x).collect();
         let mut rng = ChaCha8Rng::seed_from_u64(9);
         let mut compared = 0;
         for _ in 0..40 {
             let torques: Vec<[f64; 2]> =
                 (0..envs.len()).map(|_| std::array::from_fn(|_| torque_limit * rng.random_range(-1.0..1.0))).collect();
+            let commands: Vec<Option<(SteeringServo, f64)>> = (0..envs.len())
+                .map(|_| steered.then(|| (SERVO, rng.random_range(-SERVO.max_angle..SERVO.max_angle))))
+                .collect();
             let expected: Vec<Result<usize>> = envs
                 .iter()
                 .zip(&mut scalar)
-                .zip(&torques)
-                .map(|(((model, _), x), &u)| integrator.advance(model, x, u, dt))
+                .zip(torques.iter().zip(&commands))
+                .map(|(((model, _), x), (&u, command))| match command {
+                    None => integrator.advance(model, &mut *(x as &mut [f64]).first_chunk_mut::<8>().unwrap(), u, dt),
+                    Some((servo, command)) => {
+                        let plant = Steered { plant: model.clone(), servo: *servo, command: *command };
+                        integrator.advance(&plant, (x as &mut [f64]).first_chunk_mut::<9>().unwrap(), u, dt)
+                    }
+                })
                 .collect();
-            let mut jobs: Vec<LaneJob<'_>> = envs
+            let mut jobs: Vec<LaneJob<'_, N>> = envs
                 .iter_mut()
-                .zip(&torques)
-                .map(|((model, state), &torques)| LaneJob { model, state, torques })
+                .zip(torques.iter().zip(&commands))
+                .map(|((model, state), (&torques, &servo))| LaneJob { model, state, torques, servo })
                 .collect();
             let got = advance_base(&mut jobs, Settings { dt, tolerance, first_step, pose });
             for (i, (want, got)) in expected.iter().zip(&got).enumerate() {
@@ -682,7 +744,8 @@ mod tests {
     #[test]
     fn lanes_equal_the_scalar_path_on_the_paper_car() {
         for pose in [PoseMethod::Stages, PoseMethod::Quadrature] {
-            lanes_equal_the_scalar_path(VehicleParams::paper(), pose);
+            lanes_equal_the_scalar_path::<BASE_STATES>(VehicleParams::paper(), pose);
+            lanes_equal_the_scalar_path::<STEERED_BASE_STATES>(VehicleParams::paper(), pose);
         }
     }
 
@@ -690,13 +753,14 @@ mod tests {
     fn lanes_equal_the_scalar_path_on_the_tenth_scale_car() {
         // Its tire has E = 1: the curvature term's branch.
         for pose in [PoseMethod::Stages, PoseMethod::Quadrature] {
-            lanes_equal_the_scalar_path(VehicleParams::tenth_scale(), pose);
+            lanes_equal_the_scalar_path::<BASE_STATES>(VehicleParams::tenth_scale(), pose);
+            lanes_equal_the_scalar_path::<STEERED_BASE_STATES>(VehicleParams::tenth_scale(), pose);
         }
     }
 
     #[test]
     fn no_jobs_is_no_work() {
         let settings = Settings { dt: 0.01, tolerance: 1e-9, first_step: 1e-3, pose: PoseMethod::Stages };
-        assert!(advance_base(&mut [], settings).is_empty());
+        assert!(advance_base::<BASE_STATES>(&mut [], settings).is_empty());
     }
 }

@@ -257,11 +257,11 @@ type StepBits = (Vec<u32>, Vec<u64>, Vec<bool>, Vec<u64>);
 
 /// Every output buffer of `steps` autoresetting steps of `env` under uniform random actions.
 fn random_run(env: &mut BatchEnv, steps: usize) -> Vec<StepBits> {
-    let n = env.len();
+    let width = env.len() * env.config().action_dim();
     let mut rng = ChaCha8Rng::seed_from_u64(3);
     (0..steps)
         .map(|_| {
-            let actions: Vec<f32> = (0..2 * n).map(|_| rng.random_range(-1.0..1.0)).collect();
+            let actions: Vec<f32> = (0..width).map(|_| rng.random_range(-1.0..1.0)).collect();
             let out = step_all(env, &actions, Autoreset::SameStep);
             let flags = out.terminated.into_iter().chain(out.truncated).collect();
             let obs = out.obs.iter().chain(&out.final_obs).map(|v| v.to_bits()).collect();
@@ -289,20 +289,23 @@ fn the_simd_lanes_step_the_batch_exactly_as_the_scalar_integrator() {
         ..env_config(random_family())
     };
     let seeds: Vec<u64> = (0..300).collect();
-    let mut runs = [true, false].map(|lanes| {
-        let mut env = BatchEnv::new(config.clone(), &seeds).unwrap();
-        env.reset_all().unwrap();
-        // The lanes on all cores (chunks of the batch), the scalar path on one thread.
-        env.set_lanes(lanes);
-        env.set_threads(lanes);
-        let outputs = random_run(&mut env, 150);
-        (outputs, env.snapshot(), env.evaluations())
-    });
-    let (scalar, lanes) = (runs[1].clone(), std::mem::take(&mut runs[0].0));
-    assert!(scalar.0.iter().any(|(_, _, flags, _)| flags.iter().any(|&f| f)), "some episode ended");
-    assert!(lanes == scalar.0, "outputs differ");
-    assert_eq!(runs[0].1, scalar.1);
-    assert_eq!(runs[0].2, scalar.2);
+    // Torque actions, and the steering as an action too (the rack's state on the lanes).
+    for config in [config.clone(), steered(config)] {
+        let mut runs = [true, false].map(|lanes| {
+            let mut env = BatchEnv::new(config.clone(), &seeds).unwrap();
+            env.reset_all().unwrap();
+            // The lanes on all cores (chunks of the batch), the scalar path on one thread.
+            env.set_lanes(lanes);
+            env.set_threads(lanes);
+            let outputs = random_run(&mut env, 150);
+            (outputs, env.snapshot(), env.evaluations())
+        });
+        let (scalar, lanes) = (runs[1].clone(), std::mem::take(&mut runs[0].0));
+        assert!(scalar.0.iter().any(|(_, _, flags, _)| flags.iter().any(|&f| f)), "some episode ended");
+        assert!(lanes == scalar.0, "outputs differ (steering {:?})", config.steering);
+        assert_eq!(runs[0].1, scalar.1);
+        assert_eq!(runs[0].2, scalar.2);
+    }
 }
 
 /// Two-sample Kolmogorov–Smirnov statistic: the largest gap between the samples' empirical CDFs.

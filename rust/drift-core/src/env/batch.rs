@@ -505,10 +505,7 @@ impl Kernel<'_> {
         let action = |i: usize| &self.actions[dim * (first + i)..dim * (first + i + 1)];
         let lanes = match *self.integrator {
             Integrator::Adaptive { tolerance, first_step, pose }
-                if self.lanes
-                    && slots.len() >= LANES
-                    && config.model == ModelKind::Base
-                    && config.steering.is_none() =>
+                if self.lanes && slots.len() >= LANES && config.model == ModelKind::Base =>
             {
                 Some(lanes::Settings { dt: config.control_dt, tolerance, first_step, pose })
             }
@@ -527,25 +524,68 @@ impl Kernel<'_> {
             .enumerate()
             .map(|(i, (slot, row))| begin_step(config, targets, slot, action(i), row, autoreset))
             .collect::<Result<Vec<_>>>()?;
-        let mut states: Vec<[f64; BASE_STATES]> = slots.iter().map(|s| std::array::from_fn(|k| s.state[k])).collect();
-        let mut jobs: Vec<LaneJob<'_>> = slots
-            .iter()
-            .zip(&mut states)
-            .zip(&pending)
-            .filter_map(|((slot, state), p)| {
-                p.as_ref().map(|p| LaneJob { model: &slot.plant.base, state, torques: p.torques })
-            })
-            .collect();
-        let mut results = advance_base(&mut jobs, settings).into_iter();
-        for ((slot, row), (state, pending)) in slots.iter_mut().zip(rows).zip(states.iter().zip(&pending)) {
+        let results = match config.steering {
+            None => advance_on_lanes::<BASE_STATES>(slots, &pending, settings),
+            Some(_) => advance_on_lanes::<STEERED_BASE_STATES>(slots, &pending, settings),
+        };
+        let mut results = results.into_iter();
+        for ((slot, row), pending) in slots.iter_mut().zip(rows).zip(&pending) {
             let Some(pending) = pending else { continue };
-            let evaluations = results.next().expect("one result per job")?;
-            slot.state[..BASE_STATES].copy_from_slice(state);
-            slot.evaluations += evaluations as u64;
+            results.next().expect("one result per job")?;
             end_step(config, targets, slot, pending, row, autoreset)?;
         }
         Ok(())
     }
+}
+
+/// [`advance`] on SIMD lanes for every slot with a pending step: the base model with `N`
+/// states, 9 when the steering is a state. Each slot's state (and steering) is written back,
+/// and its evaluations counted, in the slots' order up to the first error, as the scalar path
+/// would leave them; returns one result per pending step.
+fn advance_on_lanes<const N: usize>(
+    slots: &mut [Slot],
+    pending: &[Option<PendingStep>],
+    settings: lanes::Settings,
+) -> Vec<Result<()>> {
+    let mut states: Vec<[f64; N]> =
+        slots.iter().map(|s| std::array::from_fn(|k| if k < BASE_STATES { s.state[k] } else { s.steering })).collect();
+    let mut jobs: Vec<LaneJob<'_, N>> = slots
+        .iter()
+        .zip(&mut states)
+        .zip(pending)
+        .filter_map(|((slot, state), p)| {
+            p.as_ref().map(|p| LaneJob { model: &slot.plant.base, state, torques: p.torques, servo: p.command })
+        })
+        .collect();
+    let mut results = advance_base(&mut jobs, settings).into_iter();
+    let mut out = Vec::with_capacity(jobs.len());
+    drop(jobs);
+    let mut failed = false;
+    for ((slot, state), p) in slots.iter_mut().zip(&states).zip(pending) {
+        if p.is_none() {
+            continue;
+        }
+        let result = results.next().expect("one result per job");
+        if failed {
+            out.push(Ok(()));
+            continue;
+        }
+        match result {
+            Ok(evaluations) => {
+                slot.state[..BASE_STATES].copy_from_slice(&state[..BASE_STATES]);
+                if N > BASE_STATES {
+                    slot.steering = state[BASE_STATES];
+                }
+                slot.evaluations += evaluations as u64;
+                out.push(Ok(()));
+            }
+            Err(e) => {
+                failed = true;
+                out.push(Err(e));
+            }
+        }
+    }
+    out
 }
 
 /// One env's row of every output buffer.

@@ -11,7 +11,10 @@ run (``benchmarks/python_model.py``), so a noisy shared machine moves all rows t
 
 Rows: the pure-Python model; Gymnasium's Pendulum-v1 through ``gymnasium.make`` (the floor of
 a minimal Python env); the single env through ``gymnasium.make``; the vector env through
-``gymnasium.make_vec`` at N = 1 ... 4096 on one thread and on all cores; the 1/10-scale car's
+``gymnasium.make_vec`` at N = 1 ... 4096 on one thread and on all cores, and at N = 1024 on the
+kernel before the SIMD lanes (``set_lanes(False)``, ``set_pose_method("stages")``: the
+scalar integrator with the pose in the error control); ``DriftCourse-v0`` at N = 256 on either
+kernel; the 1/10-scale car's
 env (``DriftCorneringTenthScale-v0``) single and at N = 1024; the stable-baselines3
 adapter; the raw Rust kernel at N = 1 and 1024 (the same actions, no Python), so that the
 Python-boundary overhead of the vector step is the ratio of the two.
@@ -116,9 +119,16 @@ def single_env(env_id: str, steps: int, repeats: int, **kwargs) -> float:
     return median_rate(run, steps, repeats)
 
 
-def batch_actions(n: int, steps: int) -> np.ndarray:
+def batch_actions(n: int, steps: int, width: int = 2) -> np.ndarray:
     """The batched workload: the same uniform random actions for every batched row."""
-    return np.random.default_rng(0).uniform(-1, 1, size=(steps, n, 2)).astype(np.float32)
+    return np.random.default_rng(0).uniform(-1, 1, size=(steps, n, width)).astype(np.float32)
+
+
+def use_kernel_before(core) -> None:
+    """The kernel before the SIMD lanes and the pose quadrature: the scalar integrator with the
+    pose in the error control (the same chassis trajectories, bit for bit)."""
+    core.set_lanes(False)
+    core.set_pose_method("stages")
 
 
 def fresh_vector_env(n: int, threads: bool, env_id: str = "DriftCornering-v0"):
@@ -129,10 +139,11 @@ def fresh_vector_env(n: int, threads: bool, env_id: str = "DriftCornering-v0"):
 
 def batched_rate(make_env, n: int, steps: int, repeats: int) -> float:
     """Median env steps/s of ``make_env()``'s step; each repeat a fresh env on the same actions."""
-    actions = batch_actions(n, steps)
     rates = []
     for _ in range(repeats):
         venv = make_env()
+        space = getattr(venv, "single_action_space", venv.action_space)
+        actions = batch_actions(n, steps, space.shape[0])
         start = time.perf_counter()
         for a in actions:
             venv.step(a)
@@ -140,8 +151,18 @@ def batched_rate(make_env, n: int, steps: int, repeats: int) -> float:
     return statistics.median(rates)
 
 
-def vector_env(n: int, steps: int, repeats: int, threads: bool, env_id: str = "DriftCornering-v0") -> float:
-    return batched_rate(lambda: fresh_vector_env(n, threads, env_id), n, steps, repeats)
+def vector_env(
+    n: int, steps: int, repeats: int, threads: bool, env_id: str = "DriftCornering-v0", before: bool = False
+) -> float:
+    """The vector env's step; with ``before=True`` on the kernel before the SIMD lanes."""
+
+    def make():
+        venv = fresh_vector_env(n, threads, env_id)
+        if before:
+            use_kernel_before(venv.unwrapped._core)
+        return venv
+
+    return batched_rate(make, n, steps, repeats)
 
 
 def sb3_env(n: int, steps: int, repeats: int) -> float:
@@ -164,8 +185,7 @@ def kernel(n: int, steps: int, repeats: int, threads: bool, before: bool = False
     def seconds() -> float:
         core = fresh_vector_env(n, threads).unwrapped._core
         if before:
-            core.set_lanes(False)
-            core.set_pose_method("stages")
+            use_kernel_before(core)
         return core.bench(actions)
 
     return statistics.median(steps * n / seconds() for _ in range(repeats))
@@ -240,8 +260,22 @@ def main() -> None:
     sizes = [1, 16, 256, 1024, 4096]
     for n in sizes:
         rows.append((f"vector env via make_vec, N = {n}, one thread", vector_env(n, steps(n), reps, threads=False)))
+    rows.append(
+        (
+            "vector env via make_vec, N = 1024, one thread, before the SIMD lanes",
+            vector_env(1024, steps(1024), reps, False, before=True),
+        )
+    )
     for n in (1024, 4096):
         rows.append((f"vector env via make_vec, N = {n}, all cores", vector_env(n, steps(n), reps, threads=True)))
+    course = "DriftCourse-v0"
+    rows.append((f"{course} via make_vec, N = 256, one thread", vector_env(256, steps(256), reps, False, course)))
+    rows.append(
+        (
+            f"{course} via make_vec, N = 256, one thread, before the SIMD lanes",
+            vector_env(256, steps(256), reps, False, course, before=True),
+        )
+    )
     tenth = "DriftCorneringTenthScale-v0"
     rows.append((f"{tenth} via gymnasium.make", single_env(tenth, int(2_000 * scale), reps)))
     rows.append((f"{tenth} via make_vec, N = 1024, one thread", vector_env(1024, steps(1024), reps, False, tenth)))
@@ -277,9 +311,14 @@ def main() -> None:
         f"Python share of a single env's step via gymnasium.make: {100 * (1 - single / table['raw Rust kernel, N = 1']):.0f} %"
     )
     before = table["raw Rust kernel, N = 1024, one thread, before the SIMD lanes"]
+    one_before = table["vector env via make_vec, N = 1024, one thread, before the SIMD lanes"]
+    course_now, course_before = (
+        table[f"{course} via make_vec, N = 256, one thread{s}"] for s in ("", ", before the SIMD lanes")
+    )
     notes.append(
-        f"raw kernel at N = 1024, one thread, against the kernel before the SIMD lanes and the pose quadrature "
-        f"(scalar, the pose in the error control): {raw / before:.2f}x"
+        "against the kernel before the SIMD lanes and the pose quadrature (the scalar integrator, the pose in the "
+        f"error control; the same chassis trajectories), same run: raw kernel at N = 1024, one thread {raw / before:.2f}x; "
+        f"vector env at N = 1024, one thread {one / one_before:.2f}x; {course} at N = 256 {course_now / course_before:.2f}x"
     )
     notes.append(
         f"all cores / one thread at N = 1024: {table['vector env via make_vec, N = 1024, all cores'] / one:.2f}x"

@@ -555,8 +555,16 @@ def test_the_core_counts_the_integrators_model_evaluations():
     assert again._core.evaluations() / 40 == counts[1]
 
 
-@pytest.mark.parametrize("env_id", ["DriftCornering-v0", "DriftCorneringTenthScale-v0", "DriftCourse-v0"])
-def test_simd_lanes_step_exactly_as_the_scalar_integrator(env_id):
+@pytest.mark.parametrize(
+    ("env_id", "kwargs"),
+    [
+        ("DriftCornering-v0", {}),
+        ("DriftCornering-v0", {"model": "suspension"}),
+        ("DriftCorneringTenthScale-v0", {}),
+        ("DriftCourse-v0", {}),
+    ],
+)
+def test_simd_lanes_step_exactly_as_the_scalar_integrator(env_id, kwargs):
     """The vector env integrates the base model on SIMD lanes (docs/model.md §12): every output
     equals the scalar integrator's bit for bit, with every plant different and resets mid-run
     (on a course with the steering as an action, the rack's angle a state on the lanes)."""
@@ -572,6 +580,7 @@ def test_simd_lanes_step_exactly_as_the_scalar_integrator(env_id):
             torque_lag=(0.0, 0.03),
             episode_seconds=0.4,
             max_episode_steps=40,
+            **kwargs,
         )
         venv.unwrapped._core.set_lanes(lanes)
         outputs = [venv.reset(seed=3)[0]]

@@ -1,14 +1,15 @@
-//! The batch's integrator on SIMD lanes: [`LANES`] envs of the base model (with the steering
-//! angle as a state too, as [`crate::model::Steered`] has it) advanced together, one per lane
-//! of an `f64` vector, by the adaptive scheme of [`crate::integrate`].
+//! The batch's integrator on SIMD lanes: [`LANES`] envs of the base model (also with the
+//! steering angle as a state, as [`crate::model::Steered`] has it) or of the suspension model
+//! advanced together, one per lane of an `f64` vector, by the adaptive scheme of
+//! [`crate::integrate`].
 //!
 //! Each lane keeps its own step size, accepts or rejects its own steps, and when its env's
 //! control interval ends it takes the next env of the batch at once ("lane refill"), so the
 //! lanes stay busy although the envs need different numbers of steps. Every operation is the
 //! scalar path's, in the same order, lane by lane: the model's branches become blends that
 //! compute both sides, and where the scalar path calls libm (exp_m1 and powf in the step
-//! control, sin and cos of the heading and of the steering angle, the rack's tanh, atan in the
-//! tire's curvature term) each lane calls it. So a lane's trajectory, its evaluation count and its errors are
+//! control, sin and cos of the heading, the steering angle and the pitch, the rack's tanh, atan
+//! in the tire's curvature term) each lane calls it. So a lane's trajectory, its evaluation count and its errors are
 //! those of [`Integrator::advance`](crate::integrate::Integrator::advance) bit for bit
 //! (tested), and no result depends on which path stepped an env.
 //!
@@ -22,7 +23,7 @@ use crate::integrate::{
     pose_at, pose_quadrature, PoseMethod, A32, A42, A43, A52, A53, A54, A62, A63, A64, A65, B3, B4, B5, B6, C2, C3, C4,
     C5, E3, E4, E5, E6, E7, MAX_LINEAR_STEP, MIN_STEP,
 };
-use crate::model::{BaseModel, SteeringServo, BASE_STATES, POSE, WHEEL_SPEEDS};
+use crate::model::{BaseModel, SteeringServo, BASE_STATES, POSE, STEERED_BASE_STATES, SUSPENSION_STATES, WHEEL_SPEEDS};
 use crate::tire::{MagicFormula, SLIP_SPEED_FLOOR, SMALL_SLIP};
 
 /// Envs advanced together.
@@ -221,6 +222,13 @@ struct LaneModel {
     tires: [LaneTire; 2],
     /// With the steering as a state: the rack's rate limit ρ, time constant τ and the command.
     servo: [V; 3],
+    /// The suspension model's static loads, springs and dampers [front, rear], pitch inertia and
+    /// gravity.
+    static_loads: [V; 2],
+    springs: [V; 2],
+    dampers: [V; 2],
+    pitch_inertia: V,
+    gravity: V,
 }
 
 impl LaneModel {
@@ -247,6 +255,11 @@ impl LaneModel {
                 series: [V::splat(0.0); 2],
             }; 2],
             servo: [V::splat(1.0); 3],
+            static_loads: [V::splat(0.0); 2],
+            springs: [V::splat(0.0); 2],
+            dampers: [V::splat(0.0); 2],
+            pitch_inertia: V::splat(1.0),
+            gravity: V::splat(0.0),
         };
         for l in 0..LANES {
             lanes.load(l, model, None);
@@ -262,6 +275,15 @@ impl LaneModel {
             self.servo[2].0[l] = command;
         }
         let p = &model.params;
+        let (static_front, static_rear) = p.static_loads();
+        self.static_loads[0].0[l] = static_front;
+        self.static_loads[1].0[l] = static_rear;
+        self.springs[0].0[l] = p.spring_front;
+        self.springs[1].0[l] = p.spring_rear;
+        self.dampers[0].0[l] = p.damper_front;
+        self.dampers[1].0[l] = p.damper_rear;
+        self.pitch_inertia.0[l] = p.pitch_inertia;
+        self.gravity.0[l] = p.gravity;
         self.sin.0[l] = model.steering.sin;
         self.cos.0[l] = model.steering.cos;
         self.l_front.0[l] = p.l_front;
@@ -290,18 +312,20 @@ impl LaneModel {
         }
     }
 
-    /// [`BaseModel`]'s rates of (V_x, V_y, r, ω_F, ω_R, X, Y, ψ), lane by lane, and with a
-    /// ninth state δ those of [`crate::model::Steered`]: the base model at that steering angle
-    /// and the rack's δ̇. The pose's rates are zero unless `with_pose`
+    /// The rates lane by lane of [`BaseModel`] (N = 8: V_x, V_y, r, ω_F, ω_R, X, Y, ψ), of
+    /// [`crate::model::Steered`] with the steering angle δ a ninth state (the base model at
+    /// that angle, and the rack's δ̇), or of [`crate::model::SuspensionModel`] (N = 12, heave
+    /// and pitch after the pose). The pose's rates are zero unless `with_pose`
     /// ([`crate::model::Dynamics::rates_without_pose`]).
     #[inline(always)]
     fn rates<const N: usize>(&self, s: &[V; N], torques: &[V; 2], with_pose: bool) -> [V; N] {
+        let (steered, suspension) = (N == STEERED_BASE_STATES, N == SUSPENSION_STATES);
         let [vx, vy, r, wf, wr] = [s[0], s[1], s[2], s[3], s[4]];
         let heading = s[POSE[2]];
         // The steering's sine and cosine: the model's, or libm's of the state δ per lane (as
         // BaseModel::at_steering takes them).
         let (mut sin, mut cos) = (self.sin, self.cos);
-        if N > BASE_STATES {
+        if steered {
             for l in 0..LANES {
                 (sin.0[l], cos.0[l]) = s[BASE_STATES].0[l].sin_cos();
             }
@@ -312,10 +336,14 @@ impl LaneModel {
         let rear_v = [vx, vy - r * self.l_rear];
         let mu_f = self.tires[0].friction(front_v[0], front_v[1], wf * self.radius[0]);
         let mu_r = self.tires[1].friction(rear_v[0], rear_v[1], wr * self.radius[1]);
-        // Static load transfer (BaseModel::transfer_loads).
-        let denom = (mu_f[0] * cos - mu_f[1] * sin - mu_r[0]) * self.cg_height + self.wheelbase;
-        let load_f = (-mu_r[0] * self.cg_height + self.l_rear) * self.weight / denom;
-        let load_r = -load_f + self.weight;
+        let (load_f, load_r) = if suspension {
+            self.suspension_loads(s[8], s[9], s[10], s[11])
+        } else {
+            // Static load transfer (BaseModel::transfer_loads).
+            let denom = (mu_f[0] * cos - mu_f[1] * sin - mu_r[0]) * self.cg_height + self.wheelbase;
+            let load_f = (-mu_r[0] * self.cg_height + self.l_rear) * self.weight / denom;
+            (load_f, -load_f + self.weight)
+        };
         // Forces and accelerations (BaseModel::rates_with_loads, chassis_accelerations).
         let front = [mu_f[0] * load_f, mu_f[1] * load_f];
         let rear = [mu_r[0] * load_r, mu_r[1] * load_r];
@@ -341,7 +369,38 @@ impl LaneModel {
             vx * sin_h + vy * cos_h,
             if with_pose { r } else { V::splat(0.0) },
         ];
-        std::array::from_fn(|k| if k < BASE_STATES { base[k] } else { self.rack_rate(s[BASE_STATES]) })
+        if steered {
+            return std::array::from_fn(|k| if k < BASE_STATES { base[k] } else { self.rack_rate(s[BASE_STATES]) });
+        }
+        if !suspension {
+            return std::array::from_fn(|k| base[k]);
+        }
+        // Heave and pitch (SuspensionModel's rates), cos θ from its own libm call as there.
+        let body_fx = (mu_f[0] * cos - mu_f[1] * sin) * load_f + mu_r[0] * load_r;
+        let z_ddot = (load_f + load_r) / self.mass - self.gravity;
+        let pitch_cos = s[10].map(f64::cos);
+        let pitch_ddot = ((load_f * self.l_front - load_r * self.l_rear) * pitch_cos
+            + (self.cg_height + s[8]) * body_fx)
+            / self.pitch_inertia;
+        let heave_pitch = [s[9], z_ddot, s[11], pitch_ddot];
+        std::array::from_fn(|k| if k < BASE_STATES { base[k] } else { heave_pitch[k - BASE_STATES] })
+    }
+
+    /// The suspension model's loads ([`crate::model::suspension_loads`]), lane by lane.
+    #[inline(always)]
+    fn suspension_loads(&self, z: V, z_dot: V, pitch: V, pitch_rate: V) -> (V, V) {
+        let (mut s, mut c) = (V::splat(0.0), V::splat(0.0));
+        for l in 0..LANES {
+            (s.0[l], c.0[l]) = pitch.0[l].sin_cos();
+        }
+        let [static_front, static_rear] = self.static_loads;
+        let front = static_front
+            - self.springs[0] * (z + self.l_front * s)
+            - self.dampers[0] * (z_dot + self.l_front * c * pitch_rate);
+        let rear = static_rear
+            - self.springs[1] * (z - self.l_rear * s)
+            - self.dampers[1] * (z_dot - self.l_rear * c * pitch_rate);
+        (front.map(|v| v.max(0.0)), rear.map(|v| v.max(0.0)))
     }
 
     /// δ̇ of each lane's rack at angle `angle` ([`SteeringServo::rate`], libm's tanh per lane).
@@ -479,7 +538,7 @@ fn advance_base_lanes<const N: usize>(jobs: &mut [LaneJob<'_, N>], settings: Set
     let mut results: Vec<Result<usize>> = (0..jobs.len()).map(|_| Ok(0)).collect();
     let Some(first) = jobs.first() else { return results };
     let mut model = LaneModel::new(first.model);
-    if N > BASE_STATES && jobs.iter().any(|job| job.servo.is_none()) {
+    if N == STEERED_BASE_STATES && jobs.iter().any(|job| job.servo.is_none()) {
         return jobs.iter().map(|_| Err(DriftError::invalid("servo", "a steered lane job needs its rack"))).collect();
     }
     let mut x = [V::splat(0.0); N];
@@ -638,7 +697,7 @@ fn advance_base_lanes<const N: usize>(jobs: &mut [LaneJob<'_, N>], settings: Set
 mod tests {
     use super::*;
     use crate::integrate::Integrator;
-    use crate::model::{Steered, STEERED_BASE_STATES};
+    use crate::model::{Steered, SuspensionModel};
     use crate::params::VehicleParams;
     use crate::sim::initial_state;
     use rand::{Rng, SeedableRng};
@@ -682,22 +741,32 @@ mod tests {
         time_constant: 0.05,
     };
 
-    /// 40 control steps of 10 ms under random torques (and with `steered`, random steering
-    /// commands) switching every step: every env's state, evaluation count and error from the
-    /// lanes equal the scalar integrator's, bit for bit.
+    /// 40 control steps of 10 ms under random torques (and with the steering as a state,
+    /// random steering commands) switching every step, on the base model (N = 8), with the
+    /// steering as a state (9) or on the suspension model (12, from random heave and pitch):
+    /// every env's state, evaluation count and error from the lanes equal the scalar
+    /// integrator's, bit for bit.
     fn lanes_equal_the_scalar_path<const N: usize>(params: VehicleParams, pose: PoseMethod) {
-        let steered = N > BASE_STATES;
+        let steered = N == STEERED_BASE_STATES;
         let Integrator::Adaptive { tolerance, first_step, .. } = Integrator::default() else { unreachable!() };
         let integrator = Integrator::Adaptive { tolerance, first_step, pose };
         // The paper car's ±5 kN m relative to its weight times wheel radius.
         let torque_limit = 1.2 * params.mass * params.gravity * params.wheel_radius_rear;
         let dt = 0.01;
         // 13 envs: the lanes refill unevenly and the last group is partial.
+        let mut heave_pitch = ChaCha8Rng::seed_from_u64(11);
         let mut envs: Vec<(BaseModel, [f64; N])> = envs(13, &params, 5)
             .into_iter()
             .map(|(model, x)| {
                 let angle = model.steering.angle;
-                (model, std::array::from_fn(|k| if k < BASE_STATES { x[k] } else { angle }))
+                // z, ż, θ, θ̇ of the suspension model.
+                let suspension = [0.02, 0.2, 0.02, 0.5].map(|a: f64| a * heave_pitch.random_range(-1.0..1.0));
+                let state = std::array::from_fn(|k| match k {
+                    _ if k < BASE_STATES => x[k],
+                    _ if steered => angle,
+                    _ => suspension[k - BASE_STATES],
+                });
+                (model, state)
             })
             .collect();
         let mut scalar: Vec<[f64; N]> = envs.iter().map(|(_, x)| *x).collect();
@@ -713,11 +782,18 @@ mod tests {
                 .iter()
                 .zip(&mut scalar)
                 .zip(torques.iter().zip(&commands))
-                .map(|(((model, _), x), (&u, command))| match command {
-                    None => integrator.advance(model, &mut *(x as &mut [f64]).first_chunk_mut::<8>().unwrap(), u, dt),
-                    Some((servo, command)) => {
-                        let plant = Steered { plant: model.clone(), servo: *servo, command: *command };
-                        integrator.advance(&plant, (x as &mut [f64]).first_chunk_mut::<9>().unwrap(), u, dt)
+                .map(|(((model, _), x), (&u, command))| {
+                    let x = x as &mut [f64];
+                    match (command, N) {
+                        (Some((servo, command)), _) => {
+                            let plant = Steered { plant: model.clone(), servo: *servo, command: *command };
+                            integrator.advance(&plant, x.first_chunk_mut::<STEERED_BASE_STATES>().unwrap(), u, dt)
+                        }
+                        (None, SUSPENSION_STATES) => {
+                            let plant = SuspensionModel { base: model.clone() };
+                            integrator.advance(&plant, x.first_chunk_mut::<SUSPENSION_STATES>().unwrap(), u, dt)
+                        }
+                        (None, _) => integrator.advance(model, x.first_chunk_mut::<BASE_STATES>().unwrap(), u, dt),
                     }
                 })
                 .collect();
@@ -746,6 +822,7 @@ mod tests {
         for pose in [PoseMethod::Stages, PoseMethod::Quadrature] {
             lanes_equal_the_scalar_path::<BASE_STATES>(VehicleParams::paper(), pose);
             lanes_equal_the_scalar_path::<STEERED_BASE_STATES>(VehicleParams::paper(), pose);
+            lanes_equal_the_scalar_path::<SUSPENSION_STATES>(VehicleParams::paper(), pose);
         }
     }
 
@@ -755,6 +832,7 @@ mod tests {
         for pose in [PoseMethod::Stages, PoseMethod::Quadrature] {
             lanes_equal_the_scalar_path::<BASE_STATES>(VehicleParams::tenth_scale(), pose);
             lanes_equal_the_scalar_path::<STEERED_BASE_STATES>(VehicleParams::tenth_scale(), pose);
+            lanes_equal_the_scalar_path::<SUSPENSION_STATES>(VehicleParams::tenth_scale(), pose);
         }
     }
 

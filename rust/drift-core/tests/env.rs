@@ -289,8 +289,10 @@ fn the_simd_lanes_step_the_batch_exactly_as_the_scalar_integrator() {
         ..env_config(random_family())
     };
     let seeds: Vec<u64> = (0..300).collect();
-    // Torque actions, and the steering as an action too (the rack's state on the lanes).
-    for config in [config.clone(), steered(config)] {
+    // Torque actions, the steering as an action too (the rack's state on the lanes), and the
+    // suspension model.
+    let suspension = drift_core::env::EnvConfig { model: ModelKind::Suspension, ..config.clone() };
+    for config in [config.clone(), steered(config), suspension] {
         let mut runs = [true, false].map(|lanes| {
             let mut env = BatchEnv::new(config.clone(), &seeds).unwrap();
             env.reset_all().unwrap();
@@ -302,7 +304,7 @@ fn the_simd_lanes_step_the_batch_exactly_as_the_scalar_integrator() {
         });
         let (scalar, lanes) = (runs[1].clone(), std::mem::take(&mut runs[0].0));
         assert!(scalar.0.iter().any(|(_, _, flags, _)| flags.iter().any(|&f| f)), "some episode ended");
-        assert!(lanes == scalar.0, "outputs differ (steering {:?})", config.steering);
+        assert!(lanes == scalar.0, "outputs differ ({:?}, steering {:?})", config.model, config.steering);
         assert_eq!(runs[0].1, scalar.1);
         assert_eq!(runs[0].2, scalar.2);
     }

@@ -505,7 +505,7 @@ impl Kernel<'_> {
         let action = |i: usize| &self.actions[dim * (first + i)..dim * (first + i + 1)];
         let lanes = match *self.integrator {
             Integrator::Adaptive { tolerance, first_step, pose }
-                if self.lanes && slots.len() >= LANES && config.model == ModelKind::Base =>
+                if self.lanes && slots.len() >= LANES && config.model != ModelKind::FourWheel =>
             {
                 Some(lanes::Settings { dt: config.control_dt, tolerance, first_step, pose })
             }
@@ -524,9 +524,10 @@ impl Kernel<'_> {
             .enumerate()
             .map(|(i, (slot, row))| begin_step(config, targets, slot, action(i), row, autoreset))
             .collect::<Result<Vec<_>>>()?;
-        let results = match config.steering {
-            None => advance_on_lanes::<BASE_STATES>(slots, &pending, settings),
-            Some(_) => advance_on_lanes::<STEERED_BASE_STATES>(slots, &pending, settings),
+        let results = match (config.model, config.steering) {
+            (ModelKind::Suspension, _) => advance_on_lanes::<SUSPENSION_STATES>(slots, &pending, settings),
+            (_, None) => advance_on_lanes::<BASE_STATES>(slots, &pending, settings),
+            (_, Some(_)) => advance_on_lanes::<STEERED_BASE_STATES>(slots, &pending, settings),
         };
         let mut results = results.into_iter();
         for ((slot, row), pending) in slots.iter_mut().zip(rows).zip(&pending) {
@@ -538,8 +539,9 @@ impl Kernel<'_> {
     }
 }
 
-/// [`advance`] on SIMD lanes for every slot with a pending step: the base model with `N`
-/// states, 9 when the steering is a state. Each slot's state (and steering) is written back,
+/// [`advance`] on SIMD lanes for every slot with a pending step: the base model (N = 8), with
+/// the steering as a state (9), or the suspension model (12). Each slot's state (and steering)
+/// is written back,
 /// and its evaluations counted, in the slots' order up to the first error, as the scalar path
 /// would leave them; returns one result per pending step.
 fn advance_on_lanes<const N: usize>(
@@ -547,8 +549,11 @@ fn advance_on_lanes<const N: usize>(
     pending: &[Option<PendingStep>],
     settings: lanes::Settings,
 ) -> Vec<Result<()>> {
-    let mut states: Vec<[f64; N]> =
-        slots.iter().map(|s| std::array::from_fn(|k| if k < BASE_STATES { s.state[k] } else { s.steering })).collect();
+    let steered = N == STEERED_BASE_STATES;
+    let mut states: Vec<[f64; N]> = slots
+        .iter()
+        .map(|s| std::array::from_fn(|k| if steered && k == BASE_STATES { s.steering } else { s.state[k] }))
+        .collect();
     let mut jobs: Vec<LaneJob<'_, N>> = slots
         .iter()
         .zip(&mut states)
@@ -572,9 +577,11 @@ fn advance_on_lanes<const N: usize>(
         }
         match result {
             Ok(evaluations) => {
-                slot.state[..BASE_STATES].copy_from_slice(&state[..BASE_STATES]);
-                if N > BASE_STATES {
+                if steered {
+                    slot.state[..BASE_STATES].copy_from_slice(&state[..BASE_STATES]);
                     slot.steering = state[BASE_STATES];
+                } else {
+                    slot.state[..N].copy_from_slice(state);
                 }
                 slot.evaluations += evaluations as u64;
                 out.push(Ok(()));

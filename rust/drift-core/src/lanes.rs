@@ -538,8 +538,12 @@ fn advance_base_lanes<const N: usize>(jobs: &mut [LaneJob<'_, N>], settings: Set
     let mut results: Vec<Result<usize>> = (0..jobs.len()).map(|_| Ok(0)).collect();
     let Some(first) = jobs.first() else { return results };
     let mut model = LaneModel::new(first.model);
+    let refuse = |reason: &str| jobs.iter().map(|_| Err(DriftError::invalid("lanes", reason))).collect();
+    if ![BASE_STATES, STEERED_BASE_STATES, SUSPENSION_STATES].contains(&N) {
+        return refuse("the lanes integrate 8 (base), 9 (steered base) or 12 (suspension) states");
+    }
     if N == STEERED_BASE_STATES && jobs.iter().any(|job| job.servo.is_none()) {
-        return jobs.iter().map(|_| Err(DriftError::invalid("servo", "a steered lane job needs its rack"))).collect();
+        return refuse("a steered lane job needs its rack");
     }
     let mut x = [V::splat(0.0); N];
     let mut f0 = [V::splat(0.0); N];
@@ -834,6 +838,16 @@ mod tests {
             lanes_equal_the_scalar_path::<STEERED_BASE_STATES>(VehicleParams::tenth_scale(), pose);
             lanes_equal_the_scalar_path::<SUSPENSION_STATES>(VehicleParams::tenth_scale(), pose);
         }
+    }
+
+    #[test]
+    fn other_state_counts_are_refused() {
+        let model = BaseModel::new(VehicleParams::paper(), 0.1).unwrap();
+        let mut state = [1.0; 10];
+        let settings = Settings { dt: 0.01, tolerance: 1e-9, first_step: 1e-3, pose: PoseMethod::Stages };
+        let job = LaneJob { model: &model, state: &mut state, torques: [0.0; 2], servo: None };
+        let results = advance_base(&mut [job], settings);
+        assert!(results[0].as_ref().unwrap_err().to_string().contains("12 (suspension)"));
     }
 
     #[test]

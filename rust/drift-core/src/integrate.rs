@@ -158,23 +158,26 @@ pub(crate) const E7: f64 = -1.0 / 40.0;
 
 /// Largest h |λ| a wheel's linear part may have; a faster mode (a wheel near lock, where the
 /// linearisation changes within the step) is left to the plain Dormand–Prince stages.
-pub(crate) const MAX_LINEAR_STEP: f64 = 2.0;
+const MAX_LINEAR_STEP: f64 = 2.0;
 
 /// The linear part of one step: each wheel's λ_w = ∂ω̇_w/∂ω_w (zero when not used) and, at a
 /// stage fraction c, e^{c h λ} and φ₁(c h λ) = (e^{c h λ} − 1)/(c h λ).
-struct WheelLinearPart {
-    lambda: [f64; 2],
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct WheelLinearPart {
+    pub(crate) lambda: [f64; 2],
     h: f64,
 }
 
 impl WheelLinearPart {
-    fn new(lambda: [f64; 2], h: f64) -> Self {
+    #[inline]
+    pub(crate) fn new(lambda: [f64; 2], h: f64) -> Self {
         // Only damped modes, and only as fast as the step can follow.
         let lambda = lambda.map(|l| if l < 0.0 && -l * h <= MAX_LINEAR_STEP { l } else { 0.0 });
         Self { lambda, h }
     }
 
-    fn at(&self, c: f64) -> ([f64; 2], [f64; 2]) {
+    #[inline]
+    pub(crate) fn at(&self, c: f64) -> ([f64; 2], [f64; 2]) {
         let mut exp = [1.0; 2];
         let mut phi1 = [1.0; 2];
         for w in 0..2 {
@@ -187,6 +190,51 @@ impl WheelLinearPart {
         }
         (exp, phi1)
     }
+}
+
+// The step control, shared with the SIMD lanes (crate::lanes), which take each lane's
+// decisions with these same functions.
+
+/// Whether a step of `h` reaches the end of the interval's `remaining` time (and is cut to it).
+#[inline]
+pub(crate) fn is_last_step(h: f64, remaining: f64) -> bool {
+    h >= remaining * (1.0 - 1e-9)
+}
+
+/// The step's error relative to the tolerance (accepted when ≤ 1): the largest
+/// |estimate_k| / max(|x0_k|, |next_k|, 1), the pose left out when it is integrated by quadrature.
+#[inline]
+pub(crate) fn error_ratio<const N: usize>(
+    estimate: &[f64; N],
+    x0: &[f64; N],
+    next: &[f64; N],
+    tolerance: f64,
+    pose: PoseMethod,
+) -> f64 {
+    (0..N)
+        .filter(|i| !(pose == PoseMethod::Quadrature && POSE.contains(i)))
+        .map(|i| estimate[i].abs() / (x0[i].abs().max(next[i].abs()).max(1.0)))
+        .fold(0.0, f64::max)
+        / tolerance
+}
+
+/// The next step after a step of `h` accepted with error ratio `err`.
+#[inline]
+pub(crate) fn grown_step(h: f64, err: f64) -> f64 {
+    h * (0.9 * err.powf(-0.2)).clamp(0.2, 5.0)
+}
+
+/// The retry after a step of `h` rejected with error ratio `err`, or the error when `h` is
+/// already the shortest step ([`MIN_STEP`]); `lambda` is the step's wheel self-derivatives.
+#[inline]
+pub(crate) fn retried_step(h: f64, err: f64, lambda: [f64; 2]) -> Result<f64> {
+    if h <= MIN_STEP {
+        return Err(DriftError::StepTooSmall {
+            min_step: MIN_STEP,
+            reason: format!("the wheels' self-derivatives are {lambda:?} 1/s"),
+        });
+    }
+    Ok((h * (0.9 * err.powf(-0.2)).max(0.2)).max(MIN_STEP))
 }
 
 /// One interval of the Dormand–Prince 5(4) pair in generalized-Lawson form (module docs):
@@ -211,7 +259,7 @@ fn dopri5<M: Dynamics<N>, const N: usize>(
     let mut remaining = dt;
     let mut lambda: Option<[f64; 2]> = None;
     loop {
-        let last = h >= remaining * (1.0 - 1e-9);
+        let last = is_last_step(h, remaining);
         if last {
             h = remaining;
         }
@@ -259,11 +307,7 @@ fn dopri5<M: Dynamics<N>, const N: usize>(
         for (w, &i) in WHEEL_SPEEDS.iter().enumerate() {
             estimate[i] *= end.0[w];
         }
-        let err = (0..N)
-            .filter(|i| !(quadrature && POSE.contains(i)))
-            .map(|i| estimate[i].abs() / (x0[i].abs().max(next[i].abs()).max(1.0)))
-            .fold(0.0, f64::max)
-            / tolerance;
+        let err = error_ratio(&estimate, &x0, &next, tolerance, pose);
         if err <= 1.0 {
             if quadrature {
                 pose_start = pose_quadrature(&x0, pose_start, &mut next, &f_next, h);
@@ -275,14 +319,9 @@ fn dopri5<M: Dynamics<N>, const N: usize>(
             if last {
                 return Ok(evaluations);
             }
-            h *= (0.9 * err.powf(-0.2)).clamp(0.2, 5.0);
-        } else if h <= MIN_STEP {
-            return Err(DriftError::StepTooSmall {
-                min_step: MIN_STEP,
-                reason: format!("the wheels' self-derivatives are {lambda_0:?} 1/s"),
-            });
+            h = grown_step(h, err);
         } else {
-            h = (h * (0.9 * err.powf(-0.2)).max(0.2)).max(MIN_STEP);
+            h = retried_step(h, err, lambda_0)?;
         }
     }
 }

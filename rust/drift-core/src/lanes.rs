@@ -9,9 +9,11 @@
 //! scalar path's, in the same order, lane by lane: the model's branches become blends that
 //! compute both sides, and where the scalar path calls libm (exp_m1 and powf in the step
 //! control, sin and cos of the heading, the steering angle and the pitch, the rack's tanh, atan
-//! in the tire's curvature term) each lane calls it. So a lane's trajectory, its evaluation count and its errors are
-//! those of [`Integrator::advance`](crate::integrate::Integrator::advance) bit for bit
-//! (tested), and no result depends on which path stepped an env.
+//! in the tire's curvature term) each lane calls it. The step control itself (the linear part,
+//! the error ratio, the step sizes) is the scalar path's functions, called per lane. So a
+//! lane's trajectory, its evaluation count and its errors are those of
+//! [`Integrator::advance`](crate::integrate::Integrator::advance) bit for bit (tested), and no
+//! result depends on which path stepped an env.
 //!
 //! The vector width is what the compiler makes of `[f64; LANES]` arithmetic: AVX2 where the
 //! CPU has it (detected at run time), SSE2 otherwise.
@@ -20,8 +22,8 @@ use std::ops::{Add, Div, Mul, Neg, Sub};
 
 use crate::error::{DriftError, Result};
 use crate::integrate::{
-    pose_at, pose_quadrature, PoseMethod, A32, A42, A43, A52, A53, A54, A62, A63, A64, A65, B3, B4, B5, B6, C2, C3, C4,
-    C5, E3, E4, E5, E6, E7, MAX_LINEAR_STEP, MIN_STEP,
+    error_ratio, grown_step, is_last_step, pose_at, pose_quadrature, retried_step, PoseMethod, WheelLinearPart, A32,
+    A42, A43, A52, A53, A54, A62, A63, A64, A65, B3, B4, B5, B6, C2, C3, C4, C5, E3, E4, E5, E6, E7,
 };
 use crate::model::{BaseModel, SteeringServo, BASE_STATES, POSE, STEERED_BASE_STATES, SUSPENSION_STATES, WHEEL_SPEEDS};
 use crate::tire::{MagicFormula, SLIP_SPEED_FLOOR, SMALL_SLIP};
@@ -30,7 +32,7 @@ use crate::tire::{MagicFormula, SLIP_SPEED_FLOOR, SMALL_SLIP};
 pub const LANES: usize = 4;
 
 /// One value per lane.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 struct V([f64; LANES]);
 
 /// Lane `l` of a vector of lane values.
@@ -159,7 +161,7 @@ fn sin_0_pi(theta: V) -> V {
 
 /// One axle's tire per lane: the [`MagicFormula`] coefficients and the constants its
 /// small-slip series is computed with.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, Default)]
 struct LaneTire {
     b: V,
     c: V,
@@ -204,7 +206,7 @@ impl LaneTire {
 }
 
 /// The base model's parameters per lane, as [`BaseModel`]'s rates read them.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, Default)]
 struct LaneModel {
     sin: V,
     cos: V,
@@ -232,35 +234,9 @@ struct LaneModel {
 }
 
 impl LaneModel {
+    /// Every lane holding `model` (an idle lane computes on it, and its results are unused).
     fn new(model: &BaseModel) -> Self {
-        let mut lanes = Self {
-            sin: V::splat(0.0),
-            cos: V::splat(0.0),
-            l_front: V::splat(0.0),
-            l_rear: V::splat(0.0),
-            mass: V::splat(0.0),
-            yaw_inertia: V::splat(0.0),
-            cg_height: V::splat(0.0),
-            wheelbase: V::splat(0.0),
-            weight: V::splat(0.0),
-            radius: [V::splat(0.0); 2],
-            wheel_inertia: [V::splat(0.0); 2],
-            external: [V::splat(0.0); 4],
-            tires: [LaneTire {
-                b: V::splat(0.0),
-                c: V::splat(0.0),
-                d: V::splat(0.0),
-                e: V::splat(0.0),
-                any_curved: false,
-                series: [V::splat(0.0); 2],
-            }; 2],
-            servo: [V::splat(1.0); 3],
-            static_loads: [V::splat(0.0); 2],
-            springs: [V::splat(0.0); 2],
-            dampers: [V::splat(0.0); 2],
-            pitch_inertia: V::splat(1.0),
-            gravity: V::splat(0.0),
-        };
+        let mut lanes = Self::default();
         for l in 0..LANES {
             lanes.load(l, model, None);
         }
@@ -463,20 +439,16 @@ fn advance_base_avx2<const N: usize>(jobs: &mut [LaneJob<'_, N>], settings: Sett
     advance_base_lanes(jobs, settings)
 }
 
-/// The linear part of a lane's step ([`crate::integrate`]'s `WheelLinearPart`): e^{c h λ}
-/// and φ₁(c h λ) per wheel at a stage fraction c, from libm's exp_m1 per lane.
+/// Each lane's linear part ([`WheelLinearPart`]) at a stage fraction c: e^{c h λ} and
+/// φ₁(c h λ) per wheel, lane by lane.
 #[inline(always)]
-fn linear_part(lambda: &[V; 2], h: V, c: f64) -> ([V; 2], [V; 2]) {
+fn linear_part(linear: &[WheelLinearPart; LANES], c: f64) -> ([V; 2], [V; 2]) {
     let mut exp = [V::splat(1.0); 2];
     let mut phi1 = [V::splat(1.0); 2];
-    for w in 0..2 {
-        for l in 0..LANES {
-            let z = c * h.0[l] * lambda[w].0[l];
-            if z != 0.0 {
-                let m = z.exp_m1();
-                exp[w].0[l] = m + 1.0;
-                phi1[w].0[l] = m / z;
-            }
+    for (l, part) in linear.iter().enumerate() {
+        let (e, p) = part.at(c);
+        for w in 0..2 {
+            (exp[w].0[l], phi1[w].0[l]) = (e[w], p[w]);
         }
     }
     (exp, phi1)
@@ -591,7 +563,7 @@ fn advance_base_lanes<const N: usize>(jobs: &mut [LaneJob<'_, N>], settings: Set
         let mut h = V::splat(0.0);
         for (l, lane) in lanes.iter_mut().enumerate() {
             if let Some(lane) = lane {
-                last[l] = lane.h >= lane.remaining * (1.0 - 1e-9);
+                last[l] = is_last_step(lane.h, lane.remaining);
                 if last[l] {
                     lane.h = lane.remaining;
                 }
@@ -618,22 +590,23 @@ fn advance_base_lanes<const N: usize>(jobs: &mut [LaneJob<'_, N>], settings: Set
                 }
             }
         }
-        for (l, lane) in lanes.iter().enumerate() {
-            let lambda_0 = lane.and_then(|lane| lane.lambda).unwrap_or([0.0; 2]);
-            for w in 0..2 {
-                let value = lambda_0[w];
-                lambda[w].0[l] = if value < 0.0 && -value * h.0[l] <= MAX_LINEAR_STEP { value } else { 0.0 };
+        let linear: [WheelLinearPart; LANES] = std::array::from_fn(|l| {
+            WheelLinearPart::new(lanes[l].and_then(|lane| lane.lambda).unwrap_or([0.0; 2]), h.0[l])
+        });
+        for (l, part) in linear.iter().enumerate() {
+            for (value, &used) in lambda.iter_mut().zip(&part.lambda) {
+                value.0[l] = used;
             }
         }
-        let end = linear_part(&lambda, h, 1.0);
+        let end = linear_part(&linear, 1.0);
         let start = StepStart { model: &model, u: &u, x0: &x0, f0: &f0, h, lambda: &lambda, with_pose: !quadrature };
-        let (k2, _, _) = start.stage(C2, linear_part(&lambda, h, C2), [V::splat(0.0); N]);
-        let (k3, _, _) = start.stage(C3, linear_part(&lambda, h, C3), std::array::from_fn(|i| h * (k2[i] * A32)));
+        let (k2, _, _) = start.stage(C2, linear_part(&linear, C2), [V::splat(0.0); N]);
+        let (k3, _, _) = start.stage(C3, linear_part(&linear, C3), std::array::from_fn(|i| h * (k2[i] * A32)));
         let (k4, _, _) =
-            start.stage(C4, linear_part(&lambda, h, C4), std::array::from_fn(|i| h * (k2[i] * A42 + k3[i] * A43)));
+            start.stage(C4, linear_part(&linear, C4), std::array::from_fn(|i| h * (k2[i] * A42 + k3[i] * A43)));
         let (k5, _, _) = start.stage(
             C5,
-            linear_part(&lambda, h, C5),
+            linear_part(&linear, C5),
             std::array::from_fn(|i| h * (k2[i] * A52 + k3[i] * A53 + k4[i] * A54)),
         );
         let (k6, _, _) =
@@ -659,11 +632,7 @@ fn advance_base_lanes<const N: usize>(jobs: &mut [LaneJob<'_, N>], settings: Set
                 accept(&mut x, &mut f0, &next_l);
                 finished = Some(Ok(lane.evaluations));
             } else {
-                let err = (0..N)
-                    .filter(|i| !(quadrature && POSE.contains(i)))
-                    .map(|i| estimate[i].0[l].abs() / (x0[i].0[l].abs().max(next_l[i].abs()).max(1.0)))
-                    .fold(0.0, f64::max)
-                    / tolerance;
+                let err = error_ratio(&lane_of(&estimate, l), &lane_of(&x0, l), &next_l, tolerance, pose);
                 if err <= 1.0 {
                     if quadrature {
                         let f_end = lane_of(&f_next, l);
@@ -676,16 +645,13 @@ fn advance_base_lanes<const N: usize>(jobs: &mut [LaneJob<'_, N>], settings: Set
                     if last[l] {
                         finished = Some(Ok(lane.evaluations));
                     } else {
-                        lane.h *= (0.9 * err.powf(-0.2)).clamp(0.2, 5.0);
+                        lane.h = grown_step(lane.h, err);
                     }
-                } else if lane.h <= MIN_STEP {
-                    let lambda_0 = lane.lambda.unwrap_or([0.0; 2]);
-                    finished = Some(Err(DriftError::StepTooSmall {
-                        min_step: MIN_STEP,
-                        reason: format!("the wheels' self-derivatives are {lambda_0:?} 1/s"),
-                    }));
                 } else {
-                    lane.h = (lane.h * (0.9 * err.powf(-0.2)).max(0.2)).max(MIN_STEP);
+                    match retried_step(lane.h, err, lane.lambda.unwrap_or([0.0; 2])) {
+                        Ok(h) => lane.h = h,
+                        Err(e) => finished = Some(Err(e)),
+                    }
                 }
             }
             if let Some(result) = finished {
@@ -821,23 +787,24 @@ mod tests {
         assert_eq!(compared, 13 * 40);
     }
 
+    /// [`lanes_equal_the_scalar_path`] on every model the lanes integrate, with either pose method.
+    fn lanes_equal_the_scalar_path_on_every_model(params: VehicleParams) {
+        for pose in [PoseMethod::Stages, PoseMethod::Quadrature] {
+            lanes_equal_the_scalar_path::<BASE_STATES>(params.clone(), pose);
+            lanes_equal_the_scalar_path::<STEERED_BASE_STATES>(params.clone(), pose);
+            lanes_equal_the_scalar_path::<SUSPENSION_STATES>(params.clone(), pose);
+        }
+    }
+
     #[test]
     fn lanes_equal_the_scalar_path_on_the_paper_car() {
-        for pose in [PoseMethod::Stages, PoseMethod::Quadrature] {
-            lanes_equal_the_scalar_path::<BASE_STATES>(VehicleParams::paper(), pose);
-            lanes_equal_the_scalar_path::<STEERED_BASE_STATES>(VehicleParams::paper(), pose);
-            lanes_equal_the_scalar_path::<SUSPENSION_STATES>(VehicleParams::paper(), pose);
-        }
+        lanes_equal_the_scalar_path_on_every_model(VehicleParams::paper());
     }
 
     #[test]
     fn lanes_equal_the_scalar_path_on_the_tenth_scale_car() {
         // Its tire has E = 1: the curvature term's branch.
-        for pose in [PoseMethod::Stages, PoseMethod::Quadrature] {
-            lanes_equal_the_scalar_path::<BASE_STATES>(VehicleParams::tenth_scale(), pose);
-            lanes_equal_the_scalar_path::<STEERED_BASE_STATES>(VehicleParams::tenth_scale(), pose);
-            lanes_equal_the_scalar_path::<SUSPENSION_STATES>(VehicleParams::tenth_scale(), pose);
-        }
+        lanes_equal_the_scalar_path_on_every_model(VehicleParams::tenth_scale());
     }
 
     #[test]

@@ -541,9 +541,8 @@ impl Kernel<'_> {
 
 /// [`advance`] on SIMD lanes for every slot with a pending step: the base model (N = 8), with
 /// the steering as a state (9), or the suspension model (12). Each slot's state (and steering)
-/// is written back,
-/// and its evaluations counted, in the slots' order up to the first error, as the scalar path
-/// would leave them; returns one result per pending step.
+/// is written back and its evaluations counted, in the slots' order up to the first error, as
+/// the scalar path would leave them; returns the pending steps' results up to that error.
 fn advance_on_lanes<const N: usize>(
     slots: &mut [Slot],
     pending: &[Option<PendingStep>],
@@ -563,34 +562,24 @@ fn advance_on_lanes<const N: usize>(
         })
         .collect();
     let mut results = advance_base(&mut jobs, settings).into_iter();
-    let mut out = Vec::with_capacity(jobs.len());
     drop(jobs);
-    let mut failed = false;
-    for ((slot, state), p) in slots.iter_mut().zip(&states).zip(pending) {
-        if p.is_none() {
-            continue;
-        }
-        let result = results.next().expect("one result per job");
-        if failed {
-            out.push(Ok(()));
-            continue;
-        }
-        match result {
-            Ok(evaluations) => {
-                if steered {
-                    slot.state[..BASE_STATES].copy_from_slice(&state[..BASE_STATES]);
-                    slot.steering = state[BASE_STATES];
-                } else {
-                    slot.state[..N].copy_from_slice(state);
-                }
-                slot.evaluations += evaluations as u64;
-                out.push(Ok(()));
-            }
+    let mut out = Vec::new();
+    for ((slot, state), _) in slots.iter_mut().zip(&states).zip(pending).filter(|(_, p)| p.is_some()) {
+        let evaluations = match results.next().expect("one result per job") {
+            Ok(evaluations) => evaluations,
             Err(e) => {
-                failed = true;
                 out.push(Err(e));
+                break;
             }
+        };
+        if steered {
+            slot.state[..BASE_STATES].copy_from_slice(&state[..BASE_STATES]);
+            slot.steering = state[BASE_STATES];
+        } else {
+            slot.state[..N].copy_from_slice(state);
         }
+        slot.evaluations += evaluations as u64;
+        out.push(Ok(()));
     }
     out
 }

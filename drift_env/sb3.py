@@ -28,7 +28,7 @@ except ImportError as missing:
     ) from missing
 
 from drift_env.envs.config import ACTIONS, DriftConfig, env_count, seed_value
-from drift_env.envs.core import RebuildsCore, StepBuffers, checked_actions, make_core
+from drift_env.envs.core import RebuildsCore, StepBuffers, checked_actions, core_actions, make_core
 from drift_env.envs.drift_cornering import action_space, observation_space
 from drift_env.envs.rendering import BatchFrames
 from drift_env.envs.vector import EnvSeeds
@@ -82,7 +82,8 @@ class DriftVecEnv(RebuildsCore, VecEnv):
     def step_async(self, actions: np.ndarray) -> None:
         # Exactly (n_envs, action_dim): a (2, n_envs) or (2 n_envs,) array is an error, never reshaped.
         shape = (self.num_envs, self.config.action_dim)
-        self._actions = checked_actions(actions, shape, ACTIONS[self.config.action_mode])
+        # A copy: the caller may reuse its array before step_wait.
+        self._actions = core_actions(actions, shape, ACTIONS[self.config.action_mode]).copy()
 
     def step_wait(self) -> VecEnvStepReturn:
         start = time.perf_counter()

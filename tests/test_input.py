@@ -18,7 +18,7 @@ from drift_env.baselines import SlidingModePolicy
 from drift_env.envs import DriftCorneringEnv, DriftCorneringVectorEnv
 from drift_env.envs.core import observation_fields
 from drift_env.errors import InvalidArgumentError
-from drift_env.sb3 import DriftVecEnv
+from drift_env.sb3 import DriftVecEnv, ResidualOnController
 
 N = 3
 
@@ -56,6 +56,36 @@ def test_huge_finite_actions_clip_as_documented(huge):
     for bad in (np.inf, np.nan):
         with pytest.raises(InvalidArgumentError, match="finite"):
             env.step(np.array([bad, 0.0]))
+
+
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
+def test_non_finite_float32_actions_are_refused_by_every_env(bad):
+    # float32 actions go to the core unchecked in Python: the core refuses them.
+    env = DriftCorneringEnv(scenario="a")
+    env.reset(seed=0)
+    with pytest.raises(InvalidArgumentError, match="actions.*finite"):
+        env.step(np.array([bad, 0.0], dtype=np.float32))
+    venv = DriftCorneringVectorEnv(num_envs=N, scenario="a")
+    venv.reset(seed=0)
+    actions = np.zeros((N, 2), dtype=np.float32)
+    actions[1, 1] = bad
+    with pytest.raises(InvalidArgumentError, match="actions.*finite"):
+        venv.step(actions)
+    sb3 = DriftVecEnv(n_envs=N, seed=0, scenario="a")
+    sb3.reset()
+    with pytest.raises(InvalidArgumentError, match="actions.*finite"):
+        sb3.step(actions)
+    residual = ResidualOnController(DriftVecEnv(n_envs=N, seed=0, scenario="a"), scale=0.5)
+    residual.reset()
+    with pytest.raises(InvalidArgumentError, match="actions.*finite"):
+        residual.step(actions)
+
+
+def test_float32_actions_beyond_the_box_clip_in_the_core():
+    env = DriftCorneringEnv(scenario="a")
+    env.reset(seed=0)
+    _, _, _, _, info = env.step(np.array([3.0, -1e30], dtype=np.float32))
+    np.testing.assert_array_equal(info["torques"], [5000.0, -5000.0])
 
 
 def test_one_vector_env_stepped_from_two_threads_keeps_each_threads_results():

@@ -51,6 +51,8 @@ _DECODE_ONE: dict[str, Callable[[float], Any]] = {
     "is_success": bool,
     "termination": lambda code: TERMINATIONS[int(code)],
 }
+_ONE_SLOTS = tuple((key, at, width, _DECODE_ONE.get(key, float)) for key, at, width in _INFO_SLOTS)
+"""(key, first column, width, decoder of a scalar entry) of each info entry."""
 _DECODE_ALL: dict[str, Callable[[NDArray[np.float64]], NDArray[Any]]] = {
     "is_success": lambda v: v.astype(bool),
     "termination": lambda v: _TERMINATION_NAMES[v.astype(np.intp)],
@@ -138,17 +140,16 @@ class RebuildsCore:
         self._core.restore(snapshot)
 
 
-def checked_actions(actions: Any, shape: tuple[int, ...], meaning: str = ACTIONS["torques"]) -> NDArray[np.float32]:
-    """Actions as the core takes them: real numbers of exactly ``shape`` (nothing is reshaped),
-    finite, clipped to [-1, 1] before the cast to float32 (so a huge finite value clips instead
-    of overflowing to inf)."""
+def core_actions(actions: Any, shape: tuple[int, ...], meaning: str = ACTIONS["torques"]) -> NDArray[np.float32]:
+    """Actions as the core takes them: real numbers of exactly ``shape`` (nothing is reshaped)
+    as C-contiguous float32. The core clips them to [-1, 1] and refuses NaN and inf, naming
+    ``actions``. Another dtype is clipped here before its cast to float32, so that a huge
+    finite value clips instead of overflowing to inf."""
     a = np.asarray(actions)
     if a.dtype == np.float32 and a.shape == shape:
-        # The common case (Gymnasium's and SB3's actions): float32 clips in float32 exactly as
-        # it would in float64, so only finiteness needs a check.
-        if not np.isfinite(a).all():
-            raise InvalidArgumentError("actions must be finite (NaN and inf are rejected)")
-        return np.ascontiguousarray(np.clip(a, -1.0, 1.0))
+        # The common case (Gymnasium's and SB3's actions): every check left is the core's. A
+        # numpy call costs microseconds here, as much as a tenth of a single env's step.
+        return np.ascontiguousarray(a)
     if a.dtype.kind not in "iuf":
         raise InvalidArgumentError(f"actions must be real numbers (integer or float), got dtype {a.dtype}")
     if a.shape != shape:
@@ -157,6 +158,15 @@ def checked_actions(actions: Any, shape: tuple[int, ...], meaning: str = ACTIONS
     if not np.all(np.isfinite(wide)):
         raise InvalidArgumentError("actions must be finite (NaN and inf are rejected)")
     return np.ascontiguousarray(np.clip(wide, -1.0, 1.0), dtype=np.float32)
+
+
+def checked_actions(actions: Any, shape: tuple[int, ...], meaning: str = ACTIONS["torques"]) -> NDArray[np.float32]:
+    """``core_actions`` checked and clipped here, for callers that compute with the actions
+    before the core sees them (a residual policy's correction)."""
+    a = core_actions(actions, shape, meaning)
+    if not np.isfinite(a).all():
+        raise InvalidArgumentError("actions must be finite (NaN and inf are rejected)")
+    return np.clip(a, -1.0, 1.0)
 
 
 @dataclass(frozen=True)
@@ -238,11 +248,10 @@ class StepBuffers:
         """The last step's ``info`` entries: of env ``index`` (width-1 entries as floats), or of
         all envs as arrays with one row per env (``index=None``)."""
         if index is not None:
-            row = self.info[index]
+            row = self.info[index].copy()  # this step's own: its entries can be views of it
             values = row.tolist()  # one conversion for every scalar entry
             return {
-                key: _DECODE_ONE.get(key, float)(values[at]) if width == 1 else row[at : at + width].copy()
-                for key, at, width in _INFO_SLOTS
+                key: decode(values[at]) if width == 1 else row[at : at + width] for key, at, width, decode in _ONE_SLOTS
             }
         out: dict[str, Any] = {}
         for key, at, width in _INFO_SLOTS:

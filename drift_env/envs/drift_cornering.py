@@ -15,7 +15,7 @@ from drift_env.envs.config import ACTIONS, DriftConfig, arguments_table, fixed_t
 from drift_env.envs.core import (
     RebuildsCore,
     StepBuffers,
-    checked_actions,
+    core_actions,
     make_core,
     observation_fields,
     observation_table,
@@ -223,7 +223,7 @@ class DriftCorneringEnv(RebuildsCore, gym.Env):
         return obs, info
 
     def step(self, action):
-        a = checked_actions(action, (self.config.action_dim,), ACTIONS[self.config.action_mode])
+        a = core_actions(action, (self.config.action_dim,), ACTIONS[self.config.action_mode])
         obs, reward, terminated, truncated, info = self._buffers.step_one(self._core, a[None], "disabled")
         if self._frames is not None:  # a batch of one that never autoresets
             batch = {"torques": info["torques"][None], "pose": info["pose"][None]}

@@ -10,7 +10,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from drift_env.envs.config import ACTIONS, DriftConfig, env_count, seed_value
-from drift_env.envs.core import INFO_FIELDS, RebuildsCore, StepBuffers, checked_actions, make_core, seed_from
+from drift_env.envs.core import INFO_FIELDS, RebuildsCore, StepBuffers, core_actions, make_core, seed_from
 from drift_env.envs.drift_cornering import action_space, observation_space
 from drift_env.envs.rendering import BatchFrames
 from drift_env.errors import InvalidArgumentError
@@ -160,7 +160,7 @@ class DriftCorneringVectorEnv(RebuildsCore, VectorEnv):
         return obs, info
 
     def step(self, actions):
-        actions = checked_actions(actions, (self.num_envs, self.config.action_dim), ACTIONS[self.config.action_mode])
+        actions = core_actions(actions, (self.num_envs, self.config.action_dim), ACTIONS[self.config.action_mode])
         r = self._buffers.step(self._core, actions, autoreset=CORE_AUTORESET[self.autoreset_mode])
         info = r.info
         for key in INFO_KEYS:

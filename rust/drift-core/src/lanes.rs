@@ -5,7 +5,8 @@
 //!
 //! Each lane keeps its own step size, accepts or rejects its own steps, and when its env's
 //! control interval ends it takes the next env of the batch at once ("lane refill"), so the
-//! lanes stay busy although the envs need different numbers of steps. Every operation is the
+//! lanes stay busy although the envs need different numbers of steps. The envs whose last
+//! interval took the most evaluations go first, so that few lanes idle at the batch's end. Every operation is the
 //! scalar path's, in the same order, lane by lane: the model's branches become blends that
 //! compute both sides, and where the scalar path calls libm (exp_m1 and powf in the step
 //! control, sin and cos of the heading, the steering angle and the pitch, the rack's tanh, atan
@@ -403,6 +404,9 @@ pub struct LaneJob<'a, const N: usize> {
     pub torques: [f64; 2],
     /// The rack and the commanded δ, rad, with the steering as a state.
     pub servo: Option<(SteeringServo, f64)>,
+    /// The model evaluations this job is expected to take (its env's last interval's): the
+    /// lanes take the costliest jobs first, so that few lanes idle at the end of a batch.
+    pub expected_evaluations: usize,
 }
 
 /// The adaptive scheme's settings for one batch step ([`crate::integrate::Integrator::Adaptive`]).
@@ -522,11 +526,18 @@ fn advance_base_lanes<const N: usize>(jobs: &mut [LaneJob<'_, N>], settings: Set
     let mut u = [V::splat(0.0); 2];
     let mut lambda = [V::splat(0.0); 2];
     let mut lanes: [Option<Lane>; LANES] = [None; LANES];
-    let mut next_job = 0;
+    // Longest expected job first (ties in the batch's order). The order changes no result: the
+    // lanes share no arithmetic.
+    let mut order: Vec<usize> = (0..jobs.len()).collect();
+    order.sort_by_key(|&j| std::cmp::Reverse(jobs[j].expected_evaluations));
+    let mut queue = order.into_iter();
     loop {
         // Refill: an idle lane takes the next job.
         for (l, lane) in lanes.iter_mut().enumerate() {
-            if lane.is_none() && next_job < jobs.len() {
+            if lane.is_some() {
+                continue;
+            }
+            if let Some(next_job) = queue.next() {
                 let job = &jobs[next_job];
                 model.load(l, job.model, job.servo);
                 set_lane(&mut x, l, job.state);
@@ -540,7 +551,6 @@ fn advance_base_lanes<const N: usize>(jobs: &mut [LaneJob<'_, N>], settings: Set
                     pose_start: ([0.0; 3], [0.0; 3]),
                     evaluations: 0,
                 });
-                next_job += 1;
             }
         }
         if lanes.iter().all(Option::is_none) {
@@ -742,6 +752,7 @@ mod tests {
         let mut scalar: Vec<[f64; N]> = envs.iter().map(|(_, x)| *x).collect();
         let mut rng = ChaCha8Rng::seed_from_u64(9);
         let mut compared = 0;
+        let mut last_evaluations = vec![0; envs.len()];
         for _ in 0..40 {
             let torques: Vec<[f64; 2]> =
                 (0..envs.len()).map(|_| std::array::from_fn(|_| torque_limit * rng.random_range(-1.0..1.0))).collect();
@@ -767,12 +778,22 @@ mod tests {
                     }
                 })
                 .collect();
+            // Each job expected to cost what its env's last interval took, as the batch has it:
+            // the lanes take the jobs in another order than the envs'.
             let mut jobs: Vec<LaneJob<'_, N>> = envs
                 .iter_mut()
                 .zip(torques.iter().zip(&commands))
-                .map(|((model, state), (&torques, &servo))| LaneJob { model, state, torques, servo })
+                .zip(&last_evaluations)
+                .map(|(((model, state), (&torques, &servo)), &expected_evaluations)| LaneJob {
+                    model,
+                    state,
+                    torques,
+                    servo,
+                    expected_evaluations,
+                })
                 .collect();
             let got = advance_base(&mut jobs, Settings { dt, tolerance, first_step, pose });
+            last_evaluations = expected.iter().map(|r| *r.as_ref().unwrap_or(&0)).collect();
             for (i, (want, got)) in expected.iter().zip(&got).enumerate() {
                 match (want, got) {
                     (Ok(a), Ok(b)) => assert_eq!(a, b, "env {i}: evaluations"),
@@ -812,7 +833,7 @@ mod tests {
         let model = BaseModel::new(VehicleParams::paper(), 0.1).unwrap();
         let mut state = [1.0; 10];
         let settings = Settings { dt: 0.01, tolerance: 1e-9, first_step: 1e-3, pose: PoseMethod::Stages };
-        let job = LaneJob { model: &model, state: &mut state, torques: [0.0; 2], servo: None };
+        let job = LaneJob { model: &model, state: &mut state, torques: [0.0; 2], servo: None, expected_evaluations: 0 };
         let results = advance_base(&mut [job], settings);
         assert!(results[0].as_ref().unwrap_err().to_string().contains("12 (suspension)"));
     }

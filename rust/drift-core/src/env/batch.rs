@@ -85,6 +85,9 @@ struct Slot {
     /// Model evaluations the integrator took over this env's steps since it was built or
     /// restored (a count for benchmarks; not part of a snapshot).
     evaluations: u64,
+    /// Those of its last step: the SIMD lanes take the costliest envs first (a schedule, not
+    /// a result, so not part of a snapshot).
+    last_evaluations: usize,
 }
 
 /// Everything of one env that a pickle must carry: its episode and its random stream.
@@ -188,6 +191,7 @@ impl BatchEnv {
                 done: true,
                 started: false,
                 evaluations: 0,
+                last_evaluations: 0,
             })
             .collect();
         // Only a course observes the pose (its progress and path errors); elsewhere it is
@@ -430,6 +434,7 @@ impl BatchEnv {
                     done: snap.done,
                     started: true,
                     evaluations: 0,
+                    last_evaluations: 0,
                 })
             })
             .collect::<Result<Vec<_>>>()?;
@@ -558,7 +563,13 @@ fn advance_on_lanes<const N: usize>(
         .zip(&mut states)
         .zip(pending)
         .filter_map(|((slot, state), p)| {
-            p.as_ref().map(|p| LaneJob { model: &slot.plant.base, state, torques: p.torques, servo: p.command })
+            p.as_ref().map(|p| LaneJob {
+                model: &slot.plant.base,
+                state,
+                torques: p.torques,
+                servo: p.command,
+                expected_evaluations: slot.last_evaluations,
+            })
         })
         .collect();
     let mut results = advance_base(&mut jobs, settings).into_iter();
@@ -579,6 +590,7 @@ fn advance_on_lanes<const N: usize>(
             slot.state[..N].copy_from_slice(state);
         }
         slot.evaluations += evaluations as u64;
+        slot.last_evaluations = evaluations;
         out.push(Ok(()));
     }
     out
@@ -738,6 +750,7 @@ fn advance(
         }
     };
     slot.evaluations += evaluations as u64;
+    slot.last_evaluations = evaluations;
     Ok(evaluations)
 }
 

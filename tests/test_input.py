@@ -63,21 +63,21 @@ def test_non_finite_float32_actions_are_refused_by_every_env(bad):
     # float32 actions go to the core unchecked in Python: the core refuses them.
     env = DriftCorneringEnv(scenario="a")
     env.reset(seed=0)
-    with pytest.raises(InvalidArgumentError, match="actions.*finite"):
+    with pytest.raises(InvalidArgumentError, match=r"actions.*finite"):
         env.step(np.array([bad, 0.0], dtype=np.float32))
     venv = DriftCorneringVectorEnv(num_envs=N, scenario="a")
     venv.reset(seed=0)
     actions = np.zeros((N, 2), dtype=np.float32)
     actions[1, 1] = bad
-    with pytest.raises(InvalidArgumentError, match="actions.*finite"):
+    with pytest.raises(InvalidArgumentError, match=r"actions.*finite"):
         venv.step(actions)
     sb3 = DriftVecEnv(n_envs=N, seed=0, scenario="a")
     sb3.reset()
-    with pytest.raises(InvalidArgumentError, match="actions.*finite"):
+    with pytest.raises(InvalidArgumentError, match=r"actions.*finite"):
         sb3.step(actions)
     residual = ResidualOnController(DriftVecEnv(n_envs=N, seed=0, scenario="a"), scale=0.5)
     residual.reset()
-    with pytest.raises(InvalidArgumentError, match="actions.*finite"):
+    with pytest.raises(InvalidArgumentError, match=r"actions.*finite"):
         residual.step(actions)
 
 

@@ -51,8 +51,12 @@ _DECODE_ONE: dict[str, Callable[[float], Any]] = {
     "is_success": bool,
     "termination": lambda code: TERMINATIONS[int(code)],
 }
-_ONE_SLOTS = tuple((key, at, width, _DECODE_ONE.get(key, float)) for key, at, width in _INFO_SLOTS)
-"""(key, first column, width, decoder of a scalar entry) of each info entry."""
+# One env's info, built per step: its keys in order, then its numbers (already Python floats
+# after tolist()), decoded entries and array entries (views of the step's own row copy).
+_ONE_KEYS = dict.fromkeys(key for key, _, _ in _INFO_SLOTS)
+_ONE_FLOATS = tuple((key, at) for key, at, width in _INFO_SLOTS if width == 1 and key not in _DECODE_ONE)
+_ONE_DECODED = tuple((key, at, _DECODE_ONE[key]) for key, at, width in _INFO_SLOTS if key in _DECODE_ONE)
+_ONE_ARRAYS = tuple((key, at, at + width) for key, at, width in _INFO_SLOTS if width > 1)
 _DECODE_ALL: dict[str, Callable[[NDArray[np.float64]], NDArray[Any]]] = {
     "is_success": lambda v: v.astype(bool),
     "termination": lambda v: _TERMINATION_NAMES[v.astype(np.intp)],
@@ -248,11 +252,17 @@ class StepBuffers:
         """The last step's ``info`` entries: of env ``index`` (width-1 entries as floats), or of
         all envs as arrays with one row per env (``index=None``)."""
         if index is not None:
-            row = self.info[index].copy()  # this step's own: its entries can be views of it
+            # A few microseconds per step of a single env, so as few numpy calls as there can be.
+            row = self.info[index].copy()  # this step's own: its array entries can be views of it
             values = row.tolist()  # one conversion for every scalar entry
-            return {
-                key: decode(values[at]) if width == 1 else row[at : at + width] for key, at, width, decode in _ONE_SLOTS
-            }
+            info = _ONE_KEYS.copy()
+            for key, at in _ONE_FLOATS:
+                info[key] = values[at]
+            for key, at, decode in _ONE_DECODED:
+                info[key] = decode(values[at])
+            for key, start, end in _ONE_ARRAYS:
+                info[key] = row[start:end]
+            return info
         out: dict[str, Any] = {}
         for key, at, width in _INFO_SLOTS:
             columns = self.info[:, at] if width == 1 else self.info[:, at : at + width]

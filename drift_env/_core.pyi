@@ -227,6 +227,9 @@ class BatchEnv:
         info: NDArray[np.float64],
         autoreset: str,
     ) -> None: ...
+    def step_one(
+        self, action: NDArray[np.float32], autoreset: str
+    ) -> tuple[NDArray[np.float32], float, bool, bool, NDArray[np.float64]]: ...
     def target(
         self, index: int
     ) -> tuple[tuple[float, float, float, float, float], float, tuple[float, float], float]: ...

@@ -88,6 +88,24 @@ def test_float32_actions_beyond_the_box_clip_in_the_core():
     np.testing.assert_array_equal(info["torques"], [5000.0, -5000.0])
 
 
+def test_the_cores_single_step_refuses_batches_and_other_shapes():
+    from drift_env.envs.config import DriftConfig
+    from drift_env.envs.core import make_core
+
+    core = make_core(DriftConfig(scenario="a"), [0, 1])
+    for i in range(2):
+        core.reset(i, np.zeros(core.obs_dim, dtype=np.float32), seed=i)
+    with pytest.raises(InvalidArgumentError, match="batch of one env, this one has 2"):
+        core.step_one(np.zeros(2, dtype=np.float32), "disabled")
+    single = make_core(DriftConfig(scenario="a"), [0])
+    single.reset(0, np.zeros(single.obs_dim, dtype=np.float32), seed=0)
+    with pytest.raises(InvalidArgumentError, match=r"action.*shape \(2,\), got \[3\]"):
+        single.step_one(np.zeros(3, dtype=np.float32), "disabled")
+    obs, reward, terminated, truncated, info = single.step_one(np.zeros(2, dtype=np.float32), "disabled")
+    assert obs.shape == (single.obs_dim,) and info.shape == (drift_env._core.INFO_WIDTH,)
+    assert isinstance(reward, float) and not terminated and not truncated
+
+
 def test_one_vector_env_stepped_from_two_threads_keeps_each_threads_results():
     venv = DriftCorneringVectorEnv(num_envs=4, scenario="random")
     venv.reset(seed=0)

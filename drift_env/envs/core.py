@@ -252,17 +252,7 @@ class StepBuffers:
         """The last step's ``info`` entries: of env ``index`` (width-1 entries as floats), or of
         all envs as arrays with one row per env (``index=None``)."""
         if index is not None:
-            # A few microseconds per step of a single env, so as few numpy calls as there can be.
-            row = self.info[index].copy()  # this step's own: its array entries can be views of it
-            values = row.tolist()  # one conversion for every scalar entry
-            info = _ONE_KEYS.copy()
-            for key, at in _ONE_FLOATS:
-                info[key] = values[at]
-            for key, at, decode in _ONE_DECODED:
-                info[key] = decode(values[at])
-            for key, start, end in _ONE_ARRAYS:
-                info[key] = row[start:end]
-            return info
+            return info_of_row(self.info[index].copy())
         out: dict[str, Any] = {}
         for key, at, width in _INFO_SLOTS:
             columns = self.info[:, at] if width == 1 else self.info[:, at : at + width]
@@ -270,10 +260,26 @@ class StepBuffers:
         return out
 
     def step_one(
-        self, core: _core.BatchEnv, actions: NDArray[np.float32], autoreset: str
+        self, core: _core.BatchEnv, action: NDArray[np.float32], autoreset: str
     ) -> tuple[NDArray[np.float32], float, bool, bool, dict[str, Any]]:
-        """A batch of one: ``step`` with only env 0's results copied out."""
+        """A batch of one: ``step`` of its env with ``action`` (shape (action_dim,)), its
+        results in new arrays (the core's ``step_one``: a single env's step is short enough
+        that passing every buffer costs a visible share of it)."""
         with self._lock:
-            self._step_core(core, actions, autoreset)
-            terminated, truncated = bool(self.terminated[0]), bool(self.truncated[0])
-            return self.obs[0].copy(), float(self.reward[0]), terminated, truncated, self.info_of(0)
+            obs, reward, terminated, truncated, row = core.step_one(action, autoreset)
+        return obs, reward, terminated, truncated, info_of_row(row)
+
+
+def info_of_row(row: NDArray[np.float64]) -> dict[str, Any]:
+    """One env's ``info`` from its row of the core's info buffer, which the dict takes over
+    (its array entries are views of it). A few microseconds per step of a single env, so as
+    few numpy calls as there can be."""
+    values = row.tolist()  # one conversion for every scalar entry
+    info = _ONE_KEYS.copy()
+    for key, at in _ONE_FLOATS:
+        info[key] = values[at]
+    for key, at, decode in _ONE_DECODED:
+        info[key] = decode(values[at])
+    for key, start, end in _ONE_ARRAYS:
+        info[key] = row[start:end]
+    return info

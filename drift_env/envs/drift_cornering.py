@@ -224,7 +224,7 @@ class DriftCorneringEnv(RebuildsCore, gym.Env):
 
     def step(self, action):
         a = core_actions(action, (self.config.action_dim,), ACTIONS[self.config.action_mode])
-        obs, reward, terminated, truncated, info = self._buffers.step_one(self._core, a[None], "disabled")
+        obs, reward, terminated, truncated, info = self._buffers.step_one(self._core, a, "disabled")
         if self._frames is not None:  # a batch of one that never autoresets
             batch = {"torques": info["torques"][None], "pose": info["pose"][None]}
             self._frames.record(self._core, batch, np.zeros(1, dtype=bool), same_step=True)

@@ -4,7 +4,9 @@ use drift_core::env::course::{Leg, Progress};
 use drift_core::env::{BatchEnv, EnvConfig, FixedTarget, ResetOptions, SlotSnapshot, Target, INFO_WIDTH};
 use drift_core::integrate::PoseMethod;
 use drift_core::Integrator;
-use numpy::{PyArray1, PyReadonlyArray2, PyReadwriteArray1, PyReadwriteArray2, PyUntypedArrayMethods};
+use numpy::{
+    PyArray1, PyReadonlyArray1, PyReadonlyArray2, PyReadwriteArray1, PyReadwriteArray2, PyUntypedArrayMethods,
+};
 use pyo3::prelude::*;
 
 use crate::errors::{invalid, PyDriftResult};
@@ -207,6 +209,42 @@ impl PyBatchEnv {
         let inner = &mut self.inner;
         py.detach(move || inner.step(&actions, buffers, autoreset))?;
         Ok(())
+    }
+
+    /// Steps a batch of one env (`step` without the caller's buffers, for a single env whose
+    /// step is short enough that seven buffer arguments are a visible share of it). Returns
+    /// (obs, reward, terminated, truncated, info): obs (obs_dim,) float32 and info
+    /// (INFO_WIDTH,) float64 are new arrays.
+    #[allow(clippy::type_complexity)]
+    fn step_one<'py>(
+        &mut self,
+        py: Python<'py>,
+        action: PyReadonlyArray1<'py, f32>,
+        autoreset: &str,
+    ) -> PyDriftResult<(Bound<'py, PyArray1<f32>>, f64, bool, bool, Bound<'py, PyArray1<f64>>)> {
+        let autoreset = drift_core::env::Autoreset::parse(autoreset)?;
+        if self.inner.len() != 1 {
+            return Err(invalid("step_one", format!("needs a batch of one env, this one has {}", self.inner.len())));
+        }
+        let dim = self.inner.config().action_dim();
+        let actions: Vec<f32> = action.as_array().iter().copied().collect();
+        if actions.len() != dim {
+            return Err(invalid("action", format!("must have shape ({dim},), got {:?}", action.shape())));
+        }
+        let obs_dim = self.inner.obs_dim();
+        let (mut obs, mut final_obs, mut info) = (vec![0.0; obs_dim], vec![0.0; obs_dim], vec![0.0; INFO_WIDTH]);
+        let (mut reward, mut terminated, mut truncated) = ([0.0], [false], [false]);
+        let buffers = drift_core::env::StepBuffers {
+            obs: &mut obs,
+            reward: &mut reward,
+            terminated: &mut terminated,
+            truncated: &mut truncated,
+            final_obs: &mut final_obs,
+            info: &mut info,
+        };
+        let inner = &mut self.inner;
+        py.detach(move || inner.step(&actions, buffers, autoreset))?;
+        Ok((PyArray1::from_vec(py, obs), reward[0], terminated[0], truncated[0], PyArray1::from_vec(py, info)))
     }
 
     /// Target of env `index`: ((V*, beta*, r*, omega_F*, omega_R*), steering, (T_F*, T_R*), R).

@@ -3,7 +3,7 @@
 mod common;
 
 use common::{env_config, random_family};
-use drift_core::env::{info_fields, Autoreset, BatchEnv, StepBuffers, INFO_WIDTH, OBSERVATION, OBS_DIM, REWARD_TERMS};
+use drift_core::env::{info_fields, Autoreset, BatchEnv, StepOutputs, INFO_WIDTH, OBSERVATION, OBS_DIM, REWARD_TERMS};
 use drift_core::model::{Dynamics, SteeringServo, SuspensionModel, BASE_STATES};
 use drift_core::sim::ModelKind;
 use rand::{Rng, SeedableRng};
@@ -21,36 +21,10 @@ fn step_observed(env: &mut BatchEnv, action: &[f32]) -> (f64, [f64; INFO_WIDTH],
     step_batch(env, action, Autoreset::Disabled, 0)
 }
 
-/// Every output buffer of one step of a batch.
-struct Outputs {
-    obs: Vec<f32>,
-    final_obs: Vec<f32>,
-    reward: Vec<f64>,
-    terminated: Vec<bool>,
-    truncated: Vec<bool>,
-    info: Vec<f64>,
-}
-
 /// One step of a whole batch with `actions` (N × action_dim): every output.
-fn step_all(env: &mut BatchEnv, actions: &[f32], autoreset: Autoreset) -> Outputs {
-    let (n, obs_dim) = (env.len(), env.obs_dim());
-    let mut out = Outputs {
-        obs: vec![0f32; n * obs_dim],
-        final_obs: vec![0f32; n * obs_dim],
-        reward: vec![0.0; n],
-        terminated: vec![false; n],
-        truncated: vec![false; n],
-        info: vec![0.0; n * INFO_WIDTH],
-    };
-    let buffers = StepBuffers {
-        obs: &mut out.obs,
-        reward: &mut out.reward,
-        terminated: &mut out.terminated,
-        truncated: &mut out.truncated,
-        final_obs: &mut out.final_obs,
-        info: &mut out.info,
-    };
-    env.step(actions, buffers, autoreset).unwrap();
+fn step_all(env: &mut BatchEnv, actions: &[f32], autoreset: Autoreset) -> StepOutputs {
+    let mut out = StepOutputs::new(env.len(), env.obs_dim());
+    env.step(actions, out.buffers(), autoreset).unwrap();
     out
 }
 

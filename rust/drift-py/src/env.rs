@@ -231,20 +231,11 @@ impl PyBatchEnv {
         if actions.len() != dim {
             return Err(invalid("action", format!("must have shape ({dim},), got {:?}", action.shape())));
         }
-        let obs_dim = self.inner.obs_dim();
-        let (mut obs, mut final_obs, mut info) = (vec![0.0; obs_dim], vec![0.0; obs_dim], vec![0.0; INFO_WIDTH]);
-        let (mut reward, mut terminated, mut truncated) = ([0.0], [false], [false]);
-        let buffers = drift_core::env::StepBuffers {
-            obs: &mut obs,
-            reward: &mut reward,
-            terminated: &mut terminated,
-            truncated: &mut truncated,
-            final_obs: &mut final_obs,
-            info: &mut info,
-        };
+        let mut out = drift_core::env::StepOutputs::new(1, self.inner.obs_dim());
         let inner = &mut self.inner;
-        py.detach(move || inner.step(&actions, buffers, autoreset))?;
-        Ok((PyArray1::from_vec(py, obs), reward[0], terminated[0], truncated[0], PyArray1::from_vec(py, info)))
+        py.detach(|| inner.step(&actions, out.buffers(), autoreset))?;
+        let (reward, terminated, truncated) = (out.reward[0], out.terminated[0], out.truncated[0]);
+        Ok((PyArray1::from_vec(py, out.obs), reward, terminated, truncated, PyArray1::from_vec(py, out.info)))
     }
 
     /// Target of env `index`: ((V*, beta*, r*, omega_F*, omega_R*), steering, (T_F*, T_R*), R).

@@ -143,6 +143,49 @@ pub struct StepBuffers<'a> {
     pub info: &'a mut [f64],
 }
 
+/// Owned storage for one batch step's outputs (what [`StepBuffers`] borrows).
+#[derive(Debug, Clone, PartialEq)]
+pub struct StepOutputs {
+    /// N × OBS_DIM.
+    pub obs: Vec<f32>,
+    /// N.
+    pub reward: Vec<f64>,
+    /// N.
+    pub terminated: Vec<bool>,
+    /// N.
+    pub truncated: Vec<bool>,
+    /// N × OBS_DIM.
+    pub final_obs: Vec<f32>,
+    /// N × INFO_WIDTH.
+    pub info: Vec<f64>,
+}
+
+impl StepOutputs {
+    /// Zeroed outputs of `n` envs with `obs_dim` observations.
+    pub fn new(n: usize, obs_dim: usize) -> Self {
+        Self {
+            obs: vec![0.0; n * obs_dim],
+            reward: vec![0.0; n],
+            terminated: vec![false; n],
+            truncated: vec![false; n],
+            final_obs: vec![0.0; n * obs_dim],
+            info: vec![0.0; n * INFO_WIDTH],
+        }
+    }
+
+    /// Every output, borrowed for a step.
+    pub fn buffers(&mut self) -> StepBuffers<'_> {
+        StepBuffers {
+            obs: &mut self.obs,
+            reward: &mut self.reward,
+            terminated: &mut self.terminated,
+            truncated: &mut self.truncated,
+            final_obs: &mut self.final_obs,
+            info: &mut self.info,
+        }
+    }
+}
+
 /// N episodes of the DriftCornering task.
 #[derive(Debug, Clone)]
 pub struct BatchEnv {
@@ -322,21 +365,10 @@ impl BatchEnv {
     /// benchmarks. Returns the seconds spent stepping.
     pub fn bench(&mut self, actions: &[f32]) -> Result<f64> {
         let n = self.slots.len();
-        let dim = self.obs_dim();
-        let (mut obs, mut final_obs) = (vec![0f32; n * dim], vec![0f32; n * dim]);
-        let (mut reward, mut terminated, mut truncated) = (vec![0.0; n], vec![false; n], vec![false; n]);
-        let mut info = vec![0.0; n * INFO_WIDTH];
+        let mut outputs = StepOutputs::new(n, self.obs_dim());
         let start = std::time::Instant::now();
         for step_actions in actions.chunks_exact(self.config.action_dim() * n) {
-            let buffers = StepBuffers {
-                obs: &mut obs,
-                reward: &mut reward,
-                terminated: &mut terminated,
-                truncated: &mut truncated,
-                final_obs: &mut final_obs,
-                info: &mut info,
-            };
-            self.step(step_actions, buffers, Autoreset::SameStep)?;
+            self.step(step_actions, outputs.buffers(), Autoreset::SameStep)?;
         }
         Ok(start.elapsed().as_secs_f64())
     }

@@ -14,7 +14,7 @@ pub mod config;
 pub mod course;
 pub mod task;
 
-pub use batch::{Autoreset, BatchEnv, SlotSnapshot, StepBuffers, MAX_ENVS, PARALLEL_MIN_BATCH};
+pub use batch::{Autoreset, BatchEnv, SlotSnapshot, StepBuffers, StepOutputs, MAX_ENVS, PARALLEL_MIN_BATCH};
 pub use config::{EnvConfig, FixedTarget, RandomFamily, Scenario, StartFactors, StartNoise, MAX_TARGET_POOL};
 pub use task::{
     info_fields, obs_dim, observation_fields, ResetOptions, RewardWeights, Target, Targets, Termination,

@@ -59,9 +59,10 @@ def rates(site: Path | None, scale: float, keys: list[str]) -> dict[str, float]:
     env = dict(os.environ)
     if site is not None:
         env["PYTHONPATH"] = str(site)
-    done = subprocess.run(
-        [sys.executable, str(WORKER), str(scale), *keys], env=env, capture_output=True, text=True, check=True
-    )
+    done = subprocess.run([sys.executable, str(WORKER), str(scale), *keys], env=env, capture_output=True, text=True)
+    if done.returncode != 0:
+        build = site or "this build"
+        raise RuntimeError(f"the workloads failed on {build}:\n{done.stderr[-2000:]}")
     return json.loads(done.stdout.strip().splitlines()[-1])
 
 

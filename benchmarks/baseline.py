@@ -1,11 +1,11 @@
 """An earlier commit of the project, built and timed beside this build in the same run.
 
 ``compare()`` builds ``BASELINE_COMMIT`` once: its source from git, its extension by maturin in
-release mode, its package installed into ``target/bench-baseline/<commit>/site``, which later
-runs reuse. It then times the workloads of ``benchmarks/workloads.py`` on both builds,
-alternating one process of each per repeat so that the machine's load drifts over both alike.
-The ratio of a workload is the median over repeats of this build's rate over the baseline's in
-the same pair.
+release mode (in ``target/bench-baseline/<commit>/cargo``), its package installed into
+``target/bench-baseline/<commit>/site``, which later runs reuse. It then times the workloads of
+``benchmarks/workloads.py`` on both builds, alternating one process of each per repeat so that
+the machine's load drifts over both alike. The ratio of a workload is the median over repeats
+of this build's rate over the baseline's in the same pair.
 """
 
 from __future__ import annotations
@@ -16,9 +16,7 @@ import shutil
 import statistics
 import subprocess
 import sys
-import tarfile
 import tempfile
-from io import BytesIO
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -29,7 +27,8 @@ WORKER = Path(__file__).resolve().parent / "workloads.py"
 
 def baseline_site(commit: str = BASELINE_COMMIT) -> Path:
     """The folder holding ``commit``'s installed ``drift_env`` (built on the first call)."""
-    site = ROOT / "target" / "bench-baseline" / commit[:12] / "site"
+    folder = ROOT / "target" / "bench-baseline" / commit[:12]
+    site = folder / "site"
     if (site / "drift_env").is_dir():
         return site
     print(f"building commit {commit[:12]} for the comparison (once, about a minute) ...", flush=True)
@@ -37,11 +36,11 @@ def baseline_site(commit: str = BASELINE_COMMIT) -> Path:
     maturin = shutil.which("maturin") or str(Path(sys.executable).parent / "maturin")
     with tempfile.TemporaryDirectory() as tmp:
         source, wheels = Path(tmp) / "source", Path(tmp) / "wheels"
-        with tarfile.open(fileobj=BytesIO(archive.stdout)) as tar:
-            tar.extractall(source, filter="data")
-        # Its own target folder: sharing this build's would rebuild one or the other each time.
-        env = {**os.environ, "CARGO_TARGET_DIR": str(ROOT / "target" / "bench-baseline" / "cargo")}
-        env.pop("VIRTUAL_ENV", None)  # maturin build, not develop: nothing is installed into this venv
+        source.mkdir()
+        subprocess.run(["tar", "-x", "-C", str(source)], input=archive.stdout, check=True)
+        # The commit's own target folder. git archive dates every file at the commit's time, so
+        # in a folder shared with a later commit's build, cargo would take that build as fresh.
+        env = {**os.environ, "CARGO_TARGET_DIR": str(folder / "cargo")}
         subprocess.run([maturin, "build", "--release", "--quiet", "-o", str(wheels)], cwd=source, env=env, check=True)
         (wheel,) = wheels.glob("*.whl")
         partial = site.with_name("site.partial")

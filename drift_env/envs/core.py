@@ -211,18 +211,16 @@ class StepBuffers:
         self.__dict__.update(state)
         self._lock = threading.Lock()
 
-    def _step_core(self, core: _core.BatchEnv, actions: NDArray[np.float32], autoreset: str) -> None:
-        """The core's step into these buffers (the caller holds the lock)."""
-        core.step(actions, self.obs, self.reward, self.terminated, self.truncated, self.final_obs, self.info, autoreset)
-
     def step(
         self, core: _core.BatchEnv, actions: NDArray[np.float32], autoreset: str, info_when_ended: bool = False
     ) -> StepResult:
         """Steps every env (``autoreset``: "same_step", "next_step" or "disabled"); ``info`` has
-        one row per env (see ``info_of``). With ``info_when_ended`` it is built only on steps
+        one row per env (see ``batch_info``). With ``info_when_ended`` it is built only on steps
         where some env ended, and is empty otherwise (for callers that read no other info)."""
         with self._lock:
-            self._step_core(core, actions, autoreset)
+            core.step(
+                actions, self.obs, self.reward, self.terminated, self.truncated, self.final_obs, self.info, autoreset
+            )
             terminated, truncated = self.terminated.copy(), self.truncated.copy()
             wanted = not info_when_ended or bool((terminated | truncated).any())
             return StepResult(
@@ -231,7 +229,7 @@ class StepBuffers:
                 terminated,
                 truncated,
                 self.final_obs.copy(),
-                self.info_of() if wanted else {},
+                self.batch_info() if wanted else {},
             )
 
     def reset(
@@ -248,11 +246,9 @@ class StepBuffers:
             core.reset(index, self.obs[index], seed=seed, target=target, start=start)
             return self.obs[index].copy()
 
-    def info_of(self, index: int | None = None) -> dict[str, Any]:
-        """The last step's ``info`` entries: of env ``index`` (width-1 entries as floats), or of
-        all envs as arrays with one row per env (``index=None``)."""
-        if index is not None:
-            return info_of_row(self.info[index].copy())
+    def batch_info(self) -> dict[str, Any]:
+        """The last step's ``info`` entries of all envs, as arrays with one row per env (one
+        env's: ``info_of_row``)."""
         out: dict[str, Any] = {}
         for key, at, width in _INFO_SLOTS:
             columns = self.info[:, at] if width == 1 else self.info[:, at : at + width]

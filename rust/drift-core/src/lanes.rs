@@ -6,13 +6,13 @@
 //! Each lane keeps its own step size, accepts or rejects its own steps, and when its env's
 //! control interval ends it takes the next env of the batch at once ("lane refill"), so the
 //! lanes stay busy although the envs need different numbers of steps. The envs whose last
-//! interval took the most evaluations go first, so that few lanes idle at the batch's end. Every operation is the
-//! scalar path's, in the same order, lane by lane: the model's branches become blends that
-//! compute both sides, and where the scalar path calls libm (exp_m1 and powf in the step
-//! control, sin and cos of the heading, the steering angle and the pitch, the rack's tanh, atan
-//! in the tire's curvature term) each lane calls it. The step control itself (the linear part,
-//! the error ratio, the step sizes) is the scalar path's functions, called per lane. So a
-//! lane's trajectory, its evaluation count and its errors are those of
+//! interval took the most evaluations go first, so that few lanes idle at the batch's end.
+//! Every operation is the scalar path's, in the same order, lane by lane: the model's branches
+//! become blends that compute both sides, and where the scalar path calls libm (exp_m1 and
+//! powf in the step control, sin and cos of the heading, the steering angle and the pitch, the
+//! rack's tanh, atan in the tire's curvature term) each lane calls it. The step control itself
+//! (the linear part, the error ratio, the step sizes) is the scalar path's functions, called
+//! per lane. So a lane's trajectory, its evaluation count and its errors are those of
 //! [`Integrator::advance`](crate::integrate::Integrator::advance) bit for bit (tested), and no
 //! result depends on which path stepped an env.
 //!

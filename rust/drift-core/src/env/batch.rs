@@ -90,6 +90,14 @@ struct Slot {
     last_evaluations: usize,
 }
 
+impl Slot {
+    /// Counts a step's model evaluations (the total, and the last step's for the lanes' order).
+    fn count_evaluations(&mut self, evaluations: usize) {
+        self.evaluations += evaluations as u64;
+        self.last_evaluations = evaluations;
+    }
+}
+
 /// Everything of one env that a pickle must carry: its episode and its random stream.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SlotSnapshot {
@@ -621,8 +629,7 @@ fn advance_on_lanes<const N: usize>(
         } else {
             slot.state[..N].copy_from_slice(state);
         }
-        slot.evaluations += evaluations as u64;
-        slot.last_evaluations = evaluations;
+        slot.count_evaluations(evaluations);
         out.push(Ok(()));
     }
     out
@@ -781,8 +788,7 @@ fn advance(
             return Err(DriftError::invalid("action_mode", "steering actions need model=\"base\""));
         }
     };
-    slot.evaluations += evaluations as u64;
-    slot.last_evaluations = evaluations;
+    slot.count_evaluations(evaluations);
     Ok(evaluations)
 }
 

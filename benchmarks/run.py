@@ -18,8 +18,9 @@ N = 256; the 1/10-scale car's env (``DriftCorneringTenthScale-v0``) single and a
 stable-baselines3 adapter; the raw Rust kernel at N = 1 and 1024 (the same actions, no Python),
 so that the Python-boundary overhead of the vector step is the ratio of the two.
 
-A second table times five of these workloads on this build and on the commit before the SIMD
-lanes (``benchmarks/baseline.py`` builds it), alternating processes of the two builds.
+A second table times five of these workloads and two resets on this build and on the commit
+before the SIMD lanes (``benchmarks/baseline.py`` builds it), alternating processes of the two
+builds.
 
 A full run (not ``--quick``) in a source checkout also writes ``docs/speed.md``: both tables,
 the derived ratios and the integrator's model evaluations per step (``cargo run --release -p
@@ -80,12 +81,14 @@ car, its torque limit and random family scaled to it (docs/model.md §16).
 
 `benchmarks/baseline.py` (part of the same run) builds commit {commit}, main before the SIMD
 lanes, the target pool and the pose quadrature, from git in release mode, and times five of the
-workloads above on it and on this build: one fresh process of each build in turn per repeat,
-5 repeats. The ratio is the median over repeats of the two builds' ratio in the same repeat.
-Both builds step the same physics (the lanes and the pose quadrature change no chassis state,
-docs/model.md §12): the difference is the integrator's arithmetic and the Python around it.
+workloads above and two resets on it and on this build: one fresh process of each build in turn
+per repeat, 5 repeats. The ratio is the median over repeats of the two builds' ratio in the
+same repeat. Rates are env steps/s, the resets' env resets/s. Both builds step the same physics
+(the lanes and the pose quadrature change no chassis state, docs/model.md §12) and solve the
+same targets (the steady-state solver's scans on SIMD lanes find the same roots bit for bit,
+docs/model.md §6): the difference is the arithmetic and the Python around it.
 
-| workload | {commit}, env steps/s | this build, env steps/s | this build / {commit} |
+| workload | {commit}, per s | this build, per s | this build / {commit} |
 |---|---|---|---|
 {comparison}
 

@@ -5,7 +5,7 @@
 
     python benchmarks/workloads.py STEPS_SCALE NAME...
 
-It prints one JSON object, ``{NAME: env steps/s}``, one repeat each. With ``PYTHONPATH`` set to
+It prints one JSON object, ``{NAME: rate}``, one repeat each. With ``PYTHONPATH`` set to
 another build's package folder, that is the other build. So this file uses only the API
 that every build since the batched core has: ``gymnasium.make``, ``gymnasium.make_vec``,
 ``DriftVecEnv`` and the core's ``bench``.
@@ -104,6 +104,17 @@ def kernel(n: int, steps: int, repeats: int, threads: bool) -> float:
     )
 
 
+def reset_rate(env_id: str, n: int, resets: int) -> float:
+    """Env resets/s of a vector env of ``n`` envs on one thread: each reset draws new targets and
+    solves their equilibria (a course's: every leg's and ramp's)."""
+    venv = gym.make_vec(env_id, num_envs=n, threads=False)
+    venv.reset(seed=0)
+    start = time.perf_counter()
+    for k in range(resets):
+        venv.reset(seed=k + 1)
+    return resets * n / (time.perf_counter() - start)
+
+
 def batched_steps(n: int, scale: float) -> int:
     """Control steps of a batched workload of N envs: about 20,000 env steps at full scale."""
     return max(2, int(scale * max(20, 20_000 // max(n, 1))))
@@ -134,8 +145,17 @@ COMPARED: dict[str, tuple[str, Callable[[float], float]]] = {
         "raw Rust kernel, N = 1024, one thread",
         lambda scale: kernel(1024, batched_steps(1024, scale), 1, threads=False),
     ),
+    "reset": (
+        "reset of DriftCornering-v0 via make_vec, N = 256, one thread (env resets/s)",
+        lambda scale: reset_rate("DriftCornering-v0", 256, max(1, round(4 * scale))),
+    ),
+    "course reset": (
+        "reset of DriftCourse-v0 via make_vec, N = 16, one thread (env resets/s)",
+        lambda scale: reset_rate("DriftCourse-v0", 16, max(1, round(4 * scale))),
+    ),
 }
-"""The workloads timed against an earlier build: key -> (row name, one repeat at a steps scale)."""
+"""The workloads timed against an earlier build: key -> (row name, one repeat at a steps scale).
+The rates are env steps/s, the resets' env resets/s."""
 
 
 if __name__ == "__main__":

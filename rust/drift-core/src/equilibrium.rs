@@ -6,6 +6,8 @@
 //! front friction demand μ_F has up to two slips (below and beyond the peak), and for each the
 //! steering angle solves the front kinematic condition, again with possibly several roots.
 
+use std::sync::OnceLock;
+
 use nalgebra::{Complex, SVector};
 use num_dual::{jacobian, DualSVec64};
 
@@ -13,8 +15,8 @@ use crate::control::{LqrWeights, SlipLqr};
 use crate::error::{require_positive, DriftError, Result};
 use crate::model::BaseModel;
 use crate::params::VehicleParams;
-use crate::roots::all_roots;
-use crate::tire::SLIP_SPEED_FLOOR;
+use crate::roots::{grid_point, sampled_roots};
+use crate::tire::{MagicFormula, SLIP_SPEED_FLOOR};
 
 /// A drivetrain that can hold an equilibrium (from the signs of its torques; brakes on all wheels).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -165,19 +167,11 @@ pub fn steady_states(radius: f64, speed: f64, sideslip: f64, params: &VehiclePar
         let ratio = t.exp();
         [ratio - 1.0, ratio * tan_alpha]
     };
-    let rear_roots: Vec<f64> = all_roots(
-        |t| {
-            let [sx, sy] = rear_slips(t);
-            rear_tire.friction_from_slips(sx, sy)[1] - mu_ry
-        },
-        -REAR_LOG_RANGE,
-        REAR_LOG_RANGE,
-        REAR_GRID,
-    )
-    .into_iter()
-    // ω_R r_R must exceed the slip floor ε for the slips to be the theoretical ones.
-    .filter(|t| rear_vx / t.exp() > SLIP_SPEED_FLOOR)
-    .collect();
+    let rear_roots: Vec<f64> = rear_slip_roots(&rear_tire, tan_alpha, mu_ry)
+        .into_iter()
+        // ω_R r_R must exceed the slip floor ε for the slips to be the theoretical ones.
+        .filter(|t| rear_vx / t.exp() > SLIP_SPEED_FLOOR)
+        .collect();
     if rear_roots.is_empty() {
         return Err(fail(format!(
             "no rear longitudinal slip gives the rear lateral friction mu_Ry = {mu_ry:.4} \
@@ -189,6 +183,7 @@ pub fn steady_states(radius: f64, speed: f64, sideslip: f64, params: &VehiclePar
 
     let mut found = Vec::new();
     let mut front_failures = Vec::new();
+    let mut steering_grid = None;
     for t in rear_roots {
         let slip_rear = rear_slips(t);
         let mu_rear = rear_tire.friction_from_slips(slip_rear[0], slip_rear[1]);
@@ -204,22 +199,21 @@ pub fn steady_states(radius: f64, speed: f64, sideslip: f64, params: &VehiclePar
             continue;
         }
         for s_front in front_slip_magnitudes {
-            let front_at = |delta: f64| {
-                let (sd, cd) = delta.sin_cos();
+            let scale = -s_front / front_force.max(f64::MIN_POSITIVE);
+            let front_at = |(sd, cd): (f64, f64)| {
                 let f = [front_bx * cd + front_by * sd, -front_bx * sd + front_by * cd];
-                let scale = -s_front / front_force.max(f64::MIN_POSITIVE);
                 (f, [f[0] * scale, f[1] * scale])
             };
-            let kinematic_residual = |delta: f64| {
-                let (sd, cd) = delta.sin_cos();
-                let (_, s) = front_at(delta);
-                let vfx = speed * (sideslip - delta).cos() + yaw_rate * p.l_front * sd;
-                let vfy = speed * (sideslip - delta).sin() + yaw_rate * p.l_front * cd;
+            // From sin and cos of δ and of β − δ.
+            let residual_at = |(sd, cd): (f64, f64), (sbd, cbd): (f64, f64)| {
+                let (_, s) = front_at((sd, cd));
+                let vfx = speed * cbd + yaw_rate * p.l_front * sd;
+                let vfy = speed * sbd + yaw_rate * p.l_front * cd;
                 s[1] * vfx - (1.0 + s[0]) * vfy
             };
-            let limit = std::f64::consts::FRAC_PI_2 * (1.0 - 1e-9);
-            for delta in all_roots(kinematic_residual, -limit, limit, STEERING_GRID) {
-                let (force_front, slip_front) = front_at(delta);
+            let grid = steering_grid.get_or_insert_with(|| SteeringGrid::new(sideslip));
+            for delta in grid.roots(residual_at) {
+                let (force_front, slip_front) = front_at(delta.sin_cos());
                 let vfx = speed * (sideslip - delta).cos() + yaw_rate * p.l_front * delta.sin();
                 let rim_front = vfx / (1.0 + slip_front[0]);
                 if 1.0 + slip_front[0] <= 0.0 || vfx <= 0.0 || rim_front <= SLIP_SPEED_FLOOR {
@@ -278,6 +272,67 @@ pub fn steady_states(radius: f64, speed: f64, sideslip: f64, params: &VehiclePar
     }
     found.sort_by(|a, b| a.steering.total_cmp(&b.steering).then(a.slip_rear.total_cmp(&b.slip_rear)));
     Ok(found)
+}
+
+/// The steering scan's range: (−90°, 90°) with the ends, where the front wheel's velocity is
+/// lateral, left out.
+const STEERING_LIMIT: f64 = std::f64::consts::FRAC_PI_2 * (1.0 - 1e-9);
+
+/// e^t at the points t of the rear scan's grid, the same for every triple.
+fn rear_grid_ratios() -> &'static [f64] {
+    static RATIOS: OnceLock<Box<[f64]>> = OnceLock::new();
+    RATIOS.get_or_init(|| {
+        (0..=REAR_GRID).map(|i| grid_point(-REAR_LOG_RANGE, REAR_LOG_RANGE, REAR_GRID, i).exp()).collect()
+    })
+}
+
+/// The roots t = ln(1 + s_Rx) of the rear lateral friction μ_Ry(s_Rx, (1 + s_Rx) tan α_R) =
+/// `mu_ry`. The scan evaluates the tire on SIMD lanes ([`crate::lanes::mu_over_slip_all`], the
+/// scalar values bit for bit), so the roots are those of a scan with the scalar tire (tested).
+fn rear_slip_roots(rear_tire: &MagicFormula, tan_alpha: f64, mu_ry: f64) -> Vec<f64> {
+    let ratios = rear_grid_ratios();
+    let slips_sq: Vec<f64> = ratios
+        .iter()
+        .map(|&ratio| {
+            let (sx, sy) = (ratio - 1.0, ratio * tan_alpha);
+            sx * sx + sy * sy
+        })
+        .collect();
+    let mu_over_slip = crate::lanes::mu_over_slip_all(rear_tire, &slips_sq);
+    // friction_from_slips(s_x, s_y)[1] − μ_Ry, as the bisection computes it.
+    let samples: Vec<f64> =
+        ratios.iter().zip(&mu_over_slip).map(|(&ratio, &g)| -(ratio * tan_alpha) * g - mu_ry).collect();
+    let residual = |t: f64| {
+        let ratio = t.exp();
+        rear_tire.friction_from_slips(ratio - 1.0, ratio * tan_alpha)[1] - mu_ry
+    };
+    sampled_roots(&samples, residual, -REAR_LOG_RANGE, REAR_LOG_RANGE)
+}
+
+/// sin and cos of δ and of β − δ at the points δ of the steering scan's grid: computed once
+/// per triple for all its front-slip candidates (libm's sin and cos dominate the scan).
+struct SteeringGrid {
+    sideslip: f64,
+    delta: &'static [(f64, f64)],
+    relative: Vec<(f64, f64)>,
+}
+
+impl SteeringGrid {
+    fn new(sideslip: f64) -> Self {
+        static DELTA: OnceLock<Box<[(f64, f64)]>> = OnceLock::new();
+        let points = || (0..=STEERING_GRID).map(|i| grid_point(-STEERING_LIMIT, STEERING_LIMIT, STEERING_GRID, i));
+        let delta = DELTA.get_or_init(|| points().map(f64::sin_cos).collect());
+        Self { sideslip, delta, relative: points().map(|d| (sideslip - d).sin_cos()).collect() }
+    }
+
+    /// The roots δ of `residual_at`((sin δ, cos δ), (sin(β − δ), cos(β − δ))) on the scan's
+    /// range: those of a scan of the residual itself (tested), with the scan's values from the
+    /// tables.
+    fn roots(&self, residual_at: impl Fn((f64, f64), (f64, f64)) -> f64) -> Vec<f64> {
+        let samples: Vec<f64> = self.delta.iter().zip(&self.relative).map(|(&d, &rd)| residual_at(d, rd)).collect();
+        let residual = |delta: f64| residual_at(delta.sin_cos(), (self.sideslip - delta).sin_cos());
+        sampled_roots(&samples, residual, -STEERING_LIMIT, STEERING_LIMIT)
+    }
 }
 
 /// Slip magnitudes s with μ(s) = `mu` (D sin(C atan(B s)) = μ): below and beyond the peak.
@@ -340,4 +395,50 @@ fn slip_model_eigenvalues(model: &BaseModel, state: [f64; 3], slips: [f64; 2]) -
 fn sorted<const N: usize>(mut e: [Complex<f64>; N]) -> [Complex<f64>; N] {
     e.sort_by(|a, b| b.re.total_cmp(&a.re).then(b.im.total_cmp(&a.im)));
     e
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::roots::all_roots;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    #[test]
+    fn rear_scan_on_lanes_finds_the_scalar_scans_roots_bit_for_bit() {
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let mut found = 0;
+        for params in [VehicleParams::paper(), VehicleParams::tenth_scale()] {
+            let tire = params.tires()[1];
+            for _ in 0..200 {
+                let (tan_alpha, mu_ry) = (rng.random_range(-3.0..0.5), rng.random_range(-0.2..1.2) * tire.d);
+                let scalar = |t: f64| {
+                    let ratio = t.exp();
+                    tire.friction_from_slips(ratio - 1.0, ratio * tan_alpha)[1] - mu_ry
+                };
+                let want = all_roots(scalar, -REAR_LOG_RANGE, REAR_LOG_RANGE, REAR_GRID);
+                assert_eq!(rear_slip_roots(&tire, tan_alpha, mu_ry), want, "tan α {tan_alpha}, μ_Ry {mu_ry}");
+                found += want.len();
+            }
+        }
+        assert!(found > 100, "only {found} roots: the cases test too little");
+    }
+
+    #[test]
+    fn steering_scan_from_tables_finds_the_direct_scans_roots_bit_for_bit() {
+        let mut rng = ChaCha8Rng::seed_from_u64(4);
+        let mut found = 0;
+        for _ in 0..50 {
+            let sideslip = rng.random_range(-1.5..1.5);
+            let [a, b, c, d, e]: [f64; 5] = std::array::from_fn(|_| rng.random_range(-1.0..1.0));
+            // Any residual of the four values tests the tables; this one has several roots.
+            let residual_at =
+                |(sd, cd): (f64, f64), (sbd, cbd): (f64, f64)| a * sd + b * cd * cbd + c * sbd + d * sd * sbd + e * 0.1;
+            let direct = |delta: f64| residual_at(delta.sin_cos(), (sideslip - delta).sin_cos());
+            let want = all_roots(direct, -STEERING_LIMIT, STEERING_LIMIT, STEERING_GRID);
+            assert_eq!(SteeringGrid::new(sideslip).roots(residual_at), want, "β {sideslip}");
+            found += want.len();
+        }
+        assert!(found > 50, "only {found} roots: the cases test too little");
+    }
 }

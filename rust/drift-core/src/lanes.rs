@@ -176,6 +176,18 @@ struct LaneTire {
 }
 
 impl LaneTire {
+    /// Puts `tire` in lane `l`.
+    fn load(&mut self, l: usize, tire: &MagicFormula) {
+        let MagicFormula { b, c, d, e } = *tire;
+        self.b.0[l] = b;
+        self.c.0[l] = c;
+        self.d.0[l] = d;
+        self.e.0[l] = e;
+        self.series[0].0[l] = tire.series_coefficient();
+        self.series[1].0[l] = d * b;
+        self.any_curved = self.e.0.iter().any(|&e| e != 0.0);
+    }
+
     #[inline(always)]
     fn mu_over_slip(&self, slip_sq: V) -> V {
         let series = (self.c - slip_sq * self.series[0]) * self.series[1];
@@ -204,6 +216,42 @@ impl LaneTire {
         let g = self.mu_over_slip(sx * sx + sy * sy);
         [-sx * g, -sy * g]
     }
+}
+
+/// [`MagicFormula::mu_over_slip`] of `tire` at each of `slips_sq`, [`LANES`] at a time and
+/// bit for bit: the steady-state solver's scans of thousands of slips.
+pub(crate) fn mu_over_slip_all(tire: &MagicFormula, slips_sq: &[f64]) -> Vec<f64> {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2 (checked just above), the only requirement of a
+            // `target_feature` function.
+            #[allow(unsafe_code)]
+            return unsafe { mu_over_slip_avx2(tire, slips_sq) };
+        }
+    }
+    mu_over_slip_lanes(tire, slips_sq)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn mu_over_slip_avx2(tire: &MagicFormula, slips_sq: &[f64]) -> Vec<f64> {
+    mu_over_slip_lanes(tire, slips_sq)
+}
+
+#[inline(always)]
+fn mu_over_slip_lanes(tire: &MagicFormula, slips_sq: &[f64]) -> Vec<f64> {
+    let mut lanes = LaneTire::default();
+    for l in 0..LANES {
+        lanes.load(l, tire);
+    }
+    let mut out = Vec::with_capacity(slips_sq.len());
+    for chunk in slips_sq.chunks(LANES) {
+        // A short last chunk repeats its last slip in the unused lanes.
+        let slip_sq = V(std::array::from_fn(|l| chunk[l.min(chunk.len() - 1)]));
+        out.extend_from_slice(&lanes.mu_over_slip(slip_sq).0[..chunk.len()]);
+    }
+    out
 }
 
 /// The base model's parameters per lane, as [`BaseModel`]'s rates read them.
@@ -278,14 +326,7 @@ impl LaneModel {
             self.external[k].0[l] = *f;
         }
         for (lane_tire, tire) in self.tires.iter_mut().zip(&model.tires) {
-            let MagicFormula { b, c, d, e } = *tire;
-            lane_tire.b.0[l] = b;
-            lane_tire.c.0[l] = c;
-            lane_tire.d.0[l] = d;
-            lane_tire.e.0[l] = e;
-            lane_tire.series[0].0[l] = tire.series_coefficient();
-            lane_tire.series[1].0[l] = d * b;
-            lane_tire.any_curved = lane_tire.e.0.iter().any(|&e| e != 0.0);
+            lane_tire.load(l, tire);
         }
     }
 
@@ -712,6 +753,21 @@ mod tests {
                 (model, x)
             })
             .collect()
+    }
+
+    #[test]
+    fn mu_over_slip_on_lanes_is_the_scalar_one_bit_for_bit() {
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        for params in [VehicleParams::paper(), VehicleParams::tenth_scale()] {
+            for tire in params.tires() {
+                // Log-uniform slips from 1e-7 to 1e3 cover the small-slip series and atan's
+                // three branches; 1001 is not a multiple of the lanes.
+                let slips_sq: Vec<f64> = (0..1001).map(|_| 10f64.powf(rng.random_range(-14.0..6.0))).collect();
+                let want: Vec<f64> = slips_sq.iter().map(|&s| tire.mu_over_slip(s)).collect();
+                let got = mu_over_slip_all(&tire, &slips_sq);
+                assert!(got.iter().zip(&want).all(|(g, w)| g.to_bits() == w.to_bits()), "tire {tire:?}");
+            }
+        }
     }
 
     /// The env's default rack (drift_env.envs.config): 50° lock, lock to lock in one second.

@@ -3,22 +3,34 @@
 
 /// Roots of `f` on `[lo, hi]` found as sign changes between `n + 1` grid points, ascending.
 /// Double roots that touch zero without crossing it are found only if a grid point hits them.
+/// The solver scans with [`sampled_roots`]; this is its reference in the tests.
+#[cfg(test)]
 pub fn all_roots(f: impl Fn(f64) -> f64, lo: f64, hi: f64, n: usize) -> Vec<f64> {
-    let grid = |i: usize| lo + (hi - lo) * i as f64 / n as f64;
+    let samples: Vec<f64> = (0..=n).map(|i| f(grid_point(lo, hi, n, i))).collect();
+    sampled_roots(&samples, f, lo, hi)
+}
+
+/// Point `i` of the grid of `n + 1` points from `lo` to `hi`.
+pub fn grid_point(lo: f64, hi: f64, n: usize, i: usize) -> f64 {
+    lo + (hi - lo) * i as f64 / n as f64
+}
+
+/// [`all_roots`] with the scan's values given: `samples[i]` must be `f` at
+/// [`grid_point`]`(lo, hi, samples.len() - 1, i)`, computed however is fastest, bit for bit.
+pub fn sampled_roots(samples: &[f64], f: impl Fn(f64) -> f64, lo: f64, hi: f64) -> Vec<f64> {
+    let n = samples.len() - 1;
+    let x = |i: usize| grid_point(lo, hi, n, i);
     let mut roots = Vec::new();
-    let (mut x0, mut f0) = (lo, f(lo));
-    for i in 1..=n {
-        let x1 = grid(i);
-        let f1 = f(x1);
+    for (i, pair) in samples.windows(2).enumerate() {
+        let [f0, f1] = [pair[0], pair[1]];
         if f0 == 0.0 {
-            roots.push(x0);
+            roots.push(x(i));
         } else if f0.is_finite() && f1.is_finite() && f0 * f1 < 0.0 {
-            roots.push(bisect(&f, x0, f0, x1));
+            roots.push(bisect(&f, x(i), f0, x(i + 1)));
         }
-        (x0, f0) = (x1, f1);
     }
-    if f0 == 0.0 {
-        roots.push(x0);
+    if samples[n] == 0.0 {
+        roots.push(x(n));
     }
     roots
 }

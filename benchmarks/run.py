@@ -260,7 +260,7 @@ def main() -> None:
         f"| {COMPARED[key][0]} | {before:,.0f} | {now:,.0f} | {ratio:.2f} |"
         for key, (before, now, ratio) in compared.items()
     ]
-    print(f"\nagainst commit {commit} (env steps/s: {commit}, this build, the ratio):")
+    print(f"\nagainst commit {commit} (per s: {commit}, this build, the ratio):")
     print("\n".join(comparison))
     if not args.quick and source_checkout:
         evaluations = subprocess.run(

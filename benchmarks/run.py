@@ -13,12 +13,13 @@ the pure-Python implementation of the same model and integrator measured in the 
 
 Rows: the pure-Python model; Gymnasium's Pendulum-v1 through ``gymnasium.make`` (the floor of
 a minimal Python env); the single env through ``gymnasium.make``; the vector env through
-``gymnasium.make_vec`` at N = 1 ... 4096 on one thread and on all cores; ``DriftCourse-v0`` at
+``gymnasium.make_vec`` at N = 1 ... 4096 on one thread and on all cores, and on the four-wheel
+model at N = 1024; ``DriftCourse-v0`` at
 N = 256; the 1/10-scale car's env (``DriftCorneringTenthScale-v0``) single and at N = 1024; the
 stable-baselines3 adapter; the raw Rust kernel at N = 1 and 1024 (the same actions, no Python),
 so that the Python-boundary overhead of the vector step is the ratio of the two.
 
-A second table times five of these workloads and two resets on this build and on the commit
+A second table times six of these workloads and two resets on this build and on the commit
 before the SIMD lanes (``benchmarks/baseline.py`` builds it), alternating processes of the two
 builds.
 
@@ -68,8 +69,9 @@ regime), resets included. Every figure is a median over 5 repeats, and its ratio
 pure-Python implementation of the same model and integrator (`benchmarks/python_model.py`)
 measured in the same run: the machine is shared and noisy, so compare ratios, not absolute
 rates. The vector-env, SB3 and raw-kernel rows at one N start from the same seed and take the
-same actions. The two `DriftCorneringTenthScale-v0` rows take the same actions on the 1/10-scale
-car, its torque limit and random family scaled to it (docs/model.md §16).
+same actions, and so does the `model="four_wheel"` row on the four-wheel model (docs/model.md
+§15). The two `DriftCorneringTenthScale-v0` rows take the same actions on the 1/10-scale car,
+its torque limit and random family scaled to it (docs/model.md §16).
 
 | workload | env steps/s | x pure Python |
 |---|---|---|
@@ -80,7 +82,7 @@ car, its torque limit and random family scaled to it (docs/model.md §16).
 ## Against the commit before the SIMD lanes
 
 `benchmarks/baseline.py` (part of the same run) builds commit {commit}, main before the SIMD
-lanes, the target pool and the pose quadrature, from git in release mode, and times five of the
+lanes, the target pool and the pose quadrature, from git in release mode, and times six of the
 workloads above and two resets on it and on this build: one fresh process of each build in turn
 per repeat, 5 repeats. The ratio is the median over repeats of the two builds' ratio in the
 same repeat. Rates are env steps/s, the resets' env resets/s. Both builds step the same physics
@@ -197,6 +199,8 @@ def main() -> None:
         rows.append((f"vector env via make_vec, N = {n}, one thread", vector_env(n, steps(n), reps, threads=False)))
     for n in (1024, 4096):
         rows.append((f"vector env via make_vec, N = {n}, all cores", vector_env(n, steps(n), reps, threads=True)))
+    four_wheel = vector_env(1024, steps(1024), reps, False, model="four_wheel")
+    rows.append(('vector env via make_vec, N = 1024, one thread, model="four_wheel"', four_wheel))
     course = "DriftCourse-v0"
     rows.append((f"{course} via make_vec, N = 256, one thread", vector_env(256, steps(256), reps, False, course)))
     tenth = "DriftCorneringTenthScale-v0"

@@ -59,8 +59,8 @@ def batch_actions(n: int, steps: int, width: int = 2) -> np.ndarray:
     return np.random.default_rng(0).uniform(-1, 1, size=(steps, n, width)).astype(np.float32)
 
 
-def fresh_vector_env(n: int, threads: bool, env_id: str = "DriftCornering-v0"):
-    venv = gym.make_vec(env_id, num_envs=n, threads=threads)
+def fresh_vector_env(n: int, threads: bool, env_id: str = "DriftCornering-v0", **kwargs):
+    venv = gym.make_vec(env_id, num_envs=n, threads=threads, **kwargs)
     venv.reset(seed=0)
     return venv
 
@@ -79,9 +79,9 @@ def batched_rate(make_env: Callable[[], object], n: int, steps: int, repeats: in
     return statistics.median(rates)
 
 
-def vector_env(n: int, steps: int, repeats: int, threads: bool, env_id: str = "DriftCornering-v0") -> float:
-    """Env steps/s of the vector env's step through ``gymnasium.make_vec``."""
-    return batched_rate(lambda: fresh_vector_env(n, threads, env_id), n, steps, repeats)
+def vector_env(n: int, steps: int, repeats: int, threads: bool, env_id: str = "DriftCornering-v0", **kwargs) -> float:
+    """Env steps/s of the vector env's step through ``gymnasium.make_vec`` (``kwargs``: its keywords)."""
+    return batched_rate(lambda: fresh_vector_env(n, threads, env_id, **kwargs), n, steps, repeats)
 
 
 def sb3_env(n: int, steps: int, repeats: int) -> float:
@@ -136,6 +136,10 @@ COMPARED: dict[str, tuple[str, Callable[[float], float]]] = {
     "course": (
         "DriftCourse-v0 via make_vec, N = 256, one thread",
         lambda scale: vector_env(256, batched_steps(256, scale), 1, False, "DriftCourse-v0"),
+    ),
+    "four wheel": (
+        'vector env via make_vec, N = 1024, one thread, model="four_wheel"',
+        lambda scale: vector_env(1024, batched_steps(1024, scale), 1, False, model="four_wheel"),
     ),
     "sb3": (
         "stable-baselines3 DriftVecEnv, N = 16 (PPO's)",

@@ -560,8 +560,10 @@ def test_the_core_counts_the_integrators_model_evaluations():
     [
         ("DriftCornering-v0", {}),
         ("DriftCornering-v0", {"model": "suspension"}),
+        ("DriftCornering-v0", {"model": "four_wheel"}),
         ("DriftCorneringTenthScale-v0", {}),
         ("DriftCourse-v0", {}),
+        ("DriftCourse-v0", {"model": "four_wheel"}),
     ],
 )
 def test_simd_lanes_step_exactly_as_the_scalar_integrator(env_id, kwargs):

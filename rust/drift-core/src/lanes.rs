@@ -1,6 +1,6 @@
-//! The batch's integrator on SIMD lanes: [`LANES`] envs of the base model (also with the
-//! steering angle as a state, as [`crate::model::Steered`] has it) or of the suspension model
-//! advanced together, one per lane of an `f64` vector, by the adaptive scheme of
+//! The batch's integrator on SIMD lanes: [`LANES`] envs of the base model or of the four-wheel
+//! model (either also with the steering angle as a state, as [`crate::model::Steered`] has it),
+//! or of the suspension model, advanced together, one per lane of an `f64` vector, by the adaptive scheme of
 //! [`crate::integrate`].
 //!
 //! Each lane keeps its own step size, accepts or rejects its own steps, and when its env's
@@ -10,7 +10,8 @@
 //! Every operation is the scalar path's, in the same order, lane by lane: the model's branches
 //! become blends that compute both sides, and where the scalar path calls libm (exp_m1 and
 //! powf in the step control, sin and cos of the heading, the steering angle and the pitch, the
-//! rack's tanh, atan in the tire's curvature term) each lane calls it. The step control itself
+//! rack's tanh, atan in the tire's curvature term) each lane calls it; the four-wheel model's
+//! sums over its wheels add in the scalar path's order. The step control itself
 //! (the linear part, the error ratio, the step sizes) is the scalar path's functions, called
 //! per lane. So a lane's trajectory, its evaluation count and its errors are those of
 //! [`Integrator::advance`](crate::integrate::Integrator::advance) bit for bit (tested), and no
@@ -280,6 +281,15 @@ struct LaneModel {
     dampers: [V; 2],
     pitch_inertia: V,
     gravity: V,
+    /// The four-wheel model's ([`FourWheelModel`](crate::model::FourWheelModel)) instead of the single track's.
+    four_wheel: bool,
+    /// Its wheels' positions (x, y) from the centre of mass, in [`crate::model::WHEELS`] order.
+    wheel_positions: [[V; 2]; 4],
+    /// Its static loads per wheel [front, rear] and load transfers per newton of m a_x (h/2L)
+    /// and of m a_y [front, rear].
+    wheel_statics: [V; 2],
+    transfer_x: V,
+    transfer_y: [V; 2],
 }
 
 impl LaneModel {
@@ -309,6 +319,20 @@ impl LaneModel {
         self.dampers[1].0[l] = p.damper_rear;
         self.pitch_inertia.0[l] = p.pitch_inertia;
         self.gravity.0[l] = p.gravity;
+        // FourWheelModel::positions and loads' constants.
+        let (l_wheelbase, h, weight) = (p.wheelbase(), p.cg_height, p.mass * p.gravity);
+        let (half_front, half_rear) = (0.5 * p.track_front, 0.5 * p.track_rear);
+        let positions =
+            [[p.l_front, half_front], [p.l_front, -half_front], [-p.l_rear, half_rear], [-p.l_rear, -half_rear]];
+        for (lane_position, position) in self.wheel_positions.iter_mut().zip(positions) {
+            set_lane(lane_position, l, &position);
+        }
+        self.wheel_statics[0].0[l] = 0.5 * weight * p.l_rear / l_wheelbase;
+        self.wheel_statics[1].0[l] = 0.5 * weight * p.l_front / l_wheelbase;
+        self.transfer_x.0[l] = 0.5 * h / l_wheelbase;
+        let chi = p.roll_stiffness_front;
+        self.transfer_y[0].0[l] = chi * h / p.track_front;
+        self.transfer_y[1].0[l] = (1.0 - chi) * h / p.track_rear;
         self.sin.0[l] = model.steering.sin;
         self.cos.0[l] = model.steering.cos;
         self.l_front.0[l] = p.l_front;
@@ -339,7 +363,6 @@ impl LaneModel {
     fn rates<const N: usize>(&self, s: &[V; N], torques: &[V; 2], with_pose: bool) -> [V; N] {
         let (steered, suspension) = (N == STEERED_BASE_STATES, N == SUSPENSION_STATES);
         let [vx, vy, r, wf, wr] = [s[0], s[1], s[2], s[3], s[4]];
-        let heading = s[POSE[2]];
         // The steering's sine and cosine: the model's, or libm's of the state δ per lane (as
         // BaseModel::at_steering takes them).
         let (mut sin, mut cos) = (self.sin, self.cos);
@@ -348,23 +371,67 @@ impl LaneModel {
                 (sin.0[l], cos.0[l]) = s[BASE_STATES].0[l].sin_cos();
             }
         }
-        // Axle contact velocities (BaseModel::axle_velocities).
-        let lateral_front = vy + r * self.l_front;
-        let front_v = [vx * cos + lateral_front * sin, lateral_front * cos - vx * sin];
-        let rear_v = [vx, vy - r * self.l_rear];
-        let mu_f = self.tires[0].friction(front_v[0], front_v[1], wf * self.radius[0]);
-        let mu_r = self.tires[1].friction(rear_v[0], rear_v[1], wr * self.radius[1]);
-        let (load_f, load_r) = if suspension {
-            self.suspension_loads(s[8], s[9], s[10], s[11])
+        let (front, rear, drive, differential, heave_pitch) = if self.four_wheel {
+            let (front, rear, drive, differential) = self.four_wheel_forces([vx, vy, r, wf, wr], sin, cos);
+            (front, rear, drive, Some(differential), None)
         } else {
-            // Static load transfer (BaseModel::transfer_loads).
-            let denom = (mu_f[0] * cos - mu_f[1] * sin - mu_r[0]) * self.cg_height + self.wheelbase;
-            let load_f = (-mu_r[0] * self.cg_height + self.l_rear) * self.weight / denom;
-            (load_f, -load_f + self.weight)
+            // Axle contact velocities (BaseModel::axle_velocities).
+            let lateral_front = vy + r * self.l_front;
+            let front_v = [vx * cos + lateral_front * sin, lateral_front * cos - vx * sin];
+            let rear_v = [vx, vy - r * self.l_rear];
+            let mu_f = self.tires[0].friction(front_v[0], front_v[1], wf * self.radius[0]);
+            let mu_r = self.tires[1].friction(rear_v[0], rear_v[1], wr * self.radius[1]);
+            let (load_f, load_r) = if suspension {
+                self.suspension_loads(s[8], s[9], s[10], s[11])
+            } else {
+                // Static load transfer (BaseModel::transfer_loads).
+                let denom = (mu_f[0] * cos - mu_f[1] * sin - mu_r[0]) * self.cg_height + self.wheelbase;
+                let load_f = (-mu_r[0] * self.cg_height + self.l_rear) * self.weight / denom;
+                (load_f, -load_f + self.weight)
+            };
+            // Heave and pitch (SuspensionModel's rates), cos θ from its own libm call as there.
+            let heave_pitch = if suspension {
+                let body_fx = (mu_f[0] * cos - mu_f[1] * sin) * load_f + mu_r[0] * load_r;
+                let z_ddot = (load_f + load_r) / self.mass - self.gravity;
+                let pitch_cos = s[10].map(f64::cos);
+                let pitch_ddot = ((load_f * self.l_front - load_r * self.l_rear) * pitch_cos
+                    + (self.cg_height + s[8]) * body_fx)
+                    / self.pitch_inertia;
+                Some([s[9], z_ddot, s[11], pitch_ddot])
+            } else {
+                None
+            };
+            // Forces (BaseModel::rates_with_loads).
+            let front = [mu_f[0] * load_f, mu_f[1] * load_f];
+            let rear = [mu_r[0] * load_r, mu_r[1] * load_r];
+            (front, rear, [front[0], rear[0]], None, heave_pitch)
         };
-        // Forces and accelerations (BaseModel::rates_with_loads, chassis_accelerations).
-        let front = [mu_f[0] * load_f, mu_f[1] * load_f];
-        let rear = [mu_r[0] * load_r, mu_r[1] * load_r];
+        let mut base = self.chassis_rates(s, torques, with_pose, (sin, cos), (front, rear), drive);
+        if let Some(moment) = differential {
+            base[2] = base[2] + moment / self.yaw_inertia;
+        }
+        std::array::from_fn(|k| match (k, heave_pitch) {
+            _ if k < BASE_STATES => base[k],
+            (_, Some(heave_pitch)) => heave_pitch[k - BASE_STATES],
+            _ => self.rack_rate(s[BASE_STATES]),
+        })
+    }
+
+    /// The chassis' and the wheels' rates and the pose's ([`BaseModel::chassis_accelerations`],
+    /// [`crate::model::pose_rates`]) from the axles' forces, the front's in its wheel frame, and
+    /// the wheels' drive forces; with the steering as a state, the rack's rate after them.
+    #[inline(always)]
+    fn chassis_rates<const N: usize>(
+        &self,
+        s: &[V; N],
+        torques: &[V; 2],
+        with_pose: bool,
+        (sin, cos): (V, V),
+        (front, rear): ([V; 2], [V; 2]),
+        drive: [V; 2],
+    ) -> [V; BASE_STATES] {
+        let [vx, vy, r] = [s[0], s[1], s[2]];
+        let heading = s[POSE[2]];
         let [ext_fx, ext_fy, ext_rx, ext_ry] = self.external;
         let body_fx = front[0] * cos - front[1] * sin + ext_fx;
         let body_fy = front[0] * sin + front[1] * cos + ext_fy;
@@ -377,31 +444,62 @@ impl LaneModel {
                 (sin_h.0[l], cos_h.0[l]) = heading.0[l].sin_cos();
             }
         }
-        let base = [
+        [
             (body_fx + rear_x) / self.mass + vy * r,
             (body_fy + rear_y) / self.mass - vx * r,
             (body_fy * self.l_front - rear_y * self.l_rear) / self.yaw_inertia,
-            (torques[0] - front[0] * self.radius[0]) / self.wheel_inertia[0],
-            (torques[1] - rear[0] * self.radius[1]) / self.wheel_inertia[1],
+            (torques[0] - drive[0] * self.radius[0]) / self.wheel_inertia[0],
+            (torques[1] - drive[1] * self.radius[1]) / self.wheel_inertia[1],
             vx * cos_h - vy * sin_h,
             vx * sin_h + vy * cos_h,
             if with_pose { r } else { V::splat(0.0) },
-        ];
-        if steered {
-            return std::array::from_fn(|k| if k < BASE_STATES { base[k] } else { self.rack_rate(s[BASE_STATES]) });
+        ]
+    }
+
+    /// The four-wheel model's forces ([`FourWheelModel`](crate::model::FourWheelModel)'s friction, loads and rates) at
+    /// `planar` = (V_x, V_y, r, ω_F, ω_R): the front pair's summed force in the front wheel
+    /// frame, the rear pair's, each axle's drive force, and the yaw moment of the left-right
+    /// difference.
+    #[inline(always)]
+    fn four_wheel_forces(&self, planar: [V; 5], sin: V, cos: V) -> ([V; 2], [V; 2], [V; 2], V) {
+        let [vx, vy, r, wf, wr] = planar;
+        let mut wheel_mu = [[V::splat(0.0); 2]; 4];
+        let mut body_mu = [[V::splat(0.0); 2]; 4];
+        for (i, [x, y]) in self.wheel_positions.into_iter().enumerate() {
+            let (cx, cy) = (vx - r * y, vy + r * x);
+            if i < 2 {
+                let mu = self.tires[0].friction(cx * cos + cy * sin, cy * cos - cx * sin, wf * self.radius[0]);
+                wheel_mu[i] = mu;
+                body_mu[i] = [mu[0] * cos - mu[1] * sin, mu[0] * sin + mu[1] * cos];
+            } else {
+                let mu = self.tires[1].friction(cx, cy, wr * self.radius[1]);
+                wheel_mu[i] = mu;
+                body_mu[i] = mu;
+            }
         }
-        if !suspension {
-            return std::array::from_fn(|k| base[k]);
-        }
-        // Heave and pitch (SuspensionModel's rates), cos θ from its own libm call as there.
-        let body_fx = (mu_f[0] * cos - mu_f[1] * sin) * load_f + mu_r[0] * load_r;
-        let z_ddot = (load_f + load_r) / self.mass - self.gravity;
-        let pitch_cos = s[10].map(f64::cos);
-        let pitch_ddot = ((load_f * self.l_front - load_r * self.l_rear) * pitch_cos
-            + (self.cg_height + s[8]) * body_fx)
-            / self.pitch_inertia;
-        let heave_pitch = [s[9], z_ddot, s[11], pitch_ddot];
-        std::array::from_fn(|k| if k < BASE_STATES { base[k] } else { heave_pitch[k - BASE_STATES] })
+        // FourWheelModel::loads: its 2 x 2 system, its sums in its order (f64's Sum starts at −0).
+        let sum = |terms: [V; 4]| V::splat(-0.0) + terms[0] + terms[1] + terms[2] + terms[3];
+        let tx = self.transfer_x;
+        let per_fx = [-tx, -tx, tx, tx];
+        let [qf, qr] = self.transfer_y;
+        let per_fy = [-qf, qf, -qr, qr];
+        let [front_static, rear_static] = self.wheel_statics;
+        let statics = [front_static, front_static, rear_static, rear_static];
+        let weighted = |k: usize, by: [V; 4]| sum(std::array::from_fn(|i| body_mu[i][k] * by[i]));
+        let a = [[1.0 - weighted(0, per_fx), -weighted(0, per_fy)], [-weighted(1, per_fx), 1.0 - weighted(1, per_fy)]];
+        let b = [weighted(0, statics), weighted(1, statics)];
+        let det = a[0][0] * a[1][1] - a[0][1] * a[1][0];
+        let fx = (b[0] * a[1][1] - a[0][1] * b[1]) / det;
+        let fy = (a[0][0] * b[1] - a[1][0] * b[0]) / det;
+        let loads: [V; 4] = std::array::from_fn(|i| (statics[i] + per_fx[i] * fx + per_fy[i] * fy).map(|v| v.max(0.0)));
+        // FourWheelModel::forces and rates.
+        let body: [[V; 2]; 4] = std::array::from_fn(|i| [body_mu[i][0] * loads[i], body_mu[i][1] * loads[i]]);
+        let drive: [V; 4] = std::array::from_fn(|i| wheel_mu[i][0] * loads[i]);
+        let (front_x, front_y) = (body[0][0] + body[1][0], body[0][1] + body[1][1]);
+        let front = [front_x * cos + front_y * sin, front_y * cos - front_x * sin];
+        let rear = [body[2][0] + body[3][0], body[2][1] + body[3][1]];
+        let differential = sum(std::array::from_fn(|i| -self.wheel_positions[i][1] * body[i][0]));
+        (front, rear, [drive[0] + drive[1], drive[2] + drive[3]], differential)
     }
 
     /// The suspension model's loads ([`crate::model::suspension_loads`]), lane by lane.
@@ -450,7 +548,8 @@ pub struct LaneJob<'a, const N: usize> {
     pub expected_evaluations: usize,
 }
 
-/// The adaptive scheme's settings for one batch step ([`crate::integrate::Integrator::Adaptive`]).
+/// What one batch step's jobs share: the adaptive scheme's settings
+/// ([`crate::integrate::Integrator::Adaptive`]) and the model.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Settings {
     /// Control interval, s.
@@ -461,6 +560,8 @@ pub struct Settings {
     pub first_step: f64,
     /// How the pose is integrated.
     pub pose: PoseMethod,
+    /// The envs are the four-wheel models ([`FourWheelModel`](crate::model::FourWheelModel)) of their jobs' base models.
+    pub four_wheel: bool,
 }
 
 /// Advances every job by one interval with the adaptive scheme, [`LANES`] at a time; returns
@@ -550,14 +651,18 @@ struct Lane {
 
 #[inline(always)]
 fn advance_base_lanes<const N: usize>(jobs: &mut [LaneJob<'_, N>], settings: Settings) -> Vec<Result<usize>> {
-    let Settings { dt, tolerance, first_step, pose } = settings;
+    let Settings { dt, tolerance, first_step, pose, four_wheel } = settings;
     let quadrature = pose == PoseMethod::Quadrature;
     let mut results: Vec<Result<usize>> = (0..jobs.len()).map(|_| Ok(0)).collect();
     let Some(first) = jobs.first() else { return results };
     let mut model = LaneModel::new(first.model);
+    model.four_wheel = four_wheel;
     let refuse = |reason: &str| jobs.iter().map(|_| Err(DriftError::invalid("lanes", reason))).collect();
     if ![BASE_STATES, STEERED_BASE_STATES, SUSPENSION_STATES].contains(&N) {
         return refuse("the lanes integrate 8 (base), 9 (steered base) or 12 (suspension) states");
+    }
+    if N == SUSPENSION_STATES && four_wheel {
+        return refuse("the four-wheel model has no suspension states");
     }
     if N == STEERED_BASE_STATES && jobs.iter().any(|job| job.servo.is_none()) {
         return refuse("a steered lane job needs its rack");
@@ -718,7 +823,7 @@ fn advance_base_lanes<const N: usize>(jobs: &mut [LaneJob<'_, N>], settings: Set
 mod tests {
     use super::*;
     use crate::integrate::Integrator;
-    use crate::model::{Steered, SuspensionModel};
+    use crate::model::{FourWheelModel, Steered, SuspensionModel};
     use crate::params::VehicleParams;
     use crate::sim::initial_state;
     use rand::{Rng, SeedableRng};
@@ -779,10 +884,10 @@ mod tests {
 
     /// 40 control steps of 10 ms under random torques (and with the steering as a state,
     /// random steering commands) switching every step, on the base model (N = 8), with the
-    /// steering as a state (9) or on the suspension model (12, from random heave and pitch):
-    /// every env's state, evaluation count and error from the lanes equal the scalar
-    /// integrator's, bit for bit.
-    fn lanes_equal_the_scalar_path<const N: usize>(params: VehicleParams, pose: PoseMethod) {
+    /// steering as a state (9) or on the suspension model (12, from random heave and pitch),
+    /// or on the four-wheel model (8 or 9): every env's state, evaluation count and error from
+    /// the lanes equal the scalar integrator's, bit for bit.
+    fn lanes_equal_the_scalar_path<const N: usize>(params: VehicleParams, pose: PoseMethod, four_wheel: bool) {
         let steered = N == STEERED_BASE_STATES;
         let Integrator::Adaptive { tolerance, first_step, .. } = Integrator::default() else { unreachable!() };
         let integrator = Integrator::Adaptive { tolerance, first_step, pose };
@@ -821,10 +926,20 @@ mod tests {
                 .zip(torques.iter().zip(&commands))
                 .map(|(((model, _), x), (&u, command))| {
                     let x = x as &mut [f64];
+                    let steered_x = x.first_chunk_mut::<STEERED_BASE_STATES>();
                     match (command, N) {
+                        (Some((servo, command)), _) if four_wheel => {
+                            let plant = FourWheelModel { base: model.clone() };
+                            let plant = Steered { plant, servo: *servo, command: *command };
+                            integrator.advance(&plant, steered_x.unwrap(), u, dt)
+                        }
                         (Some((servo, command)), _) => {
                             let plant = Steered { plant: model.clone(), servo: *servo, command: *command };
-                            integrator.advance(&plant, x.first_chunk_mut::<STEERED_BASE_STATES>().unwrap(), u, dt)
+                            integrator.advance(&plant, steered_x.unwrap(), u, dt)
+                        }
+                        (None, _) if four_wheel => {
+                            let plant = FourWheelModel { base: model.clone() };
+                            integrator.advance(&plant, x.first_chunk_mut::<BASE_STATES>().unwrap(), u, dt)
                         }
                         (None, SUSPENSION_STATES) => {
                             let plant = SuspensionModel { base: model.clone() };
@@ -848,7 +963,7 @@ mod tests {
                     expected_evaluations,
                 })
                 .collect();
-            let got = advance_base(&mut jobs, Settings { dt, tolerance, first_step, pose });
+            let got = advance_base(&mut jobs, Settings { dt, tolerance, first_step, pose, four_wheel });
             last_evaluations = expected.iter().map(|r| *r.as_ref().unwrap_or(&0)).collect();
             for (i, (want, got)) in expected.iter().zip(&got).enumerate() {
                 match (want, got) {
@@ -867,9 +982,11 @@ mod tests {
     /// [`lanes_equal_the_scalar_path`] on every model the lanes integrate, with either pose method.
     fn lanes_equal_the_scalar_path_on_every_model(params: VehicleParams) {
         for pose in [PoseMethod::Stages, PoseMethod::Quadrature] {
-            lanes_equal_the_scalar_path::<BASE_STATES>(params.clone(), pose);
-            lanes_equal_the_scalar_path::<STEERED_BASE_STATES>(params.clone(), pose);
-            lanes_equal_the_scalar_path::<SUSPENSION_STATES>(params.clone(), pose);
+            for four_wheel in [false, true] {
+                lanes_equal_the_scalar_path::<BASE_STATES>(params.clone(), pose, four_wheel);
+                lanes_equal_the_scalar_path::<STEERED_BASE_STATES>(params.clone(), pose, four_wheel);
+            }
+            lanes_equal_the_scalar_path::<SUSPENSION_STATES>(params.clone(), pose, false);
         }
     }
 
@@ -888,7 +1005,8 @@ mod tests {
     fn other_state_counts_are_refused() {
         let model = BaseModel::new(VehicleParams::paper(), 0.1).unwrap();
         let mut state = [1.0; 10];
-        let settings = Settings { dt: 0.01, tolerance: 1e-9, first_step: 1e-3, pose: PoseMethod::Stages };
+        let settings =
+            Settings { dt: 0.01, tolerance: 1e-9, first_step: 1e-3, pose: PoseMethod::Stages, four_wheel: false };
         let job = LaneJob { model: &model, state: &mut state, torques: [0.0; 2], servo: None, expected_evaluations: 0 };
         let results = advance_base(&mut [job], settings);
         assert!(results[0].as_ref().unwrap_err().to_string().contains("12 (suspension)"));
@@ -896,7 +1014,8 @@ mod tests {
 
     #[test]
     fn no_jobs_is_no_work() {
-        let settings = Settings { dt: 0.01, tolerance: 1e-9, first_step: 1e-3, pose: PoseMethod::Stages };
+        let settings =
+            Settings { dt: 0.01, tolerance: 1e-9, first_step: 1e-3, pose: PoseMethod::Stages, four_wheel: false };
         assert!(advance_base::<BASE_STATES>(&mut [], settings).is_empty());
     }
 }

@@ -263,10 +263,11 @@ fn the_simd_lanes_step_the_batch_exactly_as_the_scalar_integrator() {
         ..env_config(random_family())
     };
     let seeds: Vec<u64> = (0..300).collect();
-    // Torque actions, the steering as an action too (the rack's state on the lanes), and the
-    // suspension model.
+    // Torque actions, the steering as an action too (the rack's state on the lanes), the
+    // suspension model, and the four-wheel model with either action.
     let suspension = drift_core::env::EnvConfig { model: ModelKind::Suspension, ..config.clone() };
-    for config in [config.clone(), steered(config), suspension] {
+    let four_wheel = drift_core::env::EnvConfig { model: ModelKind::FourWheel, ..config.clone() };
+    for config in [config.clone(), steered(config), suspension, four_wheel.clone(), steered(four_wheel)] {
         let mut runs = [true, false].map(|lanes| {
             let mut env = BatchEnv::new(config.clone(), &seeds).unwrap();
             env.reset_all().unwrap();

@@ -549,10 +549,9 @@ impl Kernel<'_> {
         let dim = config.action_dim();
         let action = |i: usize| &self.actions[dim * (first + i)..dim * (first + i + 1)];
         let lanes = match *self.integrator {
-            Integrator::Adaptive { tolerance, first_step, pose }
-                if self.lanes && slots.len() >= LANES && config.model != ModelKind::FourWheel =>
-            {
-                Some(lanes::Settings { dt: config.control_dt, tolerance, first_step, pose })
+            Integrator::Adaptive { tolerance, first_step, pose } if self.lanes && slots.len() >= LANES => {
+                let four_wheel = config.model == ModelKind::FourWheel;
+                Some(lanes::Settings { dt: config.control_dt, tolerance, first_step, pose, four_wheel })
             }
             _ => None,
         };

@@ -1,7 +1,7 @@
 //! The batch's integrator on SIMD lanes: [`LANES`] envs of the base model or of the four-wheel
 //! model (either also with the steering angle as a state, as [`crate::model::Steered`] has it),
-//! or of the suspension model, advanced together, one per lane of an `f64` vector, by the adaptive scheme of
-//! [`crate::integrate`].
+//! or of the suspension model, advanced together, one per lane of an `f64` vector, by the
+//! adaptive scheme of [`crate::integrate`].
 //!
 //! Each lane keeps its own step size, accepts or rejects its own steps, and when its env's
 //! control interval ends it takes the next env of the batch at once ("lane refill"), so the
@@ -281,7 +281,8 @@ struct LaneModel {
     dampers: [V; 2],
     pitch_inertia: V,
     gravity: V,
-    /// The four-wheel model's ([`FourWheelModel`](crate::model::FourWheelModel)) instead of the single track's.
+    /// The rates are the four-wheel model's ([`crate::model::FourWheelModel`]), not the single
+    /// track's.
     four_wheel: bool,
     /// Its wheels' positions (x, y) from the centre of mass, in [`crate::model::WHEELS`] order.
     wheel_positions: [[V; 2]; 4],
@@ -419,7 +420,7 @@ impl LaneModel {
 
     /// The chassis' and the wheels' rates and the pose's ([`BaseModel::chassis_accelerations`],
     /// [`crate::model::pose_rates`]) from the axles' forces, the front's in its wheel frame, and
-    /// the wheels' drive forces; with the steering as a state, the rack's rate after them.
+    /// the wheels' drive forces.
     #[inline(always)]
     fn chassis_rates<const N: usize>(
         &self,
@@ -456,10 +457,10 @@ impl LaneModel {
         ]
     }
 
-    /// The four-wheel model's forces ([`FourWheelModel`](crate::model::FourWheelModel)'s friction, loads and rates) at
-    /// `planar` = (V_x, V_y, r, ω_F, ω_R): the front pair's summed force in the front wheel
-    /// frame, the rear pair's, each axle's drive force, and the yaw moment of the left-right
-    /// difference.
+    /// The four-wheel model's forces (as [`crate::model::FourWheelModel`]'s friction, loads and
+    /// rates compute them) at `planar` = (V_x, V_y, r, ω_F, ω_R): the front pair's summed force
+    /// in the front wheel frame, the rear pair's, each axle's drive force, and the yaw moment of
+    /// the left-right difference.
     #[inline(always)]
     fn four_wheel_forces(&self, planar: [V; 5], sin: V, cos: V) -> ([V; 2], [V; 2], [V; 2], V) {
         let [vx, vy, r, wf, wr] = planar;
@@ -560,7 +561,8 @@ pub struct Settings {
     pub first_step: f64,
     /// How the pose is integrated.
     pub pose: PoseMethod,
-    /// The envs are the four-wheel models ([`FourWheelModel`](crate::model::FourWheelModel)) of their jobs' base models.
+    /// The envs are the four-wheel models ([`crate::model::FourWheelModel`]) of their jobs'
+    /// base models.
     pub four_wheel: bool,
 }
 

@@ -15,8 +15,9 @@ pub fn grid_point(lo: f64, hi: f64, n: usize, i: usize) -> f64 {
     lo + (hi - lo) * i as f64 / n as f64
 }
 
-/// [`all_roots`] with the scan's values given: `samples[i]` must be `f` at
-/// [`grid_point`]`(lo, hi, samples.len() - 1, i)`, computed however is fastest, bit for bit.
+/// The roots of `f` a scan of `samples` finds: `samples[i]` is `f` at [`grid_point`]`(lo, hi,
+/// samples.len() - 1, i)`, computed however is fastest. Only the samples' signs choose the
+/// brackets, and the bisection evaluates `f` itself.
 pub fn sampled_roots(samples: &[f64], f: impl Fn(f64) -> f64, lo: f64, hi: f64) -> Vec<f64> {
     let n = samples.len() - 1;
     let x = |i: usize| grid_point(lo, hi, n, i);

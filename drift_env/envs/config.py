@@ -219,9 +219,10 @@ class DriftConfig:
     )
     target_pool: int = _keyword(
         0,
-        "with scenario='random', how many of the family's targets are solved once per process (about 0.5 ms each) for "
-        "each reset to draw one from, uniformly: a reset then costs microseconds (docs/model.md section 10); 0 solves "
-        "each reset's own",
+        "with scenario='random', how many of the family's targets are solved once per process (each as costly as a "
+        "reset that solves its own) for each reset to draw one from, uniformly: a reset then costs microseconds "
+        "(docs/speed.md), and every run of the config draws from the same targets (docs/model.md section 10); 0 "
+        "solves each reset's own",
     )
     control_hz: float = _keyword(100.0, "control rate, Hz; torques are held between steps", "100")
     episode_seconds: float = _keyword(5.0, "episode length, s", "5")

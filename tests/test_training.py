@@ -38,6 +38,7 @@ def test_train_a_few_thousand_steps_then_evaluate_one_episode_per_policy(tmp_pat
     assert any((run_dir / "tb").iterdir())
     recorded = json.loads((run_dir / "versions.json").read_text())
     assert len(recorded["git_commit"]) == 40 and recorded["packages"]["torch"]
+    assert recorded["cpu"]["torch_capability"] and "model" in recorded["cpu"]
 
     out = tmp_path / "results"
     evaluate.main(

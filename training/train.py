@@ -18,6 +18,7 @@ its state after the last evaluation, and the same command continues from there.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import shlex
 import shutil
@@ -34,9 +35,24 @@ POLICY_DIR = ROOT / "drift_env" / "policies"
 RECORDED_PACKAGES = ("drift-env", "numpy", "torch", "gymnasium", "stable-baselines3")
 
 
+def cpu() -> dict[str, str | None]:
+    """The CPU as it shapes a run's floating point: its model, and the vector instructions
+    PyTorch's kernels chose on it (the same commit and packages on another CPU need not train
+    the same policy bit for bit)."""
+    import platform
+
+    import torch
+
+    model = None
+    with contextlib.suppress(OSError):
+        lines = Path("/proc/cpuinfo").read_text().splitlines()
+        model = next((line.split(":", 1)[1].strip() for line in lines if line.startswith("model name")), None)
+    return {"model": model or platform.processor() or None, "torch_capability": torch.backends.cpu.get_cpu_capability()}
+
+
 def versions() -> dict[str, object]:
-    """What a rerun needs to match: the git commit (and whether the tree had changes), Python
-    and the packages that shape the result."""
+    """What a rerun needs to match: the git commit (and whether the tree had changes), Python,
+    the packages that shape the result, and the CPU."""
     import importlib.metadata
     import platform
     import subprocess
@@ -54,6 +70,7 @@ def versions() -> dict[str, object]:
         "git_uncommitted_changes": None if status is None else bool(status),
         "python": platform.python_version(),
         "packages": {name: importlib.metadata.version(name) for name in RECORDED_PACKAGES},
+        "cpu": cpu(),
     }
 
 

@@ -14,10 +14,10 @@ the pure-Python implementation of the same model and integrator measured in the 
 Rows: the pure-Python model; Gymnasium's Pendulum-v1 through ``gymnasium.make`` (the floor of
 a minimal Python env); the single env through ``gymnasium.make``; the vector env through
 ``gymnasium.make_vec`` at N = 1 ... 4096 on one thread and on all cores, and on the four-wheel
-model at N = 1024; ``DriftCourse-v0`` at
-N = 256; the 1/10-scale car's env (``DriftCorneringTenthScale-v0``) single and at N = 1024; the
-stable-baselines3 adapter; the raw Rust kernel at N = 1 and 1024 (the same actions, no Python),
-so that the Python-boundary overhead of the vector step is the ratio of the two.
+model at N = 1024; ``DriftCourse-v0`` at N = 256; the 1/10-scale car's env
+(``DriftCorneringTenthScale-v0``) single and at N = 1024; the stable-baselines3 adapter; the raw
+Rust kernel at N = 1 and 1024 (the same actions, no Python), so that the Python-boundary
+overhead of the vector step is the ratio of the two.
 
 A second table times six of these workloads and two resets on this build and on the commit
 before the SIMD lanes (``benchmarks/baseline.py`` builds it), alternating processes of the two

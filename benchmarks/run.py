@@ -17,7 +17,8 @@ a minimal Python env); the single env through ``gymnasium.make``; the vector env
 model at N = 1024; ``DriftCourse-v0`` at N = 256; the 1/10-scale car's env
 (``DriftCorneringTenthScale-v0``) single and at N = 1024; the stable-baselines3 adapter; the raw
 Rust kernel at N = 1 and 1024 (the same actions, no Python), so that the Python-boundary
-overhead of the vector step is the ratio of the two.
+overhead of the vector step is the ratio of the two, and at N = 1024 on the scalar integrator
+instead of the SIMD lanes, alternated with the lanes repeat by repeat.
 
 A second table times six of these workloads and two resets on this build and on the commit
 before the SIMD lanes (``benchmarks/baseline.py`` builds it), alternating processes of the two
@@ -211,6 +212,13 @@ def main() -> None:
     rows.append(("raw Rust kernel, N = 1", kernel(1, steps(1), reps, threads=False)))
     rows.append(("raw Rust kernel, N = 1024, one thread", kernel(1024, steps(1024), reps, threads=False)))
     rows.append(("raw Rust kernel, N = 1024, all cores", kernel(1024, steps(1024), reps, threads=True)))
+    # The lanes against the scalar integrator of this build, alternated repeat by repeat.
+    paired = [
+        (kernel(1024, steps(1024), 1, False), kernel(1024, steps(1024), 1, False, lanes=False)) for _ in range(reps)
+    ]
+    scalar_row = "raw Rust kernel, N = 1024, one thread, scalar integrator (set_lanes(False))"
+    rows.append((scalar_row, statistics.median(scalar for _, scalar in paired)))
+    lanes_ratio = statistics.median(lanes / scalar for lanes, scalar in paired)
     source_checkout = (ROOT / "Cargo.toml").exists()  # the page, the evaluation counts and the baseline need it
     compared = compare(list(COMPARED), scale, reps) if source_checkout else {}
     per_env, total = memory_per_env()
@@ -234,6 +242,10 @@ def main() -> None:
     )
     notes.append(
         f"all cores / one thread at N = 1024: {table['vector env via make_vec, N = 1024, all cores'] / one:.2f}x"
+    )
+    notes.append(
+        f"SIMD lanes / scalar integrator, raw kernel at N = 1024, one thread: {lanes_ratio:.2f}x "
+        f"(the median over {reps} alternated pairs; the same result bit for bit, docs/model.md §12)"
     )
     notes.append(
         f"memory: {per_env:,.0f} bytes per env measured as RSS growth for 4096 envs ({total / 2**20:.1f} MB); "

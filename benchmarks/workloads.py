@@ -96,12 +96,18 @@ def sb3_env(n: int, steps: int, repeats: int) -> float:
     return batched_rate(make, n, steps, repeats)
 
 
-def kernel(n: int, steps: int, repeats: int, threads: bool) -> float:
-    """The same work as ``vector_env`` (same seed, same actions) stepped inside Rust."""
+def kernel(n: int, steps: int, repeats: int, threads: bool, lanes: bool = True) -> float:
+    """The same work as ``vector_env`` (same seed, same actions) stepped inside Rust; with
+    ``lanes=False`` on the scalar integrator instead of the SIMD lanes."""
     actions = batch_actions(n, steps)
-    return statistics.median(
-        steps * n / fresh_vector_env(n, threads).unwrapped._core.bench(actions) for _ in range(repeats)
-    )
+
+    def one() -> float:
+        core = fresh_vector_env(n, threads).unwrapped._core
+        if not lanes:
+            core.set_lanes(False)
+        return steps * n / core.bench(actions)
+
+    return statistics.median(one() for _ in range(repeats))
 
 
 def reset_rate(env_id: str, n: int, resets: int) -> float:

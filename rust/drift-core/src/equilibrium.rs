@@ -163,10 +163,6 @@ pub fn steady_states(radius: f64, speed: f64, sideslip: f64, params: &VehiclePar
     let rear_vx = speed * cos_b;
     let tan_alpha = (sin_b - p.l_rear / radius) / cos_b;
     let mu_ry = rear_fy / rear_fz;
-    let rear_slips = |t: f64| {
-        let ratio = t.exp();
-        [ratio - 1.0, ratio * tan_alpha]
-    };
     let rear_roots: Vec<f64> = rear_slip_roots(&rear_tire, tan_alpha, mu_ry)
         .into_iter()
         // ω_R r_R must exceed the slip floor ε for the slips to be the theoretical ones.
@@ -185,7 +181,7 @@ pub fn steady_states(radius: f64, speed: f64, sideslip: f64, params: &VehiclePar
     let mut front_failures = Vec::new();
     let mut steering_grid = None;
     for t in rear_roots {
-        let slip_rear = rear_slips(t);
+        let slip_rear = rear_slips(t, tan_alpha);
         let mu_rear = rear_tire.friction_from_slips(slip_rear[0], slip_rear[1]);
         let force_rear = [mu_rear[0] * rear_fz, mu_rear[1] * rear_fz];
 
@@ -278,6 +274,12 @@ pub fn steady_states(radius: f64, speed: f64, sideslip: f64, params: &VehiclePar
 /// lateral, left out.
 const STEERING_LIMIT: f64 = std::f64::consts::FRAC_PI_2 * (1.0 - 1e-9);
 
+/// The rear slips (s_Rx, s_Ry) at t = ln(1 + s_Rx): s_Ry = (1 + s_Rx) tan α_R.
+fn rear_slips(t: f64, tan_alpha: f64) -> [f64; 2] {
+    let ratio = t.exp();
+    [ratio - 1.0, ratio * tan_alpha]
+}
+
 /// e^t at the points t of the rear scan's grid, the same for every triple.
 fn rear_grid_ratios() -> &'static [f64] {
     static RATIOS: OnceLock<Box<[f64]>> = OnceLock::new();
@@ -298,13 +300,14 @@ fn rear_slip_roots(rear_tire: &MagicFormula, tan_alpha: f64, mu_ry: f64) -> Vec<
             sx * sx + sy * sy
         })
         .collect();
-    let mu_over_slip = crate::lanes::mu_over_slip_all(rear_tire, &slips_sq);
-    // friction_from_slips(s_x, s_y)[1] − μ_Ry, as the bisection computes it.
-    let samples: Vec<f64> =
-        ratios.iter().zip(&mu_over_slip).map(|(&ratio, &g)| -(ratio * tan_alpha) * g - mu_ry).collect();
+    // friction_from_slips(s_x, s_y)[1] − μ_Ry from μ(s)/s, as the bisection computes it.
+    let mut samples = crate::lanes::mu_over_slip_all(rear_tire, &slips_sq);
+    for (g, &ratio) in samples.iter_mut().zip(ratios) {
+        *g = -(ratio * tan_alpha) * *g - mu_ry;
+    }
     let residual = |t: f64| {
-        let ratio = t.exp();
-        rear_tire.friction_from_slips(ratio - 1.0, ratio * tan_alpha)[1] - mu_ry
+        let [sx, sy] = rear_slips(t, tan_alpha);
+        rear_tire.friction_from_slips(sx, sy)[1] - mu_ry
     };
     sampled_roots(&samples, residual, -REAR_LOG_RANGE, REAR_LOG_RANGE)
 }

@@ -294,9 +294,10 @@ struct LaneModel {
 }
 
 impl LaneModel {
-    /// Every lane holding `model` (an idle lane computes on it, and its results are unused).
-    fn new(model: &BaseModel) -> Self {
-        let mut lanes = Self::default();
+    /// Every lane holding `model` (an idle lane computes on it, and its results are unused),
+    /// as the single track's or, with `four_wheel`, as the four-wheel model's rates read it.
+    fn new(model: &BaseModel, four_wheel: bool) -> Self {
+        let mut lanes = Self { four_wheel, ..Self::default() };
         for l in 0..LANES {
             lanes.load(l, model, None);
         }
@@ -320,20 +321,23 @@ impl LaneModel {
         self.dampers[1].0[l] = p.damper_rear;
         self.pitch_inertia.0[l] = p.pitch_inertia;
         self.gravity.0[l] = p.gravity;
-        // FourWheelModel::positions and loads' constants.
-        let (l_wheelbase, h, weight) = (p.wheelbase(), p.cg_height, p.mass * p.gravity);
-        let (half_front, half_rear) = (0.5 * p.track_front, 0.5 * p.track_rear);
-        let positions =
-            [[p.l_front, half_front], [p.l_front, -half_front], [-p.l_rear, half_rear], [-p.l_rear, -half_rear]];
-        for (lane_position, position) in self.wheel_positions.iter_mut().zip(positions) {
-            set_lane(lane_position, l, &position);
+        if self.four_wheel {
+            // FourWheelModel::positions and loads' constants (a refill of the single track's
+            // lanes skips their divisions).
+            let (l_wheelbase, h, weight) = (p.wheelbase(), p.cg_height, p.mass * p.gravity);
+            let (half_front, half_rear) = (0.5 * p.track_front, 0.5 * p.track_rear);
+            let positions =
+                [[p.l_front, half_front], [p.l_front, -half_front], [-p.l_rear, half_rear], [-p.l_rear, -half_rear]];
+            for (lane_position, position) in self.wheel_positions.iter_mut().zip(positions) {
+                set_lane(lane_position, l, &position);
+            }
+            self.wheel_statics[0].0[l] = 0.5 * weight * p.l_rear / l_wheelbase;
+            self.wheel_statics[1].0[l] = 0.5 * weight * p.l_front / l_wheelbase;
+            self.transfer_x.0[l] = 0.5 * h / l_wheelbase;
+            let chi = p.roll_stiffness_front;
+            self.transfer_y[0].0[l] = chi * h / p.track_front;
+            self.transfer_y[1].0[l] = (1.0 - chi) * h / p.track_rear;
         }
-        self.wheel_statics[0].0[l] = 0.5 * weight * p.l_rear / l_wheelbase;
-        self.wheel_statics[1].0[l] = 0.5 * weight * p.l_front / l_wheelbase;
-        self.transfer_x.0[l] = 0.5 * h / l_wheelbase;
-        let chi = p.roll_stiffness_front;
-        self.transfer_y[0].0[l] = chi * h / p.track_front;
-        self.transfer_y[1].0[l] = (1.0 - chi) * h / p.track_rear;
         self.sin.0[l] = model.steering.sin;
         self.cos.0[l] = model.steering.cos;
         self.l_front.0[l] = p.l_front;
@@ -657,8 +661,7 @@ fn advance_base_lanes<const N: usize>(jobs: &mut [LaneJob<'_, N>], settings: Set
     let quadrature = pose == PoseMethod::Quadrature;
     let mut results: Vec<Result<usize>> = (0..jobs.len()).map(|_| Ok(0)).collect();
     let Some(first) = jobs.first() else { return results };
-    let mut model = LaneModel::new(first.model);
-    model.four_wheel = four_wheel;
+    let mut model = LaneModel::new(first.model, four_wheel);
     let refuse = |reason: &str| jobs.iter().map(|_| Err(DriftError::invalid("lanes", reason))).collect();
     if ![BASE_STATES, STEERED_BASE_STATES, SUSPENSION_STATES].contains(&N) {
         return refuse("the lanes integrate 8 (base), 9 (steered base) or 12 (suspension) states");

@@ -120,9 +120,10 @@ def test_load_ppo_rejects_unknown_variants():
 
 
 @pytest.mark.slow
-def test_shipped_policy_fine_tunes_the_stable_baselines3_way(tmp_path):
+def test_shipped_policy_fine_tunes_the_stable_baselines3_way(tmp_path, monkeypatch):
     """The shipped files are PPO.save and VecNormalize.save files: loaded as SB3 loads them,
     the policy acts as load_ppo's does and trains on."""
+    monkeypatch.setenv("SB3_LOGDIR", str(tmp_path))  # learn() would otherwise leave a folder in /tmp
     from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import VecNormalize
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import json
+import os
 
 import numpy as np
 import pytest
@@ -178,7 +179,9 @@ def test_rl_zoo3_trains_with_the_packaged_hyperparameters_and_evaluate_reads_its
     argv += ["--gym-packages", "drift_env", "--conf-file", "drift_env.presets", "--num-threads", "1"]
     argv += ["-f", str(tmp_path), "-n", "512", "--eval-freq", "256", "--eval-episodes", "1", "--seed", "0"]
     argv += ["-params", "n_envs:2", "n_steps:64", "batch_size:64"]
-    subprocess.run(argv, check=True, capture_output=True, text=True)
+    # SB3's logger would otherwise leave a folder in /tmp.
+    env = {**os.environ, "SB3_LOGDIR": str(tmp_path / "sb3-log")}
+    subprocess.run(argv, check=True, capture_output=True, text=True, env=env)
     run = tmp_path / "ppo" / "DriftCornering-v0_1"
     used = dict(yaml.unsafe_load((run / "DriftCornering-v0" / "config.yml").read_text()))
     # The packaged settings reached the run (other than the three overridden above).

@@ -27,7 +27,10 @@ use crate::integrate::{
     error_ratio, grown_step, is_last_step, pose_at, pose_quadrature, retried_step, PoseMethod, WheelLinearPart, A32,
     A42, A43, A52, A53, A54, A62, A63, A64, A65, B3, B4, B5, B6, C2, C3, C4, C5, E3, E4, E5, E6, E7,
 };
-use crate::model::{BaseModel, SteeringServo, BASE_STATES, POSE, STEERED_BASE_STATES, SUSPENSION_STATES, WHEEL_SPEEDS};
+use crate::model::{
+    BaseModel, FourWheelModel, LoadTransfer, SteeringServo, BASE_STATES, POSE, STEERED_BASE_STATES, SUSPENSION_STATES,
+    WHEEL_SPEEDS,
+};
 use crate::tire::{MagicFormula, SLIP_SPEED_FLOOR, SMALL_SLIP};
 
 /// Envs advanced together.
@@ -286,8 +289,7 @@ struct LaneModel {
     four_wheel: bool,
     /// Its wheels' positions (x, y) from the centre of mass, in [`crate::model::WHEELS`] order.
     wheel_positions: [[V; 2]; 4],
-    /// Its static loads per wheel [front, rear] and load transfers per newton of m a_x (h/2L)
-    /// and of m a_y [front, rear].
+    /// Its load constants ([`LoadTransfer`]'s statics, per_fx and per_fy).
     wheel_statics: [V; 2],
     transfer_x: V,
     transfer_y: [V; 2],
@@ -322,21 +324,14 @@ impl LaneModel {
         self.pitch_inertia.0[l] = p.pitch_inertia;
         self.gravity.0[l] = p.gravity;
         if self.four_wheel {
-            // FourWheelModel::positions and loads' constants (a refill of the single track's
-            // lanes skips their divisions).
-            let (l_wheelbase, h, weight) = (p.wheelbase(), p.cg_height, p.mass * p.gravity);
-            let (half_front, half_rear) = (0.5 * p.track_front, 0.5 * p.track_rear);
-            let positions =
-                [[p.l_front, half_front], [p.l_front, -half_front], [-p.l_rear, half_rear], [-p.l_rear, -half_rear]];
-            for (lane_position, position) in self.wheel_positions.iter_mut().zip(positions) {
+            // A refill of the single track's lanes skips these divisions.
+            for (lane_position, position) in self.wheel_positions.iter_mut().zip(FourWheelModel::positions(p)) {
                 set_lane(lane_position, l, &position);
             }
-            self.wheel_statics[0].0[l] = 0.5 * weight * p.l_rear / l_wheelbase;
-            self.wheel_statics[1].0[l] = 0.5 * weight * p.l_front / l_wheelbase;
-            self.transfer_x.0[l] = 0.5 * h / l_wheelbase;
-            let chi = p.roll_stiffness_front;
-            self.transfer_y[0].0[l] = chi * h / p.track_front;
-            self.transfer_y[1].0[l] = (1.0 - chi) * h / p.track_rear;
+            let LoadTransfer { statics, per_fx, per_fy } = FourWheelModel::load_transfer(p);
+            set_lane(&mut self.wheel_statics, l, &statics);
+            self.transfer_x.0[l] = per_fx;
+            set_lane(&mut self.transfer_y, l, &per_fy);
         }
         self.sin.0[l] = model.steering.sin;
         self.cos.0[l] = model.steering.cos;
@@ -828,7 +823,7 @@ fn advance_base_lanes<const N: usize>(jobs: &mut [LaneJob<'_, N>], settings: Set
 mod tests {
     use super::*;
     use crate::integrate::Integrator;
-    use crate::model::{FourWheelModel, Steered, SuspensionModel};
+    use crate::model::{Steered, SuspensionModel};
     use crate::params::VehicleParams;
     use crate::sim::initial_state;
     use rand::{Rng, SeedableRng};

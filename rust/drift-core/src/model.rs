@@ -359,12 +359,35 @@ pub struct FourWheelModel {
 /// The four wheels' order in [`FourWheelModel`]: front left, front right, rear left, rear right.
 pub const WHEELS: [&str; 4] = ["front_left", "front_right", "rear_left", "rear_right"];
 
+/// The four-wheel model's load constants, which depend on the parameters alone
+/// ([`FourWheelModel::loads`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LoadTransfer {
+    /// The static load of each wheel of the [front, rear] axle, N.
+    pub statics: [f64; 2],
+    /// The load each rear wheel gains, and each front wheel loses, per N of m a_x: h / 2L.
+    pub per_fx: f64,
+    /// The load each right wheel of the [front, rear] axle gains, and each left wheel loses,
+    /// per N of m a_y: χ_F h / w_F and (1 − χ_F) h / w_R.
+    pub per_fy: [f64; 2],
+}
+
 impl FourWheelModel {
     /// Wheel positions (x, y) from the centre of mass, m, in [`WHEELS`] order.
-    pub fn positions(&self) -> [[f64; 2]; 4] {
-        let p = &self.base.params;
+    pub fn positions(p: &VehicleParams) -> [[f64; 2]; 4] {
         let (wf, wr) = (0.5 * p.track_front, 0.5 * p.track_rear);
         [[p.l_front, wf], [p.l_front, -wf], [-p.l_rear, wr], [-p.l_rear, -wr]]
+    }
+
+    /// The load constants of [`FourWheelModel::loads`].
+    pub fn load_transfer(p: &VehicleParams) -> LoadTransfer {
+        let (l, h, weight) = (p.wheelbase(), p.cg_height, p.mass * p.gravity);
+        let chi = p.roll_stiffness_front;
+        LoadTransfer {
+            statics: [0.5 * weight * p.l_rear / l, 0.5 * weight * p.l_front / l],
+            per_fx: 0.5 * h / l,
+            per_fy: [chi * h / p.track_front, (1.0 - chi) * h / p.track_rear],
+        }
     }
 
     /// Per wheel: its friction coefficients (μ_x, μ_y) in its wheel frame, and the same in the
@@ -375,7 +398,7 @@ impl FourWheelModel {
         let Steering { sin, cos, .. } = base.steering;
         let mut wheel = [[0.0; 2]; 4];
         let mut body = [[0.0; 2]; 4];
-        for (i, [x, y]) in self.positions().into_iter().enumerate() {
+        for (i, [x, y]) in Self::positions(p).into_iter().enumerate() {
             let (cx, cy) = (vx - r * y, vy + r * x); // contact velocity, body frame
             let front = i < 2;
             let (along, across) = if front { (cx * cos + cy * sin, cy * cos - cx * sin) } else { (cx, cy) };
@@ -394,13 +417,10 @@ impl FourWheelModel {
     /// tire forces, which depend on the loads: a 2 × 2 linear system, solved exactly. A wheel
     /// the transfer would lift carries no load.
     pub fn loads(&self, body_mu: &[[f64; 2]; 4]) -> [f64; 4] {
-        let p = &self.base.params;
-        let (l, h, weight) = (p.wheelbase(), p.cg_height, p.mass * p.gravity);
-        let chi = p.roll_stiffness_front;
-        let (front, rear) = (0.5 * weight * p.l_rear / l, 0.5 * weight * p.l_front / l);
+        let LoadTransfer { statics: [front, rear], per_fx: tx, per_fy: [qf, qr] } =
+            Self::load_transfer(&self.base.params);
         let statics = [front, front, rear, rear];
-        let per_fx = [-0.5 * h / l, -0.5 * h / l, 0.5 * h / l, 0.5 * h / l]; // per N of m a_x
-        let (qf, qr) = (chi * h / p.track_front, (1.0 - chi) * h / p.track_rear);
+        let per_fx = [-tx, -tx, tx, tx]; // per N of m a_x
         let per_fy = [-qf, qf, -qr, qr]; // per N of m a_y: towards the right wheels (y < 0)
         let sum = |f: &dyn Fn(usize) -> f64| (0..4).map(f).sum::<f64>();
         let a = [
@@ -442,7 +462,7 @@ impl Dynamics<BASE_STATES> for FourWheelModel {
         let front = [front_x * cos + front_y * sin, front_y * cos - front_x * sin];
         let rear = [body[2][0] + body[3][0], body[2][1] + body[3][1]];
         let [vx_dot, vy_dot, r_dot] = base.chassis_accelerations(s[0], s[1], s[2], front, rear);
-        let positions = self.positions();
+        let positions = Self::positions(p);
         let differential: f64 = (0..4).map(|i| -positions[i][1] * body[i][0]).sum();
         let pose = pose_rates(s[0], s[1], s[2], s[7]);
         [

@@ -60,7 +60,7 @@ fn the_loads_carry_the_weight_and_the_transfer_moments() {
         let loads = model.wheel_loads(&x);
         assert!(loads.iter().all(|&l| l > 0.0), "a wheel lifted: {loads:?}");
         let (forces, _) = model.forces(&x);
-        let positions = model.positions();
+        let positions = FourWheelModel::positions(&params);
         let weight = params.mass * params.gravity;
         let sum_x: f64 = forces.iter().map(|f| f[0]).sum();
         let sum_y: f64 = forces.iter().map(|f| f[1]).sum();

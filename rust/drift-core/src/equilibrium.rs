@@ -181,7 +181,7 @@ pub fn steady_states(radius: f64, speed: f64, sideslip: f64, params: &VehiclePar
     let mut front_failures = Vec::new();
     let mut steering_grid = None;
     for t in rear_roots {
-        let slip_rear = rear_slips(t, tan_alpha);
+        let slip_rear = rear_slips(t.exp(), tan_alpha);
         let mu_rear = rear_tire.friction_from_slips(slip_rear[0], slip_rear[1]);
         let force_rear = [mu_rear[0] * rear_fz, mu_rear[1] * rear_fz];
 
@@ -274,9 +274,8 @@ pub fn steady_states(radius: f64, speed: f64, sideslip: f64, params: &VehiclePar
 /// lateral, left out.
 const STEERING_LIMIT: f64 = std::f64::consts::FRAC_PI_2 * (1.0 - 1e-9);
 
-/// The rear slips (s_Rx, s_Ry) at t = ln(1 + s_Rx): s_Ry = (1 + s_Rx) tan α_R.
-fn rear_slips(t: f64, tan_alpha: f64) -> [f64; 2] {
-    let ratio = t.exp();
+/// The rear slips (s_Rx, s_Ry) at `ratio` = e^t = 1 + s_Rx: s_Ry = (1 + s_Rx) tan α_R.
+fn rear_slips(ratio: f64, tan_alpha: f64) -> [f64; 2] {
     [ratio - 1.0, ratio * tan_alpha]
 }
 
@@ -296,17 +295,17 @@ fn rear_slip_roots(rear_tire: &MagicFormula, tan_alpha: f64, mu_ry: f64) -> Vec<
     let slips_sq: Vec<f64> = ratios
         .iter()
         .map(|&ratio| {
-            let (sx, sy) = (ratio - 1.0, ratio * tan_alpha);
+            let [sx, sy] = rear_slips(ratio, tan_alpha);
             sx * sx + sy * sy
         })
         .collect();
     // friction_from_slips(s_x, s_y)[1] − μ_Ry from μ(s)/s, as the bisection computes it.
     let mut samples = crate::lanes::mu_over_slip_all(rear_tire, &slips_sq);
     for (g, &ratio) in samples.iter_mut().zip(ratios) {
-        *g = -(ratio * tan_alpha) * *g - mu_ry;
+        *g = -rear_slips(ratio, tan_alpha)[1] * *g - mu_ry;
     }
     let residual = |t: f64| {
-        let [sx, sy] = rear_slips(t, tan_alpha);
+        let [sx, sy] = rear_slips(t.exp(), tan_alpha);
         rear_tire.friction_from_slips(sx, sy)[1] - mu_ry
     };
     sampled_roots(&samples, residual, -REAR_LOG_RANGE, REAR_LOG_RANGE)

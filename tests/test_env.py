@@ -286,10 +286,8 @@ def test_sb3_vec_env_matches_gymnasium_vector_env():
 
 
 @pytest.mark.slow
-def test_ppo_runs_on_the_sb3_vec_env(tmp_path, monkeypatch):
+def test_ppo_runs_on_the_sb3_vec_env():
     from stable_baselines3 import PPO
-
-    monkeypatch.setenv("SB3_LOGDIR", str(tmp_path))  # learn() would otherwise leave a folder in /tmp
 
     model = PPO("MlpPolicy", DriftVecEnv(n_envs=4, seed=0), n_steps=32, batch_size=64, n_epochs=1, device="cpu")
     model.learn(total_timesteps=256)

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import csv
 import json
-import os
 
 import numpy as np
 import pytest
@@ -121,10 +120,9 @@ def test_load_ppo_rejects_unknown_variants():
 
 
 @pytest.mark.slow
-def test_shipped_policy_fine_tunes_the_stable_baselines3_way(tmp_path, monkeypatch):
+def test_shipped_policy_fine_tunes_the_stable_baselines3_way(tmp_path):
     """The shipped files are PPO.save and VecNormalize.save files: loaded as SB3 loads them,
     the policy acts as load_ppo's does and trains on."""
-    monkeypatch.setenv("SB3_LOGDIR", str(tmp_path))  # learn() would otherwise leave a folder in /tmp
     from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import VecNormalize
 
@@ -179,9 +177,7 @@ def test_rl_zoo3_trains_with_the_packaged_hyperparameters_and_evaluate_reads_its
     argv += ["--gym-packages", "drift_env", "--conf-file", "drift_env.presets", "--num-threads", "1"]
     argv += ["-f", str(tmp_path), "-n", "512", "--eval-freq", "256", "--eval-episodes", "1", "--seed", "0"]
     argv += ["-params", "n_envs:2", "n_steps:64", "batch_size:64"]
-    # SB3's logger would otherwise leave a folder in /tmp.
-    env = {**os.environ, "SB3_LOGDIR": str(tmp_path / "sb3-log")}
-    subprocess.run(argv, check=True, capture_output=True, text=True, env=env)
+    subprocess.run(argv, check=True, capture_output=True, text=True)
     run = tmp_path / "ppo" / "DriftCornering-v0_1"
     used = dict(yaml.unsafe_load((run / "DriftCornering-v0" / "config.yml").read_text()))
     # The packaged settings reached the run (other than the three overridden above).

@@ -392,12 +392,13 @@ impl FourWheelModel {
 
     /// Per wheel: its friction coefficients (μ_x, μ_y) in its wheel frame, and the same in the
     /// body frame.
-    fn friction(&self, vx: f64, vy: f64, r: f64, omega: [f64; 2]) -> ([[f64; 2]; 4], [[f64; 2]; 4]) {
+    fn friction<T: Real>(&self, vx: T, vy: T, r: T, omega: [T; 2]) -> ([[T; 2]; 4], [[T; 2]; 4]) {
         let base = &self.base;
         let p = &base.params;
         let Steering { sin, cos, .. } = base.steering;
-        let mut wheel = [[0.0; 2]; 4];
-        let mut body = [[0.0; 2]; 4];
+        let zero = T::from(0.0);
+        let mut wheel = [[zero; 2]; 4];
+        let mut body = [[zero; 2]; 4];
         for (i, [x, y]) in Self::positions(p).into_iter().enumerate() {
             let (cx, cy) = (vx - r * y, vy + r * x); // contact velocity, body frame
             let front = i < 2;
@@ -416,22 +417,30 @@ impl FourWheelModel {
     /// each (the front taking χ_F of the roll moment), with m a_x and m a_y the sums of the
     /// tire forces, which depend on the loads: a 2 × 2 linear system, solved exactly. A wheel
     /// the transfer would lift carries no load.
-    pub fn loads(&self, body_mu: &[[f64; 2]; 4]) -> [f64; 4] {
+    pub fn loads<T: Real>(&self, body_mu: &[[T; 2]; 4]) -> [T; 4] {
         let LoadTransfer { statics: [front, rear], per_fx: tx, per_fy: [qf, qr] } =
             Self::load_transfer(&self.base.params);
         let statics = [front, front, rear, rear];
         let per_fx = [-tx, -tx, tx, tx]; // per N of m a_x
         let per_fy = [-qf, qf, -qr, qr]; // per N of m a_y: towards the right wheels (y < 0)
-        let sum = |f: &dyn Fn(usize) -> f64| (0..4).map(f).sum::<f64>();
+        // The four terms in order, as f64's `Sum` adds them (from −0, which leaves the first as it is).
+        let sum = |f: &dyn Fn(usize) -> T| f(0) + f(1) + f(2) + f(3);
         let a = [
-            [1.0 - sum(&|i| body_mu[i][0] * per_fx[i]), -sum(&|i| body_mu[i][0] * per_fy[i])],
-            [-sum(&|i| body_mu[i][1] * per_fx[i]), 1.0 - sum(&|i| body_mu[i][1] * per_fy[i])],
+            [-sum(&|i| body_mu[i][0] * per_fx[i]) + 1.0, -sum(&|i| body_mu[i][0] * per_fy[i])],
+            [-sum(&|i| body_mu[i][1] * per_fx[i]), -sum(&|i| body_mu[i][1] * per_fy[i]) + 1.0],
         ];
         let b = [sum(&|i| body_mu[i][0] * statics[i]), sum(&|i| body_mu[i][1] * statics[i])];
         let det = a[0][0] * a[1][1] - a[0][1] * a[1][0];
         let fx = (b[0] * a[1][1] - a[0][1] * b[1]) / det;
         let fy = (a[0][0] * b[1] - a[1][0] * b[0]) / det;
-        std::array::from_fn(|i| (statics[i] + per_fx[i] * fx + per_fy[i] * fy).max(0.0))
+        std::array::from_fn(|i| {
+            let load = fx * per_fx[i] + statics[i] + fy * per_fy[i];
+            if load.re() > 0.0 {
+                load
+            } else {
+                T::from(0.0)
+            }
+        })
     }
 
     /// Normal loads at `state`, N, in [`WHEELS`] order.
@@ -440,20 +449,21 @@ impl FourWheelModel {
     }
 
     /// Tire forces per wheel in the body frame, N, in [`WHEELS`] order, with the wheel-frame
-    /// longitudinal forces that load the wheels.
-    pub fn forces(&self, s: &[f64; BASE_STATES]) -> ([[f64; 2]; 4], [f64; 4]) {
-        let (wheel_mu, body_mu) = self.friction(s[0], s[1], s[2], [s[3], s[4]]);
+    /// longitudinal forces that load the wheels, at body velocity (V_x, V_y), yaw rate r and
+    /// wheel speeds ω.
+    pub fn forces<T: Real>(&self, vx: T, vy: T, r: T, omega: [T; 2]) -> ([[T; 2]; 4], [T; 4]) {
+        let (wheel_mu, body_mu) = self.friction(vx, vy, r, omega);
         let loads = self.loads(&body_mu);
         let body = std::array::from_fn(|i| [body_mu[i][0] * loads[i], body_mu[i][1] * loads[i]]);
         (body, std::array::from_fn(|i| wheel_mu[i][0] * loads[i]))
     }
-}
 
-impl Dynamics<BASE_STATES> for FourWheelModel {
-    fn rates(&self, s: &[f64; BASE_STATES], torques: [f64; 2]) -> [f64; BASE_STATES] {
+    /// Rates of the planar state (V_x, V_y, r, ω_F, ω_R) under torques (T_F, T_R), N m.
+    pub fn planar_rates<T: Real>(&self, state: [T; 5], torques: [T; 2]) -> [T; 5] {
         let base = &self.base;
         let p = &base.params;
-        let (body, drive) = self.forces(s);
+        let [vx, vy, r, wf, wr] = state;
+        let (body, drive) = self.forces(vx, vy, r, [wf, wr]);
         // The axles' forces on the chassis, through the base model's equations (which rotate a
         // wheel-frame front force by δ: hand them the front pair's sum back in the wheel frame),
         // plus the yaw moment of the left-right difference the single track cannot have.
@@ -461,24 +471,56 @@ impl Dynamics<BASE_STATES> for FourWheelModel {
         let (front_x, front_y) = (body[0][0] + body[1][0], body[0][1] + body[1][1]);
         let front = [front_x * cos + front_y * sin, front_y * cos - front_x * sin];
         let rear = [body[2][0] + body[3][0], body[2][1] + body[3][1]];
-        let [vx_dot, vy_dot, r_dot] = base.chassis_accelerations(s[0], s[1], s[2], front, rear);
+        let [vx_dot, vy_dot, r_dot] = base.chassis_accelerations(vx, vy, r, front, rear);
         let positions = Self::positions(p);
-        let differential: f64 = (0..4).map(|i| -positions[i][1] * body[i][0]).sum();
-        let pose = pose_rates(s[0], s[1], s[2], s[7]);
+        let moment = |i: usize| body[i][0] * -positions[i][1];
+        let differential = moment(0) + moment(1) + moment(2) + moment(3); // as `Sum` adds them
         [
             vx_dot,
             vy_dot,
             r_dot + differential / p.yaw_inertia,
             (torques[0] - (drive[0] + drive[1]) * p.wheel_radius_front) / p.wheel_inertia_front,
             (torques[1] - (drive[2] + drive[3]) * p.wheel_radius_rear) / p.wheel_inertia_rear,
-            pose[0],
-            pose[1],
-            pose[2],
         ]
     }
 
+    /// [`Self::planar_rates`] in the paper's coordinates: state and result are (V, β, r, ω_F, ω_R).
+    pub fn rates_polar<T: Real>(&self, state: [T; 5], torques: [T; 2]) -> [T; 5] {
+        let [v, beta, r, wf, wr] = state;
+        let (sin_b, cos_b) = beta.sin_cos();
+        let [vx_dot, vy_dot, r_dot, wf_dot, wr_dot] = self.planar_rates([v * cos_b, v * sin_b, r, wf, wr], torques);
+        [vx_dot * cos_b + vy_dot * sin_b, (vy_dot * cos_b - vx_dot * sin_b) / v, r_dot, wf_dot, wr_dot]
+    }
+
+    /// The slip-input model (docs/model.md §15): rates of (V, β, r) when the inputs are the
+    /// axles' longitudinal slips at the axle centre, s_ix = V_ix / (ω_i r_i) − 1, with V_ix
+    /// the single track's axle velocity: each axle's wheel speed ω_i = V_ix / (r_i (1 + s_ix)),
+    /// and each of its tires slips at its own contact velocity.
+    pub fn slip_model_rates<T: Real>(&self, state: [T; 3], slips: [T; 2]) -> [T; 3] {
+        let [v, beta, r] = state;
+        let (sin_b, cos_b) = beta.sin_cos();
+        let (vx, vy) = (v * cos_b, v * sin_b);
+        let axle = self.base.axle_velocities(vx, vy, r);
+        let p = &self.base.params;
+        let omega = [
+            axle.front[0] / ((slips[0] + 1.0) * p.wheel_radius_front),
+            axle.rear[0] / ((slips[1] + 1.0) * p.wheel_radius_rear),
+        ];
+        let zero = T::from(0.0);
+        let [vx_dot, vy_dot, r_dot, _, _] = self.planar_rates([vx, vy, r, omega[0], omega[1]], [zero, zero]);
+        [vx_dot * cos_b + vy_dot * sin_b, (vy_dot * cos_b - vx_dot * sin_b) / v, r_dot]
+    }
+}
+
+impl Dynamics<BASE_STATES> for FourWheelModel {
+    fn rates(&self, s: &[f64; BASE_STATES], torques: [f64; 2]) -> [f64; BASE_STATES] {
+        let d = self.planar_rates([s[0], s[1], s[2], s[3], s[4]], torques);
+        let pose = pose_rates(s[0], s[1], s[2], s[7]);
+        [d[0], d[1], d[2], d[3], d[4], pose[0], pose[1], pose[2]]
+    }
+
     fn body_forces(&self, s: &[f64; BASE_STATES]) -> [[f64; 2]; 2] {
-        let (body, _) = self.forces(s);
+        let (body, _) = self.forces(s[0], s[1], s[2], [s[3], s[4]]);
         [[body[0][0] + body[1][0], body[0][1] + body[1][1]], [body[2][0] + body[3][0], body[2][1] + body[3][1]]]
     }
 }

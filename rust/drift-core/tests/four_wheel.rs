@@ -59,7 +59,7 @@ fn the_loads_carry_the_weight_and_the_transfer_moments() {
         let model = FourWheelModel { base: BaseModel::new(params.clone(), steering).unwrap() };
         let loads = model.wheel_loads(&x);
         assert!(loads.iter().all(|&l| l > 0.0), "a wheel lifted: {loads:?}");
-        let (forces, _) = model.forces(&x);
+        let (forces, _) = model.forces(x[0], x[1], x[2], [x[3], x[4]]);
         let positions = FourWheelModel::positions(&params);
         let weight = params.mass * params.gravity;
         let sum_x: f64 = forces.iter().map(|f| f[0]).sum();

@@ -97,10 +97,12 @@ class Equilibrium:
     @property
     def state(self) -> NDArray[np.float64]: ...
     @property
+    def model(self) -> str: ...
+    @property
     def params(self) -> VehicleParams: ...
 
 def steady_states(
-    radius: float, speed: float, sideslip: float, params: VehicleParams | None = None
+    radius: float, speed: float, sideslip: float, params: VehicleParams | None = None, model: str = "base"
 ) -> list[Equilibrium]: ...
 def rollout(
     params: VehicleParams,
@@ -186,9 +188,10 @@ PAPER_CASES: list[tuple[str, tuple[float, float, float], list[float], tuple[floa
 SUCCESS_BAND: list[float]
 OBSERVATION_NOISE_KEYS: list[str]
 MODELS: list[str]
+TARGET_MODELS: list[str]
 
 def drifting_equilibrium(
-    radius: float, speed: float, sideslip: float, params: VehicleParams | None = None
+    radius: float, speed: float, sideslip: float, params: VehicleParams | None = None, model: str = "base"
 ) -> Equilibrium: ...
 
 @final

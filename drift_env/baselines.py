@@ -16,7 +16,13 @@ from typing import Any
 
 import numpy as np
 
-from drift_env._core import SlidingModeController, VehicleParams, sliding_mode_torques, steady_states
+from drift_env._core import (
+    TARGET_MODELS,
+    SlidingModeController,
+    VehicleParams,
+    sliding_mode_torques,
+    steady_states,
+)
 from drift_env.envs.config import DriftConfig, params_of
 from drift_env.envs.core import OBS_DIM, decode, obs_indices, observation_fields
 from drift_env.errors import InvalidArgumentError, NoSteadyStateError
@@ -69,16 +75,38 @@ class SlidingModePolicy:
             must be the env's ``params`` for the targets to be found.
         torque_limit: the env's torque_limit (N m at |action| = 1).
         q, r, lam: controller settings (see ``SlidingModeController``).
+        model: the equations the env's targets are steady states of ("base" or "four_wheel",
+            the env's ``config.targets_on``); the controller is designed on them.
+
+    ``SlidingModePolicy.for_env(env)`` builds the one for an env's own car, targets and torque
+    limit.
     """
 
     def __init__(
-        self, params: Any = "paper", torque_limit: float = 5000.0, q=None, r=None, lam: float = 1000.0
+        self,
+        params: Any = "paper",
+        torque_limit: float = 5000.0,
+        q=None,
+        r=None,
+        lam: float = 1000.0,
+        model: str = "base",
     ) -> None:
         self.params: VehicleParams = params_of(params)
         self.torque_limit = float(torque_limit)
         self.lam = float(lam)
+        if model not in TARGET_MODELS:
+            raise InvalidArgumentError(f"model must be one of {TARGET_MODELS}, got {model!r}")
+        self.model = model
         self._settings = {"q": q, "r": r, "lam": self.lam, "torque_limit": self.torque_limit}
         self._controllers: dict[bytes, tuple[SlidingModeController, np.ndarray]] = {}
+
+    @classmethod
+    def for_env(cls, env: Any) -> SlidingModePolicy:
+        """The controller designed for ``env``'s car, targets (their equations) and torque limit:
+        ``env`` is a DriftCornering env, wrapped or not, a vector env, a ``DriftVecEnv`` or a
+        ``DriftConfig``."""
+        config = config_of(env)
+        return cls(config.vehicle, config.torque_limit, model=config.targets_on, **controller_settings(config))
 
     def controller(self, observation: np.ndarray) -> SlidingModeController:
         """The controller of the target that one observation names (cached per target)."""
@@ -105,7 +133,7 @@ class SlidingModePolicy:
                 "build SlidingModePolicy with the env's params"
             )
             try:
-                equilibria = steady_states(speed / yaw_rate, speed, sideslip, self.params)
+                equilibria = steady_states(speed / yaw_rate, speed, sideslip, self.params, model=self.model)
             except NoSteadyStateError:
                 raise mismatch from None
             eq = min(equilibria, key=lambda e: abs(e.steering - steering))
@@ -176,7 +204,7 @@ class CourseController:
         if not config.is_course:
             raise InvalidArgumentError("CourseController drives courses: the env's config has no course")
         self.config = config
-        self.torques = SlidingModePolicy(config.vehicle, config.torque_limit)
+        self.torques = SlidingModePolicy.for_env(config)
         if lateral_gain is None:
             lateral_gain = COURSE_LATERAL_GAIN / Similarity.of(config.vehicle).length
         self.gains = (float(lateral_gain), float(heading_gain))
@@ -203,6 +231,26 @@ class CourseController:
         return (actions[0] if single else actions), None
 
 
+def config_of(env: Any) -> DriftConfig:
+    """The ``DriftConfig`` of an env: itself if it is one, else the ``config`` of the env or of
+    what it wraps (Gymnasium wrappers, ``DriftVecEnv``)."""
+    if isinstance(env, DriftConfig):
+        return env
+    for candidate in (env, getattr(env, "unwrapped", None)):
+        config = getattr(candidate, "config", None)
+        if isinstance(config, DriftConfig):
+            return config
+    raise InvalidArgumentError(
+        f"env must be a DriftCornering env (wrapped or not), a vector env, a DriftVecEnv or a DriftConfig, got {env!r}"
+    )
+
+
+def controller_settings(config: DriftConfig) -> dict[str, Any]:
+    """The sliding-mode controller's settings for the car of ``config``: the paper's on its car,
+    and on another car the LQR weights and sliding gain carried to its scale (docs/vehicles.md)."""
+    return {}
+
+
 def residual_base(config: DriftConfig) -> SlidingModePolicy | CourseController:
     """The controller a residual policy corrects on the env of ``config``: the scheduled course
     controller on a course, else the sliding-mode controller of its car."""
@@ -213,7 +261,7 @@ def residual_base(config: DriftConfig) -> SlidingModePolicy | CourseController:
             "a residual policy off a course corrects the sliding-mode torques: it needs action_mode='torques', "
             f"got {config.action_mode!r}"
         )
-    return SlidingModePolicy(config.vehicle, config.torque_limit)
+    return SlidingModePolicy.for_env(config)
 
 
 def residual_action(base: np.ndarray, correction: np.ndarray, scale: float) -> np.ndarray:

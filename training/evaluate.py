@@ -13,7 +13,7 @@ The suite (held-out seeds from 1,000,000 on; every policy sees the same starts):
 | {a,b,random}_friction_0.9 / _0.8 | as above | tire friction D x 0.9 / x 0.8 |
 | {a,b,random}_mass_1.2 | as above | mass + 20 % |
 | {a,b,random}_suspension | as above | suspension (heave/pitch) model |
-| {a,b,random}_four_wheel | as above | four-wheel model (a tire at each corner, lateral load transfer) |
+| {a,b,random}_four_wheel | as above | four-wheel model (a tire at each corner, lateral load transfer) with the single track's targets (`target_model="base"`) |
 
 The plant changes are hidden from the policies: the targets (and the sliding-mode controller's
 model) stay nominal. With the steering held at the nominal delta the nominal triple is in
@@ -94,7 +94,7 @@ def suites() -> list[Suite]:
         "friction_0.8": {"friction_scale": 0.8},
         "mass_1.2": {"mass_scale": 1.2},
         "suspension": {"model": "suspension"},
-        "four_wheel": {"model": "four_wheel"},
+        "four_wheel": {"model": "four_wheel", "target_model": "base"},
     }
     for label, change in changes.items():
         for scenario in ("a", "b", "random"):

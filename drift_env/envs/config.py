@@ -230,7 +230,14 @@ class DriftConfig:
     model: str = _keyword(
         "base",
         '"base", "suspension" (heave and pitch) or "four_wheel" (a tire at each corner, lateral and longitudinal load '
-        "transfer); the targets stay those of the base model",
+        "transfer): the plant",
+    )
+    target_model: Any = _keyword(
+        None,
+        'the equations whose drifting equilibria are the targets (and the fixed steering): "base" (the single track) '
+        'or "four_wheel"; None: the plant\'s own ("four_wheel" for model="four_wheel", else "base": the suspension '
+        'plant\'s targets are the single track\'s). "base" on the four-wheel plant poses the single track\'s targets '
+        "to it, a model-mismatch test",
     )
     params: Any = _keyword(
         "paper",
@@ -370,6 +377,10 @@ class DriftConfig:
             )
         if self.model not in _core.MODELS:
             raise InvalidArgumentError(f"model must be one of {_core.MODELS}, got {self.model!r}")
+        if self.target_model is not None and self.target_model not in _core.TARGET_MODELS:
+            raise InvalidArgumentError(
+                f"target_model must be None or one of {_core.TARGET_MODELS}, got {self.target_model!r}"
+            )
         if self.action_mode not in ACTION_MODES:
             raise InvalidArgumentError(f"action_mode must be one of {ACTION_MODES}, got {self.action_mode!r}")
         for name in ("max_steering", "steering_rate_limit", "steering_time_constant"):
@@ -387,6 +398,13 @@ class DriftConfig:
     def vehicle(self) -> VehicleParams:
         """The nominal car."""
         return params_of(self.params)
+
+    @property
+    def targets_on(self) -> str:
+        """The equations the targets are steady states of (``target_model``, resolved)."""
+        if self.target_model is not None:
+            return str(self.target_model)
+        return "four_wheel" if self.model == "four_wheel" else "base"
 
     @property
     def action_dim(self) -> int:
@@ -418,6 +436,7 @@ class DriftConfig:
             "params": self.vehicle.to_dict(),
             "scenario": self._scenario(),
             "model": self.model,
+            "target_model": self.targets_on,
             "control_dt": self.control_dt,
             "episode_steps": self.episode_steps,
             "torque_limit": float(self.torque_limit),

@@ -13,7 +13,7 @@ use num_dual::{jacobian, DualSVec64};
 
 use crate::control::{LqrWeights, SlipLqr};
 use crate::error::{require_positive, DriftError, Result};
-use crate::model::BaseModel;
+use crate::model::{BaseModel, FourWheelModel, Planar, PlanarModel};
 use crate::params::VehicleParams;
 use crate::roots::{grid_point, sampled_roots};
 use crate::tire::{MagicFormula, SLIP_SPEED_FLOOR};
@@ -83,6 +83,10 @@ pub struct Equilibrium {
     pub slip_model_eigenvalues: [Complex<f64>; 3],
     /// Drivetrains that can hold it.
     pub drivetrains: Vec<Drivetrain>,
+    /// The equations it is a steady state of. On the four-wheel model the slips, forces and
+    /// loads are the axles' (docs/model.md §15): slips at the axle centre, forces and loads
+    /// the sums of the axle's two tires.
+    pub model: Planar,
 }
 
 impl Equilibrium {
@@ -107,7 +111,19 @@ impl Equilibrium {
 /// the smallest |δ|. The paper's cases (a) and (b) are such picks, and so are the targets of
 /// the env's random family.
 pub fn drifting_equilibrium(radius: f64, speed: f64, sideslip: f64, params: &VehicleParams) -> Result<Equilibrium> {
-    let mut candidates: Vec<Equilibrium> = steady_states(radius, speed, sideslip, params)?
+    drifting_equilibrium_of(Planar::Base, radius, speed, sideslip, params)
+}
+
+/// [`drifting_equilibrium`]'s rule applied to the steady states of `model`
+/// ([`steady_states_of`]), its LQR designed on `model`'s own slip-input equations.
+pub fn drifting_equilibrium_of(
+    model: Planar,
+    radius: f64,
+    speed: f64,
+    sideslip: f64,
+    params: &VehicleParams,
+) -> Result<Equilibrium> {
+    let mut candidates: Vec<Equilibrium> = steady_states_of(model, radius, speed, sideslip, params)?
         .into_iter()
         .filter(|e| e.torque_rear > 0.0 && e.steering.abs() < 45f64.to_radians() && !e.is_stable())
         .filter(|e| SlipLqr::new(e, params, LqrWeights::default()).is_ok())
@@ -245,13 +261,14 @@ pub fn steady_states(radius: f64, speed: f64, sideslip: f64, params: &VehiclePar
                     omega_rear: omega[1],
                     torque_front: torques[0],
                     torque_rear: torques[1],
-                    eigenvalues: torque_model_eigenvalues(&model, state, torques),
+                    eigenvalues: torque_model_eigenvalues(&PlanarModel::Base(model.clone()), state, torques),
                     slip_model_eigenvalues: slip_model_eigenvalues(
-                        &model,
+                        &PlanarModel::Base(model),
                         [speed, sideslip, yaw_rate],
                         [slip_front[0], slip_rear[0]],
                     ),
                     drivetrains,
+                    model: Planar::Base,
                 });
             }
         }
@@ -268,6 +285,173 @@ pub fn steady_states(radius: f64, speed: f64, sideslip: f64, params: &VehiclePar
     }
     found.sort_by(|a, b| a.steering.total_cmp(&b.steering).then(a.slip_rear.total_cmp(&b.slip_rear)));
     Ok(found)
+}
+
+/// Every steady state of `model`'s equations for the triple: [`steady_states`] on the single
+/// track, [`four_wheel_steady_states`] on the four-wheel model.
+pub fn steady_states_of(
+    model: Planar,
+    radius: f64,
+    speed: f64,
+    sideslip: f64,
+    params: &VehicleParams,
+) -> Result<Vec<Equilibrium>> {
+    match model {
+        Planar::Base => steady_states(radius, speed, sideslip, params),
+        Planar::FourWheel => four_wheel_steady_states(radius, speed, sideslip, params),
+    }
+}
+
+/// The steady states of the four-wheel model (docs/model.md §15) for the triple (R, V, β):
+/// at r = V / R, the steering δ and wheel speeds (ω_F, ω_R) where its chassis rates vanish,
+/// with the torques that hold the wheels. Each is found by continuation from one of the single
+/// track's [`steady_states`]: the rates (1 − λ) f_single + λ f_four, solved by Newton's method
+/// as λ runs from 0 to 1. A branch the continuation loses (a fold in λ) is left out; branches
+/// that meet are kept once. Ordered by steering angle, then rear slip.
+///
+/// Errors: those of [`steady_states`], and [`DriftError::NoSteadyState`] when no single-track
+/// steady state continues to the four-wheel model.
+pub fn four_wheel_steady_states(
+    radius: f64,
+    speed: f64,
+    sideslip: f64,
+    params: &VehicleParams,
+) -> Result<Vec<Equilibrium>> {
+    let single = steady_states(radius, speed, sideslip, params)?;
+    let mut found: Vec<Equilibrium> = Vec::new();
+    for eq in &single {
+        let Some(solution) = continue_to_four_wheel(eq, params) else { continue };
+        let same = |e: &Equilibrium| {
+            (e.steering - solution[0]).abs() < 1e-7
+                && (e.omega_front - solution[1]).abs() < 1e-6 * solution[1].abs().max(1.0)
+                && (e.omega_rear - solution[2]).abs() < 1e-6 * solution[2].abs().max(1.0)
+        };
+        if !found.iter().any(same) {
+            found.push(four_wheel_equilibrium(eq, solution, params)?);
+        }
+    }
+    if found.is_empty() {
+        return Err(DriftError::NoSteadyState {
+            radius,
+            speed,
+            sideslip_deg: sideslip.to_degrees(),
+            reason: format!(
+                "none of the single track's {} steady states continues to the four-wheel model",
+                single.len()
+            ),
+        });
+    }
+    found.sort_by(|a, b| a.steering.total_cmp(&b.steering).then(a.slip_rear.total_cmp(&b.slip_rear)));
+    Ok(found)
+}
+
+/// Newton iterations per continuation step, and the smallest step in λ before giving up.
+const CONTINUATION_ITERATIONS: usize = 12;
+const CONTINUATION_MIN_STEP: f64 = 1.0 / 1024.0;
+
+/// (δ, ω_F, ω_R) of the four-wheel steady state that continues from the single track's `eq`.
+fn continue_to_four_wheel(eq: &Equilibrium, params: &VehicleParams) -> Option<[f64; 3]> {
+    let base = BaseModel::new(params.clone(), eq.steering).ok()?;
+    let (sin_b, cos_b) = eq.sideslip.sin_cos();
+    let (vx, vy, r) = (eq.speed * cos_b, eq.speed * sin_b, eq.yaw_rate);
+    // Chassis rates in units of the friction-limited accelerations D g and D g / L.
+    let accel = params.tire_d * params.gravity;
+    let scale = [1.0 / accel, 1.0 / accel, params.wheelbase() / accel];
+    let rim_floor = [SLIP_SPEED_FLOOR / params.wheel_radius_front, SLIP_SPEED_FLOOR / params.wheel_radius_rear];
+    let residual = |u: [f64; 3], lambda: f64| -> Option<[f64; 3]> {
+        if !(u[0].abs() < STEERING_LIMIT && u[1] > rim_floor[0] && u[2] > rim_floor[1]) {
+            return None; // left the region where the slips are the theoretical ones
+        }
+        let at = base.at_steering(u[0]);
+        let state = [vx, vy, r, u[1], u[2]];
+        let single = at.rates(state, [0.0, 0.0]);
+        let four = FourWheelModel { base: at }.planar_rates(state, [0.0, 0.0]);
+        Some(std::array::from_fn(|k| ((1.0 - lambda) * single[k] + lambda * four[k]) * scale[k]))
+    };
+    let newton = |mut u: [f64; 3], lambda: f64| -> Option<[f64; 3]> {
+        for _ in 0..CONTINUATION_ITERATIONS {
+            let f = residual(u, lambda)?;
+            if f.iter().all(|v| v.abs() < 1e-12) {
+                return Some(u);
+            }
+            let mut jacobian = nalgebra::SMatrix::<f64, 3, 3>::zeros();
+            for k in 0..3 {
+                let h = 1e-7 * u[k].abs().max(1.0);
+                let (mut up, mut down) = (u, u);
+                up[k] += h;
+                down[k] -= h;
+                let (fu, fd) = (residual(up, lambda)?, residual(down, lambda)?);
+                for row in 0..3 {
+                    jacobian[(row, k)] = (fu[row] - fd[row]) / (2.0 * h);
+                }
+            }
+            let step = jacobian.lu().solve(&SVector::from(f))?;
+            u = std::array::from_fn(|k| u[k] - step[k]);
+        }
+        let f = residual(u, lambda)?;
+        f.iter().all(|v| v.abs() < 1e-10).then_some(u)
+    };
+    let (mut u, mut lambda, mut step) = ([eq.steering, eq.omega_front, eq.omega_rear], 0.0_f64, 0.25_f64);
+    while lambda < 1.0 {
+        let next = (lambda + step).min(1.0);
+        match newton(u, next) {
+            Some(solved) => {
+                (u, lambda) = (solved, next);
+                step = (2.0 * step).min(0.5);
+            }
+            None if step > CONTINUATION_MIN_STEP => step *= 0.5,
+            None => return None,
+        }
+    }
+    Some(u)
+}
+
+/// The four-wheel steady state at `u` = (δ, ω_F, ω_R) for the triple of `single`.
+fn four_wheel_equilibrium(single: &Equilibrium, u: [f64; 3], params: &VehicleParams) -> Result<Equilibrium> {
+    let [steering, omega_front, omega_rear] = u;
+    let model = FourWheelModel { base: BaseModel::new(params.clone(), steering)? };
+    let (speed, sideslip, yaw_rate) = (single.speed, single.sideslip, single.yaw_rate);
+    let (sin_b, cos_b) = sideslip.sin_cos();
+    let (vx, vy) = (speed * cos_b, speed * sin_b);
+    let (body, drive) = model.forces(vx, vy, yaw_rate, [omega_front, omega_rear]);
+    let loads = model.wheel_loads(&crate::sim::initial_state([speed, sideslip, yaw_rate, omega_front, omega_rear]));
+    let p = params;
+    let torques = [(drive[0] + drive[1]) * p.wheel_radius_front, (drive[2] + drive[3]) * p.wheel_radius_rear];
+    let axle = model.base.axle_velocities(vx, vy, yaw_rate);
+    let rims = [omega_front * p.wheel_radius_front, omega_rear * p.wheel_radius_rear];
+    let (sin_d, cos_d) = steering.sin_cos();
+    let (front_x, front_y) = (body[0][0] + body[1][0], body[0][1] + body[1][1]);
+    let state = [speed, sideslip, yaw_rate, omega_front, omega_rear];
+    let slips = [axle.front[0] / rims[0] - 1.0, axle.rear[0] / rims[1] - 1.0];
+    let planar = PlanarModel::FourWheel(model);
+    let mut drivetrains = Vec::new();
+    if torques[1] <= 0.0 {
+        drivetrains.push(Drivetrain::Fwd);
+    }
+    if torques[0] <= 0.0 {
+        drivetrains.push(Drivetrain::Rwd);
+    }
+    drivetrains.push(Drivetrain::Awd);
+    Ok(Equilibrium {
+        steering,
+        slip_front: slips[0],
+        slip_rear: slips[1],
+        lateral_slip_front: axle.front[1] / rims[0],
+        lateral_slip_rear: axle.rear[1] / rims[1],
+        force_front: [front_x * cos_d + front_y * sin_d, front_y * cos_d - front_x * sin_d],
+        force_rear: [body[2][0] + body[3][0], body[2][1] + body[3][1]],
+        load_front: loads[0] + loads[1],
+        load_rear: loads[2] + loads[3],
+        omega_front,
+        omega_rear,
+        torque_front: torques[0],
+        torque_rear: torques[1],
+        eigenvalues: torque_model_eigenvalues(&planar, state, torques),
+        slip_model_eigenvalues: slip_model_eigenvalues(&planar, [speed, sideslip, yaw_rate], slips),
+        drivetrains,
+        model: Planar::FourWheel,
+        ..single.clone()
+    })
 }
 
 /// The steering scan's range: (−90°, 90°) with the ends, where the front wheel's velocity is
@@ -353,7 +537,11 @@ fn front_slip_roots(tire: &crate::tire::MagicFormula, mu: f64) -> Vec<f64> {
 }
 
 /// Exact Jacobian (dual numbers) of the torque model in (V, β, r, ω_F, ω_R), and its eigenvalues.
-pub fn torque_model_jacobian(model: &BaseModel, state: [f64; 5], torques: [f64; 2]) -> nalgebra::SMatrix<f64, 5, 5> {
+pub fn torque_model_jacobian(
+    model: &PlanarModel,
+    state: [f64; 5],
+    torques: [f64; 2],
+) -> nalgebra::SMatrix<f64, 5, 5> {
     let (_, jac) = jacobian(
         |x: SVector<DualSVec64<5>, 5>| {
             let u = torques.map(DualSVec64::<5>::from);
@@ -364,13 +552,13 @@ pub fn torque_model_jacobian(model: &BaseModel, state: [f64; 5], torques: [f64; 
     jac
 }
 
-fn torque_model_eigenvalues(model: &BaseModel, state: [f64; 5], torques: [f64; 2]) -> [Complex<f64>; 5] {
+fn torque_model_eigenvalues(model: &PlanarModel, state: [f64; 5], torques: [f64; 2]) -> [Complex<f64>; 5] {
     sorted(torque_model_jacobian(model, state, torques).complex_eigenvalues().into())
 }
 
 /// Exact Jacobians (A, B) of the slip-input model at (V, β, r) and slips (s_Fx, s_Rx).
 pub fn slip_model_jacobians(
-    model: &BaseModel,
+    model: &PlanarModel,
     state: [f64; 3],
     slips: [f64; 2],
 ) -> (nalgebra::SMatrix<f64, 3, 3>, nalgebra::SMatrix<f64, 3, 2>) {
@@ -389,7 +577,7 @@ pub fn slip_model_jacobians(
     (a, b)
 }
 
-fn slip_model_eigenvalues(model: &BaseModel, state: [f64; 3], slips: [f64; 2]) -> [Complex<f64>; 3] {
+fn slip_model_eigenvalues(model: &PlanarModel, state: [f64; 3], slips: [f64; 2]) -> [Complex<f64>; 3] {
     sorted(slip_model_jacobians(model, state, slips).0.complex_eigenvalues().into())
 }
 

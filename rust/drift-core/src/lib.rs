@@ -22,10 +22,13 @@ pub mod sim;
 pub mod tire;
 
 pub use control::{LqrWeights, SlidingModeController, SlipLqr};
-pub use equilibrium::{drifting_equilibrium, steady_states, Drivetrain, Equilibrium};
+pub use equilibrium::{
+    drifting_equilibrium, drifting_equilibrium_of, four_wheel_steady_states, steady_states, steady_states_of, Drivetrain,
+    Equilibrium,
+};
 pub use error::{DriftError, Result};
 pub use integrate::Integrator;
-pub use model::{BaseModel, Dynamics, FourWheelModel, Steering, SuspensionModel};
+pub use model::{BaseModel, Dynamics, FourWheelModel, Planar, PlanarModel, Steering, SuspensionModel};
 pub use num_dual::DualStruct;
 pub use params::VehicleParams;
 

@@ -550,3 +550,107 @@ steered_dynamics!(SuspensionModel, SUSPENSION_STATES, |m: &SuspensionModel, angl
 steered_dynamics!(FourWheelModel, BASE_STATES, |m: &FourWheelModel, angle| FourWheelModel {
     base: m.base.at_steering(angle)
 });
+
+/// The planar equations a steady state solves and a controller is designed on: the single
+/// track ([`BaseModel`], whose steady states the suspension plant's targets take too) or the
+/// four-wheel model ([`FourWheelModel`]). The Python keyword `target_model`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Planar {
+    /// The single track, static longitudinal load transfer (docs/model.md §4–6).
+    Base,
+    /// A tire at each corner, lateral and longitudinal load transfer (docs/model.md §15).
+    FourWheel,
+}
+
+impl Planar {
+    /// The names the Python side uses, in order.
+    pub const NAMES: [(&'static str, Planar); 2] = [("base", Planar::Base), ("four_wheel", Planar::FourWheel)];
+
+    /// Parses a name of [`Planar::NAMES`]; `argument` names the keyword in the error.
+    pub fn parse(argument: &str, name: &str) -> Result<Self> {
+        Self::NAMES.iter().find(|(n, _)| *n == name).map(|&(_, kind)| kind).ok_or_else(|| {
+            DriftError::invalid(argument, format!("got {name:?}, expected \"base\" or \"four_wheel\""))
+        })
+    }
+
+    /// Its name in [`Planar::NAMES`].
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Base => "base",
+            Self::FourWheel => "four_wheel",
+        }
+    }
+}
+
+/// One of the [`Planar`] models at a fixed steering angle: what the steady-state solver,
+/// the LQR and the sliding-mode controller evaluate.
+#[derive(Debug, Clone, PartialEq)]
+pub enum PlanarModel {
+    /// The single track.
+    Base(BaseModel),
+    /// The four-wheel model.
+    FourWheel(FourWheelModel),
+}
+
+impl PlanarModel {
+    /// The `kind` model of `params` (validated here) at steering angle `steering` (rad).
+    pub fn new(kind: Planar, params: VehicleParams, steering: f64) -> Result<Self> {
+        let base = BaseModel::new(params, steering)?;
+        Ok(match kind {
+            Planar::Base => Self::Base(base),
+            Planar::FourWheel => Self::FourWheel(FourWheelModel { base }),
+        })
+    }
+
+    /// Which equations it is.
+    pub fn kind(&self) -> Planar {
+        match self {
+            Self::Base(_) => Planar::Base,
+            Self::FourWheel(_) => Planar::FourWheel,
+        }
+    }
+
+    /// The single track it extends (parameters, steering, axle kinematics).
+    pub fn base(&self) -> &BaseModel {
+        match self {
+            Self::Base(m) => m,
+            Self::FourWheel(m) => &m.base,
+        }
+    }
+
+    /// Rates of (V, β, r, ω_F, ω_R) under torques (T_F, T_R), N m.
+    pub fn rates_polar<T: Real>(&self, state: [T; 5], torques: [T; 2]) -> [T; 5] {
+        match self {
+            Self::Base(m) => m.rates_polar(state, torques),
+            Self::FourWheel(m) => m.rates_polar(state, torques),
+        }
+    }
+
+    /// Rates of (V, β, r) with the axles' longitudinal slips (s_Fx, s_Rx) as inputs.
+    pub fn slip_model_rates<T: Real>(&self, state: [T; 3], slips: [T; 2]) -> [T; 3] {
+        match self {
+            Self::Base(m) => m.slip_model_rates(state, slips),
+            Self::FourWheel(m) => m.slip_model_rates(state, slips),
+        }
+    }
+
+    /// Each axle's longitudinal tire force in its wheel frame (the sum of its tires'), N, at
+    /// (V, β, r, ω_F, ω_R): the force its wheel torque works against.
+    pub fn drive_forces(&self, state: [f64; 5]) -> [f64; 2] {
+        let [v, beta, r, wf, wr] = state;
+        let (sin_b, cos_b) = beta.sin_cos();
+        let (vx, vy) = (v * cos_b, v * sin_b);
+        match self {
+            Self::Base(m) => {
+                let mu = m.friction(vx, vy, r, [wf, wr]);
+                let loads = m.transfer_loads(mu[0], mu[1]);
+                [mu[0][0] * loads[0], mu[1][0] * loads[1]]
+            }
+            Self::FourWheel(m) => {
+                let (_, drive) = m.forces(vx, vy, r, [wf, wr]);
+                [drive[0] + drive[1], drive[2] + drive[3]]
+            }
+        }
+    }
+}

@@ -3,7 +3,10 @@
 
 use drift_core::model::{FourWheelModel, BASE_STATES};
 use drift_core::sim::initial_state;
-use drift_core::{drifting_equilibrium, BaseModel, Dynamics, Equilibrium, VehicleParams};
+use drift_core::{
+    drifting_equilibrium, drifting_equilibrium_of, four_wheel_steady_states, BaseModel, Dynamics, Equilibrium, Planar,
+    VehicleParams,
+};
 
 /// Drifting equilibria of the paper's car over radius, speed and sideslip.
 fn equilibria(params: &VehicleParams) -> Vec<Equilibrium> {
@@ -72,38 +75,34 @@ fn the_loads_carry_the_weight_and_the_transfer_moments() {
     }
 }
 
-/// The four-wheel steady state of (R, V, β): the steering, torques and wheel speeds where its
-/// planar rates vanish at r = V / R, by Newton's method from `start` = (δ, T_F, T_R, ω_F, ω_R).
-fn four_wheel_steady_state(params: &VehicleParams, eq: &Equilibrium, start: [f64; 5]) -> [f64; 5] {
-    let residual = |u: [f64; 5]| {
-        let model = FourWheelModel { base: BaseModel::new(params.clone(), u[0]).unwrap() };
-        let [v, beta, r, _, _] = eq.state();
-        let x = initial_state::<BASE_STATES>([v, beta, r, u[3], u[4]]);
-        let d = model.rates(&x, [u[1], u[2]]);
-        [d[0], d[1], d[2], d[3] / 100.0, d[4] / 100.0] // wheel rates in comparable units
-    };
-    let mut u = start;
-    let scale = [1e-6, 1e-2, 1e-2, 1e-5, 1e-5];
-    for _ in 0..30 {
-        let f = residual(u);
-
-        let mut jacobian = nalgebra::SMatrix::<f64, 5, 5>::zeros();
-        for k in 0..5 {
-            let mut shifted = u;
-            shifted[k] += scale[k];
-            let g = residual(shifted);
-            for row in 0..5 {
-                jacobian[(row, k)] = (g[row] - f[row]) / scale[k];
+/// Every four-wheel steady state the solver returns is one: at its steering and torques, all
+/// five planar rates of the four-wheel model vanish, on both cars, and the drifting ones exist.
+#[test]
+fn the_four_wheel_steady_states_are_steady() {
+    let mut checked = 0;
+    for params in [VehicleParams::paper(), VehicleParams::tenth_scale()] {
+        let length = params.wheelbase() / VehicleParams::paper().wheelbase();
+        let speed_scale = (length * params.tire_d * params.gravity / 10.0).sqrt();
+        for (radius, speed) in [(7.0, 7.0), (10.0, 9.0), (15.0, 12.0)] {
+            for beta_deg in [-10.0_f64, -30.0, -50.0] {
+                let (radius, speed) = (radius * length, speed * speed_scale);
+                let Ok(all) = four_wheel_steady_states(radius, speed, beta_deg.to_radians(), &params) else { continue };
+                for eq in &all {
+                    assert_eq!(eq.model, Planar::FourWheel);
+                    let model = FourWheelModel { base: BaseModel::new(params.clone(), eq.steering).unwrap() };
+                    let x = initial_state::<BASE_STATES>(eq.state());
+                    let d = model.rates(&x, eq.torques());
+                    let accel = params.tire_d * params.gravity;
+                    let scaled = [d[0] / accel, d[1] / accel, d[2] * params.wheelbase() / accel];
+                    assert!(scaled.iter().all(|v| v.abs() < 1e-9), "chassis rates {d:?} at {eq:?}");
+                    let wheels = [d[3] / eq.omega_front, d[4] / eq.omega_rear];
+                    assert!(wheels.iter().all(|v| v.abs() < 1e-9), "wheel rates {d:?}");
+                    checked += 1;
+                }
             }
         }
-        let step = jacobian.lu().solve(&nalgebra::SVector::<f64, 5>::from(f)).expect("a regular Jacobian");
-        for k in 0..5 {
-            u[k] -= step[k];
-        }
     }
-    let f = residual(u);
-    assert!(f.iter().all(|v| v.abs() < 1e-8), "no steady state: residual {f:?}");
-    u
+    assert!(checked >= 15, "only {checked} steady states checked");
 }
 
 /// With no load transfer, the four-wheel steady states tend to the single track's as the track
@@ -115,16 +114,33 @@ fn its_steady_states_tend_to_the_single_tracks_as_the_track_width_vanishes() {
     for eq in equilibria(&flat) {
         let single = [eq.steering, eq.torque_front, eq.torque_rear, eq.omega_front, eq.omega_rear];
         let mut shifts = Vec::new();
-        let mut solution = single;
-        // Continuation in the track width: each solve starts from the narrower track's.
         for track in [1e-4, 1e-3, 1e-2] {
             let params = VehicleParams { track_front: track, track_rear: track, ..flat.clone() };
-            solution = four_wheel_steady_state(&params, &eq, solution);
+            let all = four_wheel_steady_states(eq.radius, eq.speed, eq.sideslip, &params).unwrap();
+            let four = all.iter().min_by(|a, b| (a.steering - eq.steering).abs().total_cmp(&(b.steering - eq.steering).abs()));
+            let four = four.unwrap();
+            let solution = [four.steering, four.torque_front, four.torque_rear, four.omega_front, four.omega_rear];
             shifts.push(largest_relative_difference(&solution, &single));
         }
         assert!(shifts[0] < 1e-6, "{shifts:?}");
         for w in shifts.windows(2) {
             assert!((50.0..200.0).contains(&(w[1] / w[0])), "not quadratic in the track: {shifts:?}");
         }
+    }
+}
+
+/// The drifting equilibrium of the four-wheel model exists for the paper's cases and differs
+/// from the single track's: its steering and torques are the four-wheel plant's own.
+#[test]
+fn the_paper_cases_have_four_wheel_drifting_equilibria() {
+    let params = VehicleParams::paper();
+    for beta_deg in [-10.4_f64, -51.0] {
+        let beta = beta_deg.to_radians();
+        let single = drifting_equilibrium(7.0, 7.0, beta, &params).unwrap();
+        let four = drifting_equilibrium_of(Planar::FourWheel, 7.0, 7.0, beta, &params).unwrap();
+        assert_eq!(four.model, Planar::FourWheel);
+        assert!(!four.is_stable());
+        assert!((four.steering - single.steering).abs() > 1e-4, "{} vs {}", four.steering, single.steering);
+        assert!((four.steering - single.steering).abs() < 0.2, "{} vs {}", four.steering, single.steering);
     }
 }

@@ -152,7 +152,8 @@ impl PyBatchEnv {
             Some(mapping) => {
                 let fixed: FixedTarget =
                     pythonize::depythonize(mapping).map_err(|e| invalid("target", e.to_string()))?;
-                let eq = fixed.equilibrium(&self.inner.config().params)?;
+                let config = self.inner.config();
+                let eq = fixed.equilibrium(&config.params, config.target_model)?;
                 Some((Target::of(&eq), fixed.start))
             }
         };

@@ -6,8 +6,8 @@ mod errors;
 use drift_core::model::{BASE_STATES, SUSPENSION_STATES};
 use drift_core::sim::{closed_loop, rolling_wheel_speeds as core_rolling, rollout_checked, ModelKind};
 use drift_core::{
-    steady_states as core_steady_states, BaseModel, Dynamics, Equilibrium as CoreEquilibrium, FourWheelModel,
-    Integrator, LqrWeights, SlidingModeController, SuspensionModel,
+    BaseModel, Dynamics, Equilibrium as CoreEquilibrium, FourWheelModel, Integrator, LqrWeights, Planar,
+    SlidingModeController, SuspensionModel,
 };
 use numpy::{Complex64, PyArray1, PyArray2, PyArrayMethods, PyReadonlyArrayDyn, PyUntypedArrayMethods};
 use pyo3::prelude::*;
@@ -247,6 +247,11 @@ impl PyEquilibrium {
     fn state<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         PyArray1::from_vec(py, self.inner.state().to_vec())
     }
+    /// The equations it is a steady state of: "base" (the single track) or "four_wheel".
+    #[getter]
+    fn model(&self) -> &'static str {
+        self.inner.model.name()
+    }
     /// The parameters it was solved for.
     #[getter]
     fn params(&self) -> PyVehicleParams {
@@ -268,17 +273,21 @@ impl PyEquilibrium {
     }
 }
 
-/// Every equilibrium of (radius m, speed m/s, sideslip rad), ordered by steering angle.
+/// Every equilibrium of (radius m, speed m/s, sideslip rad), ordered by steering angle, of the
+/// `model` equations: "base" (the single track) or "four_wheel" (each single-track steady
+/// state carried to the four-wheel model by continuation, docs/model.md section 15).
 #[pyfunction]
-#[pyo3(signature = (radius, speed, sideslip, params=None))]
+#[pyo3(signature = (radius, speed, sideslip, params=None, model="base"))]
 fn steady_states(
     radius: f64,
     speed: f64,
     sideslip: f64,
     params: Option<PyVehicleParams>,
+    model: &str,
 ) -> PyDriftResult<Vec<PyEquilibrium>> {
     let params = params_or_default(params.as_ref());
-    Ok(core_steady_states(radius, speed, sideslip, &params)?
+    let model = Planar::parse("model", model)?;
+    Ok(drift_core::steady_states_of(model, radius, speed, sideslip, &params)?
         .into_iter()
         .map(|inner| PyEquilibrium { inner, params: params.clone() })
         .collect())
@@ -286,17 +295,20 @@ fn steady_states(
 
 /// The drifting equilibrium of (radius m, speed m/s, sideslip rad): T_R > 0, |steering| < 45
 /// deg, open-loop unstable and LQR-designable, the smallest |steering| of those. It picks the
-/// paper's cases (a) and (b) and the targets of the "random" scenario.
+/// paper's cases (a) and (b) and the targets of the "random" scenario; of the `model`
+/// equations ("base" or "four_wheel", as in `steady_states`).
 #[pyfunction]
-#[pyo3(signature = (radius, speed, sideslip, params=None))]
+#[pyo3(signature = (radius, speed, sideslip, params=None, model="base"))]
 fn drifting_equilibrium(
     radius: f64,
     speed: f64,
     sideslip: f64,
     params: Option<PyVehicleParams>,
+    model: &str,
 ) -> PyDriftResult<PyEquilibrium> {
     let params = params_or_default(params.as_ref());
-    let inner = drift_core::drifting_equilibrium(radius, speed, sideslip, &params)?;
+    let model = Planar::parse("model", model)?;
+    let inner = drift_core::drifting_equilibrium_of(model, radius, speed, sideslip, &params)?;
     Ok(PyEquilibrium { inner, params })
 }
 
@@ -548,9 +560,9 @@ impl PySlidingModeController {
     ) -> PyResult<StatesAndTorques<'py>> {
         let kind = ModelKind::parse(model).map_err(PyDriftError)?;
         let start = state5("initial_state", &initial_state)?;
-        let plant = params.map(|p| p.inner).unwrap_or_else(|| self.inner.model.params.clone());
+        let plant = params.map(|p| p.inner).unwrap_or_else(|| self.inner.model.base().params.clone());
         let ctrl = &self.inner;
-        let steering = ctrl.model.steering.angle;
+        let steering = ctrl.model.base().steering.angle;
         let mut pending = None;
         let result = py.detach(|| {
             closed_loop(&plant, steering, start, kind, control_dt, steps, &Integrator::default(), |k, s| {
@@ -653,6 +665,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("INFO_WIDTH", drift_core::env::INFO_WIDTH)?;
     m.add("TERMINATIONS", drift_core::env::TERMINATIONS.to_vec())?;
     m.add("MODELS", drift_core::sim::MODELS.iter().map(|(name, _)| *name).collect::<Vec<_>>())?;
+    m.add("TARGET_MODELS", Planar::NAMES.iter().map(|(name, _)| *name).collect::<Vec<_>>())?;
     m.add("OBSERVATION_NOISE_KEYS", drift_core::env::config::OBSERVATION_NOISE_KEYS.to_vec())?;
     m.add("OBS_LIMIT", drift_core::env::OBS_LIMIT)?;
     let cases: Vec<_> = drift_core::paper::PAPER_CASES

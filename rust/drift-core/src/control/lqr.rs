@@ -10,7 +10,7 @@ use nalgebra::{Complex, DMatrix, SMatrix};
 
 use crate::equilibrium::{slip_model_jacobians, Equilibrium};
 use crate::error::{DriftError, Result};
-use crate::model::BaseModel;
+use crate::model::PlanarModel;
 use crate::params::VehicleParams;
 
 /// Diagonal LQR weights on the state errors (V, β, r) and on the slip inputs (s_Fx, s_Rx).
@@ -57,10 +57,11 @@ pub struct SlipLqr {
 }
 
 impl SlipLqr {
-    /// Designs the LQR at `eq` on the model of `params` with `weights`.
+    /// Designs the LQR at `eq` on the model of `params` with `weights`: on the slip-input
+    /// equations of the model `eq` is a steady state of (`eq.model`).
     pub fn new(eq: &Equilibrium, params: &VehicleParams, weights: LqrWeights) -> Result<Self> {
         weights.validate()?;
-        let model = BaseModel::new(params.clone(), eq.steering)?;
+        let model = PlanarModel::new(eq.model, params.clone(), eq.steering)?;
         let (a, b) = slip_model_jacobians(&model, [eq.speed, eq.sideslip, eq.yaw_rate], [eq.slip_front, eq.slip_rear]);
         let q = SMatrix::<f64, 3, 3>::from_diagonal(&weights.q.into());
         let r = SMatrix::<f64, 2, 2>::from_diagonal(&weights.r.into());

@@ -15,7 +15,7 @@ use num_dual::{jacobian, DualSVec64};
 use crate::control::lqr::{LqrWeights, SlipLqr};
 use crate::equilibrium::Equilibrium;
 use crate::error::{DriftError, Result};
-use crate::model::BaseModel;
+use crate::model::PlanarModel;
 use crate::params::VehicleParams;
 use crate::Real;
 
@@ -29,8 +29,9 @@ const FEEDFORWARD_MIN_SPEED: f64 = 0.1;
 /// The paper's controller for one equilibrium.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SlidingModeController {
-    /// The controller's nominal model (its parameters, the equilibrium's steering).
-    pub model: BaseModel,
+    /// The controller's nominal model (its parameters, the equilibrium's steering, the
+    /// equations the equilibrium is a steady state of).
+    pub model: PlanarModel,
     /// The LQR whose slips it tracks.
     pub lqr: SlipLqr,
     /// Target (V*, β*, r*).
@@ -58,7 +59,7 @@ impl SlidingModeController {
         crate::error::require_positive("torque_limit", torque_limit)?;
         let lqr = SlipLqr::new(eq, params, weights)?;
         Ok(Self {
-            model: BaseModel::new(params.clone(), eq.steering)?,
+            model: PlanarModel::new(eq.model, params.clone(), eq.steering)?,
             lqr,
             target: [eq.speed, eq.sideslip, eq.yaw_rate],
             target_slips: [eq.slip_front, eq.slip_rear],
@@ -89,9 +90,9 @@ impl SlidingModeController {
     pub fn target_wheel_speeds<T: Real>(&self, vbr: [T; 3]) -> [T; 2] {
         let [v, beta, r] = vbr;
         let (sin_b, cos_b) = beta.sin_cos();
-        let axle = self.model.axle_velocities(v * cos_b, v * sin_b, r);
+        let axle = self.model.base().axle_velocities(v * cos_b, v * sin_b, r);
         let slips = self.slip_commands(vbr);
-        let p = &self.model.params;
+        let p = &self.model.base().params;
         [
             axle.front[0] / ((slips[0] + 1.0) * p.wheel_radius_front),
             axle.rear[0] / ((slips[1] + 1.0) * p.wheel_radius_rear),
@@ -105,12 +106,8 @@ impl SlidingModeController {
         }
         let [v, beta, r, wf, wr] = state;
         let model = &self.model;
-        let p = &model.params;
-        let (sin_b, cos_b) = beta.sin_cos();
-        let (vx, vy) = (v * cos_b, v * sin_b);
-        let mu = model.friction(vx, vy, r, [wf, wr]);
-        let loads = model.transfer_loads(mu[0], mu[1]);
-        let force_x = [mu[0][0] * loads[0], mu[1][0] * loads[1]];
+        let p = &model.base().params;
+        let force_x = model.drive_forces(state);
 
         let (phi, grad) = jacobian(
             |x: SVector<DualSVec64<3>, 3>| SVector::from(self.target_wheel_speeds([x[0], x[1], x[2]])),

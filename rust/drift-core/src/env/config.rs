@@ -7,9 +7,9 @@
 
 use serde::Deserialize;
 
-use crate::equilibrium::{drifting_equilibrium, steady_states, Equilibrium};
+use crate::equilibrium::{drifting_equilibrium_of, steady_states_of, Equilibrium};
 use crate::error::{require_non_negative, require_positive, DriftError, Result};
-use crate::model::SteeringServo;
+use crate::model::{Planar, SteeringServo};
 use crate::params::VehicleParams;
 use crate::sim::ModelKind;
 
@@ -26,6 +26,9 @@ pub struct EnvConfig {
     pub scenario: Scenario,
     /// Equations of motion of the plant.
     pub model: ModelKind,
+    /// The equations whose steady states the targets are (and whose slip-input model a
+    /// controller of the targets is designed on).
+    pub target_model: Planar,
     /// Control step, s.
     pub control_dt: f64,
     /// Steps before truncation.
@@ -131,13 +134,13 @@ pub struct FixedTarget {
 }
 
 impl FixedTarget {
-    /// The equilibrium it names, for the nominal car `params`.
-    pub fn equilibrium(&self, params: &VehicleParams) -> Result<Equilibrium> {
+    /// The equilibrium it names, for the nominal car `params` on the `model` equations.
+    pub fn equilibrium(&self, params: &VehicleParams, model: Planar) -> Result<Equilibrium> {
         let FixedTarget { radius, speed, sideslip, branch, .. } = *self;
         match branch {
-            None => drifting_equilibrium(radius, speed, sideslip, params),
+            None => drifting_equilibrium_of(model, radius, speed, sideslip, params),
             Some(k) => {
-                let mut all = steady_states(radius, speed, sideslip, params)?;
+                let mut all = steady_states_of(model, radius, speed, sideslip, params)?;
                 if k >= all.len() {
                     return Err(DriftError::invalid(
                         "branch",
@@ -374,7 +377,7 @@ impl EnvConfig {
     /// The fixed scenario's target equilibrium, or `None` for the random family and courses.
     pub fn fixed_target(&self) -> Result<Option<Equilibrium>> {
         match &self.scenario {
-            Scenario::Fixed(fixed) => fixed.equilibrium(&self.params).map(Some),
+            Scenario::Fixed(fixed) => fixed.equilibrium(&self.params, self.target_model).map(Some),
             Scenario::Random(_) | Scenario::Course(_) => Ok(None),
         }
     }

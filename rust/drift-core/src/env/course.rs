@@ -20,7 +20,8 @@ use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use serde::Deserialize;
 
-use crate::equilibrium::{drifting_equilibrium, Equilibrium};
+use crate::equilibrium::{drifting_equilibrium_of, Equilibrium};
+use crate::model::Planar;
 use crate::error::{DriftError, Result};
 use crate::params::VehicleParams;
 
@@ -189,17 +190,18 @@ pub const MAX_LEGS: usize = 64;
 pub const RAMP_ARCS: usize = 10;
 
 impl Course {
-    /// The course of `legs` for the car `params`; `lock` is the largest |δ*| a leg may need
-    /// (the rack's lock when the steering is an action); `transition_ramp` (s) the duration of
-    /// the ramp from each leg into the next (0: none).
-    pub fn new(legs: &[Leg], params: &VehicleParams, lock: f64, transition_ramp: f64) -> Result<Self> {
+    /// The course of `legs` for the car `params`, its equilibria those of the `model`
+    /// equations; `lock` is the largest |δ*| a leg may need (the rack's lock when the steering
+    /// is an action); `transition_ramp` (s) the duration of the ramp from each leg into the
+    /// next (0: none).
+    pub fn new(legs: &[Leg], params: &VehicleParams, model: Planar, lock: f64, transition_ramp: f64) -> Result<Self> {
         check_legs(legs)?;
         let mut pieces = Vec::with_capacity(legs.len());
         for (k, leg) in legs.iter().enumerate() {
             let ramp_in = if k > 0 { ramp(&legs[k - 1], leg, transition_ramp) } else { Vec::new() };
             for (is_ramp, piece) in ramp_in.into_iter().map(|l| (true, l)).chain([(false, *leg)]) {
                 let what = || if is_ramp { format!("the ramp into leg {k}") } else { format!("leg {k}") };
-                let eq = drifting_equilibrium(piece.radius, piece.speed, piece.sideslip, params).map_err(|e| {
+                let eq = drifting_equilibrium_of(model, piece.radius, piece.speed, piece.sideslip, params).map_err(|e| {
                     let (r, v, b) = (piece.radius, piece.speed, piece.sideslip);
                     DriftError::invalid("course", format!("{} (R, V, beta) = ({r}, {v}, {b}): {e}", what()))
                 })?;
@@ -245,6 +247,7 @@ impl Course {
     pub fn random(
         family: &RandomCourseFamily,
         params: &VehicleParams,
+        model: Planar,
         lock: f64,
         transition_ramp: f64,
         rng: &mut ChaCha8Rng,
@@ -267,7 +270,7 @@ impl Course {
                 let ramp_in = legs.last().map_or(vec![], |previous| ramp(previous, &leg, transition_ramp));
                 let solved: Option<Vec<Piece>> = (ramp_in.into_iter().map(|l| (true, l)).chain([(false, leg)]))
                     .map(|(is_ramp, piece)| {
-                        drifting_equilibrium(piece.radius, piece.speed, piece.sideslip, params)
+                        drifting_equilibrium_of(model, piece.radius, piece.speed, piece.sideslip, params)
                             .ok()
                             .filter(|eq| eq.steering.abs() <= lock)
                             .map(|equilibrium| Piece { leg: piece, leg_index: k, ramp: is_ramp, equilibrium })
@@ -477,7 +480,7 @@ mod tests {
     use super::*;
 
     fn figure8() -> Course {
-        Course::new(named_course("figure8").unwrap(), &VehicleParams::paper(), PI / 2.0, 0.0).unwrap()
+        Course::new(named_course("figure8").unwrap(), &VehicleParams::paper(), Planar::Base, PI / 2.0, 0.0).unwrap()
     }
 
     fn close(a: [f64; 2], b: [f64; 2]) -> bool {
@@ -539,7 +542,7 @@ mod tests {
     /// distance through zero, and β* and r* pass through zero monotonically instead of jumping.
     #[test]
     fn a_transition_ramp_runs_the_curvature_and_the_target_through_zero() {
-        let course = Course::new(named_course("figure8").unwrap(), &VehicleParams::paper(), PI / 2.0, 2.0).unwrap();
+        let course = Course::new(named_course("figure8").unwrap(), &VehicleParams::paper(), Planar::Base, PI / 2.0, 2.0).unwrap();
         assert_eq!(course.arcs.len(), 2 + RAMP_ARCS);
         let ramp = &course.arcs[1..=RAMP_ARCS];
         assert!(ramp.iter().all(|a| a.ramp && a.leg_index == 1) && !course.arcs[0].ramp && !course.arcs[11].ramp);
@@ -558,7 +561,7 @@ mod tests {
         // The ramp's S turns as far left as right: the second loop starts heading along +X.
         assert!(wrap(course.arcs[11].heading).abs() < 1e-12);
         // The legs are kept as given, so that a course rebuilt from them is the same course.
-        let rebuilt = Course::new(&course.legs, &VehicleParams::paper(), PI / 2.0, 2.0).unwrap();
+        let rebuilt = Course::new(&course.legs, &VehicleParams::paper(), Planar::Base, PI / 2.0, 2.0).unwrap();
         assert_eq!(rebuilt, course);
     }
 
@@ -566,7 +569,7 @@ mod tests {
     #[test]
     fn a_ramp_between_legs_of_one_direction_interpolates_their_drifts() {
         let legs = named_course("radius_change").unwrap();
-        let course = Course::new(legs, &VehicleParams::paper(), PI / 2.0, 1.0).unwrap();
+        let course = Course::new(legs, &VehicleParams::paper(), Planar::Base, PI / 2.0, 1.0).unwrap();
         let ramp = &course.arcs[1..=RAMP_ARCS];
         let length: f64 = ramp.iter().map(|a| a.length).sum();
         assert!((length - 8.0).abs() < 1e-9, "1 s at the mean of 7 and 9 m/s: {length}");
@@ -577,7 +580,7 @@ mod tests {
             assert!(arc.ramp && arc.leg_index == 1 && arc.leg.direction == 1.0);
         }
         assert!(course.arcs[RAMP_ARCS + 1].leg == legs[1] && course.arcs[RAMP_ARCS + 2].leg_index == 2);
-        let step = Course::new(legs, &VehicleParams::paper(), PI / 2.0, 0.0).unwrap();
+        let step = Course::new(legs, &VehicleParams::paper(), Planar::Base, PI / 2.0, 0.0).unwrap();
         assert_eq!(step.arcs.len(), 3);
     }
 
@@ -594,7 +597,7 @@ mod tests {
         };
         let params = VehicleParams::paper();
         let draw =
-            |seed, ramp| Course::random(&family, &params, 0.8, ramp, &mut ChaCha8Rng::seed_from_u64(seed)).unwrap();
+            |seed, ramp| Course::random(&family, &params, Planar::Base, 0.8, ramp, &mut ChaCha8Rng::seed_from_u64(seed)).unwrap();
         assert_eq!(draw(1, 2.0), draw(1, 2.0));
         assert_ne!(draw(1, 2.0), draw(2, 2.0));
         for seed in 0..100 {

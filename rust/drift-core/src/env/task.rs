@@ -12,7 +12,7 @@ use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use serde::Deserialize;
 
-use crate::equilibrium::{drifting_equilibrium, Equilibrium};
+use crate::equilibrium::{drifting_equilibrium_of, Equilibrium};
 use crate::error::{require_non_negative, DriftError, Result};
 use crate::params::VehicleParams;
 use crate::sim::rolling_wheel_speeds;
@@ -399,7 +399,7 @@ pub const TARGET_POOL_SEED: u64 = 20_091_216;
 fn random_target(config: &EnvConfig, family: &RandomFamily, rng: &mut ChaCha8Rng) -> Result<Target> {
     for _ in 0..RANDOM_TRIES {
         let (r, v, b) = (sample(rng, family.radius), sample(rng, family.speed), sample(rng, family.sideslip));
-        if let Ok(eq) = drifting_equilibrium(r, v, b, &config.params) {
+        if let Ok(eq) = drifting_equilibrium_of(config.target_model, r, v, b, &config.params) {
             if eq.steering.abs() <= config.steering_lock() {
                 return Ok(Target::of(&eq));
             }
@@ -419,7 +419,7 @@ const KEPT_POOLS: usize = 16;
 /// the same whichever threads build it.
 fn target_pool(config: &EnvConfig, family: &RandomFamily) -> Result<Arc<[Target]>> {
     // Debug prints every f64 exactly (shortest round trip): equal keys, equal pools.
-    let key = format!("{:?}", (&config.params, family, config.steering_lock(), config.target_pool));
+    let key = format!("{:?}", (&config.params, config.target_model, family, config.steering_lock(), config.target_pool));
     let lock = || POOLS.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
     if let Some((_, pool)) = lock().iter().find(|(k, _)| *k == key) {
         return Ok(pool.clone());
@@ -464,8 +464,8 @@ pub fn new_episode(
         (None, Scenario::Course(scenario), _) => {
             let (lock, ramp) = (config.steering_lock(), scenario.transition_ramp);
             let built = match &scenario.course {
-                CourseSpec::Legs(legs) => Course::new(legs, p, lock, ramp)?,
-                CourseSpec::Random(family) => Course::random(family, p, lock, ramp, rng)?,
+                CourseSpec::Legs(legs) => Course::new(legs, p, config.target_model, lock, ramp)?,
+                CourseSpec::Random(family) => Course::random(family, p, config.target_model, lock, ramp, rng)?,
             };
             let t = built.arcs[0].target;
             course = Some(built);

@@ -22,6 +22,7 @@ pub fn env_config(scenario: Scenario) -> EnvConfig {
         params: VehicleParams::paper(),
         scenario,
         model: ModelKind::Base,
+        target_model: drift_core::Planar::Base,
         control_dt: 0.01,
         episode_steps: 500,
         torque_limit: 5000.0,

@@ -215,6 +215,12 @@ class CourseController:
         rack = config.steering_rack
         self._max_steering = None if rack is None else rack["max_angle"]
 
+    @classmethod
+    def for_env(cls, env: Any) -> CourseController:
+        """The course controller for ``env``'s course, car, targets (their equations), torque
+        limit and steering rack: ``env`` as ``SlidingModePolicy.for_env`` takes it."""
+        return cls(config_of(env))
+
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
         obs, single = _batch(observation, self._dim)
         target = obs[:, :OBS_DIM].copy()

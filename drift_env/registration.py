@@ -21,7 +21,9 @@ from typing import Any
 import gymnasium
 
 from drift_env.envs.config import DriftConfig
-from drift_env.scaling import scaled_course_keywords, scaled_keywords
+from drift_env.envs.drift_cornering import DriftCorneringEnv
+from drift_env.envs.vector import DriftCorneringVectorEnv
+from drift_env.scaling import scaled_course_keywords, scaled_keywords, scaled_task
 
 ENV_ID = "DriftCornering-v0"
 DOMAIN_RANDOMISATION: dict[str, Any] = {"friction_scale": (0.75, 1.05), "mass_scale": (0.9, 1.3)}
@@ -64,10 +66,11 @@ COURSE_DEFAULTS: dict[str, Any] = {
 TENTH_SCALE: dict[str, Any] = scaled_keywords("tenth_scale")
 """The keywords of ``DriftCorneringTenthScale-v0``."""
 _tenth_scale_course = scaled_course_keywords("tenth_scale")
+TENTH_SCALE_COURSE_FAMILY: dict[str, Any] = {**_tenth_scale_course["course_family"], "reverse_probability": 0.0}
 TENTH_SCALE_COURSE: dict[str, Any] = {
     **COURSE_DEFAULTS,
     **_tenth_scale_course,
-    "course_family": {**_tenth_scale_course["course_family"], "reverse_probability": 0.0},
+    "course_family": TENTH_SCALE_COURSE_FAMILY,
 }
 """The keywords of ``DriftCourseTenthScale-v0``: random courses without direction reversals. A
 reversal's ramp passes near-straight arcs of small sideslip, where this car has no drifting
@@ -82,9 +85,43 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "DriftCorneringRandomised-v0": DOMAIN_RANDOMISATION,
     "DriftCorneringSimToReal-v0": SIM_TO_REAL,
     COURSE_ID: COURSE_DEFAULTS,
-    "DriftCorneringTenthScale-v0": TENTH_SCALE,
-    "DriftCourseTenthScale-v0": TENTH_SCALE_COURSE,
 }
+
+SCALED_VARIANTS: dict[str, dict[str, Any]] = {
+    "DriftCorneringTenthScale-v0": {"params": "tenth_scale"},
+    "DriftCourseTenthScale-v0": {"params": "tenth_scale", "course": "random"},
+}
+"""The ids whose task is carried to their car's scale (``drift_env.scaling.scaled_task``) from
+what ``gymnasium.make`` passes, so that ``scenario="a"`` or ``course="figure8"`` means that case
+or course at the car's size: their registered keywords, which the user's replace."""
+
+
+def _scaled(kwargs: dict[str, Any]) -> dict[str, Any]:
+    """The env keywords of a scaled variant from the keywords ``gymnasium.make`` passes (its
+    registered ones with the user's on top)."""
+    kwargs = dict(kwargs)
+    params = kwargs.pop("params")
+    is_course = kwargs.get("course") is not None
+    if is_course:
+        extra = {k: v for k, v in COURSE_DEFAULTS.items() if k != "course"}
+        if kwargs["course"] == "random" and params == "tenth_scale":
+            extra["course_family"] = TENTH_SCALE_COURSE_FAMILY
+        kwargs = {**extra, **kwargs}
+    return scaled_task(params, on_course=is_course, **kwargs)
+
+
+def scaled_env(render_mode: str | None = None, **kwargs: Any) -> DriftCorneringEnv:
+    """A scaled variant's single env (``SCALED_VARIANTS``)."""
+    return DriftCorneringEnv(render_mode=render_mode, **_scaled(kwargs))
+
+
+def scaled_vector_env(num_envs: int = 1, **kwargs: Any) -> DriftCorneringVectorEnv:
+    """A scaled variant's vector env; the vector env's own options (``threads``,
+    ``autoreset_mode``, ``max_episode_steps``, ``render_mode``) pass through."""
+    options = {
+        k: kwargs.pop(k) for k in ("max_episode_steps", "threads", "autoreset_mode", "render_mode") if k in kwargs
+    }
+    return DriftCorneringVectorEnv(num_envs, **options, **_scaled(kwargs))
 
 
 def register() -> None:
@@ -96,5 +133,15 @@ def register() -> None:
             entry_point="drift_env.envs.drift_cornering:DriftCorneringEnv",
             vector_entry_point="drift_env.envs.vector:DriftCorneringVectorEnv",
             max_episode_steps=DriftConfig(**kwargs).episode_steps,
+            kwargs=dict(kwargs),
+        )
+    for env_id, kwargs in SCALED_VARIANTS.items():
+        if env_id in gymnasium.registry:
+            continue
+        gymnasium.register(
+            id=env_id,
+            entry_point="drift_env.registration:scaled_env",
+            vector_entry_point="drift_env.registration:scaled_vector_env",
+            max_episode_steps=DriftConfig(**_scaled(kwargs)).episode_steps,
             kwargs=dict(kwargs),
         )

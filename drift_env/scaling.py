@@ -19,6 +19,7 @@ from typing import Any
 
 from drift_env._core import VehicleParams
 from drift_env.envs.config import (
+    COURSES,
     DEFAULT_CORRIDOR,
     DEFAULT_COURSE_FAMILY,
     DEFAULT_RANDOM_FAMILY,
@@ -26,6 +27,7 @@ from drift_env.envs.config import (
     DriftConfig,
     params_of,
 )
+from drift_env.errors import InvalidArgumentError
 from drift_env.scenarios import PAPER_CASES, SUCCESS_BAND
 
 
@@ -109,3 +111,46 @@ def scaled_case(name: str, params: Any) -> tuple[float, float, float]:
     case = PAPER_CASES[name]
     k = Similarity.of(params_of(params))
     return (case.radius * k.length, case.speed * k.speed, math.radians(case.sideslip_deg))
+
+
+def scaled_course(name: str, params: Any) -> list[dict[str, float]]:
+    """The named course ``name`` (``drift_env.envs.config.COURSES``) at ``params``'s scale: each
+    leg's radius and speed scaled, its direction, sideslip and turn kept; pass it as ``course``."""
+    if name not in COURSES:
+        raise InvalidArgumentError(f"course must be one of {sorted(COURSES)} to be scaled, got {name!r}")
+    k = Similarity.of(params_of(params))
+    return [
+        {"radius": radius * k.length, "direction": direction, "speed": speed * k.speed, "sideslip": beta, "turn": turn}
+        for radius, direction, speed, beta, turn in COURSES[name][1]
+    ]
+
+
+START_KEYS = ("speed", "sideslip", "yaw_rate")
+
+
+def scaled_task(params: Any, on_course: bool = False, **keywords: Any) -> dict[str, Any]:
+    """The keywords of the task at ``params``'s scale with ``keywords`` on top: ``scaled_keywords``
+    (``on_course=False``) or ``scaled_course_keywords`` (``on_course=True``, random courses by default).
+    A paper case ``scenario="a"`` or ``"b"`` becomes that case at the car's size
+    (``scaled_case``, started with the paper's start factors unless ``start_factors`` is given),
+    and a named ``course`` the named course at its size (``scaled_course``). A fixed scenario,
+    or a course that is not random, takes the place of the scaled random family, which then does
+    not apply. The registered 1/10-scale envs are built from this."""
+    out = scaled_course_keywords(params) if on_course else scaled_keywords(params)
+    if on_course:
+        out["course"] = "random"
+    scenario = keywords.get("scenario", "random")
+    if scenario != "random":
+        out.pop("random_family", None)
+    if isinstance(scenario, str) and scenario in PAPER_CASES:
+        keywords = {
+            "start_factors": dict(zip(START_KEYS, PAPER_CASES[scenario].start_factors, strict=True)),
+            **keywords,
+            "scenario": scaled_case(scenario, params),
+        }
+    named = keywords.get("course")
+    if named is not None and named != "random":
+        out.pop("course_family", None)
+    if isinstance(named, str) and named in COURSES:
+        keywords = {**keywords, "course": scaled_course(named, params)}
+    return {**out, **keywords}

@@ -236,7 +236,7 @@ class DriftConfig:
         None,
         'the equations whose drifting equilibria are the targets (and the fixed steering): "base" (the single track) '
         'or "four_wheel"; None: the plant\'s own ("four_wheel" for model="four_wheel", else "base": the suspension '
-        'plant\'s targets are the single track\'s). "base" on the four-wheel plant poses the single track\'s targets '
+        "plant's targets are the single track's). \"base\" on the four-wheel plant poses the single track's targets "
         "to it, a model-mismatch test",
     )
     params: Any = _keyword(

@@ -537,11 +537,7 @@ fn front_slip_roots(tire: &crate::tire::MagicFormula, mu: f64) -> Vec<f64> {
 }
 
 /// Exact Jacobian (dual numbers) of the torque model in (V, β, r, ω_F, ω_R), and its eigenvalues.
-pub fn torque_model_jacobian(
-    model: &PlanarModel,
-    state: [f64; 5],
-    torques: [f64; 2],
-) -> nalgebra::SMatrix<f64, 5, 5> {
+pub fn torque_model_jacobian(model: &PlanarModel, state: [f64; 5], torques: [f64; 2]) -> nalgebra::SMatrix<f64, 5, 5> {
     let (_, jac) = jacobian(
         |x: SVector<DualSVec64<5>, 5>| {
             let u = torques.map(DualSVec64::<5>::from);

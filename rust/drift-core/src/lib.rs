@@ -23,8 +23,8 @@ pub mod tire;
 
 pub use control::{LqrWeights, SlidingModeController, SlipLqr};
 pub use equilibrium::{
-    drifting_equilibrium, drifting_equilibrium_of, four_wheel_steady_states, steady_states, steady_states_of, Drivetrain,
-    Equilibrium,
+    drifting_equilibrium, drifting_equilibrium_of, four_wheel_steady_states, steady_states, steady_states_of,
+    Drivetrain, Equilibrium,
 };
 pub use error::{DriftError, Result};
 pub use integrate::Integrator;

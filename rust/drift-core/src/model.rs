@@ -423,7 +423,7 @@ impl FourWheelModel {
         let statics = [front, front, rear, rear];
         let per_fx = [-tx, -tx, tx, tx]; // per N of m a_x
         let per_fy = [-qf, qf, -qr, qr]; // per N of m a_y: towards the right wheels (y < 0)
-        // The four terms in order, as f64's `Sum` adds them (from −0, which leaves the first as it is).
+                                         // The four terms in order, as f64's `Sum` adds them (from −0, which leaves the first as it is).
         let sum = |f: &dyn Fn(usize) -> T| f(0) + f(1) + f(2) + f(3);
         let a = [
             [-sum(&|i| body_mu[i][0] * per_fx[i]) + 1.0, -sum(&|i| body_mu[i][0] * per_fy[i])],
@@ -569,9 +569,11 @@ impl Planar {
 
     /// Parses a name of [`Planar::NAMES`]; `argument` names the keyword in the error.
     pub fn parse(argument: &str, name: &str) -> Result<Self> {
-        Self::NAMES.iter().find(|(n, _)| *n == name).map(|&(_, kind)| kind).ok_or_else(|| {
-            DriftError::invalid(argument, format!("got {name:?}, expected \"base\" or \"four_wheel\""))
-        })
+        Self::NAMES
+            .iter()
+            .find(|(n, _)| *n == name)
+            .map(|&(_, kind)| kind)
+            .ok_or_else(|| DriftError::invalid(argument, format!("got {name:?}, expected \"base\" or \"four_wheel\"")))
     }
 
     /// Its name in [`Planar::NAMES`].

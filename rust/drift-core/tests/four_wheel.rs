@@ -117,7 +117,8 @@ fn its_steady_states_tend_to_the_single_tracks_as_the_track_width_vanishes() {
         for track in [1e-4, 1e-3, 1e-2] {
             let params = VehicleParams { track_front: track, track_rear: track, ..flat.clone() };
             let all = four_wheel_steady_states(eq.radius, eq.speed, eq.sideslip, &params).unwrap();
-            let four = all.iter().min_by(|a, b| (a.steering - eq.steering).abs().total_cmp(&(b.steering - eq.steering).abs()));
+            let four =
+                all.iter().min_by(|a, b| (a.steering - eq.steering).abs().total_cmp(&(b.steering - eq.steering).abs()));
             let four = four.unwrap();
             let solution = [four.steering, four.torque_front, four.torque_rear, four.omega_front, four.omega_rear];
             shifts.push(largest_relative_difference(&solution, &single));

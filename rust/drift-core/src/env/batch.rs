@@ -443,8 +443,13 @@ impl BatchEnv {
                     None => None,
                     Some((legs, progress)) => {
                         let ramp = self.config.course().map_or(0.0, |c| c.transition_ramp);
-                        let course =
-                            Course::new(legs, &self.config.params, self.config.target_model, self.config.steering_lock(), ramp)?;
+                        let course = Course::new(
+                            legs,
+                            &self.config.params,
+                            self.config.target_model,
+                            self.config.steering_lock(),
+                            ramp,
+                        )?;
                         if progress.arc >= course.arcs.len() {
                             return Err(DriftError::invalid("snapshot", "a course's progress lies beyond its arcs"));
                         }

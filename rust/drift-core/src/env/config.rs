@@ -117,7 +117,7 @@ pub enum Scenario {
 }
 
 /// One equilibrium of the triple (R, V, β): its drifting equilibrium, or the `branch`-th of
-/// [`steady_states`]. Episodes start around `start` = (V, β, r), wheels rolling freely.
+/// [`steady_states_of`]. Episodes start around `start` = (V, β, r), wheels rolling freely.
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct FixedTarget {
@@ -127,7 +127,7 @@ pub struct FixedTarget {
     pub speed: f64,
     /// Sideslip β, rad.
     pub sideslip: f64,
-    /// Index into [`steady_states`]; `None` for [`drifting_equilibrium`].
+    /// Index into [`steady_states_of`]; `None` for [`drifting_equilibrium_of`].
     pub branch: Option<usize>,
     /// Centre of the start distribution (V, β, r).
     pub start: [f64; 3],
@@ -154,7 +154,7 @@ impl FixedTarget {
 }
 
 /// The random family of targets: (R, V, β) uniform in these ranges, kept when the triple
-/// has a drifting equilibrium ([`drifting_equilibrium`]).
+/// has a drifting equilibrium ([`drifting_equilibrium_of`]).
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RandomFamily {

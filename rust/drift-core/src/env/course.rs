@@ -21,8 +21,8 @@ use rand_chacha::ChaCha8Rng;
 use serde::Deserialize;
 
 use crate::equilibrium::{drifting_equilibrium_of, Equilibrium};
-use crate::model::Planar;
 use crate::error::{DriftError, Result};
+use crate::model::Planar;
 use crate::params::VehicleParams;
 
 use super::task::Target;
@@ -201,10 +201,11 @@ impl Course {
             let ramp_in = if k > 0 { ramp(&legs[k - 1], leg, transition_ramp) } else { Vec::new() };
             for (is_ramp, piece) in ramp_in.into_iter().map(|l| (true, l)).chain([(false, *leg)]) {
                 let what = || if is_ramp { format!("the ramp into leg {k}") } else { format!("leg {k}") };
-                let eq = drifting_equilibrium_of(model, piece.radius, piece.speed, piece.sideslip, params).map_err(|e| {
-                    let (r, v, b) = (piece.radius, piece.speed, piece.sideslip);
-                    DriftError::invalid("course", format!("{} (R, V, beta) = ({r}, {v}, {b}): {e}", what()))
-                })?;
+                let eq =
+                    drifting_equilibrium_of(model, piece.radius, piece.speed, piece.sideslip, params).map_err(|e| {
+                        let (r, v, b) = (piece.radius, piece.speed, piece.sideslip);
+                        DriftError::invalid("course", format!("{} (R, V, beta) = ({r}, {v}, {b}): {e}", what()))
+                    })?;
                 if eq.steering.abs() > lock {
                     return Err(DriftError::invalid(
                         "max_steering",
@@ -542,7 +543,9 @@ mod tests {
     /// distance through zero, and β* and r* pass through zero monotonically instead of jumping.
     #[test]
     fn a_transition_ramp_runs_the_curvature_and_the_target_through_zero() {
-        let course = Course::new(named_course("figure8").unwrap(), &VehicleParams::paper(), Planar::Base, PI / 2.0, 2.0).unwrap();
+        let course =
+            Course::new(named_course("figure8").unwrap(), &VehicleParams::paper(), Planar::Base, PI / 2.0, 2.0)
+                .unwrap();
         assert_eq!(course.arcs.len(), 2 + RAMP_ARCS);
         let ramp = &course.arcs[1..=RAMP_ARCS];
         assert!(ramp.iter().all(|a| a.ramp && a.leg_index == 1) && !course.arcs[0].ramp && !course.arcs[11].ramp);
@@ -596,8 +599,9 @@ mod tests {
             reverse_probability: 0.3,
         };
         let params = VehicleParams::paper();
-        let draw =
-            |seed, ramp| Course::random(&family, &params, Planar::Base, 0.8, ramp, &mut ChaCha8Rng::seed_from_u64(seed)).unwrap();
+        let draw = |seed, ramp| {
+            Course::random(&family, &params, Planar::Base, 0.8, ramp, &mut ChaCha8Rng::seed_from_u64(seed)).unwrap()
+        };
         assert_eq!(draw(1, 2.0), draw(1, 2.0));
         assert_ne!(draw(1, 2.0), draw(2, 2.0));
         for seed in 0..100 {

@@ -419,7 +419,8 @@ const KEPT_POOLS: usize = 16;
 /// the same whichever threads build it.
 fn target_pool(config: &EnvConfig, family: &RandomFamily) -> Result<Arc<[Target]>> {
     // Debug prints every f64 exactly (shortest round trip): equal keys, equal pools.
-    let key = format!("{:?}", (&config.params, config.target_model, family, config.steering_lock(), config.target_pool));
+    let key =
+        format!("{:?}", (&config.params, config.target_model, family, config.steering_lock(), config.target_pool));
     let lock = || POOLS.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
     if let Some((_, pool)) = lock().iter().find(|(k, _)| *k == key) {
         return Ok(pool.clone());

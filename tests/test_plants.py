@@ -1,0 +1,138 @@
+"""Each plant's own targets and a controller for them (docs/model.md section 15,
+docs/vehicles.md): the four-wheel steady states, ``target_model``, ``for_env``, and the
+registered 1/10-scale envs posing the paper's cases and the named courses at their size."""
+
+from __future__ import annotations
+
+import math
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from stable_baselines3.common.vec_env import VecNormalize
+
+import drift_env
+from drift_env import VehicleParams, drifting_equilibrium, steady_states
+from drift_env.baselines import CourseController, SlidingModePolicy
+from drift_env.envs import DriftCorneringEnv
+from drift_env.envs.config import COURSES, DriftConfig
+from drift_env.envs.core import decode
+from drift_env.errors import InvalidArgumentError, NoSteadyStateError
+from drift_env.registration import TENTH_SCALE, TENTH_SCALE_COURSE
+from drift_env.sb3 import DriftVecEnv
+from drift_env.scaling import Similarity, scaled_case, scaled_course
+from drift_env.scenarios import PAPER_CASES
+from training.evaluate import run_batch
+
+# Starts no other test or page uses.
+HELD_OUT_SEED = 7_300_000
+
+
+@pytest.mark.parametrize("params", [VehicleParams.paper(), VehicleParams.tenth_scale()])
+def test_four_wheel_steady_states_are_steady_states_of_the_four_wheel_plant(params):
+    k = Similarity.of(params)
+    found = 0
+    for name in ("a", "b"):
+        radius, speed, sideslip = scaled_case(name, params)
+        for eq in steady_states(radius, speed, sideslip, params, model="four_wheel"):
+            assert eq.model == "four_wheel"
+            v, beta, r, wf, wr = eq.state
+            state = np.array([v * math.cos(beta), v * math.sin(beta), r, wf, wr, 0.0, 0.0, 0.0])
+            rates = drift_env.rates(params, eq.steering, state, (eq.torque_front, eq.torque_rear), model="four_wheel")
+            accel = params.tire_d * params.gravity
+            assert np.all(np.abs(rates[:3] / np.array([accel, accel, accel / (params.l_front + params.l_rear)])) < 1e-9)
+            assert np.all(np.abs(rates[3:5] / eq.state[3:5]) < 1e-9)
+            found += 1
+    assert found >= 2, f"{found} four-wheel steady states on {k}"
+
+
+def test_the_four_wheel_targets_are_the_plants_own_unless_asked_for_the_single_tracks():
+    radius, speed, sideslip = PAPER_CASES["a"].triple
+    paper = VehicleParams.paper()
+    four = drifting_equilibrium(radius, speed, sideslip, paper, model="four_wheel")
+    single = drifting_equilibrium(radius, speed, sideslip, paper)
+    assert abs(four.steering - single.steering) > 1e-3
+    for target_model, eq in ((None, four), ("four_wheel", four), ("base", single)):
+        env = DriftCorneringEnv(scenario="a", model="four_wheel", target_model=target_model)
+        obs, info = env.reset(seed=0)
+        assert decode(obs, ("steering",))[0] == pytest.approx(eq.steering, abs=1e-6)
+        assert info["target"][3] == pytest.approx(eq.omega_front)
+    # The suspension plant's targets stay the single track's.
+    assert DriftConfig(model="suspension").targets_on == "base"
+    with pytest.raises(InvalidArgumentError, match="target_model"):
+        DriftConfig(target_model="suspension")
+    with pytest.raises(InvalidArgumentError, match="model"):
+        steady_states(radius, speed, sideslip, paper, model="four_wheels")
+
+
+def test_no_four_wheel_steady_state_is_a_typed_error():
+    with pytest.raises(NoSteadyStateError):
+        drifting_equilibrium(7.0, 7.0, math.radians(-89.0), VehicleParams.paper(), model="four_wheel")
+
+
+@pytest.mark.parametrize("scenario", ["a", "b", "random"])
+def test_the_controller_for_the_four_wheel_plant_holds_its_drifts(scenario):
+    """docs/vehicles.md: the single track's controller missed the band on (a) and (b) of the
+    four-wheel plant from every start; designed on its own equilibria it holds them."""
+    kwargs = {"model": "four_wheel", "scenario": scenario}
+    policy = SlidingModePolicy.for_env(gym.make("DriftCornering-v0", **kwargs))
+    assert policy.model == "four_wheel"
+    episodes = run_batch(policy, kwargs, 200 if scenario == "random" else 100, HELD_OUT_SEED)
+    assert episodes.success.mean() >= 0.9
+
+
+def test_for_env_reads_the_config_through_wrappers_and_vector_envs():
+    kwargs = {"model": "four_wheel", "params": "paper", "torque_limit": 4000.0}
+    envs = [
+        gym.make("DriftCornering-v0", **kwargs),
+        DriftCorneringEnv(**kwargs),
+        gym.make_vec("DriftCornering-v0", num_envs=2, **kwargs),
+        DriftVecEnv(n_envs=2, **kwargs),
+        VecNormalize(DriftVecEnv(n_envs=2, **kwargs)),  # SB3's wrappers hand attributes through
+        DriftConfig(**kwargs),
+    ]
+    for env in envs:
+        policy = SlidingModePolicy.for_env(env)
+        assert (policy.model, policy.torque_limit, policy.params) == ("four_wheel", 4000.0, VehicleParams.paper())
+    with pytest.raises(InvalidArgumentError, match="env must be"):
+        SlidingModePolicy.for_env(gym.make("CartPole-v1"))
+    with pytest.raises(InvalidArgumentError, match="model must be"):
+        SlidingModePolicy(model="suspension")
+    course = CourseController.for_env(gym.make("DriftCourse-v0", course="figure8", model="four_wheel"))
+    assert course.torques.model == "four_wheel"
+    with pytest.raises(InvalidArgumentError, match="course"):
+        CourseController.for_env(gym.make("DriftCornering-v0"))
+
+
+@pytest.mark.parametrize("name", ["a", "b"])
+def test_the_tenth_scale_env_poses_the_papers_cases_at_its_size(name):
+    env = gym.make("DriftCorneringTenthScale-v0", scenario=name)
+    config = env.unwrapped.config
+    assert config.scenario == scaled_case(name, "tenth_scale")
+    assert config.random_family is None
+    factors = PAPER_CASES[name].start_factors
+    assert config.start_factors == dict(zip(("speed", "sideslip", "yaw_rate"), factors, strict=True))
+    obs, _ = env.reset(seed=0)
+    speed = scaled_case(name, "tenth_scale")[1]
+    assert decode(obs, ("target_speed",))[0] == pytest.approx(speed, rel=1e-6)
+    vector = gym.make_vec("DriftCorneringTenthScale-v0", num_envs=2, scenario=name)
+    assert vector.unwrapped.config == config
+    # What the user passes wins; the registered ids still build their defaults.
+    assert (
+        gym.make("DriftCorneringTenthScale-v0", scenario=name, start_factors=None).unwrapped.config.start_factors
+        is None
+    )
+    assert gym.make("DriftCorneringTenthScale-v0").unwrapped.config == DriftConfig(**TENTH_SCALE)
+
+
+@pytest.mark.parametrize("name", sorted(COURSES))
+def test_the_tenth_scale_course_env_drives_the_named_courses_at_its_size(name):
+    env = gym.make("DriftCourseTenthScale-v0", course=name)
+    legs = env.unwrapped.config.course
+    assert legs == scaled_course(name, "tenth_scale")
+    k = Similarity.of(VehicleParams.tenth_scale())
+    assert legs[0]["radius"] == pytest.approx(COURSES[name][1][0][0] * k.length)
+    env.reset(seed=0)
+    assert gym.make("DriftCourseTenthScale-v0").unwrapped.config == DriftConfig(**TENTH_SCALE_COURSE)
+    with pytest.raises(InvalidArgumentError, match="course"):
+        scaled_course("no_such_course", "tenth_scale")

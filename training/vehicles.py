@@ -25,7 +25,7 @@ import numpy as np
 
 from drift_env import VehicleParams, drifting_equilibrium, steady_states
 from drift_env.baselines import SlidingModePolicy
-from drift_env.envs.config import DriftConfig
+from drift_env.envs.config import DriftConfig, params_of
 from drift_env.registration import TENTH_SCALE, TENTH_SCALE_COURSE
 from drift_env.scaling import Similarity, scaled_case
 from drift_env.scenarios import PAPER_CASES
@@ -62,23 +62,45 @@ def suites() -> list[tuple[str, dict[str, Any], int | None]]:
     return out
 
 
+def closed_loop_row(kwargs: dict[str, Any], episodes: int, **labels: Any) -> dict[str, Any]:
+    """``SlidingModePolicy.for_env`` on ``episodes`` episodes of the env of ``kwargs`` from
+    ``EVAL_SEED``: success and survival with intervals over the starts, the RMS errors."""
+    ep = run_batch(SlidingModePolicy.for_env(DriftConfig(**kwargs)), kwargs, episodes, EVAL_SEED)
+    per_episode, summary = episode_metrics(ep), metrics(ep)
+    row: dict[str, Any] = {**labels, "episodes": episodes}
+    for k, metric in enumerate(("success", "survived")):
+        values = per_episode[metric].astype(float)[:, None]
+        low, high = percentile_interval(stratified_resamples(values, seed=k).mean(axis=(1, 2)))
+        row[metric] = (float(values.mean()), low, high)
+    for metric in ("rms_dV", "rms_dbeta_deg", "rms_dr", "mean_abs_torque"):
+        row[metric] = summary[metric]
+    return row
+
+
 def run(episodes: int) -> list[dict[str, Any]]:
-    policy = SlidingModePolicy("tenth_scale", torque_limit=TENTH_SCALE["torque_limit"])
+    """The 1/10-scale car's suites on every plant, each with its own targets, at both rates."""
     rows = []
     for hz in CONTROL_RATES:
         for model in MODELS:
             for name, change, fixed_episodes in suites():
-                n = fixed_episodes or episodes
-                ep = run_batch(policy, {**TENTH_SCALE, **change, "model": model, "control_hz": hz}, n, EVAL_SEED)
-                per_episode, summary = episode_metrics(ep), metrics(ep)
-                row: dict[str, Any] = {"control_hz": hz, "model": model, "suite": name, "episodes": n}
-                for k, metric in enumerate(("success", "survived")):
-                    values = per_episode[metric].astype(float)[:, None]
-                    low, high = percentile_interval(stratified_resamples(values, seed=k).mean(axis=(1, 2)))
-                    row[metric] = (float(values.mean()), low, high)
-                for metric in ("rms_dV", "rms_dbeta_deg", "rms_dr", "mean_abs_torque"):
-                    row[metric] = summary[metric]
-                rows.append(row)
+                kwargs = {**TENTH_SCALE, **change, "model": model, "control_hz": hz}
+                rows.append(closed_loop_row(kwargs, fixed_episodes or episodes, control_hz=hz, model=model, suite=name))
+    return rows
+
+
+FOUR_WHEEL_SUITES = ("a", "b", "random")
+
+
+def run_four_wheel(episodes: int) -> list[dict[str, Any]]:
+    """The paper's car on the four-wheel plant: the controller of its own targets, and the single
+    track's targets and controller on it (``target_model="base"``, the model-mismatch suites)."""
+    rows = []
+    for targets in ("four_wheel", "base"):
+        for name in FOUR_WHEEL_SUITES:
+            kwargs = {"model": "four_wheel", "target_model": targets, "scenario": name}
+            rows.append(
+                closed_loop_row(kwargs, episodes, control_hz=100.0, model=f"four_wheel ({targets} targets)", suite=name)
+            )
     return rows
 
 
@@ -143,6 +165,28 @@ def steady_state_table() -> str:
     return "\n".join(lines)
 
 
+def four_wheel_table() -> str:
+    """The drifting equilibria of the paper's cases on the single track and on the four-wheel
+    model, for both cars; every four-wheel steady state of the triple counted."""
+    head = (
+        "| car | case | model | steady states | delta (deg) | T_F (N m) | T_R (N m) | s_Fx | s_Rx "
+        "| f_Fz (N) | f_Rz (N) | max Re(eig) (1/s) |\n|---|---|---|---|---|---|---|---|---|---|---|---|"
+    )
+    lines = [head]
+    for car, params in (("paper", VehicleParams.paper()), ("1/10 scale", VehicleParams.tenth_scale())):
+        for name in PAPER_CASES:
+            triple = scaled_case(name, params)
+            for model in ("base", "four_wheel"):
+                eq = drifting_equilibrium(*triple, params, model=model)
+                count = len(steady_states(*triple, params, model=model))
+                lines.append(
+                    f"| {car} | ({name}) | {model} | {count} | {math.degrees(eq.steering):.2f} | {eq.torque_front:.4g} "
+                    f"| {eq.torque_rear:.4g} | {eq.slip_front:.3f} | {eq.slip_rear:.3f} | {eq.load_front:.4g} "
+                    f"| {eq.load_rear:.4g} | {np.max(eq.eigenvalues.real):.2f} |"
+                )
+    return "\n".join(lines)
+
+
 def _cell(value: tuple[float, float, float]) -> str:
     estimate, low, high = value
     return f"{estimate:.0%} [{100 * low:.0f}, {100 * high:.0f}]"
@@ -180,13 +224,37 @@ def write_csv(rows: list[dict[str, Any]], path: Path) -> None:
             w.writerow({k: round(v, 4) if isinstance(v, float) and math.isfinite(v) else v for k, v in flat.items()})
 
 
+def _success(rows: list[dict[str, Any]], model: str) -> str:
+    """'a% of (a), b% of (b) and c% of random' for the rows of ``model``."""
+    shares = {r["suite"]: f"{r['success'][0]:.0%}" for r in rows if r["model"] == model}
+    return f"{shares['a']} of (a), {shares['b']} of (b) and {shares['random']} of the random family"
+
+
+def _steering(case: str, params: str, model: str) -> float:
+    return drifting_equilibrium(*scaled_case(case, params), params_of(params), model=model).steering
+
+
+def _wheel_ratio(params: VehicleParams) -> float:
+    """An axle's wheel inertia over m r²: how heavy the wheels are for the car."""
+    return params.wheel_inertia_rear / (params.mass * params.wheel_radius_rear**2)
+
+
+def _spin_up(params: VehicleParams, torque_limit: float) -> float:
+    """ms for the full torque to change the rear wheel's speed by its rolling speed at the paper
+    case (a)'s speed at the car's scale, tire forces aside."""
+    speed = scaled_case("a", params)[1]
+    return 1000 * params.wheel_inertia_rear * speed / params.wheel_radius_rear / torque_limit
+
+
 def sliding_stiffness(params: VehicleParams, torque_limit: float, lam: float) -> float:
     """I_wR lambda / torque_limit: the share of the torque range the controller spends per rad/s
     of rear wheel-speed error."""
     return params.wheel_inertia_rear * lam / torque_limit
 
 
-def page(rows: list[dict[str, Any]], course_rows: list[dict[str, Any]], episodes: int) -> str:
+def page(
+    rows: list[dict[str, Any]], four_wheel_rows: list[dict[str, Any]], course_rows: list[dict[str, Any]], episodes: int
+) -> str:
     k = Similarity.of(VehicleParams.tenth_scale())
     lam = SlidingModePolicy().lam
     tenth = sliding_stiffness(VehicleParams.tenth_scale(), TENTH_SCALE["torque_limit"], lam)
@@ -220,9 +288,33 @@ T_R divided by the torque factor puts both cars' rear torques on one scale.
 
 {steady_state_table()}
 
-## The paper's controller in closed loop
+## The four-wheel model's own steady states
 
-The sliding-mode controller of docs/model.md §9 with the paper's settings, on the scaled task:
+The four-wheel plant (docs/model.md §15: a tire at each corner, lateral and longitudinal load
+transfer, locked axles) has steady states of its own: at r = V/R, the steering and wheel speeds
+where its chassis rates vanish, each carried by continuation from one of the single track's
+(`steady_states(..., model="four_wheel")`). Its drifting equilibrium (`drifting_equilibrium(...,
+model="four_wheel")`, the same rule as the single track's) beside the single track's, for the
+paper's cases on both cars; slips are the axles' at their centre, loads the axles' sums.
+
+{four_wheel_table()}
+
+The axle loads agree: at a steady state the longitudinal transfer depends on the net force alone.
+The steering and torques do not: the lateral transfer and the left-right slip difference move
+them, by {math.degrees(abs(_steering("a", "paper", "four_wheel") - _steering("a", "paper", "base"))):.1f} deg of steering on the paper car's (a).
+
+On the paper's car, the paper's controller designed on the four-wheel model's own equilibrium
+and slip-input Jacobians (`SlidingModePolicy.for_env(gym.make("DriftCornering-v0",
+model="four_wheel", ...))`, the env's default targets there) against the single track's targets
+and controller on the same plant (`target_model="base"`, the model-mismatch suites of
+docs/sweep.md), {episodes} episodes per suite from seed {EVAL_SEED:,}:
+
+{closed_loop_table(four_wheel_rows)}
+
+## The paper's controller on the 1/10-scale car
+
+The sliding-mode controller of docs/model.md §9 with the paper's settings
+(`SlidingModePolicy.for_env`: on each plant its own targets), on the scaled task:
 {episodes} episodes per suite with a start distribution (the exact-start suites one), starts
 from seed {EVAL_SEED:,}. Success and survival as in docs/model.md §11 with the scaled band,
 each with a bootstrap interval over the starts; RMS errors over the last second of surviving
@@ -238,6 +330,11 @@ with training.courses' metrics and intervals over the courses:
 
 ## What the tables say
 
+- On the paper's car the four-wheel plant is drivable once the task is posed on its own
+  equilibria: the controller designed on them succeeds on {_success(four_wheel_rows, "four_wheel (four_wheel targets)")},
+  where the single track's targets and controller on the same plant succeed on
+  {_success(four_wheel_rows, "four_wheel (base targets)")}. The random family's misses are slow
+  targets (V below about 7.5 m/s) that the closed loop circles without settling.
 - At the env's 100 Hz the controller does not carry over to the small car: it chatters
   between the torque limits (mean abs T near the limit of {TENTH_SCALE["torque_limit"]:.3f} N m)
   and keeps case (a) alive but off the speed band. Its sliding gain (lambda = {lam:g} 1/s) is ten
@@ -247,12 +344,14 @@ with training.courses' metrics and intervals over the courses:
 - At 1 kHz the same controller settles case (a) from every start and (b) from most, on the
   single-track and suspension plants, with a mean torque near the equilibrium's: at 100 Hz the
   loss is the hold, not the model. It loses most of the random family even at 1 kHz, where on
-  the paper's car it succeeds on every start (docs/results.md); which targets it loses, and why,
-  is not traced here.
-- On the four-wheel plant it misses the band at either rate: with this car's high centre of
-  mass for its track (h / w = {VehicleParams.tenth_scale().cg_height / VehicleParams.tenth_scale().track_rear:.2f},
-  the paper car's {VehicleParams.paper().cg_height / VehicleParams.paper().track_rear:.2f}) the
-  lateral load transfer its single-track model leaves out is larger.
+  the paper's car it succeeds on every start (docs/results.md).
+- The small car's wheels are heavy for its size: I_w / (m r²) is {_wheel_ratio(VehicleParams.tenth_scale()):.3f} per axle
+  against {_wheel_ratio(VehicleParams.paper()):.4f} on the paper's car, and at the scaled torque limit a wheel
+  takes about {_spin_up(VehicleParams.tenth_scale(), TENTH_SCALE["torque_limit"]):.0f} ms to change its speed by its rolling speed, against
+  {_spin_up(VehicleParams.paper(), DriftConfig.torque_limit):.0f} ms on the paper's car: the slip-input LQR, which takes the slips as set at once, does not
+  hold here, and no control rate, gain or LQR weighting tried so far brings the random family
+  near the paper car's success (what was tried is in the project's history). A design for this
+  car is open work.
 - On courses the scheduled controller completes few random courses at either rate (the paper's
   car: all of them, docs/courses.md), and no more at 1 kHz than at 100 Hz, with the car inside
   the success band on a small share of the steps: its path feedback and schedule were tuned on
@@ -269,10 +368,11 @@ def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
     args = parser.parse_args(argv)
     started = time.time()
     rows = run(args.episodes)
+    four_wheel_rows = run_four_wheel(args.episodes)
     course_rows = run_courses(args.episodes)
     args.out.mkdir(parents=True, exist_ok=True)
-    write_csv(rows, args.out / "metrics.csv")
-    text = page(rows, course_rows, args.episodes)
+    write_csv(rows + four_wheel_rows, args.out / "metrics.csv")
+    text = page(rows, four_wheel_rows, course_rows, args.episodes)
     if IN_SOURCE_TREE and args.out == OUT:
         PAGE.write_text(text)
         print(f"wrote {PAGE}")

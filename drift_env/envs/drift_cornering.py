@@ -65,7 +65,8 @@ class DriftCorneringEnv(RebuildsCore, gym.Env):
     heave and pitch springs; with ``model="four_wheel"``, a tire at each corner and lateral
     load transfer too), front and rear wheel-speed dynamics. An episode picks a target
     steady state - a circle of radius R driven at speed V with sideslip beta - and one of its
-    equilibria, fixes the front steering at that equilibrium's angle, and starts the car
+    equilibria (of the plant's own equations: the four-wheel model's on that plant, unless
+    ``target_model="base"``), fixes the front steering at that equilibrium's angle, and starts the car
     perturbed from it. The agent commands the front and rear wheel torques (some targets need
     front drive as well as rear drive). The targets picked by ``drifting_equilibrium`` (the
     paper's cases, explicit triples, the random family) are open-loop unstable, so doing nothing

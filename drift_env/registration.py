@@ -9,8 +9,8 @@
 | ``DriftCorneringRandomised-v0`` | the random family with the tire friction and mass drawn per episode (``DOMAIN_RANDOMISATION``, the shipped domain-randomised policy's training ranges) |
 | ``DriftCorneringSimToReal-v0`` | the random family with every randomisation axis on (``SIM_TO_REAL``): the plant's D, m, I_z, B and C, the torque gain and lag, observation noise and wheel disturbances |
 | ``DriftCourse-v0`` | drift along a course with the steering as an action (``COURSE_DEFAULTS``): a random course each episode; ``course="transition"``, ``"radius_change"`` or ``"figure8"`` for the named ones |
-| ``DriftCorneringTenthScale-v0`` | ``DriftCornering-v0`` on the 1/10-scale car (``params="tenth_scale"``), its targets, torques, bands and noise carried to that scale (``drift_env.scaling``) |
-| ``DriftCourseTenthScale-v0`` | ``DriftCourse-v0``'s random courses on the 1/10-scale car, likewise scaled, without direction reversals (``TENTH_SCALE_COURSE``) |
+| ``DriftCorneringTenthScale-v0`` | ``DriftCornering-v0`` on the 1/10-scale car (``params="tenth_scale"``), its targets, torques, bands and noise carried to that scale (``drift_env.scaling.scaled_task``); ``scenario="a"`` or ``"b"`` is the paper's case at that size |
+| ``DriftCourseTenthScale-v0`` | ``DriftCourse-v0``'s random courses on the 1/10-scale car, likewise scaled, without direction reversals (``TENTH_SCALE_COURSE``); a named ``course`` is that course at the car's size |
 """
 
 from __future__ import annotations

@@ -79,7 +79,8 @@ class SlidingModePolicy:
             the env's ``config.targets_on``); the controller is designed on them.
 
     ``SlidingModePolicy.for_env(env)`` builds the one for an env's own car, targets and torque
-    limit.
+    limit, with the paper's settings (on the 1/10-scale car they do not hold its drifts:
+    docs/vehicles.md).
     """
 
     def __init__(
@@ -106,7 +107,7 @@ class SlidingModePolicy:
         ``env`` is a DriftCornering env, wrapped or not, a vector env, a ``DriftVecEnv`` or a
         ``DriftConfig``."""
         config = config_of(env)
-        return cls(config.vehicle, config.torque_limit, model=config.targets_on, **controller_settings(config))
+        return cls(config.vehicle, config.torque_limit, model=config.targets_on)
 
     def controller(self, observation: np.ndarray) -> SlidingModeController:
         """The controller of the target that one observation names (cached per target)."""
@@ -249,12 +250,6 @@ def config_of(env: Any) -> DriftConfig:
     raise InvalidArgumentError(
         f"env must be a DriftCornering env (wrapped or not), a vector env, a DriftVecEnv or a DriftConfig, got {env!r}"
     )
-
-
-def controller_settings(config: DriftConfig) -> dict[str, Any]:
-    """The sliding-mode controller's settings for the car of ``config``: the paper's on its car,
-    and on another car the LQR weights and sliding gain carried to its scale (docs/vehicles.md)."""
-    return {}
 
 
 def residual_base(config: DriftConfig) -> SlidingModePolicy | CourseController:

@@ -19,14 +19,17 @@ import numpy as np
 from drift_env._core import (
     TARGET_MODELS,
     SlidingModeController,
+    TorqueLqrController,
     VehicleParams,
     sliding_mode_torques,
     steady_states,
+    torque_lqr_torques,
 )
 from drift_env.envs.config import DriftConfig, params_of
 from drift_env.envs.core import OBS_DIM, decode, obs_indices, observation_fields
 from drift_env.errors import InvalidArgumentError, NoSteadyStateError
 from drift_env.scaling import Similarity
+from drift_env.scenarios import SUCCESS_BAND
 
 STATE_ERRORS = ("speed_error", "sideslip_error", "yaw_rate_error", "omega_front_error", "omega_rear_error")
 """Observation entries of (V, beta, r, omega_F, omega_R) minus the target's."""
@@ -117,33 +120,7 @@ class SlidingModePolicy:
         """(controller, its equilibrium's state) of the target whose observed entries are ``key``."""
         entry = self._controllers.get(key)
         if entry is None:
-            speed, sideslip, yaw_rate, steering, torque_front, torque_rear = decode(
-                observation,
-                (
-                    "target_speed",
-                    "target_sideslip",
-                    "target_yaw_rate",
-                    "steering",
-                    "target_torque_front",
-                    "target_torque_rear",
-                ),
-            )
-            mismatch = InvalidArgumentError(
-                f"the observation's target (V* = {speed:.3f} m/s, beta* = {sideslip:.4f} rad, steering {steering:.4f} rad, "
-                f"T* = ({torque_front:.1f}, {torque_rear:.1f}) N m) is not an equilibrium of this policy's car; "
-                "build SlidingModePolicy with the env's params"
-            )
-            try:
-                equilibria = steady_states(speed / yaw_rate, speed, sideslip, self.params, model=self.model)
-            except NoSteadyStateError:
-                raise mismatch from None
-            eq = min(equilibria, key=lambda e: abs(e.steering - steering))
-            if (
-                abs(eq.steering - steering) > STEERING_MATCH
-                or abs(eq.torque_front - torque_front) > TORQUE_MATCH
-                or abs(eq.torque_rear - torque_rear) > TORQUE_MATCH
-            ):
-                raise mismatch
+            eq = observed_equilibrium(observation, self.params, self.model, type(self).__name__)
             entry = (SlidingModeController(eq, **self._settings), np.asarray(eq.state))
             self._controllers[key] = entry
         return entry
@@ -154,6 +131,101 @@ class SlidingModePolicy:
         entries = [self._cached(key.tobytes(), row) for key, row in zip(keys, obs, strict=True)]
         states = np.array([eq_state for _, eq_state in entries]) + decode(obs, STATE_ERRORS)
         torques = sliding_mode_torques([ctrl for ctrl, _ in entries], states)
+        actions = np.clip(torques / self.torque_limit, -1.0, 1.0).astype(np.float32)
+        return (actions[0] if single else actions), None
+
+
+def observed_equilibrium(observation: np.ndarray, params: VehicleParams, model: str, policy: str) -> Any:
+    """The equilibrium of ``params`` on the ``model`` equations that one observation's target
+    names; an ``InvalidArgumentError`` naming ``policy`` if it is not one of that car's."""
+    speed, sideslip, yaw_rate, steering, torque_front, torque_rear = decode(
+        observation,
+        ("target_speed", "target_sideslip", "target_yaw_rate", "steering", "target_torque_front", "target_torque_rear"),
+    )
+    mismatch = InvalidArgumentError(
+        f"the observation's target (V* = {speed:.3f} m/s, beta* = {sideslip:.4f} rad, steering {steering:.4f} rad, "
+        f"T* = ({torque_front:.1f}, {torque_rear:.1f}) N m) is not an equilibrium of this policy's car; "
+        f"build {policy} with the env's params (or with {policy}.for_env(env))"
+    )
+    try:
+        equilibria = steady_states(speed / yaw_rate, speed, sideslip, params, model=model)
+    except NoSteadyStateError:
+        raise mismatch from None
+    eq = min(equilibria, key=lambda e: abs(e.steering - steering))
+    if (
+        abs(eq.steering - steering) > STEERING_MATCH
+        or abs(eq.torque_front - torque_front) > TORQUE_MATCH
+        or abs(eq.torque_rear - torque_rear) > TORQUE_MATCH
+    ):
+        raise mismatch
+    return eq
+
+
+class TorqueLqrPolicy:
+    """A torque LQR at the control rate as a policy (``TorqueLqrController``, docs/vehicles.md):
+    the full-state feedback of the torque-driven model's linearisation at the observed target,
+    discretised for the env's control step. It is the baseline for cars whose wheels are too
+    heavy for the paper's wheel-speed loop (the 1/10-scale car).
+
+    Args:
+        params, torque_limit, model: as ``SlidingModePolicy``.
+        control_hz: the env's control rate (the gain is designed for a torque held 1 / control_hz s).
+        success_band: the env's band (V, beta, r); Q weighs each error by one over the square of
+            ``band_factor`` bands.
+        wheel_speed_scale: rad/s of wheel-speed error weighed like that.
+    The torques' weight is one over torque_limit squared. ``band_factor`` 3 and
+    ``wheel_speed_scale`` 30 rad/s were chosen on validation starts of the 1/10-scale car
+    (docs/vehicles.md). ``TorqueLqrPolicy.for_env(env)`` takes the rest from an env.
+    """
+
+    def __init__(
+        self,
+        params: Any = "paper",
+        torque_limit: float = 5000.0,
+        control_hz: float = 100.0,
+        success_band: Any = SUCCESS_BAND,
+        model: str = "base",
+        band_factor: float = 3.0,
+        wheel_speed_scale: float = 30.0,
+    ) -> None:
+        self.params: VehicleParams = params_of(params)
+        self.torque_limit = float(torque_limit)
+        if model not in TARGET_MODELS:
+            raise InvalidArgumentError(f"model must be one of {TARGET_MODELS}, got {model!r}")
+        self.model = model
+        band = np.asarray(success_band, dtype=float) * band_factor
+        if band.shape != (3,) or not np.all(band > 0) or not (wheel_speed_scale > 0 and control_hz > 0):
+            raise InvalidArgumentError(
+                "success_band must be 3 positive half-widths, band_factor, wheel_speed_scale and control_hz "
+                f"positive, got {success_band!r}, {band_factor!r}, {wheel_speed_scale!r}, {control_hz!r}"
+            )
+        self._q = [*(1.0 / band**2), 1.0 / wheel_speed_scale**2, 1.0 / wheel_speed_scale**2]
+        self._r = [1.0 / self.torque_limit**2] * 2
+        self._dt = 1.0 / control_hz
+        self._controllers: dict[bytes, tuple[TorqueLqrController, np.ndarray]] = {}
+
+    @classmethod
+    def for_env(cls, env: Any) -> TorqueLqrPolicy:
+        """The torque LQR for ``env``'s car, targets, torque limit, control rate and band."""
+        config = config_of(env)
+        return cls(config.vehicle, config.torque_limit, config.control_hz, config.success_band, config.targets_on)
+
+    def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
+        obs, single = _batch(observation)
+        keys = np.ascontiguousarray(obs[:, TARGET_COLUMNS], dtype=np.float32)
+        entries = []
+        for key, row in zip(keys, obs, strict=True):
+            entry = self._controllers.get(key.tobytes())
+            if entry is None:
+                eq = observed_equilibrium(row, self.params, self.model, type(self).__name__)
+                controller = TorqueLqrController(eq, self._q, self._r, self._dt, self.torque_limit)
+                entry = (controller, np.asarray(eq.state))
+                self._controllers[key.tobytes()] = entry
+            entries.append(entry)
+        if not entries:
+            return np.zeros((0, 2), dtype=np.float32), None
+        states = np.array([eq_state for _, eq_state in entries]) + decode(obs, STATE_ERRORS)
+        torques = torque_lqr_torques([ctrl for ctrl, _ in entries], states)
         actions = np.clip(torques / self.torque_limit, -1.0, 1.0).astype(np.float32)
         return (actions[0] if single else actions), None
 

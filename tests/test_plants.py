@@ -13,7 +13,7 @@ from stable_baselines3.common.vec_env import VecNormalize
 
 import drift_env
 from drift_env import VehicleParams, drifting_equilibrium, steady_states
-from drift_env.baselines import CourseController, SlidingModePolicy
+from drift_env.baselines import CourseController, SlidingModePolicy, TorqueLqrPolicy
 from drift_env.envs import DriftCorneringEnv
 from drift_env.envs.config import COURSES, DriftConfig
 from drift_env.envs.core import decode
@@ -139,3 +139,32 @@ def test_the_tenth_scale_course_env_drives_the_named_courses_at_its_size(name):
     assert gym.make("DriftCourseTenthScale-v0").unwrapped.config == DriftConfig(**TENTH_SCALE_COURSE)
     with pytest.raises(InvalidArgumentError, match="course"):
         scaled_course("no_such_course", "tenth_scale")
+
+
+@pytest.mark.parametrize("model", ["base", "four_wheel"])
+def test_the_torque_lqr_holds_the_small_cars_paper_cases_at_100_hz(model):
+    """docs/vehicles.md: at the 1/10-scale env's 100 Hz the paper's controller holds neither case;
+    the torque LQR at the control rate holds both, and more of the random family."""
+    for scenario in ("a", "b"):
+        env = gym.make("DriftCorneringTenthScale-v0", scenario=scenario, model=model)
+        kwargs = dict(env.unwrapped.config.__dict__)
+        policy = TorqueLqrPolicy.for_env(env)
+        assert policy.model == ("four_wheel" if model == "four_wheel" else "base")
+        assert run_batch(policy, kwargs, 50, HELD_OUT_SEED).success.mean() >= 0.95
+        assert run_batch(SlidingModePolicy.for_env(env), kwargs, 50, HELD_OUT_SEED).success.mean() < 0.7
+    random = dict(gym.make("DriftCorneringTenthScale-v0", model=model).unwrapped.config.__dict__)
+    lqr = run_batch(TorqueLqrPolicy.for_env(DriftConfig(**random)), random, 60, HELD_OUT_SEED).success.mean()
+    smc = run_batch(SlidingModePolicy.for_env(DriftConfig(**random)), random, 60, HELD_OUT_SEED).success.mean()
+    assert lqr > smc + 0.2
+
+
+def test_the_torque_lqr_refuses_bad_settings_and_takes_empty_batches():
+    policy = TorqueLqrPolicy.for_env(DriftConfig())
+    actions, _ = policy.predict(np.zeros((0, 13), dtype=np.float32))
+    assert actions.shape == (0, 2)
+    with pytest.raises(InvalidArgumentError, match="success_band"):
+        TorqueLqrPolicy(success_band=(0.1, -1.0, 0.1))
+    with pytest.raises(InvalidArgumentError, match="model"):
+        TorqueLqrPolicy(model="suspension")
+    with pytest.raises(InvalidArgumentError, match="not an equilibrium"):
+        TorqueLqrPolicy("tenth_scale").predict(gym.make("DriftCornering-v0").reset(seed=0)[0])

@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 
 from drift_env import VehicleParams, drifting_equilibrium, steady_states
-from drift_env.baselines import SlidingModePolicy
+from drift_env.baselines import SlidingModePolicy, TorqueLqrPolicy
 from drift_env.envs.config import DriftConfig, params_of
 from drift_env.registration import TENTH_SCALE, TENTH_SCALE_COURSE
 from drift_env.scaling import Similarity, scaled_case
@@ -62,12 +62,18 @@ def suites() -> list[tuple[str, dict[str, Any], int | None]]:
     return out
 
 
-def closed_loop_row(kwargs: dict[str, Any], episodes: int, **labels: Any) -> dict[str, Any]:
-    """``SlidingModePolicy.for_env`` on ``episodes`` episodes of the env of ``kwargs`` from
+CONTROLLERS = {"sliding_mode": SlidingModePolicy, "torque_lqr": TorqueLqrPolicy}
+
+
+def closed_loop_row(
+    kwargs: dict[str, Any], episodes: int, controller: str = "sliding_mode", **labels: Any
+) -> dict[str, Any]:
+    """``controller``'s ``for_env`` on ``episodes`` episodes of the env of ``kwargs`` from
     ``EVAL_SEED``: success and survival with intervals over the starts, the RMS errors."""
-    ep = run_batch(SlidingModePolicy.for_env(DriftConfig(**kwargs)), kwargs, episodes, EVAL_SEED)
+    policy = CONTROLLERS[controller].for_env(DriftConfig(**kwargs))
+    ep = run_batch(policy, kwargs, episodes, EVAL_SEED)
     per_episode, summary = episode_metrics(ep), metrics(ep)
-    row: dict[str, Any] = {**labels, "episodes": episodes}
+    row: dict[str, Any] = {"controller": controller, **labels, "episodes": episodes}
     for k, metric in enumerate(("success", "survived")):
         values = per_episode[metric].astype(float)[:, None]
         low, high = percentile_interval(stratified_resamples(values, seed=k).mean(axis=(1, 2)))
@@ -78,13 +84,15 @@ def closed_loop_row(kwargs: dict[str, Any], episodes: int, **labels: Any) -> dic
 
 
 def run(episodes: int) -> list[dict[str, Any]]:
-    """The 1/10-scale car's suites on every plant, each with its own targets, at both rates."""
+    """The 1/10-scale car's suites on every plant, each with its own targets: the paper's
+    controller at both rates, the torque LQR at the env's."""
     rows = []
-    for hz in CONTROL_RATES:
+    for controller, hz in (("sliding_mode", 100.0), ("sliding_mode", 1000.0), ("torque_lqr", 100.0)):
         for model in MODELS:
             for name, change, fixed_episodes in suites():
                 kwargs = {**TENTH_SCALE, **change, "model": model, "control_hz": hz}
-                rows.append(closed_loop_row(kwargs, fixed_episodes or episodes, control_hz=hz, model=model, suite=name))
+                n = fixed_episodes or episodes
+                rows.append(closed_loop_row(kwargs, n, controller, control_hz=hz, model=model, suite=name))
     return rows
 
 
@@ -95,12 +103,11 @@ def run_four_wheel(episodes: int) -> list[dict[str, Any]]:
     """The paper's car on the four-wheel plant: the controller of its own targets, and the single
     track's targets and controller on it (``target_model="base"``, the model-mismatch suites)."""
     rows = []
-    for targets in ("four_wheel", "base"):
+    for controller, targets in (("sliding_mode", "four_wheel"), ("torque_lqr", "four_wheel"), ("sliding_mode", "base")):
         for name in FOUR_WHEEL_SUITES:
             kwargs = {"model": "four_wheel", "target_model": targets, "scenario": name}
-            rows.append(
-                closed_loop_row(kwargs, episodes, control_hz=100.0, model=f"four_wheel ({targets} targets)", suite=name)
-            )
+            label = f"four_wheel ({targets} targets)"
+            rows.append(closed_loop_row(kwargs, episodes, controller, control_hz=100.0, model=label, suite=name))
     return rows
 
 
@@ -198,13 +205,14 @@ def _shown(value: float, digits: int) -> str:
 
 def closed_loop_table(rows: list[dict[str, Any]]) -> str:
     lines = [
-        "| control | plant | suite | episodes | success | survival | RMS dV (m/s) | RMS dbeta (deg) | RMS dr (rad/s) "
-        "| mean abs T (N m) |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "| controller | control | plant | suite | episodes | success | survival | RMS dV (m/s) | RMS dbeta (deg) "
+        "| RMS dr (rad/s) | mean abs T (N m) |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         lines.append(
-            f"| {r['control_hz']:.0f} Hz | {r['model']} | {r['suite']} | {r['episodes']} | {_cell(r['success'])} "
+            f"| {r['controller']} | {r['control_hz']:.0f} Hz | {r['model']} | {r['suite']} | {r['episodes']} "
+            f"| {_cell(r['success'])} "
             f"| {_cell(r['survived'])} | {_shown(r['rms_dV'], 3)} | {_shown(r['rms_dbeta_deg'], 2)} "
             f"| {_shown(r['rms_dr'], 3)} | {r['mean_abs_torque']:.3f} |"
         )
@@ -212,7 +220,17 @@ def closed_loop_table(rows: list[dict[str, Any]]) -> str:
 
 
 def write_csv(rows: list[dict[str, Any]], path: Path) -> None:
-    keys = ["control_hz", "model", "suite", "episodes", "success", "success_low", "success_high", "survived"]
+    keys = [
+        "controller",
+        "control_hz",
+        "model",
+        "suite",
+        "episodes",
+        "success",
+        "success_low",
+        "success_high",
+        "survived",
+    ]
     keys += ["survived_low", "survived_high", "rms_dV", "rms_dbeta_deg", "rms_dr", "mean_abs_torque"]
     with open(path, "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=keys)
@@ -224,9 +242,13 @@ def write_csv(rows: list[dict[str, Any]], path: Path) -> None:
             w.writerow({k: round(v, 4) if isinstance(v, float) and math.isfinite(v) else v for k, v in flat.items()})
 
 
-def _success(rows: list[dict[str, Any]], model: str) -> str:
-    """'a% of (a), b% of (b) and c% of random' for the rows of ``model``."""
-    shares = {r["suite"]: f"{r['success'][0]:.0%}" for r in rows if r["model"] == model}
+def _success(rows: list[dict[str, Any]], model: str, controller: str = "sliding_mode", hz: float = 100.0) -> str:
+    """'a% of (a), b% of (b) and c% of random' for the rows of ``controller`` at ``hz`` on ``model``."""
+    shares = {
+        r["suite"]: f"{r['success'][0]:.0%}"
+        for r in rows
+        if (r["model"], r["controller"], r["control_hz"]) == (model, controller, hz)
+    }
     return f"{shares['a']} of (a), {shares['b']} of (b) and {shares['random']} of the random family"
 
 
@@ -314,7 +336,10 @@ docs/sweep.md), {episodes} episodes per suite from seed {EVAL_SEED:,}:
 ## The paper's controller on the 1/10-scale car
 
 The sliding-mode controller of docs/model.md §9 with the paper's settings
-(`SlidingModePolicy.for_env`: on each plant its own targets), on the scaled task:
+(`SlidingModePolicy.for_env`: on each plant its own targets) at 100 Hz and 1 kHz, and the torque
+LQR at the control rate (`TorqueLqrPolicy.for_env`, `drift_core::control::torque_lqr`: full-state
+feedback of the torque-driven model's exact linearisation, discretised for the held torque, the
+torque limit in its weights) at 100 Hz, on the scaled task:
 {episodes} episodes per suite with a start distribution (the exact-start suites one), starts
 from seed {EVAL_SEED:,}. Success and survival as in docs/model.md §11 with the scaled band,
 each with a bootstrap interval over the starts; RMS errors over the last second of surviving
@@ -331,10 +356,24 @@ with training.courses' metrics and intervals over the courses:
 ## What the tables say
 
 - On the paper's car the four-wheel plant is drivable once the task is posed on its own
-  equilibria: the controller designed on them succeeds on {_success(four_wheel_rows, "four_wheel (four_wheel targets)")},
-  where the single track's targets and controller on the same plant succeed on
-  {_success(four_wheel_rows, "four_wheel (base targets)")}. The random family's misses are slow
-  targets (V below about 7.5 m/s) that the closed loop circles without settling.
+  equilibria: the paper's controller designed on them succeeds on
+  {_success(four_wheel_rows, "four_wheel (four_wheel targets)")}, the torque LQR on
+  {_success(four_wheel_rows, "four_wheel (four_wheel targets)", "torque_lqr")} (its weights were chosen
+  on the 1/10-scale car; from (a)'s start, at twice the target's sideslip, its linear feedback
+  on this car's torques does not keep the drift), where the single track's
+  targets and controller on the same plant succeed on {_success(four_wheel_rows, "four_wheel (base targets)")}.
+  The paper controller's misses on the random family are slow targets (V below about 7.5 m/s)
+  that the closed loop circles without settling.
+- On the 1/10-scale car the torque LQR at the env's 100 Hz (`TorqueLqrPolicy.for_env`) succeeds on
+  {_success(rows, "base", "torque_lqr")} on the single-track plant and on
+  {_success(rows, "four_wheel", "torque_lqr")} on the four-wheel plant, where the paper's controller
+  succeeds on {_success(rows, "base")} and {_success(rows, "four_wheel")}. It keeps the wheels'
+  dynamics in its model, so it does not need wheels that follow a fast wheel-speed loop. Its
+  misses on the random family are targets whose equilibrium brakes the front wheel far beyond
+  the tire's peak (s_Fx above about 0.3, where this car's flat tire gives a front force nearly
+  independent of the wheel speed) or drives it hard against the steering; from the free-rolling
+  start their wheel speeds lie far from the target's, and at this torque limit the heavy wheels
+  reach them too late.
 - At the env's 100 Hz the controller does not carry over to the small car: it chatters
   between the torque limits (mean abs T near the limit of {TENTH_SCALE["torque_limit"]:.3f} N m)
   and keeps case (a) alive but off the speed band. Its sliding gain (lambda = {lam:g} 1/s) is ten
@@ -349,9 +388,8 @@ with training.courses' metrics and intervals over the courses:
   against {_wheel_ratio(VehicleParams.paper()):.4f} on the paper's car, and at the scaled torque limit a wheel
   takes about {_spin_up(VehicleParams.tenth_scale(), TENTH_SCALE["torque_limit"]):.0f} ms to change its speed by its rolling speed, against
   {_spin_up(VehicleParams.paper(), DriftConfig.torque_limit):.0f} ms on the paper's car: the slip-input LQR, which takes the slips as set at once, does not
-  hold here, and no control rate, gain or LQR weighting tried so far brings the random family
-  near the paper car's success (what was tried is in the project's history). A design for this
-  car is open work.
+  hold here, and no control rate, gain or LQR weighting of that design tried brings the random
+  family near the paper car's success (what was tried is in the project's history).
 - On courses the scheduled controller completes few random courses at either rate (the paper's
   car: all of them, docs/courses.md), and no more at 1 kHz than at 100 Hz, with the car inside
   the success band on a small share of the steps: its path feedback and schedule were tuned on

@@ -21,7 +21,7 @@ mod roots;
 pub mod sim;
 pub mod tire;
 
-pub use control::{LqrWeights, SlidingModeController, SlipLqr};
+pub use control::{LqrWeights, SlidingModeController, SlipLqr, TorqueLqr, TorqueLqrWeights};
 pub use equilibrium::{
     drifting_equilibrium, drifting_equilibrium_of, four_wheel_steady_states, steady_states, steady_states_of,
     Drivetrain, Equilibrium,

@@ -7,7 +7,7 @@ use drift_core::model::{BASE_STATES, SUSPENSION_STATES};
 use drift_core::sim::{closed_loop, rolling_wheel_speeds as core_rolling, rollout_checked, ModelKind};
 use drift_core::{
     BaseModel, Dynamics, Equilibrium as CoreEquilibrium, FourWheelModel, Integrator, LqrWeights, Planar,
-    SlidingModeController, SuspensionModel,
+    SlidingModeController, SuspensionModel, TorqueLqr, TorqueLqrWeights,
 };
 use numpy::{Complex64, PyArray1, PyArray2, PyArrayMethods, PyReadonlyArrayDyn, PyUntypedArrayMethods};
 use pyo3::prelude::*;
@@ -619,6 +619,72 @@ fn sliding_mode_torques<'py>(
     PyArray1::from_vec(py, out).reshape([n, 2]).map_err(|e| invalid("states", e.to_string()))
 }
 
+/// A torque LQR at the control rate on one equilibrium (docs/vehicles.md): torques
+/// T = T* - K (x - x*) from the full state x = (V, beta, r, omega_F, omega_R), K the discrete LQR
+/// gain of the torque-driven model's exact linearisation held over `dt` s, clipped to
+/// +-torque_limit. `q` (5 weights) and `r` (2) are the diagonal weights.
+#[pyclass(name = "TorqueLqrController", module = "drift_env", frozen)]
+pub struct PyTorqueLqr {
+    inner: TorqueLqr,
+}
+
+#[pymethods]
+impl PyTorqueLqr {
+    #[new]
+    #[pyo3(signature = (equilibrium, q, r, dt, torque_limit, params=None))]
+    fn new(
+        equilibrium: Bound<'_, PyEquilibrium>,
+        q: Vec<f64>,
+        r: Vec<f64>,
+        dt: f64,
+        torque_limit: f64,
+        params: Option<PyVehicleParams>,
+    ) -> PyDriftResult<Self> {
+        let eq = equilibrium.get();
+        let nominal = params.map(|p| p.inner).unwrap_or_else(|| eq.params.clone());
+        let w = TorqueLqrWeights { q: weights("q", Some(q), [0.0; 5])?, r: weights("r", Some(r), [0.0; 2])? };
+        Ok(Self { inner: TorqueLqr::new(&eq.inner, &nominal, w, dt, torque_limit)? })
+    }
+
+    /// Gain K (2 x 5).
+    #[getter]
+    fn gains<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        matrix(py, &self.inner.k)
+    }
+    /// Moduli of the discrete closed loop's eigenvalues, descending (all below 1).
+    #[getter]
+    fn closed_loop_radii(&self) -> Vec<f64> {
+        self.inner.closed_loop_radii().to_vec()
+    }
+    /// Output clip, N m.
+    #[getter]
+    fn torque_limit(&self) -> f64 {
+        self.inner.torque_limit
+    }
+}
+
+/// Torques (n, 2) of n torque LQRs, controller i at row i of `states` (n, 5).
+#[pyfunction]
+fn torque_lqr_torques<'py>(
+    py: Python<'py>,
+    controllers: Vec<PyRef<'py, PyTorqueLqr>>,
+    states: PyReadonlyArrayDyn<'py, f64>,
+) -> PyDriftResult<Bound<'py, PyArray2<f64>>> {
+    let n = controllers.len();
+    if states.shape() != [n, 5] {
+        return Err(invalid(
+            "states",
+            format!("must have shape ({n}, 5), one row per controller, got {:?}", states.shape()),
+        ));
+    }
+    let rows = states.as_array();
+    let mut out = Vec::with_capacity(2 * n);
+    for (ctrl, s) in controllers.iter().zip(rows.outer_iter()) {
+        out.extend(ctrl.inner.torques([s[0], s[1], s[2], s[3], s[4]])?);
+    }
+    PyArray1::from_vec(py, out).reshape([n, 2]).map_err(|e| invalid("states", e.to_string()))
+}
+
 fn state5(name: &str, a: &PyReadonlyArrayDyn<'_, f64>) -> PyDriftResult<[f64; 5]> {
     if a.shape() != [5] {
         return Err(invalid(
@@ -640,6 +706,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(rates, m)?)?;
     m.add_class::<PySlidingModeController>()?;
     m.add_function(wrap_pyfunction!(sliding_mode_torques, m)?)?;
+    m.add_class::<PyTorqueLqr>()?;
+    m.add_function(wrap_pyfunction!(torque_lqr_torques, m)?)?;
     m.add_class::<env::PyBatchEnv>()?;
     m.add("SLIP_SPEED_FLOOR", drift_core::tire::SLIP_SPEED_FLOOR)?;
     let observation: Vec<_> =

@@ -324,17 +324,41 @@ def config_of(env: Any) -> DriftConfig:
     )
 
 
-def residual_base(config: DriftConfig) -> SlidingModePolicy | CourseController:
+def sliding_stiffness(params: VehicleParams, torque_limit: float, lam: float) -> float:
+    """I_wR lambda / torque_limit, s/rad: the share of the torque range the sliding-mode
+    controller spends per rad/s of rear wheel-speed error (0.36 on the paper's car, 4.45 on the
+    1/10-scale car: docs/vehicles.md)."""
+    return params.wheel_inertia_rear * lam / torque_limit
+
+
+# Above this sliding stiffness the paper's wheel-speed loop overshoots within a control step and
+# the torque LQR is the car's controller (docs/vehicles.md).
+MAX_SLIDING_STIFFNESS = 1.0
+
+
+def torque_controller(env: Any) -> SlidingModePolicy | TorqueLqrPolicy:
+    """The project's torque controller for ``env``'s car: the paper's sliding-mode controller
+    (``SlidingModePolicy.for_env``), or the torque LQR at the control rate
+    (``TorqueLqrPolicy.for_env``) where the car's wheels are too heavy for the paper's
+    wheel-speed loop (sliding stiffness above ``MAX_SLIDING_STIFFNESS``: the 1/10-scale car)."""
+    config = config_of(env)
+    paper = SlidingModePolicy.for_env(config)
+    if sliding_stiffness(config.vehicle, config.torque_limit, paper.lam) > MAX_SLIDING_STIFFNESS:
+        return TorqueLqrPolicy.for_env(config)
+    return paper
+
+
+def residual_base(config: DriftConfig) -> SlidingModePolicy | TorqueLqrPolicy | CourseController:
     """The controller a residual policy corrects on the env of ``config``: the scheduled course
-    controller on a course, else the sliding-mode controller of its car."""
+    controller on a course, else the car's ``torque_controller``."""
     if config.is_course:
         return CourseController(config)
     if config.action_mode != "torques":
         raise InvalidArgumentError(
-            "a residual policy off a course corrects the sliding-mode torques: it needs action_mode='torques', "
+            "a residual policy off a course corrects the controller's torques: it needs action_mode='torques', "
             f"got {config.action_mode!r}"
         )
-    return SlidingModePolicy.for_env(config)
+    return torque_controller(config)
 
 
 def residual_action(base: np.ndarray, correction: np.ndarray, scale: float) -> np.ndarray:

@@ -168,3 +168,12 @@ def test_the_torque_lqr_refuses_bad_settings_and_takes_empty_batches():
         TorqueLqrPolicy(model="suspension")
     with pytest.raises(InvalidArgumentError, match="not an equilibrium"):
         TorqueLqrPolicy("tenth_scale").predict(gym.make("DriftCornering-v0").reset(seed=0)[0])
+
+
+def test_each_car_gets_the_torque_controller_that_holds_it():
+    from drift_env.baselines import residual_base, torque_controller
+
+    assert isinstance(torque_controller(gym.make("DriftCornering-v0")), SlidingModePolicy)
+    assert isinstance(torque_controller(gym.make("DriftCorneringTenthScale-v0")), TorqueLqrPolicy)
+    assert isinstance(residual_base(DriftConfig(**TENTH_SCALE)), TorqueLqrPolicy)
+    assert isinstance(residual_base(DriftConfig(model="four_wheel")), SlidingModePolicy)

@@ -79,6 +79,10 @@ SIM_TO_REAL = TrainConfig(name="sim_to_real", env_kwargs=dict(SIM_TO_REAL_ENV_KW
 TENTH_SCALE_CONFIG = TrainConfig(
     name="tenth_scale", env_kwargs={**TENTH_SCALE, "start_factors": PAPER_LIKE_START_FACTORS}
 )
+# PPO correcting the 1/10-scale car's torque controller (the torque LQR at the control rate,
+# drift_env.baselines.torque_controller) by at most 0.2 of the torque limit. One run (seed 0)
+# stayed at 50-63 % success in its evaluations over 600k steps, no better than the controller.
+TENTH_SCALE_RESIDUAL = replace(TENTH_SCALE_CONFIG, name="tenth_scale_residual", residual_scale=0.2)
 SMOKE = TrainConfig(
     name="smoke",
     total_timesteps=4096,
@@ -127,6 +131,7 @@ CONFIGS = {
         COURSE,
         RESIDUAL_COURSE,
         TENTH_SCALE_CONFIG,
+        TENTH_SCALE_RESIDUAL,
         SMOKE,
         SMOKE_RESIDUAL,
         SMOKE_COURSE,

@@ -17,6 +17,8 @@ each course with the steering as an action (``DriftCourse-v0``'s defaults):
 | random_steps | the same courses without the transition ramps | nominal |
 | random_same_direction | the family without direction reversals | nominal |
 | {course}_friction_0.9 | as above, for the ramped courses | tire friction D x 0.9 |
+| random_four_wheel, figure8_four_wheel | as random and figure8 | the four-wheel model, on its own equilibria |
+| random_tenth_scale, figure8_tenth_scale | ``DriftCourseTenthScale-v0``'s random courses and its figure-eight | the 1/10-scale car |
 
 Policies: ``course_controller`` (``drift_env.baselines.CourseController``: the sliding-mode
 torques of each leg's equilibrium, its steering as feed-forward plus our path feedback),
@@ -59,7 +61,8 @@ from drift_env.baselines import COURSE_PPO_VARIANTS, CourseController, Equilibri
 from drift_env.envs import DriftCorneringVectorEnv
 from drift_env.envs.config import COURSES, DriftConfig
 from drift_env.envs.core import OBS_DIM, decode
-from drift_env.registration import COURSE_DEFAULTS
+from drift_env.registration import COURSE_DEFAULTS, TENTH_SCALE_COURSE
+from drift_env.scaling import scaled_task
 from training.evaluate import EVAL_SEED, IN_SOURCE_TREE, ROOT, write_results_block
 from training.sweep import VALIDATION_SEED
 from training.sweep_report import iqm_or_mean, iqm_or_mean_of_resamples, percentile_interval, stratified_resamples
@@ -108,7 +111,17 @@ def suites() -> list[Suite]:
         Suite("random_steps", course("random", **step)),
         Suite("random_same_direction", course("random", course_family={"reverse_probability": 0.0})),
         *(Suite(f"{name}_friction_0.9", course(name, friction_scale=0.9)) for name in COURSE_SUITES),
+        Suite("random_four_wheel", course("random", model="four_wheel")),
+        Suite("figure8_four_wheel", course("figure8", model="four_wheel")),
+        Suite("random_tenth_scale", dict(TENTH_SCALE_COURSE)),
+        Suite("figure8_tenth_scale", tenth_scale_course("figure8")),
     ]
+
+
+def tenth_scale_course(name: str) -> dict[str, Any]:
+    """``DriftCourseTenthScale-v0``'s keywords with the named course at the car's size."""
+    keywords = {k: v for k, v in TENTH_SCALE_COURSE.items() if k not in ("course_family", "params")}
+    return scaled_task("tenth_scale", on_course=True, **{**keywords, "course": name})
 
 
 def recorded_suites() -> list[Suite]:

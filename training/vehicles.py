@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 
 from drift_env import VehicleParams, drifting_equilibrium, steady_states
-from drift_env.baselines import SlidingModePolicy, TorqueLqrPolicy
+from drift_env.baselines import SlidingModePolicy, TorqueLqrPolicy, sliding_stiffness
 from drift_env.envs.config import DriftConfig, params_of
 from drift_env.registration import TENTH_SCALE, TENTH_SCALE_COURSE
 from drift_env.scaling import Similarity, scaled_case
@@ -266,12 +266,6 @@ def _spin_up(params: VehicleParams, torque_limit: float) -> float:
     case (a)'s speed at the car's scale, tire forces aside."""
     speed = scaled_case("a", params)[1]
     return 1000 * params.wheel_inertia_rear * speed / params.wheel_radius_rear / torque_limit
-
-
-def sliding_stiffness(params: VehicleParams, torque_limit: float, lam: float) -> float:
-    """I_wR lambda / torque_limit: the share of the torque range the controller spends per rad/s
-    of rear wheel-speed error."""
-    return params.wheel_inertia_rear * lam / torque_limit
 
 
 def page(

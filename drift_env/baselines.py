@@ -70,7 +70,52 @@ def _batch(observation: Any, width: int = OBS_DIM) -> tuple[np.ndarray, bool]:
     return obs, single
 
 
-class SlidingModePolicy:
+class _PerTargetController:
+    """A controller designed anew for each target an observation names (and cached), acting on
+    the observation alone: subclasses say how one is designed (``_design``) and how a batch of
+    them computes torques (``_batch_torques``)."""
+
+    def __init__(self, params: Any, torque_limit: float, model: str) -> None:
+        self.params: VehicleParams = params_of(params)
+        self.torque_limit = float(torque_limit)
+        if model not in TARGET_MODELS:
+            raise InvalidArgumentError(f"model must be one of {TARGET_MODELS}, got {model!r}")
+        self.model = model
+        self._controllers: dict[bytes, tuple[Any, np.ndarray]] = {}
+
+    def _design(self, eq: Any) -> Any:
+        raise NotImplementedError
+
+    @staticmethod
+    def _batch_torques(controllers: list[Any], states: np.ndarray) -> np.ndarray:
+        raise NotImplementedError
+
+    def controller(self, observation: np.ndarray) -> Any:
+        """The controller of the target that one observation names (cached per target)."""
+        return self._cached(np.asarray(observation[TARGET_COLUMNS], dtype=np.float32).tobytes(), observation)[0]
+
+    def _cached(self, key: bytes, observation: np.ndarray) -> tuple[Any, np.ndarray]:
+        """(controller, its equilibrium's state) of the target whose observed entries are ``key``."""
+        entry = self._controllers.get(key)
+        if entry is None:
+            eq = observed_equilibrium(observation, self.params, self.model, type(self).__name__)
+            entry = (self._design(eq), np.asarray(eq.state))
+            self._controllers[key] = entry
+        return entry
+
+    def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
+        obs, single = _batch(observation)
+        if len(obs) == 0:
+            return np.zeros((0, 2), dtype=np.float32), None
+        keys = np.ascontiguousarray(obs[:, TARGET_COLUMNS], dtype=np.float32)
+        entries = [self._cached(key.tobytes(), row) for key, row in zip(keys, obs, strict=True)]
+        states = np.array([eq_state for _, eq_state in entries]) + decode(obs, STATE_ERRORS)
+        torques = self._batch_torques([ctrl for ctrl, _ in entries], states)
+        actions = np.clip(torques / self.torque_limit, -1.0, 1.0).astype(np.float32)
+        return (actions[0] if single else actions), None
+
+
+class SlidingModePolicy(_PerTargetController):
     """The paper's controller as a policy: ``predict(obs) -> (actions, None)``.
 
     Args:
@@ -95,14 +140,9 @@ class SlidingModePolicy:
         lam: float = 1000.0,
         model: str = "base",
     ) -> None:
-        self.params: VehicleParams = params_of(params)
-        self.torque_limit = float(torque_limit)
+        super().__init__(params, torque_limit, model)
         self.lam = float(lam)
-        if model not in TARGET_MODELS:
-            raise InvalidArgumentError(f"model must be one of {TARGET_MODELS}, got {model!r}")
-        self.model = model
         self._settings = {"q": q, "r": r, "lam": self.lam, "torque_limit": self.torque_limit}
-        self._controllers: dict[bytes, tuple[SlidingModeController, np.ndarray]] = {}
 
     @classmethod
     def for_env(cls, env: Any) -> SlidingModePolicy:
@@ -112,27 +152,10 @@ class SlidingModePolicy:
         config = config_of(env)
         return cls(config.vehicle, config.torque_limit, model=config.targets_on)
 
-    def controller(self, observation: np.ndarray) -> SlidingModeController:
-        """The controller of the target that one observation names (cached per target)."""
-        return self._cached(np.asarray(observation[TARGET_COLUMNS], dtype=np.float32).tobytes(), observation)[0]
+    def _design(self, eq: Any) -> SlidingModeController:
+        return SlidingModeController(eq, **self._settings)
 
-    def _cached(self, key: bytes, observation: np.ndarray) -> tuple[SlidingModeController, np.ndarray]:
-        """(controller, its equilibrium's state) of the target whose observed entries are ``key``."""
-        entry = self._controllers.get(key)
-        if entry is None:
-            eq = observed_equilibrium(observation, self.params, self.model, type(self).__name__)
-            entry = (SlidingModeController(eq, **self._settings), np.asarray(eq.state))
-            self._controllers[key] = entry
-        return entry
-
-    def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
-        obs, single = _batch(observation)
-        keys = np.ascontiguousarray(obs[:, TARGET_COLUMNS], dtype=np.float32)
-        entries = [self._cached(key.tobytes(), row) for key, row in zip(keys, obs, strict=True)]
-        states = np.array([eq_state for _, eq_state in entries]) + decode(obs, STATE_ERRORS)
-        torques = sliding_mode_torques([ctrl for ctrl, _ in entries], states)
-        actions = np.clip(torques / self.torque_limit, -1.0, 1.0).astype(np.float32)
-        return (actions[0] if single else actions), None
+    _batch_torques = staticmethod(sliding_mode_torques)
 
 
 def observed_equilibrium(observation: np.ndarray, params: VehicleParams, model: str, policy: str) -> Any:
@@ -161,7 +184,7 @@ def observed_equilibrium(observation: np.ndarray, params: VehicleParams, model: 
     return eq
 
 
-class TorqueLqrPolicy:
+class TorqueLqrPolicy(_PerTargetController):
     """A torque LQR at the control rate as a policy (``TorqueLqrController``, docs/vehicles.md):
     the full-state feedback of the torque-driven model's linearisation at the observed target,
     discretised for the env's control step. It is the baseline for cars whose wheels are too
@@ -188,11 +211,7 @@ class TorqueLqrPolicy:
         band_factor: float = 3.0,
         wheel_speed_scale: float = 30.0,
     ) -> None:
-        self.params: VehicleParams = params_of(params)
-        self.torque_limit = float(torque_limit)
-        if model not in TARGET_MODELS:
-            raise InvalidArgumentError(f"model must be one of {TARGET_MODELS}, got {model!r}")
-        self.model = model
+        super().__init__(params, torque_limit, model)
         band = np.asarray(success_band, dtype=float) * band_factor
         if band.shape != (3,) or not np.all(band > 0) or not (wheel_speed_scale > 0 and control_hz > 0):
             raise InvalidArgumentError(
@@ -202,7 +221,6 @@ class TorqueLqrPolicy:
         self._q = [*(1.0 / band**2), 1.0 / wheel_speed_scale**2, 1.0 / wheel_speed_scale**2]
         self._r = [1.0 / self.torque_limit**2] * 2
         self._dt = 1.0 / control_hz
-        self._controllers: dict[bytes, tuple[TorqueLqrController, np.ndarray]] = {}
 
     @classmethod
     def for_env(cls, env: Any) -> TorqueLqrPolicy:
@@ -210,24 +228,10 @@ class TorqueLqrPolicy:
         config = config_of(env)
         return cls(config.vehicle, config.torque_limit, config.control_hz, config.success_band, config.targets_on)
 
-    def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
-        obs, single = _batch(observation)
-        keys = np.ascontiguousarray(obs[:, TARGET_COLUMNS], dtype=np.float32)
-        entries = []
-        for key, row in zip(keys, obs, strict=True):
-            entry = self._controllers.get(key.tobytes())
-            if entry is None:
-                eq = observed_equilibrium(row, self.params, self.model, type(self).__name__)
-                controller = TorqueLqrController(eq, self._q, self._r, self._dt, self.torque_limit)
-                entry = (controller, np.asarray(eq.state))
-                self._controllers[key.tobytes()] = entry
-            entries.append(entry)
-        if not entries:
-            return np.zeros((0, 2), dtype=np.float32), None
-        states = np.array([eq_state for _, eq_state in entries]) + decode(obs, STATE_ERRORS)
-        torques = torque_lqr_torques([ctrl for ctrl, _ in entries], states)
-        actions = np.clip(torques / self.torque_limit, -1.0, 1.0).astype(np.float32)
-        return (actions[0] if single else actions), None
+    def _design(self, eq: Any) -> TorqueLqrController:
+        return TorqueLqrController(eq, self._q, self._r, self._dt, self.torque_limit)
+
+    _batch_torques = staticmethod(torque_lqr_torques)
 
 
 class EquilibriumTorquePolicy:

@@ -125,23 +125,17 @@ def scaled_vector_env(num_envs: int = 1, **kwargs: Any) -> DriftCorneringVectorE
 
 
 def register() -> None:
-    for env_id, kwargs in VARIANTS.items():
+    plain = ("drift_env.envs.drift_cornering:DriftCorneringEnv", "drift_env.envs.vector:DriftCorneringVectorEnv")
+    scaled = ("drift_env.registration:scaled_env", "drift_env.registration:scaled_vector_env")
+    variants = [(env_id, kwargs, plain, kwargs) for env_id, kwargs in VARIANTS.items()]
+    variants += [(env_id, kwargs, scaled, _scaled(kwargs)) for env_id, kwargs in SCALED_VARIANTS.items()]
+    for env_id, kwargs, (entry_point, vector_entry_point), built in variants:
         if env_id in gymnasium.registry:
             continue
         gymnasium.register(
             id=env_id,
-            entry_point="drift_env.envs.drift_cornering:DriftCorneringEnv",
-            vector_entry_point="drift_env.envs.vector:DriftCorneringVectorEnv",
-            max_episode_steps=DriftConfig(**kwargs).episode_steps,
-            kwargs=dict(kwargs),
-        )
-    for env_id, kwargs in SCALED_VARIANTS.items():
-        if env_id in gymnasium.registry:
-            continue
-        gymnasium.register(
-            id=env_id,
-            entry_point="drift_env.registration:scaled_env",
-            vector_entry_point="drift_env.registration:scaled_vector_env",
-            max_episode_steps=DriftConfig(**_scaled(kwargs)).episode_steps,
+            entry_point=entry_point,
+            vector_entry_point=vector_entry_point,
+            max_episode_steps=DriftConfig(**built).episode_steps,
             kwargs=dict(kwargs),
         )

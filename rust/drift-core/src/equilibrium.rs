@@ -30,6 +30,19 @@ pub enum Drivetrain {
 }
 
 impl Drivetrain {
+    /// The drivetrains that can apply `torques` (T_F, T_R): FWD if T_R ≤ 0, RWD if T_F ≤ 0, AWD.
+    pub fn holding(torques: [f64; 2]) -> Vec<Self> {
+        let mut out = Vec::new();
+        if torques[1] <= 0.0 {
+            out.push(Self::Fwd);
+        }
+        if torques[0] <= 0.0 {
+            out.push(Self::Rwd);
+        }
+        out.push(Self::Awd);
+        out
+    }
+
     /// "FWD", "RWD" or "AWD".
     pub fn name(self) -> &'static str {
         match self {
@@ -235,14 +248,6 @@ pub fn steady_states(radius: f64, speed: f64, sideslip: f64, params: &VehiclePar
                 let torques = [force_front[0] * p.wheel_radius_front, force_rear[0] * p.wheel_radius_rear];
                 let model = BaseModel::new(p.clone(), delta)?;
                 let state = [speed, sideslip, yaw_rate, omega[0], omega[1]];
-                let mut drivetrains = Vec::new();
-                if torques[1] <= 0.0 {
-                    drivetrains.push(Drivetrain::Fwd);
-                }
-                if torques[0] <= 0.0 {
-                    drivetrains.push(Drivetrain::Rwd);
-                }
-                drivetrains.push(Drivetrain::Awd);
                 found.push(Equilibrium {
                     radius,
                     speed,
@@ -267,7 +272,7 @@ pub fn steady_states(radius: f64, speed: f64, sideslip: f64, params: &VehiclePar
                         [speed, sideslip, yaw_rate],
                         [slip_front[0], slip_rear[0]],
                     ),
-                    drivetrains,
+                    drivetrains: Drivetrain::holding(torques),
                     model: Planar::Base,
                 });
             }
@@ -424,14 +429,6 @@ fn four_wheel_equilibrium(single: &Equilibrium, u: [f64; 3], params: &VehiclePar
     let state = [speed, sideslip, yaw_rate, omega_front, omega_rear];
     let slips = [axle.front[0] / rims[0] - 1.0, axle.rear[0] / rims[1] - 1.0];
     let planar = PlanarModel::FourWheel(model);
-    let mut drivetrains = Vec::new();
-    if torques[1] <= 0.0 {
-        drivetrains.push(Drivetrain::Fwd);
-    }
-    if torques[0] <= 0.0 {
-        drivetrains.push(Drivetrain::Rwd);
-    }
-    drivetrains.push(Drivetrain::Awd);
     Ok(Equilibrium {
         steering,
         slip_front: slips[0],
@@ -448,7 +445,7 @@ fn four_wheel_equilibrium(single: &Equilibrium, u: [f64; 3], params: &VehiclePar
         torque_rear: torques[1],
         eigenvalues: torque_model_eigenvalues(&planar, state, torques),
         slip_model_eigenvalues: slip_model_eigenvalues(&planar, [speed, sideslip, yaw_rate], slips),
-        drivetrains,
+        drivetrains: Drivetrain::holding(torques),
         model: Planar::FourWheel,
         ..single.clone()
     })

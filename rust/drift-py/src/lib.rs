@@ -604,7 +604,16 @@ fn sliding_mode_torques<'py>(
     controllers: Vec<PyRef<'py, PySlidingModeController>>,
     states: PyReadonlyArrayDyn<'py, f64>,
 ) -> PyDriftResult<Bound<'py, PyArray2<f64>>> {
-    let n = controllers.len();
+    per_row_torques(py, &states, controllers.len(), |i, x| controllers[i].inner.torques(x))
+}
+
+/// Torques (n, 2) from `torques(i, row i)` for each row of `states`, which must be (n, 5).
+fn per_row_torques<'py>(
+    py: Python<'py>,
+    states: &PyReadonlyArrayDyn<'py, f64>,
+    n: usize,
+    torques: impl Fn(usize, [f64; 5]) -> drift_core::Result<[f64; 2]>,
+) -> PyDriftResult<Bound<'py, PyArray2<f64>>> {
     if states.shape() != [n, 5] {
         return Err(invalid(
             "states",
@@ -613,8 +622,8 @@ fn sliding_mode_torques<'py>(
     }
     let rows = states.as_array();
     let mut out = Vec::with_capacity(2 * n);
-    for (ctrl, s) in controllers.iter().zip(rows.outer_iter()) {
-        out.extend(ctrl.inner.torques([s[0], s[1], s[2], s[3], s[4]])?);
+    for (i, s) in rows.outer_iter().enumerate() {
+        out.extend(torques(i, [s[0], s[1], s[2], s[3], s[4]])?);
     }
     PyArray1::from_vec(py, out).reshape([n, 2]).map_err(|e| invalid("states", e.to_string()))
 }
@@ -670,19 +679,7 @@ fn torque_lqr_torques<'py>(
     controllers: Vec<PyRef<'py, PyTorqueLqr>>,
     states: PyReadonlyArrayDyn<'py, f64>,
 ) -> PyDriftResult<Bound<'py, PyArray2<f64>>> {
-    let n = controllers.len();
-    if states.shape() != [n, 5] {
-        return Err(invalid(
-            "states",
-            format!("must have shape ({n}, 5), one row per controller, got {:?}", states.shape()),
-        ));
-    }
-    let rows = states.as_array();
-    let mut out = Vec::with_capacity(2 * n);
-    for (ctrl, s) in controllers.iter().zip(rows.outer_iter()) {
-        out.extend(ctrl.inner.torques([s[0], s[1], s[2], s[3], s[4]])?);
-    }
-    PyArray1::from_vec(py, out).reshape([n, 2]).map_err(|e| invalid("states", e.to_string()))
+    per_row_torques(py, &states, controllers.len(), |i, x| controllers[i].inner.torques(x))
 }
 
 fn state5(name: &str, a: &PyReadonlyArrayDyn<'_, f64>) -> PyDriftResult<[f64; 5]> {

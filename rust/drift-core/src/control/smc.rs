@@ -5,8 +5,9 @@
 //!
 //! T_i = f_ix r_i + I_wi (∂φ_i/∂V V̇ + ∂φ_i/∂β β̇ + ∂φ_i/∂r ṙ) − I_wi λ_i sat(z_i),
 //!
-//! clipped to ±`torque_limit`. f_ix and (V̇, β̇, ṙ) come from the controller's own nominal base
-//! model evaluated at the measured state; ∇φ is exact (dual numbers). It is evaluated once per
+//! clipped to ±`torque_limit`. f_ix and (V̇, β̇, ṙ) come from the controller's own nominal model
+//! (the equations its equilibrium is a steady state of: single track or four-wheel) evaluated at
+//! the measured state; ∇φ is exact (dual numbers). It is evaluated once per
 //! control step and held, the same way a learned policy acts.
 
 use nalgebra::SVector;

@@ -13,10 +13,12 @@ from drift_env.envs import DriftCorneringVectorEnv
 
 def assert_vector_env_equals_single_envs(env_id: str, kwargs: dict[str, Any], actions: np.ndarray, seed: int) -> bool:
     """``gymnasium.make_vec(env_id)`` is the native vector env, and its env i steps bit for bit
-    (observations and rewards) as ``gymnasium.make(env_id)`` reset with ``seed + i``, autoresets
-    included; ``actions`` is (steps, num_envs, action_dim). Returns whether any episode ended."""
+    (observations and rewards) as ``gymnasium.make(env_id)`` reset with ``seed + i``, same-step
+    autoresets included (next-step ones are compared with SyncVectorEnv in
+    test_vector_wrappers.py); ``actions`` is (steps, num_envs, action_dim). Returns whether any
+    episode ended."""
     steps, n, _ = actions.shape
-    venv = gym.make_vec(env_id, num_envs=n, **kwargs)
+    venv = gym.make_vec(env_id, num_envs=n, autoreset_mode="SameStep", **kwargs)
     assert isinstance(venv, DriftCorneringVectorEnv)
     obs, _ = venv.reset(seed=seed)
     vec, rewards, ended = [obs], [], False

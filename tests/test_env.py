@@ -14,7 +14,7 @@ from helpers import assert_vector_env_equals_single_envs
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 from drift_env.baselines import EquilibriumTorquePolicy, SlidingModePolicy
-from drift_env.envs import DriftCorneringEnv, DriftCorneringVectorEnv
+from drift_env.envs import DriftCorneringEnv, DriftCorneringVectorEnv, rendering
 from drift_env.errors import InvalidArgumentError
 from drift_env.sb3 import DriftVecEnv
 
@@ -38,7 +38,7 @@ def test_registration():
     assert isinstance(env.unwrapped, DriftCorneringEnv)
     venv = gym.make_vec("DriftCornering-v0", num_envs=4)
     assert isinstance(venv, DriftCorneringVectorEnv)
-    assert venv.metadata["autoreset_mode"] == gym.vector.AutoresetMode.SAME_STEP
+    assert venv.metadata["autoreset_mode"] == gym.vector.AutoresetMode.NEXT_STEP  # Gymnasium's default
 
 
 def rollout_single(env, seed, actions):
@@ -161,11 +161,30 @@ def test_truncation_at_the_episode_length():
         assert truncated == (k == 49)
 
 
-def test_human_rendering_without_a_display_says_so(monkeypatch):
+def headless(monkeypatch):
     monkeypatch.delenv("DISPLAY", raising=False)
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
-    with pytest.raises(RuntimeError, match="needs a display"):
-        gym.make("DriftCornering-v0", render_mode="human")
+    monkeypatch.setattr(rendering, "_warned_headless", False)
+
+
+def test_human_rendering_without_a_display_warns_once_and_shows_nothing(monkeypatch):
+    headless(monkeypatch)
+    with pytest.warns(RuntimeWarning, match="needs a display"):
+        env = gym.make("DriftCornering-v0", render_mode="human")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # once per process: a second env says nothing
+        second = gym.make("DriftCornering-v0", render_mode="human")
+        second.reset(seed=0)
+        assert second.render() is None
+    env.close()
+    second.close()
+
+
+@pytest.mark.parametrize("env_id", [i for i in gym.registry if i.startswith(("DriftCornering", "DriftCourse"))])
+def test_standard_checker_passes_headless_with_its_render_check(monkeypatch, env_id):
+    headless(monkeypatch)
+    monkeypatch.setattr(rendering, "_warned_headless", True)  # the warning itself is tested above
+    check_env(gym.make(env_id).unwrapped)
 
 
 def test_rendered_frame():

@@ -107,7 +107,8 @@ def test_the_cores_single_step_refuses_batches_and_other_shapes():
 
 
 def test_one_vector_env_stepped_from_two_threads_keeps_each_threads_results():
-    venv = DriftCorneringVectorEnv(num_envs=4, scenario="random")
+    # Same-step autoreset: every step applies each env's action (a next-step reset applies none).
+    venv = DriftCorneringVectorEnv(num_envs=4, scenario="random", autoreset_mode="SameStep")
     venv.reset(seed=0)
     errors: list[BaseException] = []
     mixed: list[str] = []

@@ -31,6 +31,14 @@ def test_next_step_mode_equals_sync_vector_env_of_single_envs_bit_for_bit():
     assert ended >= 3, "random actions should end episodes (the next-step reset covered)"
 
 
+def test_gymnasium_vector_wrappers_step_on_the_default_make_vec():
+    envs = gym.wrappers.vector.NormalizeObservation(gym.make_vec("DriftCornering-v0", num_envs=4))
+    envs.reset(seed=0)
+    for _ in range(5):
+        obs, *_ = envs.step(np.zeros((4, 2)))
+    assert obs.shape == (4, 13) and np.all(np.isfinite(obs))
+
+
 def test_cleanrl_wrapper_stack_runs_on_the_native_env():
     envs = gym.make_vec("DriftCornering-v0", num_envs=4, autoreset_mode=AutoresetMode.NEXT_STEP)
     envs = gym.wrappers.vector.RecordEpisodeStatistics(envs)

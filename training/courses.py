@@ -202,7 +202,7 @@ EPISODE_FIELDS = (
 def run_suite(policy: Any, suite: Suite, episodes: int, seed: int = EVAL_SEED) -> dict[str, NDArray[np.float64]]:
     """Per-episode results (``EPISODE_FIELDS``) of ``policy`` (a name in ``POLICIES`` or an
     object with ``predict``) on ``episodes`` episodes of ``suite``, seeded from ``seed``."""
-    venv = DriftCorneringVectorEnv(num_envs=episodes, **suite.env_kwargs)
+    venv = DriftCorneringVectorEnv(num_envs=episodes, autoreset_mode="SameStep", **suite.env_kwargs)
     if isinstance(policy, str):
         policy = POLICIES[policy](venv.config)
     obs, _ = venv.reset(seed=seed)
@@ -312,7 +312,7 @@ def record(course: str) -> dict[str, Any]:
     state, target, steering, its target, torques and their targets, and the course's geometry."""
     from drift_env.envs.rendering import CourseView
 
-    venv = DriftCorneringVectorEnv(num_envs=1, **{**COURSE_DEFAULTS, "course": course})
+    venv = DriftCorneringVectorEnv(num_envs=1, autoreset_mode="SameStep", **{**COURSE_DEFAULTS, "course": course})
     policy = CourseController(venv.config)
     obs, _ = venv.reset(seed=EVAL_SEED)
     view = CourseView(*venv._core.course(0))

@@ -118,7 +118,7 @@ class Episodes:
 
 
 def run_batch(policy, env_kwargs: dict[str, Any], episodes: int, seed: int) -> Episodes:
-    venv = DriftCorneringVectorEnv(num_envs=episodes, **env_kwargs)
+    venv = DriftCorneringVectorEnv(num_envs=episodes, autoreset_mode="SameStep", **env_kwargs)
     obs, _ = venv.reset(seed=seed)
     steps = venv.config.episode_steps
     states, targets = np.zeros((steps, episodes, 5)), np.zeros((steps, episodes, 5))

@@ -162,7 +162,7 @@ class DriftCorneringEnv(RebuildsCore, gym.Env):
     <arguments table>
 
     ``render_mode``: None, "rgb_array" (a 500 x 500 top-down frame) or "human" (a pygame
-    window; the ``render`` extra, and a display).
+    window; the ``render`` extra, and a display: without one it warns once and shows nothing).
 
     The default scenario is "random", so a learned policy is goal-conditioned: one policy for
     every equilibrium, compared with the sliding-mode controller on each.
@@ -191,7 +191,7 @@ class DriftCorneringEnv(RebuildsCore, gym.Env):
         self._buffers = StepBuffers(1, self._core.obs_dim)
         self._core_seeded = False
         self._frames = BatchFrames(1) if render_mode is not None else None
-        self._window = Window(self.metadata["render_fps"]) if render_mode == "human" else None
+        self._window = Window.open(self.metadata["render_fps"]) if render_mode == "human" else None
 
     @property
     def episode_steps(self) -> int:
@@ -249,10 +249,12 @@ class DriftCorneringEnv(RebuildsCore, gym.Env):
         if self.render_mode is None or self._frames is None:
             gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array' or 'human'")
             return None
-        (frame,) = self._frames.frames(self._core)
-        if self._window is not None:
-            self._window.show(frame)
+        if self.render_mode == "human":
+            if self._window is not None:  # None without a display: nothing to show
+                (frame,) = self._frames.frames(self._core)
+                self._window.show(frame)
             return None
+        (frame,) = self._frames.frames(self._core)
         return frame
 
     def close(self) -> None:

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import os
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -217,15 +218,32 @@ class Trails:
         return self._points[order, index]
 
 
+_warned_headless = False
+
+
 class Window:
     """A pygame window that shows frames at a frame rate (``render_mode="human"``)."""
 
-    def __init__(self, fps: float) -> None:
-        if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
-            raise RuntimeError(
-                "render_mode='human' needs a display, and neither DISPLAY nor WAYLAND_DISPLAY is set; "
-                "use render_mode='rgb_array' (e.g. with gymnasium.wrappers.RecordVideo) on a headless machine"
+    @classmethod
+    def open(cls, fps: float) -> Window | None:
+        """The window, or None on a machine without a display: there "human" renders nothing
+        (with one warning per process) so that headless tools (Gymnasium's ``check_env``, CI)
+        can still make and step a human-mode env."""
+        global _warned_headless
+        if os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"):
+            return cls(fps)
+        if not _warned_headless:
+            _warned_headless = True
+            warnings.warn(
+                "render_mode='human' needs a display, and neither DISPLAY nor WAYLAND_DISPLAY is set: "
+                "no window is shown; use render_mode='rgb_array' (e.g. with gymnasium.wrappers.RecordVideo) "
+                "on a headless machine",
+                RuntimeWarning,
+                stacklevel=3,
             )
+        return None
+
+    def __init__(self, fps: float) -> None:
         try:
             import pygame
         except ImportError:

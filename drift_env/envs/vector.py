@@ -71,13 +71,15 @@ class DriftCorneringVectorEnv(RebuildsCore, VectorEnv):
     ``drift_env._core.PARALLEL_MIN_BATCH`` envs on all cores; default True) and
     ``autoreset_mode`` (a ``gymnasium.vector.AutoresetMode`` or its value):
 
-    - ``SAME_STEP`` (default): when env i ends, the returned observation is the first of its
+    - ``NEXT_STEP`` (default, as Gymnasium's own vector envs): an ended env returns its last
+      observation; the next step resets it instead (its action is ignored, reward 0, flags
+      False). Gymnasium's vector wrappers (``NormalizeObservation``, ``TransformObservation``,
+      ...) need this mode or ``DISABLED``.
+    - ``SAME_STEP``: when env i ends, the returned observation is the first of its
       next episode, ``info["final_obs"][i]`` the last of the ended one, and the other info
       entries (those of the single env's ``step``) describe the step that ended it.
-    - ``NEXT_STEP``: an ended env returns its last observation; the next step resets it
-      instead (its action is ignored, reward 0, flags False). Gymnasium's vector wrappers
-      (``NormalizeObservation``, ``TransformObservation``, ...) need this mode or ``DISABLED``:
-      ``gymnasium.make_vec("DriftCornering-v0", num_envs=8, autoreset_mode="NextStep")``.
+      (``gymnasium.make_vec("DriftCornering-v0", num_envs=8, autoreset_mode="SameStep")``; the
+      SB3 adapter ``drift_env.sb3.DriftVecEnv`` keeps SB3's own semantics, which are these).
     - ``DISABLED``: stepping an ended env is an error; reset the ended ones with
       ``reset(options={"reset_mask": mask})``, as Gymnasium's ``DISABLED`` mode does.
 
@@ -86,7 +88,7 @@ class DriftCorneringVectorEnv(RebuildsCore, VectorEnv):
     Buffers are preallocated; a step does no per-env Python work.
     """
 
-    metadata = {"autoreset_mode": AutoresetMode.SAME_STEP, "render_modes": ["rgb_array"], "render_fps": 100}  # noqa: RUF012 (Gymnasium declares it a plain attribute)
+    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": ["rgb_array"], "render_fps": 100}  # noqa: RUF012 (Gymnasium declares it a plain attribute)
 
     def __init__(
         self,
@@ -94,7 +96,7 @@ class DriftCorneringVectorEnv(RebuildsCore, VectorEnv):
         *,
         max_episode_steps: int | None = None,
         threads: bool = True,
-        autoreset_mode: AutoresetMode | str = AutoresetMode.SAME_STEP,
+        autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
         render_mode: str | None = None,
         **kwargs: Any,
     ) -> None:

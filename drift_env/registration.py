@@ -20,7 +20,6 @@ from typing import Any
 
 import gymnasium
 
-from drift_env.envs.config import DriftConfig
 from drift_env.envs.drift_cornering import DriftCorneringEnv
 from drift_env.envs.vector import DriftCorneringVectorEnv
 from drift_env.scaling import scaled_course_keywords, scaled_keywords, scaled_task
@@ -125,17 +124,15 @@ def scaled_vector_env(num_envs: int = 1, **kwargs: Any) -> DriftCorneringVectorE
 
 
 def register() -> None:
+    # No registered max_episode_steps: the env truncates itself at its own length (so that
+    # episode_seconds alone sets it) and reports it as spec.max_episode_steps.
     plain = ("drift_env.envs.drift_cornering:DriftCorneringEnv", "drift_env.envs.vector:DriftCorneringVectorEnv")
     scaled = ("drift_env.registration:scaled_env", "drift_env.registration:scaled_vector_env")
-    variants = [(env_id, kwargs, plain, kwargs) for env_id, kwargs in VARIANTS.items()]
-    variants += [(env_id, kwargs, scaled, _scaled(kwargs)) for env_id, kwargs in SCALED_VARIANTS.items()]
-    for env_id, kwargs, (entry_point, vector_entry_point), built in variants:
+    variants = [(env_id, kwargs, plain) for env_id, kwargs in VARIANTS.items()]
+    variants += [(env_id, kwargs, scaled) for env_id, kwargs in SCALED_VARIANTS.items()]
+    for env_id, kwargs, (entry_point, vector_entry_point) in variants:
         if env_id in gymnasium.registry:
             continue
         gymnasium.register(
-            id=env_id,
-            entry_point=entry_point,
-            vector_entry_point=vector_entry_point,
-            max_episode_steps=DriftConfig(**built).episode_steps,
-            kwargs=dict(kwargs),
+            id=env_id, entry_point=entry_point, vector_entry_point=vector_entry_point, kwargs=dict(kwargs)
         )

@@ -67,6 +67,8 @@ class DriftVecEnv(RebuildsCore, VecEnv):
         self._actions = np.zeros((int(n_envs), self.config.action_dim), dtype=np.float32)
         self.step_seconds = 0.0  # wall time spent inside the env's steps (for throughput reports)
         super().__init__(int(n_envs), observation_space(self.config), action_space(self.config))
+        # One frame per control step (VecVideoRecorder reads the rate from here; SB3 sets only the modes).
+        self.metadata: dict[str, Any] = {**self.metadata, "render_fps": round(self.config.control_hz)}
         if seed is not None:
             self.seed(seed)
 

@@ -34,7 +34,7 @@ def test_checkers_pass_without_warnings(kwargs):
 
 def test_registration():
     env = gym.make("drift_env:DriftCornering-v0")
-    assert env.spec.max_episode_steps == 500
+    assert env.spec.max_episode_steps == 500 and gym.spec("DriftCornering-v0").max_episode_steps is None
     assert isinstance(env.unwrapped, DriftCorneringEnv)
     venv = gym.make_vec("DriftCornering-v0", num_envs=4)
     assert isinstance(venv, DriftCorneringVectorEnv)
@@ -253,29 +253,37 @@ def test_batch_sizes_are_bounded():
 
 
 @pytest.mark.parametrize("make", [gym.make, lambda *args, **kwargs: gym.make_vec(*args, num_envs=2, **kwargs)])
-def test_episode_length_and_time_limit_agree_or_raise(make):
-    # The registered limit against another rate or length, and an explicit limit against the
-    # default length: both makers refuse, naming the value that agrees.
-    for kwargs, agreeing in (
-        ({"control_hz": 1000.0}, "max_episode_steps=5000"),
-        ({"control_hz": 50.0}, "max_episode_steps=250"),
-        ({"episode_seconds": 10.0}, "max_episode_steps=1000"),
-        ({"max_episode_steps": 1000}, "episode_seconds=10 "),
+def test_either_length_keyword_alone_sets_the_episode_and_a_contradiction_names_both(make):
+    for kwargs, steps in (
+        ({"max_episode_steps": 300}, 300),
+        ({"episode_seconds": 10.0}, 1000),
+        ({"control_hz": 1000.0}, 5000),
+        ({"control_hz": 1000.0, "max_episode_steps": 300}, 300),
+        ({"episode_seconds": 3.0, "max_episode_steps": 300}, 300),
+        ({"max_episode_steps": -1}, 500),  # Gymnasium's "no TimeLimit"
     ):
-        with pytest.raises(ValueError, match=agreeing):
-            make("DriftCornering-v0", **kwargs)
-    env = make("DriftCornering-v0", control_hz=1000.0, max_episode_steps=5000)
-    assert env.unwrapped.config.episode_steps == 5000
+        env = make("DriftCornering-v0", **kwargs)
+        assert env.unwrapped.config.episode_steps == steps and env.unwrapped.spec.max_episode_steps == steps
+    with pytest.raises(InvalidArgumentError, match="max_episode_steps = 300 disagrees with episode_seconds = 10"):
+        make("DriftCornering-v0", episode_seconds=10.0, max_episode_steps=300)
+    # A registered length (the course's 30 s) is not the user's: the limit alone replaces it.
+    assert make("DriftCourse-v0", max_episode_steps=700).unwrapped.config.episode_steps == 700
+    for bad in (0, 2.5, True):
+        with pytest.raises(InvalidArgumentError, match="max_episode_steps"):
+            make("DriftCornering-v0", max_episode_steps=bad)
 
 
 def test_time_limit_of_make_follows_gymnasium():
-    env = gym.make("DriftCornering-v0", control_hz=50.0, episode_seconds=0.1, max_episode_steps=5)
+    env = gym.make("DriftCornering-v0", control_hz=50.0, max_episode_steps=5)
     assert env.spec.max_episode_steps == 5
     env.reset(seed=0)
     assert [env.step(np.zeros(2))[3] for _ in range(5)] == [False] * 4 + [True]
-    # Without a TimeLimit (-1) the env still ends the episode itself.
+    # Without a TimeLimit (-1, or none registered) the env still ends the episode itself, and
+    # its spec says where; make(spec) rebuilds the same env.
     env = gym.make("DriftCornering-v0", control_hz=50.0, max_episode_steps=-1)
-    assert env.spec.max_episode_steps is None and env.unwrapped.episode_steps == 250
+    assert env.spec.max_episode_steps == 250 and env.unwrapped.episode_steps == 250
+    again = gym.make(gym.make("DriftCornering-v0", episode_seconds=2.0).spec)
+    assert again.unwrapped.episode_steps == 200
     assert DriftCorneringEnv(control_hz=50.0).episode_steps == 250
 
 
@@ -444,11 +452,12 @@ def test_vec_video_recorder_on_the_sb3_vec_env(tmp_path):
     from stable_baselines3.common.vec_env import VecVideoRecorder
 
     venv = VecVideoRecorder(
-        DriftVecEnv(n_envs=2, seed=0, scenario="b", render_mode="rgb_array"),
+        DriftVecEnv(n_envs=2, seed=0, scenario="b", render_mode="rgb_array", control_hz=50.0),
         str(tmp_path),
         record_video_trigger=lambda step: step == 0,
         video_length=30,
     )
+    assert venv.frames_per_sec == 50  # one frame per control step, not the recorder's default 30
     venv.reset()
     for _ in range(40):
         venv.step(np.zeros((2, 2), dtype=np.float32))

@@ -280,3 +280,16 @@ def test_a_course_policy_trains_is_recorded_and_shown_beside_the_course_baseline
     low, high = ppo["max_lateral_m"][1:]
     assert 0.0 <= low <= ppo["max_lateral_m"][0] <= high
     assert (out / "metrics.csv").exists() and (out / "fig_courses.png").exists() and (out / "fig_figure8.png").exists()
+
+
+@pytest.mark.parametrize(("command", "extra"), [("train", "train"), ("sweep", "train,sweep"), ("bench", "train")])
+def test_a_console_command_without_its_extra_names_the_extra(monkeypatch, command, extra):
+    import importlib.util
+
+    from training import console
+
+    installed = importlib.util.find_spec
+    absent = {"torch", "ray"}
+    monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name in absent else installed(name, *a))
+    with pytest.raises(SystemExit, match=rf"pip install 'drift-env\[{extra}\]'"):
+        getattr(console, command)()

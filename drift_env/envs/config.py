@@ -421,14 +421,29 @@ class DriftConfig:
         """Control steps before truncation."""
         return max(1, round(self.episode_seconds * self.control_hz))
 
-    def check_time_limit(self, max_episode_steps: int | None) -> None:
-        """Refuses a ``TimeLimit`` that would end episodes at another step than the env does."""
-        if max_episode_steps is not None and max_episode_steps != self.episode_steps:
+    @classmethod
+    def limited(cls, kwargs: dict[str, Any], max_episode_steps: Any, user_kwargs: dict[str, Any]) -> DriftConfig:
+        """The config of ``kwargs`` whose episodes end where a ``TimeLimit`` of
+        ``max_episode_steps`` does (None: no limit). A limit alone sets the length, as MuJoCo's
+        envs take it; against an ``episode_seconds`` the user gave (in ``user_kwargs``) that
+        disagrees it raises, naming both."""
+        config = cls(**kwargs)
+        if max_episode_steps is None or max_episode_steps == config.episode_steps:
+            return config
+        if isinstance(max_episode_steps, bool) or not isinstance(max_episode_steps, numbers.Integral):
             raise InvalidArgumentError(
-                f"max_episode_steps = {max_episode_steps} disagrees with episode_seconds * control_hz = "
-                f"{self.episode_steps}; pass max_episode_steps={self.episode_steps}, or "
-                f"episode_seconds={max_episode_steps / self.control_hz:g} for {max_episode_steps}-step episodes"
+                f"max_episode_steps must be an int or None, got {type(max_episode_steps).__name__}"
             )
+        steps = int(max_episode_steps)
+        if not 0 < steps <= MAX_EPISODE_STEPS:
+            raise InvalidArgumentError(f"max_episode_steps must be in [1, {MAX_EPISODE_STEPS}], got {steps}")
+        if "episode_seconds" in user_kwargs:
+            raise InvalidArgumentError(
+                f"max_episode_steps = {steps} disagrees with episode_seconds = {config.episode_seconds:g} "
+                f"at control_hz = {config.control_hz:g} ({config.episode_steps} steps); pass one of them, or "
+                f"episode_seconds={steps / config.control_hz:g} with it"
+            )
+        return cls(**{**kwargs, "episode_seconds": steps / config.control_hz})
 
     def core_settings(self) -> dict[str, Any]:
         """The mapping the Rust core reads by field name (``drift_core::env::EnvConfig``)."""

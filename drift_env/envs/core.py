@@ -7,12 +7,16 @@ fields) is published by the core (``drift_core::env::task``); nothing here hard-
 
 from __future__ import annotations
 
+import sys
 import threading
 from collections.abc import Callable
 from dataclasses import dataclass, replace
+from types import FrameType
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
+from gymnasium.envs.registration import EnvSpec
 from numpy.typing import NDArray
 
 from drift_env import _core
@@ -116,6 +120,48 @@ def seed_from(rng: np.random.Generator) -> int:
 def make_core(config: DriftConfig, seeds: list[int]) -> _core.BatchEnv:
     """The Rust batch of ``len(seeds)`` envs for ``config``."""
     return _core.BatchEnv(config.core_settings(), seeds)
+
+
+def time_limit_of_make(kwargs: dict[str, Any]) -> tuple[int | None, dict[str, Any]]:
+    """The ``TimeLimit`` steps that ``gymnasium.make`` or ``make_vec`` is building the env
+    under (None outside them, without a limit, or with ``max_episode_steps=-1``), and the
+    keywords the user gave them (``kwargs`` outside: the env's own). make adds the limit after
+    the env is built and tells the env nothing, so this reads make's own arguments from its
+    frame; a test pins it to the installed Gymnasium."""
+    frame: FrameType | None = sys._getframe(1)
+    while frame is not None and frame.f_code not in _MAKE_CODES:
+        frame = frame.f_back
+    user_kwargs, steps = kwargs, kwargs.get("max_episode_steps")
+    if frame is not None:
+        user_kwargs = frame.f_locals["kwargs"]
+        if frame.f_code is _MAKE_CODES[0]:  # make_vec passes the limit on as a keyword, make does not
+            steps = frame.f_locals["max_episode_steps"]
+            if steps is None:
+                steps = frame.f_locals["env_spec"].max_episode_steps
+    return (None if steps is None or steps == -1 else steps), user_kwargs
+
+
+_MAKE_CODES = (gym.envs.registration.make.__code__, gym.envs.registration.make_vec.__code__)
+
+
+class EpisodeLimitSpec:
+    """``spec.max_episode_steps`` is the env's episode length. The ids register no limit (the
+    env truncates itself, so ``episode_seconds`` alone sets the length), and make sets the
+    spec it builds the env from; this fills the length in, so that ``env.spec`` still says
+    where episodes end and ``gymnasium.make(env.spec)`` rebuilds the same env."""
+
+    config: DriftConfig
+    _spec: EnvSpec | None = None
+
+    @property
+    def spec(self) -> EnvSpec | None:
+        return self._spec
+
+    @spec.setter
+    def spec(self, value: EnvSpec | None) -> None:
+        if value is not None and value.max_episode_steps is None:
+            value = replace(value, max_episode_steps=self.config.episode_steps)
+        self._spec = value
 
 
 class RebuildsCore:

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import sys
-from types import FrameType
 from typing import Any
 
 import gymnasium as gym
@@ -13,6 +11,7 @@ from gymnasium import spaces
 from drift_env import _core
 from drift_env.envs.config import ACTIONS, DriftConfig, arguments_table, fixed_target, seed_value
 from drift_env.envs.core import (
+    EpisodeLimitSpec,
     RebuildsCore,
     StepBuffers,
     core_actions,
@@ -21,6 +20,7 @@ from drift_env.envs.core import (
     observation_table,
     reward_table,
     seed_from,
+    time_limit_of_make,
 )
 from drift_env.envs.rendering import BatchFrames, Window
 from drift_env.errors import InvalidArgumentError
@@ -35,26 +35,7 @@ def action_space(config: DriftConfig) -> spaces.Box:
     return spaces.Box(-1.0, 1.0, shape=(config.action_dim,), dtype=np.float32)
 
 
-def time_limit_of_make() -> int | None:
-    """The steps of the ``TimeLimit`` that ``gymnasium.make`` puts around the env it is building
-    (None outside make, or with ``max_episode_steps=-1``). make adds the limit after the env is
-    built and tells the env nothing, so this reads make's own arguments from its frame; a test
-    pins it to the installed Gymnasium."""
-    frame: FrameType | None = sys._getframe(1)
-    while frame is not None and frame.f_code is not _MAKE_CODE:
-        frame = frame.f_back
-    if frame is None:
-        return None
-    steps = frame.f_locals["max_episode_steps"]
-    if steps is None:
-        steps = frame.f_locals["env_spec"].max_episode_steps
-    return None if steps == -1 else steps
-
-
-_MAKE_CODE = gym.envs.registration.make.__code__
-
-
-class DriftCorneringEnv(RebuildsCore, gym.Env):
+class DriftCorneringEnv(EpisodeLimitSpec, RebuildsCore, gym.Env):
     """Hold a steady drift of a single-track car by commanding its front and rear wheel torques.
 
     ## Description
@@ -134,11 +115,10 @@ class DriftCorneringEnv(RebuildsCore, gym.Env):
 
     - Termination: the car spins out (|beta| >= 90 deg), stalls (V < ``speed_floor``, 1 m/s by
       default) or its state becomes non-finite.
-    - Truncation: after ``episode_seconds * control_hz`` steps (500 by default, the registered
-      ``max_episode_steps``). The env truncates by itself; ``gymnasium.make`` and
-      ``gymnasium.make_vec`` add a limit of the registered 500 steps, so with another
-      ``control_hz`` or ``episode_seconds`` pass the matching ``max_episode_steps`` too (both
-      refuse a limit that disagrees, naming the value to pass).
+    - Truncation: after ``episode_seconds * control_hz`` steps (500 by default, reported as
+      ``env.spec.max_episode_steps``). The env truncates by itself. ``max_episode_steps`` alone
+      (``gymnasium.make(..., max_episode_steps=300)``, as MuJoCo's envs take it) sets the
+      length instead; with an ``episode_seconds`` that disagrees it raises, naming both.
 
     ## Courses
 
@@ -176,8 +156,8 @@ class DriftCorneringEnv(RebuildsCore, gym.Env):
     metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 100}  # noqa: RUF012 (Gymnasium declares it a plain attribute)
 
     def __init__(self, render_mode: str | None = None, **kwargs: Any) -> None:
-        self.config = DriftConfig(**kwargs)
-        self.config.check_time_limit(time_limit_of_make())
+        limit, user_kwargs = time_limit_of_make(kwargs)
+        self.config = DriftConfig.limited(kwargs, limit, user_kwargs)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise InvalidArgumentError(
                 f"render_mode must be None or one of {self.metadata['render_modes']}, got {render_mode!r}"

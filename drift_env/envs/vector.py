@@ -10,7 +10,16 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from drift_env.envs.config import ACTIONS, DriftConfig, env_count, seed_value
-from drift_env.envs.core import INFO_FIELDS, RebuildsCore, StepBuffers, core_actions, make_core, seed_from
+from drift_env.envs.core import (
+    INFO_FIELDS,
+    EpisodeLimitSpec,
+    RebuildsCore,
+    StepBuffers,
+    core_actions,
+    make_core,
+    seed_from,
+    time_limit_of_make,
+)
 from drift_env.envs.drift_cornering import action_space, observation_space
 from drift_env.envs.rendering import BatchFrames
 from drift_env.errors import InvalidArgumentError
@@ -63,7 +72,7 @@ class EnvSeeds:
         return np.stack(obs)
 
 
-class DriftCorneringVectorEnv(RebuildsCore, VectorEnv):
+class DriftCorneringVectorEnv(EpisodeLimitSpec, RebuildsCore, VectorEnv):
     """N independent DriftCornering envs, stepped together in Rust with the GIL released.
 
     Takes every keyword argument of :class:`drift_env.envs.DriftCorneringEnv` (same defaults),
@@ -106,7 +115,8 @@ class DriftCorneringVectorEnv(RebuildsCore, VectorEnv):
         except ValueError:
             modes = [m.value for m in AutoresetMode]
             raise InvalidArgumentError(f"autoreset_mode must be one of {modes}, got {autoreset_mode!r}") from None
-        self.config = DriftConfig(**kwargs)
+        limit, user_kwargs = time_limit_of_make({**kwargs, "max_episode_steps": max_episode_steps})
+        self.config = DriftConfig.limited(kwargs, limit, user_kwargs)
         # Gymnasium's wrappers read the mode from the instance's metadata (as SyncVectorEnv sets
         # it); one frame per control step, so the frame rate is the control rate.
         self.metadata = {
@@ -114,7 +124,6 @@ class DriftCorneringVectorEnv(RebuildsCore, VectorEnv):
             "autoreset_mode": self.autoreset_mode,
             "render_fps": round(self.config.control_hz),
         }
-        self.config.check_time_limit(max_episode_steps)
         self.num_envs = int(num_envs)
         if render_mode not in (None, "rgb_array"):
             raise InvalidArgumentError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")

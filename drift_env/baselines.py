@@ -12,7 +12,7 @@ from __future__ import annotations
 import json
 import pickle
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 
@@ -25,9 +25,10 @@ from drift_env._core import (
     steady_states,
     torque_lqr_torques,
 )
+from drift_env.array_policy import ArrayPolicy
 from drift_env.envs.config import DriftConfig, params_of
-from drift_env.envs.core import OBS_DIM, decode, obs_indices, observation_fields
-from drift_env.errors import InvalidArgumentError, NoSteadyStateError
+from drift_env.envs.core import OBS_DIM, decode, obs_indices, observation_batch, observation_fields
+from drift_env.errors import InvalidArgumentError, NoSteadyStateError, UntrustedFileError
 from drift_env.scaling import Similarity
 from drift_env.scenarios import SUCCESS_BAND
 
@@ -51,23 +52,6 @@ TARGET_COLUMNS = obs_indices(*TARGET)
 # observation is far below these): steering in rad, torques in N m.
 STEERING_MATCH = 1e-4
 TORQUE_MATCH = 1.0
-
-
-def _batch(observation: Any, width: int = OBS_DIM) -> tuple[np.ndarray, bool]:
-    """Observations as (n, width) float64, and whether a single one was given."""
-    raw = np.asarray(observation)
-    if raw.dtype.kind not in "iuf":
-        raise InvalidArgumentError(f"observation must hold real numbers, got dtype {raw.dtype}")
-    obs = raw.astype(np.float64)
-    single = obs.ndim == 1
-    obs = obs.reshape(1, -1) if single else obs
-    if obs.ndim != 2 or obs.shape[1] != width:
-        raise InvalidArgumentError(
-            f"observation must have shape ({width},) or (n, {width}), got {np.shape(observation)}"
-        )
-    if not np.all(np.isfinite(obs)):
-        raise InvalidArgumentError("observation must be finite")
-    return obs, single
 
 
 class _PerTargetController:
@@ -104,7 +88,7 @@ class _PerTargetController:
         return entry
 
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
-        obs, single = _batch(observation)
+        obs, single = observation_batch(observation)
         if len(obs) == 0:
             return np.zeros((0, 2), dtype=np.float32), None
         keys = np.ascontiguousarray(obs[:, TARGET_COLUMNS], dtype=np.float32)
@@ -241,7 +225,7 @@ class EquilibriumTorquePolicy:
         self.torque_limit = float(torque_limit)
 
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
-        obs, single = _batch(observation)
+        obs, single = observation_batch(observation)
         torques = decode(obs, ("target_torque_front", "target_torque_rear"))
         actions = np.clip(torques / self.torque_limit, -1.0, 1.0).astype(np.float32)
         return (actions[0] if single else actions), None
@@ -299,7 +283,7 @@ class CourseController:
         return cls(config_of(env))
 
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
-        obs, single = _batch(observation, self._dim)
+        obs, single = observation_batch(observation, self._dim)
         target = obs[:, :OBS_DIM].copy()
         clockwise = decode(target, ("target_yaw_rate",))[:, 0] < 0
         target[np.ix_(clockwise, obs_indices(*MIRRORED))] *= -1
@@ -401,7 +385,8 @@ COURSE_PPO_VARIANTS = ("residual_course",)
 
 class PPOPolicy:
     """A trained stable-baselines3 PPO policy with its observation normalisation folded in:
-    ``predict`` takes the env's raw observations."""
+    ``predict`` takes the env's raw observations. It needs PyTorch and unpickles its files
+    (``trusted``); the same policy as plain arrays is ``ArrayPolicy``, which needs neither."""
 
     def __init__(self, model, obs_mean: np.ndarray, obs_var: np.ndarray, clip_obs: float, epsilon: float) -> None:
         self.model = model
@@ -413,15 +398,17 @@ class PPOPolicy:
         return np.clip((observation - self.obs_mean) / self.obs_std, -self.clip_obs, self.clip_obs).astype(np.float32)
 
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
-        obs, single = _batch(observation, len(self.obs_mean))  # the observation it was trained on
+        obs, single = observation_batch(observation, len(self.obs_mean))  # the observation it was trained on
         actions, _ = self.model.predict(self.normalize(obs), deterministic=deterministic)
         actions = np.clip(actions, -1.0, 1.0).astype(np.float32)
         return (actions[0] if single else actions), None
 
     @classmethod
-    def load(cls, model_path: str | Path, vecnormalize_path: str | Path | None) -> PPOPolicy:
+    def load(cls, model_path: str | Path, vecnormalize_path: str | Path | None, *, trusted: bool = False) -> PPOPolicy:
         """A model saved by ``PPO.save`` and the ``VecNormalize.save`` file of its training
-        env (None: the model saw raw observations)."""
+        env (None: the model saw raw observations). Both files unpickle what they hold, which
+        can run code: ``trusted=True`` says they come from someone you trust."""
+        _refuse_untrusted(trusted, [p for p in (model_path, vecnormalize_path) if p is not None])
         PPO = _stable_baselines3().PPO
         model = PPO.load(str(model_path), device="cpu")
         width = model.observation_space.shape[0]
@@ -436,11 +423,12 @@ class PPOPolicy:
         return cls(model, norm.obs_rms.mean, norm.obs_rms.var, norm.clip_obs, norm.epsilon)
 
     @classmethod
-    def from_run(cls, run_dir: str | Path) -> PPOPolicy:
+    def from_run(cls, run_dir: str | Path, *, trusted: bool = False, raw_observations: bool = False) -> PPOPolicy:
         """The best model of a run folder of ``training.train``, of rl-zoo3
         (``logs/ppo/<env id>_<n>/``) or of any stable-baselines3 run that keeps ``best_model.zip``
-        (else its one ``.zip``) and, if it normalised observations, a ``vecnormalize.pkl`` (or
-        ``vec_normalize.pkl``) beside it or one folder down."""
+        (else its one ``.zip``) and a ``vecnormalize.pkl`` (or ``vec_normalize.pkl``) beside it
+        or one folder down; without one, ``raw_observations=True`` says the model saw the env's
+        raw observations. ``trusted`` as for ``load``."""
         run_dir = Path(run_dir)
         if not run_dir.is_dir():
             raise FileNotFoundError(f"no run folder at {run_dir}")
@@ -455,19 +443,48 @@ class PPOPolicy:
         norms = [p for name in VECNORMALIZE_FILES for p in (run_dir / name, *run_dir.glob(f"*/{name}")) if p.exists()]
         if len(norms) > 1:
             raise FileNotFoundError(f"{run_dir} has several VecNormalize files {norms}; keep the model's one")
-        return cls.load(model_path, norms[0] if norms else None)
+        if not norms and not raw_observations:
+            raise FileNotFoundError(
+                f"{run_dir} has no {' or '.join(VECNORMALIZE_FILES)}: a model trained on normalised observations "
+                "would act on raw ones; pass raw_observations=True if it saw raw observations"
+            )
+        return cls.load(model_path, norms[0] if norms else None, trusted=trusted)
 
 
-def policy_of_run(run_dir: str | Path) -> PPOPolicy | ResidualPolicy:
-    """What a run folder's best model acts as: ``PPOPolicy.from_run``, or for a run of a
-    residual config (``residual_scale`` > 0 in its ``config.json``) that correction on the
-    sliding-mode controller of the run's car."""
-    return _as_trained(PPOPolicy.from_run(run_dir), Path(run_dir) / "config.json")
+def _refuse_untrusted(trusted: bool, paths: list[str | Path]) -> None:
+    if not trusted:
+        names = ", ".join(str(p) for p in paths)
+        raise UntrustedFileError(
+            f"loading {names} unpickles what the files hold, which can run code; pass trusted=True "
+            f"(drift-evaluate: --trusted) if they come from someone you trust, or load the run's "
+            f"{POLICY_FILE} (python -m training.export <run folder> writes it), which holds arrays only"
+        )
 
 
-def _as_trained(policy: PPOPolicy, config_path: Path) -> PPOPolicy | ResidualPolicy:
-    """The policy as its training config (a ``config.json``, if any) had it act."""
-    config = json.loads(config_path.read_text()) if config_path.exists() else {}
+Learned = TypeVar("Learned", ArrayPolicy, PPOPolicy)
+
+POLICY_FILE = "policy.npz"
+"""A run folder's best model as plain arrays (``ArrayPolicy``; ``training.export`` writes it)."""
+
+
+def policy_of_run(
+    run_dir: str | Path, *, trusted: bool = False, raw_observations: bool = False
+) -> ArrayPolicy | PPOPolicy | ResidualPolicy:
+    """What a run folder's best model acts as: its ``policy.npz`` (``ArrayPolicy``: no
+    PyTorch, nothing unpickled), else ``PPOPolicy.from_run`` (``trusted`` and
+    ``raw_observations`` as there); for a run of a residual config (``residual_scale`` > 0 in
+    its config) that correction on the controller of the run's car."""
+    run_dir = Path(run_dir)
+    if (run_dir / POLICY_FILE).is_file():
+        policy = ArrayPolicy.load(run_dir / POLICY_FILE)
+        return _as_trained(policy, policy.config)
+    sb3 = PPOPolicy.from_run(run_dir, trusted=trusted, raw_observations=raw_observations)
+    config_path = run_dir / "config.json"
+    return _as_trained(sb3, json.loads(config_path.read_text()) if config_path.exists() else {})
+
+
+def _as_trained(policy: Learned, config: dict[str, Any]) -> Learned | ResidualPolicy:
+    """The policy as its training config had it act."""
     scale = config.get("residual_scale", 0.0)
     if not scale:
         return policy
@@ -483,26 +500,27 @@ def _stable_baselines3():
         import stable_baselines3
     except ImportError as missing:
         raise ImportError(
-            "the shipped PPO policies need stable-baselines3 (and PyTorch): pip install 'drift-env[train]'"
+            "an SB3 model zip needs stable-baselines3 (and PyTorch): pip install 'drift-env[train]'"
         ) from missing
     return stable_baselines3
 
 
-def load_ppo(variant: str = "nominal") -> PPOPolicy | ResidualPolicy:
-    """The PPO policy shipped with drift_env: ``"nominal"`` (trained on the random family),
-    ``"domain_randomised"`` (the same with tire friction and mass randomised) or
-    ``"small_residual_narrow_reward"`` (a ``ResidualPolicy``: a learned correction of the
-    sliding-mode controller of at most 0.1 per action, trained with the narrow reward), all
-    for DriftCornering-v0; or ``"residual_course"`` for DriftCourse-v0 (a learned correction
-    of the ``CourseController``, steering and torques, of at most 0.1 per action). Needs
-    stable-baselines3 (and so PyTorch)."""
+def load_ppo(variant: str = "nominal") -> ArrayPolicy | ResidualPolicy:
+    """The PPO policy shipped with drift_env, read from its plain array file (NumPy alone, no
+    PyTorch): ``"nominal"`` (trained on the random family), ``"domain_randomised"`` (the same
+    with tire friction and mass randomised) or ``"small_residual_narrow_reward"`` (a
+    ``ResidualPolicy``: a learned correction of the sliding-mode controller of at most 0.1 per
+    action, trained with the narrow reward), all for DriftCornering-v0; or
+    ``"residual_course"`` for DriftCourse-v0 (a learned correction of the ``CourseController``,
+    steering and torques, of at most 0.1 per action). The SB3 zip beside it
+    (``POLICY_DIR / f"ppo_{variant}.zip"``) is the same policy, for fine-tuning."""
     variants = (*PPO_VARIANTS, *COURSE_PPO_VARIANTS)
     if variant not in variants:
         raise InvalidArgumentError(f"variant must be one of {variants}, got {variant!r}")
-    model_path = POLICY_DIR / f"ppo_{variant}.zip"
-    if not model_path.exists():
+    path = POLICY_DIR / f"ppo_{variant}.npz"
+    if not path.exists():
         raise FileNotFoundError(
-            f"no shipped policy at {model_path}; train one with: python -m training.train --config {variant} --ship"
+            f"no shipped policy at {path}; train one with: python -m training.train --config {variant} --ship"
         )
-    policy = PPOPolicy.load(model_path, POLICY_DIR / f"ppo_{variant}_vecnormalize.pkl")
-    return _as_trained(policy, POLICY_DIR / f"ppo_{variant}_config.json")
+    policy = ArrayPolicy.load(path)
+    return _as_trained(policy, policy.config)

@@ -27,6 +27,10 @@ class ControllerDesignError(DriftError, ValueError):
     """A controller cannot be designed (weights not positive definite, no stabilising solution)."""
 
 
+class UntrustedFileError(DriftError, ValueError):
+    """Loading the file would unpickle it (which can run code) and the caller did not say it is trusted."""
+
+
 class SimulationError(DriftError, RuntimeError):
     """The simulated state left the finite numbers."""
 

@@ -234,12 +234,12 @@ def test_construction_does_no_physics_and_stepping_first_needs_a_reset():
 def test_missing_stable_baselines3_names_the_extra(monkeypatch):
     import importlib
 
-    from drift_env.baselines import load_ppo
+    from drift_env.baselines import POLICY_DIR, PPOPolicy
 
     monkeypatch.setitem(sys.modules, "stable_baselines3", None)  # as if not installed
     monkeypatch.setitem(sys.modules, "stable_baselines3.common.vec_env.base_vec_env", None)
     with pytest.raises(ImportError, match=r"drift-env\[train\]"):
-        load_ppo()
+        PPOPolicy.load(POLICY_DIR / "ppo_nominal.zip", None, trusted=True)
     monkeypatch.delitem(sys.modules, "drift_env.sb3")
     with pytest.raises(ImportError, match=r"drift-env\[train\]"):
         importlib.import_module("drift_env.sb3")

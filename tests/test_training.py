@@ -29,8 +29,10 @@ def test_train_a_few_thousand_steps_then_evaluate_one_episode_per_policy(tmp_pat
         "learning_curve.png",
         "throughput.json",
         "evaluations.npz",
+        "policy.npz",
     ):
         assert (run_dir / name).exists(), name
+    assert (run_dir / "policy.npz").stat().st_mtime >= (run_dir / "best_model.zip").stat().st_mtime
     config = json.loads((run_dir / "config.json").read_text())
     assert config["seed"] == 0 and config["total_timesteps"] == 4096
     throughput = json.loads((run_dir / "throughput.json").read_text())
@@ -87,16 +89,16 @@ def test_training_settings_refuse_unknown_keys_and_bad_env_keywords():
 
 @pytest.mark.parametrize("variant", PPO_VARIANTS)
 def test_shipped_policy_loads_and_acts_on_raw_observations(variant):
-    if not (POLICY_DIR / f"ppo_{variant}.zip").exists():
-        pytest.fail(f"the shipped policy ppo_{variant}.zip is missing from {POLICY_DIR}")
+    for suffix in (".npz", ".zip"):  # the arrays that act, the SB3 zip that fine-tunes
+        if not (POLICY_DIR / f"ppo_{variant}{suffix}").exists():
+            pytest.fail(f"the shipped policy ppo_{variant}{suffix} is missing from {POLICY_DIR}")
     policy = load_ppo(variant)
     env = DriftCorneringEnv(scenario="a", start_noise=0)
     obs, _ = env.reset(seed=0)
     action, state = policy.predict(obs)
     assert state is None and action.shape == (2,) and np.all(np.abs(action) <= 1)
     batch, _ = policy.predict(np.stack([obs, obs]))
-    # A batched float32 forward pass may differ from a single one in the last bit.
-    np.testing.assert_allclose(batch[0], action, rtol=1e-5, atol=1e-6)
+    np.testing.assert_array_equal(batch[0], action)
 
 
 @pytest.mark.parametrize("variant", PPO_VARIANTS)
@@ -122,7 +124,7 @@ def test_load_ppo_rejects_unknown_variants():
 @pytest.mark.slow
 def test_shipped_policy_fine_tunes_the_stable_baselines3_way(tmp_path):
     """The shipped files are PPO.save and VecNormalize.save files: loaded as SB3 loads them,
-    the policy acts as load_ppo's does and trains on."""
+    the policy acts as load_ppo's arrays do (to float32's precision) and trains on."""
     from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import VecNormalize
 
@@ -133,7 +135,9 @@ def test_shipped_policy_fine_tunes_the_stable_baselines3_way(tmp_path):
     env.training = False  # a reset in training mode would update the statistics first
     obs = env.reset()
     raw = env.get_original_obs()
-    np.testing.assert_array_equal(model.predict(obs, deterministic=True)[0].clip(-1, 1), load_ppo().predict(raw)[0])
+    np.testing.assert_allclose(
+        model.predict(obs, deterministic=True)[0].clip(-1, 1), load_ppo().predict(raw)[0], atol=2e-6
+    )
     env.training = True
     count = env.obs_rms.count
     model.learn(total_timesteps=256)
@@ -153,11 +157,14 @@ def test_evaluate_takes_an_sb3_run_folder_laid_out_as_rl_zoo3_does(tmp_path):
     from drift_env.baselines import PPOPolicy
 
     obs = np.stack([DriftCorneringEnv(scenario=s).reset(seed=0)[0] for s in ("a", "b")])
-    np.testing.assert_array_equal(PPOPolicy.from_run(run).predict(obs)[0], load_ppo().predict(obs)[0])
+    np.testing.assert_allclose(
+        PPOPolicy.from_run(run, trusted=True).predict(obs)[0], load_ppo().predict(obs)[0], atol=2e-6
+    )
     (run / "best_model.zip").unlink()
     with pytest.raises(FileNotFoundError, match=r"best_model\.zip"):
-        PPOPolicy.from_run(run.parent)  # a folder with no model names what it looked for
-    evaluate.main(["--episodes", "1", "--out", str(tmp_path / "results"), "--ppo", str(run), "--suites", "b_paper"])
+        PPOPolicy.from_run(run.parent, trusted=True)  # a folder with no model names what it looked for
+    argv = ["--episodes", "1", "--out", str(tmp_path / "results"), "--ppo", str(run), "--suites", "b_paper"]
+    evaluate.main([*argv, "--trusted"])
     with open(tmp_path / "results" / "metrics.csv") as f:
         rows = {r["policy"]: r for r in csv.DictReader(f)}
     assert float(rows["ppo[DriftCornering-v0_1]"]["success_rate"]) == 1.0
@@ -185,7 +192,7 @@ def test_rl_zoo3_trains_with_the_packaged_hyperparameters_and_evaluate_reads_its
         assert used[key] == hyperparams["DriftCornering-v0"][key], key
     assert used["env_kwargs"]["start_factors"] == hyperparams["DriftCornering-v0"]["env_kwargs"]["start_factors"]
     obs, _ = DriftCorneringEnv(scenario="a").reset(seed=0)
-    action, _ = PPOPolicy.from_run(run).predict(obs)
+    action, _ = PPOPolicy.from_run(run, trusted=True).predict(obs)
     assert action.shape == (2,) and np.all(np.abs(action) <= 1)
 
 

@@ -42,6 +42,7 @@ from drift_env.baselines import (
     POLICY_DIR,
     PPO_VARIANTS,
     EquilibriumTorquePolicy,
+    PPOPolicy,
     SlidingModePolicy,
     load_ppo,
     policy_of_run,
@@ -203,18 +204,22 @@ def rounded(row: dict[str, Any]) -> dict[str, Any]:
     return {k: round(v, DIGITS[k]) if k in DIGITS and math.isfinite(v) else v for k, v in row.items()}
 
 
-def available_policies(ppo_dirs: list[Path]) -> dict[str, Any]:
+def available_policies(ppo_dirs: list[Path], trusted: bool = False, raw_observations: bool = False) -> dict[str, Any]:
+    """The shipped policies (plain arrays: no PyTorch), those of ``ppo_dirs``
+    (``policy_of_run``) and the controllers."""
     policies: dict[str, Any] = {}
-    if ppo_dirs or any((POLICY_DIR / f"ppo_{v}.zip").exists() for v in PPO_VARIANTS):
-        import torch
-
-        # One thread: reproducible to the last digit, and the fastest setting on small batches.
-        torch.set_num_threads(1)
     for variant in PPO_VARIANTS:
-        if (POLICY_DIR / f"ppo_{variant}.zip").exists():
+        if (POLICY_DIR / f"ppo_{variant}.npz").exists():
             policies[f"ppo_{variant}"] = load_ppo(variant)
     for d in ppo_dirs:
-        policies[f"ppo[{d.name}]"] = policy_of_run(d)
+        policies[f"ppo[{d.name}]"] = policy_of_run(d, trusted=trusted, raw_observations=raw_observations)
+    if any(
+        isinstance(p, PPOPolicy) or isinstance(getattr(p, "correction", None), PPOPolicy) for p in policies.values()
+    ):
+        import torch
+
+        # One thread: the fastest setting on small batches here.
+        torch.set_num_threads(1)
     policies["sliding_mode"] = SlidingModePolicy()
     policies["equilibrium_torques"] = EquilibriumTorquePolicy()
     return policies
@@ -482,7 +487,18 @@ def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
         type=Path,
         action="append",
         default=[],
-        help="also evaluate the best PPO of this run folder (training.train, rl-zoo3 or any SB3 run with best_model.zip)",
+        help="also evaluate the best PPO of this run folder (its policy.npz; else, with --trusted, an SB3 or rl-zoo3 "
+        "run's best_model.zip)",
+    )
+    parser.add_argument(
+        "--trusted",
+        action="store_true",
+        help="the --ppo folders are trusted: their SB3 zips and VecNormalize pickles may be unpickled",
+    )
+    parser.add_argument(
+        "--raw-observations",
+        action="store_true",
+        help="a --ppo folder without a VecNormalize file holds a model trained on raw observations",
     )
     parser.add_argument(
         "--sweep",
@@ -509,7 +525,7 @@ def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
         )
         return []
     args.out.mkdir(parents=True, exist_ok=True)
-    policies = available_policies(args.ppo)
+    policies = available_policies(args.ppo, args.trusted, args.raw_observations)
     chosen = [s for s in suites() if not args.suites or s.name in args.suites]
     rows = []
     start = time.perf_counter()

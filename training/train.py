@@ -7,7 +7,8 @@
 
 Each run writes into its own folder ``runs/<name>-<seed>-<time>/``: ``config.json``,
 ``command.txt``, TensorBoard logs (``tb/``), periodic evaluations (``evaluations.npz``) with the
-best model kept (``best_model.zip``), the final model, stable-baselines3's ``VecNormalize``
+best model kept (``best_model.zip``, and as plain arrays in ``policy.npz``: what
+``policy_of_run`` reads), the final model, stable-baselines3's ``VecNormalize``
 statistics of the best and the final model (``vecnormalize.pkl``, ``vecnormalize_final.pkl``;
 ``VecNormalize.load`` reads them), the learning curve (``learning_curve.csv`` and ``.png``) and
 ``throughput.json`` (env steps/s during PPO, and the env's share of the wall time).
@@ -28,10 +29,11 @@ from pathlib import Path
 
 import numpy as np
 
+from drift_env.baselines import POLICY_DIR, POLICY_FILE
 from training.configs import CONFIGS, TrainConfig
+from training.export import export_run
 
 ROOT = Path(__file__).resolve().parent.parent
-POLICY_DIR = ROOT / "drift_env" / "policies"
 RECORDED_PACKAGES = ("drift-env", "numpy", "torch", "gymnasium", "stable-baselines3")
 
 
@@ -282,6 +284,7 @@ def train(
         f.write("timesteps,mean_return,std_return\n")
         f.writelines(f"{t},{m:.3f},{s:.3f}\n" for t, m, s in rows)
     plot_learning_curve(rows, run_dir / "learning_curve.png", f"PPO learning curve ({config.name}, seed {config.seed})")
+    export_run(run_dir)  # policy.npz: the best model as arrays (acts without PyTorch, loads without pickle)
     shutil.rmtree(checkpoint, ignore_errors=True)  # the run is complete: final_model.zip is its end
     print(f"run folder: {run_dir}")
     print(
@@ -295,8 +298,10 @@ def train(
 
 
 def ship_policy(run_dir: Path, name: str) -> None:
-    """Copies a run's best model, its normalisation and learning curve into drift_env/policies/."""
+    """Copies a run's best model (as arrays, and as the SB3 zip with its normalisation for
+    fine-tuning) and its records into drift_env/policies/."""
     POLICY_DIR.mkdir(exist_ok=True)
+    shutil.copy(run_dir / POLICY_FILE, POLICY_DIR / f"ppo_{name}.npz")
     shutil.copy(run_dir / "best_model.zip", POLICY_DIR / f"ppo_{name}.zip")
     shutil.copy(run_dir / "vecnormalize.pkl", POLICY_DIR / f"ppo_{name}_vecnormalize.pkl")
     for extra in (

@@ -41,6 +41,25 @@ starts with it."""
 OBS_DIM = len(OBSERVATION)
 OBS_INDEX = {f.name: f.index for f in OBSERVATION}
 OBS_SCALE = np.array([f.scale for f in OBSERVATION])
+
+
+def observation_batch(observation: Any, width: int = OBS_DIM) -> tuple[np.ndarray, bool]:
+    """Observations as (n, width) float64, and whether a single one was given."""
+    raw = np.asarray(observation)
+    if raw.dtype.kind not in "iuf":
+        raise InvalidArgumentError(f"observation must hold real numbers, got dtype {raw.dtype}")
+    obs = raw.astype(np.float64)
+    single = obs.ndim == 1
+    obs = obs.reshape(1, -1) if single else obs
+    if obs.ndim != 2 or obs.shape[1] != width:
+        raise InvalidArgumentError(
+            f"observation must have shape ({width},) or (n, {width}), got {np.shape(observation)}"
+        )
+    if not np.all(np.isfinite(obs)):
+        raise InvalidArgumentError("observation must be finite")
+    return obs, single
+
+
 REWARD_TERMS: tuple[tuple[str, str], ...] = tuple(_core.REWARD_TERMS)
 """(name, formula) of each reward term; its weight is the keyword ``reward_<name>``."""
 INFO_FIELDS: tuple[tuple[str, int], ...] = tuple(_core.INFO_FIELDS)

@@ -6,22 +6,17 @@ units throughout.
 
 from __future__ import annotations
 
+import functools
 import importlib
+from collections.abc import Callable
 from types import ModuleType
+from typing import Any, TypeVar, cast
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from drift_env import _core
-from drift_env._core import (
-    Equilibrium,
-    SlidingModeController,
-    VehicleParams,
-    drifting_equilibrium,
-    rates,
-    rolling_wheel_speeds,
-    steady_states,
-)
+from drift_env._core import Equilibrium, SlidingModeController, VehicleParams
 from drift_env.errors import (
     ControllerDesignError,
     DriftError,
@@ -63,11 +58,31 @@ def __getattr__(name: str) -> ModuleType:
     raise AttributeError(f"module 'drift_env' has no attribute {name!r}")
 
 
-def _float_array(name: str, value: ArrayLike) -> NDArray[np.float64]:
-    try:
-        return np.ascontiguousarray(value, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
-        raise InvalidArgumentError(f"{name} must be an array of real numbers: {exc}") from None
+F = TypeVar("F", bound=Callable[..., Any])
+
+
+def _naming_arguments(function: F) -> F:
+    """``function`` of the core, its argument TypeErrors naming the argument in the message.
+    PyO3 names it only in a note (``while processing 'radius'``), which tracebacks print but
+    ``str(error)`` does not."""
+
+    @functools.wraps(function)
+    def call(*args: Any, **kwargs: Any) -> Any:
+        try:
+            return function(*args, **kwargs)
+        except TypeError as error:
+            names = [n.split("'")[1] for n in getattr(error, "__notes__", []) if n.startswith("while processing '")]
+            if not names:
+                raise
+            raise TypeError(f"{function.__name__}: argument {names[0]}: {error}") from None
+
+    return cast(F, call)
+
+
+steady_states = _naming_arguments(_core.steady_states)
+drifting_equilibrium = _naming_arguments(_core.drifting_equilibrium)
+rates = _naming_arguments(_core.rates)
+rolling_wheel_speeds = _naming_arguments(_core.rolling_wheel_speeds)
 
 
 def rollout(
@@ -98,13 +113,7 @@ def rollout(
         ValueError (InvalidArgumentError): bad shapes, non-finite values, dt <= 0, unknown model.
         SimulationError: the state became non-finite.
     """
-    if not isinstance(params, VehicleParams):
-        raise InvalidArgumentError(f"params must be a VehicleParams, got {type(params).__name__}")
-    return _core.rollout(
-        params,
-        float(steering),
-        _float_array("initial_state", initial_state),
-        _float_array("torques", torques),
-        float(dt),
-        model,
-    )
+    return _core_rollout(params, steering, initial_state, torques, dt, model)
+
+
+_core_rollout = _naming_arguments(_core.rollout)

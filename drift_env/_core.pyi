@@ -4,7 +4,7 @@ from collections.abc import Mapping
 from typing import Any, final
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 SLIP_SPEED_FLOOR: float
 
@@ -107,15 +107,15 @@ def steady_states(
 def rollout(
     params: VehicleParams,
     steering: float,
-    initial_state: NDArray[np.float64],
-    torques: NDArray[np.float64],
+    initial_state: ArrayLike,
+    torques: ArrayLike,
     dt: float,
     model: str = "base",
 ) -> NDArray[np.float64]: ...
 def rates(
     params: VehicleParams,
     steering: float,
-    state: NDArray[np.float64],
+    state: ArrayLike,
     torques: tuple[float, float],
     model: str = "base",
 ) -> NDArray[np.float64]: ...
@@ -158,19 +158,17 @@ class SlidingModeController:
     def torque_limit(self) -> float: ...
     @property
     def equilibrium(self) -> Equilibrium: ...
-    def torques(self, state: NDArray[np.float64]) -> NDArray[np.float64]: ...
+    def torques(self, state: ArrayLike) -> NDArray[np.float64]: ...
     def simulate(
         self,
-        initial_state: NDArray[np.float64],
+        initial_state: ArrayLike,
         steps: int,
         control_dt: float,
         model: str = "base",
         params: VehicleParams | None = None,
     ) -> tuple[NDArray[np.float64], NDArray[np.float64]]: ...
 
-def sliding_mode_torques(
-    controllers: list[SlidingModeController], states: NDArray[np.float64]
-) -> NDArray[np.float64]: ...
+def sliding_mode_torques(controllers: list[SlidingModeController], states: ArrayLike) -> NDArray[np.float64]: ...
 
 OBSERVATION: list[tuple[str, str, str, float]]
 STEERING_OBSERVATION: list[tuple[str, str, str, float]]
@@ -267,4 +265,4 @@ class TorqueLqrController:
     @property
     def torque_limit(self) -> float: ...
 
-def torque_lqr_torques(controllers: list[TorqueLqrController], states: NDArray[np.float64]) -> NDArray[np.float64]: ...
+def torque_lqr_torques(controllers: list[TorqueLqrController], states: ArrayLike) -> NDArray[np.float64]: ...

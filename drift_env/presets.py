@@ -17,6 +17,7 @@ import math
 from dataclasses import asdict, dataclass
 from typing import Any
 
+from drift_env.errors import InvalidArgumentError
 from drift_env.registration import DOMAIN_RANDOMISATION, ENV_ID, SIM_TO_REAL
 
 
@@ -35,6 +36,37 @@ class PPOSettings:
     max_grad_norm: float = 0.5
     net_arch: tuple[int, ...] = (128, 128)
     log_std_init: float = -1.0
+
+    def __post_init__(self) -> None:
+        # Checked here, not by stable-baselines3 some way into training (n_epochs=-1 trains
+        # nothing and says nothing).
+        for name, (kind, low, high, open_low) in PPO_SETTING_RANGES.items():
+            value = getattr(self, name)
+            allowed = (int, float) if kind is float else (int,)
+            if isinstance(value, bool) or not isinstance(value, allowed) or not math.isfinite(value):
+                raise InvalidArgumentError(f"PPO setting {name} must be a finite {kind.__name__}, got {value!r}")
+            if value < low or (open_low and value == low) or (high is not None and value > high):
+                bounds = f"{'(' if open_low else '['}{low}, {high if high is not None else 'inf'}{']' if high else ')'}"
+                raise InvalidArgumentError(f"PPO setting {name} must be in {bounds}, got {value!r}")
+        if not self.net_arch or not all(
+            isinstance(w, int) and not isinstance(w, bool) and w > 0 for w in self.net_arch
+        ):
+            raise InvalidArgumentError(f"PPO setting net_arch must be positive layer widths, got {self.net_arch!r}")
+
+
+PPO_SETTING_RANGES: dict[str, tuple[type, float, float | None, bool]] = {
+    "n_steps": (int, 1, None, False),
+    "batch_size": (int, 2, None, False),  # SB3 normalises advantages over the batch
+    "n_epochs": (int, 1, None, False),
+    "learning_rate": (float, 0.0, None, True),
+    "gamma": (float, 0.0, 1.0, True),
+    "gae_lambda": (float, 0.0, 1.0, False),
+    "clip_range": (float, 0.0, None, True),
+    "ent_coef": (float, 0.0, None, False),
+    "max_grad_norm": (float, 0.0, None, True),
+    "log_std_init": (float, -math.inf, None, False),
+}
+"""(type, lowest, highest or None, whether the lowest is excluded) of each number of PPOSettings."""
 
 
 # Training starts: the random family's equilibria approached from paper-like offsets (the

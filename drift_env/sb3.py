@@ -27,7 +27,7 @@ except ImportError as missing:
         "drift_env.sb3 needs stable-baselines3 (and PyTorch): pip install 'drift-env[train]'"
     ) from missing
 
-from drift_env.envs.config import ACTIONS, DriftConfig, env_count, seed_value
+from drift_env.envs.config import ACTIONS, DriftConfig, checked_bool, env_count, seed_value
 from drift_env.envs.core import RebuildsCore, StepBuffers, checked_actions, core_actions, make_core
 from drift_env.envs.drift_cornering import action_space, observation_space
 from drift_env.envs.rendering import BatchFrames
@@ -60,7 +60,7 @@ class DriftVecEnv(RebuildsCore, VecEnv):
         self.render_mode = render_mode
         self._frames = BatchFrames(n_envs) if render_mode else None
         self._core = make_core(self.config, [0] * int(n_envs))
-        self._threads = bool(threads)
+        self._threads = checked_bool("threads", threads)
         self._core.set_threads(self._threads)
         self._buffers = StepBuffers(int(n_envs), self._core.obs_dim)
         self._env_seeds = EnvSeeds(int(n_envs))

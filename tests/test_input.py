@@ -8,12 +8,13 @@ import subprocess
 import sys
 import threading
 
+import gymnasium as gym
 import numpy as np
 import pytest
 from helpers import assert_pickled_copy_continues_identically, assert_vector_env_equals_single_envs
 
 import drift_env
-from drift_env import SimulationError, VehicleParams, rolling_wheel_speeds, rollout
+from drift_env import SimulationError, SlidingModeController, VehicleParams, rolling_wheel_speeds, rollout
 from drift_env.baselines import SlidingModePolicy
 from drift_env.envs import DriftCorneringEnv, DriftCorneringVectorEnv
 from drift_env.envs.core import observation_fields
@@ -152,11 +153,69 @@ def test_one_vector_env_stepped_from_two_threads_keeps_each_threads_results():
         (lambda: DriftCorneringEnv().reset(seed=1.5), "seed"),
         (lambda: DriftCorneringEnv().reset(options={"targte": (7, 7, -0.2)}), "options"),
         (lambda: rolling_wheel_speeds(VehicleParams.paper(), 0.05, math.nan, -0.2, 1.0), "speed"),
+        # A family that holds nothing fails when the env is made, naming what to change.
+        (lambda: gym.make("DriftCourse-v0", course_family={"sideslip": (0.1, 0.5)}), "course family sideslip"),
+        (lambda: gym.make("DriftCourse-v0", course_family={"legs": -1}), r"course_family\['legs'\]"),
+        (lambda: gym.make("DriftCourse-v0", max_steering=1e-6), "max_steering"),
+        (lambda: DriftCorneringEnv(action_mode="steering_and_torques", max_steering=1e-6), "max_steering"),
+        (lambda: DriftCorneringEnv().reset(options={"start": (-7, 0, 0)}), r"options\['start'\] speed"),
+        (lambda: DriftCorneringEnv().reset(options={"start": (7, 2.0, 0)}), r"options\['start'\] sideslip"),
+        (lambda: DriftCorneringVectorEnv(num_envs=2, threads="no"), "threads"),
+        (lambda: DriftVecEnv(n_envs=2, threads=1), "threads"),
+        (lambda: DriftCorneringEnv(yaw_inertia_scale=(1e-10, 1e-6)), "yaw_inertia_scale"),
+        (lambda: DriftCorneringEnv(mass_scale=(0.5, 20.0)), "mass_scale"),
     ],
 )
 def test_bad_configuration_gets_a_typed_error_naming_it(build, name):
     with pytest.raises(InvalidArgumentError, match=name):
         build()
+
+
+@pytest.mark.parametrize(
+    ("call", "name"),
+    [
+        (lambda: drift_env.steady_states("x", 7.0, -0.2), "radius"),
+        (lambda: drift_env.steady_states(7.0, 7.0, -0.2, 1), "params"),
+        (lambda: drift_env.steady_states(7.0, 7.0, -0.2, None, 1), "model"),
+        (lambda: drift_env.drifting_equilibrium(7.0, None, -0.2), "speed"),
+        (lambda: drift_env.rates(1, 0.05, np.zeros(8), (0.0, 0.0)), "params"),
+        (lambda: drift_env.rates(VehicleParams.paper(), "x", np.zeros(8), (0.0, 0.0)), "steering"),
+        (lambda: drift_env.rolling_wheel_speeds(1, 0.05, 7.0, -0.2, 1.0), "params"),
+        (lambda: drift_env.rollout("p", 0.05, np.zeros(5), np.zeros((1, 2)), 0.01), "params"),
+        (lambda: drift_env.rollout(VehicleParams.paper(), "x", np.zeros(5), np.zeros((1, 2)), 0.01), "steering"),
+        (lambda: drift_env.rollout(VehicleParams.paper(), 0.05, np.zeros(5), np.zeros((1, 2)), "x"), "dt"),
+    ],
+)
+def test_a_wrong_type_for_a_core_function_names_the_argument_in_the_message(call, name):
+    with pytest.raises(TypeError, match=rf"argument {name}:"):
+        call()
+
+
+@pytest.mark.parametrize(
+    ("call", "name"),
+    [
+        (lambda c: drift_env.rollout(VehicleParams.paper(), 0.05, "abcde", np.zeros((1, 2)), 0.01), "initial_state"),
+        (lambda c: drift_env.rollout(VehicleParams.paper(), 0.05, [7.0] * 5, [[True, False]], 0.01), "torques"),
+        (lambda c: drift_env.rates(VehicleParams.paper(), 0.05, [[1, 2], [3]], (0.0, 0.0)), "state"),
+        (lambda c: c.torques("state"), "state"),
+        (lambda c: c.simulate(None, 10, 0.01), "initial_state"),
+    ],
+)
+def test_an_array_argument_that_is_not_real_numbers_names_itself(call, name):
+    controller = SlidingModeController(drift_env.drifting_equilibrium(7.0, 7.0, -0.18))
+    with pytest.raises(InvalidArgumentError, match=rf"{name}.*must be an array of real numbers|{name}.*shape"):
+        call(controller)
+
+
+def test_controllers_take_lists_and_float32_states_as_numpy_would():
+    controller = SlidingModeController(drift_env.drifting_equilibrium(7.0, 7.0, -0.18))
+    state = [7.2, -0.2, 1.0, 23.0, 33.0]
+    reference = controller.torques(np.array(state))
+    np.testing.assert_array_equal(controller.torques(state), reference)
+    as_float32 = np.array(state, dtype=np.float32)
+    np.testing.assert_array_equal(controller.torques(as_float32), controller.torques(as_float32.astype(np.float64)))
+    states, torques = controller.simulate(state, 5, 0.01)
+    assert states.shape == (6, 8) and torques.shape == (5, 2)
 
 
 def test_vehicle_parameters_refuse_booleans():
@@ -191,6 +250,29 @@ def test_stiff_wheels_fail_fast_with_a_simulation_error(inertia):
         env.step(np.zeros(2, dtype=np.float32))
 
 
+def test_a_vector_step_error_names_the_env():
+    venv = DriftCorneringVectorEnv(num_envs=3, scenario="a", params=VehicleParams.paper(wheel_inertia_front=1e-6))
+    venv.reset(seed=0)
+    with pytest.raises(SimulationError, match=r"step below.*\(env 0\)"):
+        venv.step(np.zeros((3, 2), dtype=np.float32))
+
+
+def test_the_vector_env_resets_with_the_single_envs_target_and_start():
+    options = {"target": "b", "start": (8.4, -0.45, 0.6)}
+    venv = DriftCorneringVectorEnv(num_envs=3)
+    obs, info = venv.reset(seed=0, options=options)
+    single, _ = DriftCorneringEnv().reset(seed=0, options=options)
+    np.testing.assert_array_equal(obs, np.stack([single] * 3))
+    assert np.allclose(info["target"][:, 0], 7.0)
+    # With a mask, only the masked envs take them.
+    obs, _ = venv.reset(
+        options={"target": "a", "start": (8.4, -0.36, 1.2), "reset_mask": np.array([False, True, False])}
+    )
+    assert np.array_equal(obs[0], single) and not np.array_equal(obs[1], single)
+    with pytest.raises(InvalidArgumentError, match="reset options"):
+        venv.reset(options={"targte": "a"})
+
+
 @pytest.mark.slow
 def test_ctrl_c_stops_a_long_rollout():
     import _thread
@@ -210,13 +292,12 @@ def test_ctrl_c_stops_a_long_rollout():
         signal.signal(signal.SIGINT, previous)
 
 
-def test_construction_does_no_physics_and_stepping_first_needs_a_reset():
-    """Building a batch solves nothing (a random family without equilibria fails only at the
-    first reset), so batches of a million envs build quickly; a step before any reset is a
-    clear error, not a step of a placeholder state."""
-    venv = DriftCorneringVectorEnv(num_envs=4, random_family={"radius": (5.0, 5.0), "speed": (30.0, 30.0)})
-    with pytest.raises(InvalidArgumentError, match="no drifting equilibrium"):
-        venv.reset(seed=0)
+def test_construction_probes_the_family_once_and_stepping_first_needs_a_reset():
+    """Building a batch draws one target of its family, whatever the batch's size (a family
+    without equilibria fails when built, not at some later reset; a million envs still build
+    quickly); a step before any reset is a clear error, not a step of a placeholder state."""
+    with pytest.raises(InvalidArgumentError, match="random_family hold no drifting equilibrium"):
+        DriftCorneringVectorEnv(num_envs=4, random_family={"radius": (5.0, 5.0), "speed": (30.0, 30.0)})
     fresh = DriftCorneringVectorEnv(num_envs=2)
     with pytest.raises(InvalidArgumentError, match="not been reset"):
         fresh._core.step(

@@ -170,6 +170,7 @@ def test_a_killed_trial_is_retried_a_lost_one_reported_and_a_rerun_finishes_it(t
         [sys.executable, "-m", "training.evaluate", "--sweep", str(out)], capture_output=True, text=True, timeout=300
     )
     assert report.returncode == 0, report.stderr
+    assert "ppo_smoke" in report.stdout  # the sweep's own config, though no shipped policy has it
     with open(out / "intervals.csv") as f:
         rows = {(r["suite"], r["policy"], r["metric"]): r for r in csv.DictReader(f)}
     assert rows[("random", "ppo_smoke", "success")]["n"] == "2"
@@ -187,7 +188,7 @@ def test_a_killed_trial_is_retried_a_lost_one_reported_and_a_rerun_finishes_it(t
 @pytest.mark.slow
 def test_the_committed_sweep_records_give_the_committed_pages(tmp_path):
     from training.evaluate import README, RESULTS_BEGIN, RESULTS_END, ROOT, SWEEP, SWEEP_PAGE
-    from training.sweep_report import report
+    from training.sweep_report import headline_table, load, report
 
     copy = tmp_path / SWEEP.relative_to(ROOT)
     for path in SWEEP.rglob("*"):
@@ -195,8 +196,12 @@ def test_the_committed_sweep_records_give_the_committed_pages(tmp_path):
             (copy / path.parent.relative_to(SWEEP)).mkdir(parents=True, exist_ok=True)
             (copy / path.relative_to(SWEEP)).write_bytes(path.read_bytes())
     page = tmp_path / "sweep.md"
-    headline = report(copy, page, None, tmp_path)
+    printed = report(copy, page, None, tmp_path)
+    headline = headline_table(load(copy))
     assert page.read_text() == SWEEP_PAGE.read_text()
+    assert printed.splitlines()[0].count("|") > headline.splitlines()[0].count(
+        "|"
+    )  # every config, not the shipped ones
     assert (copy / "intervals.csv").read_text() == (SWEEP / "intervals.csv").read_text()
     readme = README.read_text()
     assert f"{RESULTS_BEGIN}\n{headline}\n{RESULTS_END}" in readme

@@ -67,12 +67,39 @@ def test_a_budget_below_the_first_evaluation_still_gives_a_complete_run_folder(t
     argv = ["--config", "smoke", "--timesteps", "64", "--out", str(tmp_path), "--no-progress"]
     argv += ["--config-file", str(settings), "--env", "mass_scale=1.1", "--ppo", "n_epochs=2"]
     run_dir = train.main(argv)
-    for name in ("evaluations.npz", "best_model.zip", "vecnormalize.pkl", "learning_curve.csv"):
+    for name in ("evaluations.npz", "best_model.zip", "vecnormalize.pkl", "learning_curve.csv", "policy.npz"):
         assert (run_dir / name).exists(), name
+    evaluations = np.load(run_dir / "evaluations.npz")
+    assert evaluations["successes"].shape == (1, 2)  # the one evaluation records its successes too
+    assert np.isfinite(evaluations["results"]).all()
     recorded = json.loads((run_dir / "config.json").read_text())
     assert recorded["env_kwargs"]["friction_scale"] == [0.9, 1.0] and recorded["env_kwargs"]["mass_scale"] == 1.1
     assert recorded["ppo"]["learning_rate"] == 1e-4 and recorded["ppo"]["n_epochs"] == 2
     assert recorded["env_kwargs"]["scenario"] == "random"  # the preset's other keywords stay
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["--timesteps", "0"],
+        ["--timesteps", "-5"],
+        ["--seed", "-1"],
+        ["--ppo", "n_epochs=-1"],
+        ["--ppo", "learning_rate=abc"],
+        ["--ppo", "gamma=2"],
+        ["--ppo", "n_epoch=3"],
+        ["--env", "mass_scael=1.1"],
+        ["--env", "friction_scale=9"],
+        ["--env", "novalue"],
+    ],
+)
+def test_bad_training_settings_are_usage_errors_before_any_run_folder(tmp_path, capsys, argv):
+    with pytest.raises(SystemExit) as stop:
+        train.main(["--config", "smoke", "--out", str(tmp_path / "runs"), *argv])
+    assert stop.value.code == 2  # argparse's usage error
+    err = capsys.readouterr().err
+    assert "error:" in err and "Traceback" not in err
+    assert not (tmp_path / "runs").exists()
 
 
 def test_training_settings_refuse_unknown_keys_and_bad_env_keywords():

@@ -65,10 +65,17 @@ def test_manylinux_wheel_installs_and_runs(tmp_path):
     assert run.stdout.strip() == "ok"
 
     # The scripts of training/ run from the installed package as commands: the evaluation of
-    # the shipped policies writes its tables into the working folder and no docs anywhere.
+    # the shipped policies writes its tables into the working folder and no docs anywhere. It
+    # needs no PyTorch or stable-baselines3 (the policies are plain arrays): here both fail to
+    # import, as without the train extra.
+    blocked = tmp_path / "without_train_extra"
+    blocked.mkdir()
+    for module in ("torch", "stable_baselines3"):
+        (blocked / f"{module}.py").write_text(f"raise ImportError('{module} is not installed')\n")
     script = site / "bin" / "drift-evaluate"
     argv = [str(script), "--episodes", "2", "--suites", "b_paper", "--no-figures", "--out", "res"]
-    run = subprocess.run(argv, cwd=tmp_path, env={**env, "PYTHONPATH": str(site)}, capture_output=True, text=True)
+    path = f"{blocked}{os.pathsep}{site}"
+    run = subprocess.run(argv, cwd=tmp_path, env={**env, "PYTHONPATH": path}, capture_output=True, text=True)
     assert run.returncode == 0, run.stderr
     assert "ppo_nominal" in (tmp_path / "res" / "summary.md").read_text()
     assert not (site / "docs").exists() and not (site / "README.md").exists()

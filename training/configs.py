@@ -7,8 +7,10 @@ import math
 from dataclasses import asdict, dataclass, field, fields, replace
 from typing import Any
 
+from drift_env.baselines import checked_residual_scale
 from drift_env.envs.config import DriftConfig
 from drift_env.envs.core import make_core
+from drift_env.errors import InvalidArgumentError
 from drift_env.presets import (
     DOMAIN_RANDOMISED_ENV_KWARGS,
     N_ENVS,
@@ -39,6 +41,16 @@ class TrainConfig:
     # 0: PPO acts alone. s > 0: PPO learns a correction of the sliding-mode controller, and the
     # env receives the controller's action plus s times PPO's (drift_env.baselines.residual_action).
     residual_scale: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in ("total_timesteps", "n_envs", "eval_every_timesteps", "eval_episodes", "torch_threads"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise InvalidArgumentError(f"{name} must be a positive int, got {value!r}")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+            raise InvalidArgumentError(f"seed must be a non-negative int, got {self.seed!r}")
+        if self.residual_scale != 0.0:
+            checked_residual_scale(self.residual_scale)
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)

@@ -424,15 +424,20 @@ Yaw rate (rad/s):
 """
 
 
+def headline_table(data: SweepData) -> str:
+    """The README's table: the shipped families and the baselines (docs/sweep.md has every family)."""
+    shipped = [p for p in policies(data) if p.removeprefix("ppo_") in SHIPPED_CONFIGS or p in data.baselines]
+    return table(data, "success", "nominal", shipped)
+
+
 def report(sweep: Path, page: Path | None, readme: Path | None, root: Path) -> str:
     """Writes intervals.csv and fig_intervals.png into the sweep folder; with page, the docs page,
-    and with readme, its headline block between the results markers. Returns the headline table."""
+    and with readme, its headline block between the results markers (the shipped configs and the
+    baselines). Returns the success table of every config and baseline the sweep holds."""
     data = load(sweep)
     write_csv(data, sweep / "intervals.csv")
     plot(data, sweep / "fig_intervals.png")
-    # The README's table: the shipped families and the baselines (docs/sweep.md has every family).
-    shipped = [p for p in policies(data) if p.removeprefix("ppo_") in SHIPPED_CONFIGS or p in data.baselines]
-    headline = table(data, "success", "nominal", shipped)
+    headline = headline_table(data)
     if page is not None:
         runs = "; ".join(f"{family}, seeds {', '.join(map(str, seeds))}" for family, seeds in data.trials.items())
         timesteps = data.settings["timesteps"]
@@ -463,4 +468,4 @@ def report(sweep: Path, page: Path | None, readme: Path | None, root: Path) -> s
         )
     if readme is not None:
         write_results_block(readme, headline)
-    return headline
+    return table(data, "success", "nominal")

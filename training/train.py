@@ -246,22 +246,11 @@ def train(
     )
     wall = time.perf_counter() - start
     if not (run_dir / "evaluations.npz").exists():
-        # The budget ended before the first scheduled evaluation: evaluate the final model once,
-        # so that every run folder has its evaluation and its best model.
-        from stable_baselines3.common.evaluation import evaluate_policy
-        from stable_baselines3.common.vec_env import sync_envs_normalization
-
-        sync_envs_normalization(env, eval_env)
-        returns, lengths = evaluate_policy(
-            model, eval_env, n_eval_episodes=config.eval_episodes, deterministic=True, return_episode_rewards=True
-        )
-        np.savez(
-            run_dir / "evaluations.npz",
-            timesteps=np.array([model.num_timesteps]),
-            results=np.array([returns]),
-            ep_lengths=np.array([lengths]),
-        )
-        model.save(run_dir / "best_model")
+        # The budget ended before the first scheduled evaluation: the callback evaluates the
+        # final model once now, as it would have (returns, successes, best model and its
+        # normalisation), so that every run folder has its evaluation and its best model.
+        eval_callback.eval_freq = 1
+        eval_callback.on_step()
     env.close()
     eval_env.close()
     model.save(run_dir / "final_model")
@@ -322,7 +311,7 @@ def key_values(option: str, items: list[str]) -> dict[str, object]:
     for item in items:
         key, sep, text = item.partition("=")
         if not sep or not key:
-            raise SystemExit(f"{option} takes KEY=VALUE, got {item!r}")
+            raise ValueError(f"{option} takes KEY=VALUE, got {item!r}")
         try:
             out[key] = json.loads(text)
         except json.JSONDecodeError:
@@ -360,12 +349,17 @@ def main(argv: list[str] | None = None) -> Path:
         "--ppo", action="append", default=[], metavar="KEY=JSON", help="a PPO setting, e.g. --ppo n_epochs=5"
     )
     args = parser.parse_args(argv)
-    config = CONFIGS[args.config]
-    if args.config_file is not None:
-        config = config.with_settings(json.loads(args.config_file.read_text()))
-    assigned = {"env_kwargs": key_values("--env", args.env), "ppo": key_values("--ppo", args.ppo)}
-    config = config.with_settings({k: v for k, v in assigned.items() if v})
-    config = config.with_overrides(total_timesteps=args.timesteps, seed=args.seed)
+    # Every setting is checked here, before a run folder exists: a usage error (exit 2), not a
+    # traceback from inside stable-baselines3.
+    try:
+        config = CONFIGS[args.config]
+        if args.config_file is not None:
+            config = config.with_settings(json.loads(args.config_file.read_text()))
+        assigned = {"env_kwargs": key_values("--env", args.env), "ppo": key_values("--ppo", args.ppo)}
+        config = config.with_settings({k: v for k, v in assigned.items() if v})
+        config = config.with_overrides(total_timesteps=args.timesteps, seed=args.seed)
+    except (ValueError, TypeError, OSError) as error:
+        parser.error(str(error))
     return train(config, args.out, ship=args.ship, progress_bar=not args.no_progress, run_dir=args.run_dir)
 
 

@@ -18,6 +18,8 @@ import numbers
 from dataclasses import dataclass, field, fields
 from typing import Any
 
+import numpy as np
+
 from drift_env import _core
 from drift_env._core import MAX_ENVS, MAX_TARGET_POOL, VehicleParams
 from drift_env.errors import InvalidArgumentError
@@ -111,6 +113,13 @@ def _pool_size(value: Any) -> int:
     if isinstance(value, bool) or not isinstance(value, numbers.Integral) or not 0 <= int(value) <= MAX_TARGET_POOL:
         raise InvalidArgumentError(f"target_pool must be an int in [0, {MAX_TARGET_POOL}], got {value!r}")
     return int(value)
+
+
+def checked_bool(name: str, value: Any) -> bool:
+    """A flag: True or False (or a NumPy bool), not a truthy string or number."""
+    if not isinstance(value, bool | np.bool_):
+        raise InvalidArgumentError(f"{name} must be True or False, got {value!r}")
+    return bool(value)
 
 
 def seed_value(name: str, value: Any) -> int | None:
@@ -339,7 +348,7 @@ class DriftConfig:
         "torques",
         '"torques": the action is (T_F, T_R) and the steering is held at the target\'s angle; '
         '"steering_and_torques": the action is (delta, T_F, T_R) and the steering angle is a state that a rate-limited '
-        'rack moves toward the command (docs/model.md section 13; needs model="base")',
+        'rack moves toward the command (docs/model.md section 13; model="base" or "four_wheel", not "suspension")',
     )
     max_steering: Any = _keyword(
         None,
@@ -590,7 +599,10 @@ def _legs_range(value: Any) -> tuple[int, int]:
     ints = isinstance(pair, (tuple, list)) and len(pair) == 2
     if not (ints and all(isinstance(v, numbers.Integral) and not isinstance(v, bool) for v in pair)):
         raise InvalidArgumentError(f"course_family['legs'] must be an int or a (low, high) pair of ints, got {value!r}")
-    return (int(pair[0]), int(pair[1]))
+    low, high = int(pair[0]), int(pair[1])
+    if not 1 <= low <= high:
+        raise InvalidArgumentError(f"course_family['legs'] must be 1 <= low <= high, got {value!r}")
+    return (low, high)
 
 
 def fixed_target(name: str, value: Any) -> dict[str, Any]:

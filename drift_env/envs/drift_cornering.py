@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import gymnasium as gym
@@ -248,7 +249,9 @@ def reset_options(options: dict[str, Any] | None) -> tuple[dict[str, Any] | None
     options = dict(options or {})
     unknown = set(options) - {"target", "start"}
     if unknown:
-        raise InvalidArgumentError(f"reset options are 'target' and 'start', got {sorted(unknown)}")
+        raise InvalidArgumentError(
+            f"reset options are 'target' and 'start' (and a vector env's 'reset_mask'), got {sorted(unknown)}"
+        )
     target = fixed_target("options['target']", options["target"]) if "target" in options else None
     start = None
     if "start" in options:
@@ -258,6 +261,12 @@ def reset_options(options: dict[str, Any] | None) -> tuple[dict[str, Any] | None
             raise InvalidArgumentError(
                 f"options['start'] must be (V, beta, r) in m/s, rad, rad/s, got {options['start']!r}"
             ) from None
+        if not (math.isfinite(v) and math.isfinite(beta) and math.isfinite(r)):
+            raise InvalidArgumentError(f"options['start'] must be finite, got {options['start']!r}")
+        if v <= 0:
+            raise InvalidArgumentError(f"options['start'] speed V must be > 0 m/s, got {v:g}")
+        if abs(beta) >= math.pi / 2:
+            raise InvalidArgumentError(f"options['start'] sideslip beta must be in (-pi/2, pi/2) rad, got {beta:g}")
         start = (v, beta, r)
     return target, start
 

@@ -9,7 +9,7 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from drift_env.envs.config import ACTIONS, DriftConfig, env_count, seed_value
+from drift_env.envs.config import ACTIONS, DriftConfig, checked_bool, env_count, seed_value
 from drift_env.envs.core import (
     INFO_FIELDS,
     EpisodeLimitSpec,
@@ -20,7 +20,7 @@ from drift_env.envs.core import (
     seed_from,
     time_limit_of_make,
 )
-from drift_env.envs.drift_cornering import action_space, observation_space
+from drift_env.envs.drift_cornering import action_space, observation_space, reset_options
 from drift_env.envs.rendering import BatchFrames
 from drift_env.errors import InvalidArgumentError
 
@@ -55,9 +55,16 @@ class EnvSeeds:
         self.seeded = [False] * num_envs
 
     def reset(
-        self, core, buffers: StepBuffers, seed: int | list[int | None] | None, mask: np.ndarray | None = None
+        self,
+        core,
+        buffers: StepBuffers,
+        seed: int | list[int | None] | None,
+        mask: np.ndarray | None = None,
+        target: dict[str, Any] | None = None,
+        start: tuple[float, float, float] | None = None,
     ) -> np.ndarray:
-        """Resets every env (or those of ``mask``); returns every env's observation (N, OBS_DIM)."""
+        """Resets every env (or those of ``mask``), each with ``target`` and ``start`` if given
+        (as the single env's reset options); returns every env's observation (N, OBS_DIM)."""
         obs = []
         for i, s in enumerate(per_env_seeds(seed, len(self.seeded))):
             if mask is not None and not mask[i]:
@@ -68,7 +75,7 @@ class EnvSeeds:
                 rng, _ = seeding.np_random(s)
                 core_seed = seed_from(rng)
             self.seeded[i] = True
-            obs.append(buffers.reset(core, i, core_seed))
+            obs.append(buffers.reset(core, i, core_seed, target, start))
         return np.stack(obs)
 
 
@@ -91,6 +98,9 @@ class DriftCorneringVectorEnv(EpisodeLimitSpec, RebuildsCore, VectorEnv):
       SB3 adapter ``drift_env.sb3.DriftVecEnv`` keeps SB3's own semantics, which are these).
     - ``DISABLED``: stepping an ended env is an error; reset the ended ones with
       ``reset(options={"reset_mask": mask})``, as Gymnasium's ``DISABLED`` mode does.
+
+    ``reset(options=...)`` takes the single env's ``target`` and ``start`` (each env it resets
+    gets them) and ``reset_mask`` (reset only these envs).
 
     ``render_mode="rgb_array"``: ``render()`` returns a frame of every env.
 
@@ -134,7 +144,7 @@ class DriftCorneringVectorEnv(EpisodeLimitSpec, RebuildsCore, VectorEnv):
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self._core = make_core(self.config, [0] * self.num_envs)
-        self._threads = bool(threads)
+        self._threads = checked_bool("threads", threads)
         self._core.set_threads(self._threads)
         self._buffers = StepBuffers(self.num_envs, self._core.obs_dim)
         self._seeds = EnvSeeds(self.num_envs)
@@ -154,14 +164,13 @@ class DriftCorneringVectorEnv(EpisodeLimitSpec, RebuildsCore, VectorEnv):
     def reset(self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None):
         options = dict(options or {})
         mask = options.pop("reset_mask", None)
-        if options:
-            raise InvalidArgumentError(f"reset takes only the option reset_mask, got {sorted(options)}")
+        target, start = reset_options(options)  # refuses any other option
         if mask is not None:
             mask = np.asarray(mask)
             if mask.dtype != np.bool_ or mask.shape != (self.num_envs,):
                 raise InvalidArgumentError(f"reset_mask must be a bool array of shape ({self.num_envs},), got {mask!r}")
         super().reset(seed=seed if isinstance(seed, (int, np.integer)) else None)
-        obs = self._seeds.reset(self._core, self._buffers, seed, mask)
+        obs = self._seeds.reset(self._core, self._buffers, seed, mask, target, start)
         if self._frames is not None:
             self._frames.reset(self._core, np.flatnonzero(np.ones(self.num_envs, bool) if mask is None else mask))
         info = {

@@ -28,7 +28,8 @@ def vector_case(steps: int, num_envs: int, seed: int, **kwargs) -> dict[str, np.
 
     import drift_env  # noqa: F401  (registers the env)
 
-    venv = gym.make_vec("DriftCornering-v0", num_envs=num_envs, **kwargs)
+    # The recording is of same-step autoresets (final_obs), as it was made before NextStep was the default.
+    venv = gym.make_vec("DriftCornering-v0", num_envs=num_envs, autoreset_mode="SameStep", **kwargs)
     obs, _ = venv.reset(seed=seed)
     out: dict[str, list] = {"obs": [obs], "reward": [], "terminated": [], "truncated": [], "final_obs": []}
     out.update({k: [] for k in INFO_KEYS})

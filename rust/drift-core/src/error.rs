@@ -71,6 +71,21 @@ impl DriftError {
     pub fn invalid(name: &str, reason: impl Into<String>) -> Self {
         Self::InvalidArgument { name: name.to_owned(), reason: reason.into() }
     }
+
+    /// The same error, its reason saying which env of a batch raised it.
+    #[must_use]
+    pub fn in_env(mut self, index: usize) -> Self {
+        let reason = match &mut self {
+            Self::InvalidParameter { reason, .. }
+            | Self::InvalidArgument { reason, .. }
+            | Self::NoSteadyState { reason, .. }
+            | Self::ControllerDesign { reason }
+            | Self::StepTooSmall { reason, .. }
+            | Self::NonFinite { reason, .. } => reason,
+        };
+        *reason = format!("{reason} (env {index})");
+        self
+    }
 }
 
 /// Result with [`DriftError`].

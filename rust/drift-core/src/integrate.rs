@@ -231,7 +231,10 @@ pub(crate) fn retried_step(h: f64, err: f64, lambda: [f64; 2]) -> Result<f64> {
     if h <= MIN_STEP {
         return Err(DriftError::StepTooSmall {
             min_step: MIN_STEP,
-            reason: format!("the wheels' self-derivatives are {lambda:?} 1/s"),
+            reason: format!(
+                "the model is too stiff outside the wheels, whose self-derivatives ({lambda:?} 1/s) the \
+                 integrator takes exactly: check the plant's masses and inertias"
+            ),
         });
     }
     Ok((h * (0.9 * err.powf(-0.2)).max(0.2)).max(MIN_STEP))

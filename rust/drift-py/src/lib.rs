@@ -9,7 +9,7 @@ use drift_core::{
     BaseModel, Dynamics, Equilibrium as CoreEquilibrium, FourWheelModel, Integrator, LqrWeights, Planar,
     SlidingModeController, SuspensionModel, TorqueLqr, TorqueLqrWeights,
 };
-use numpy::{Complex64, PyArray1, PyArray2, PyArrayMethods, PyReadonlyArrayDyn, PyUntypedArrayMethods};
+use numpy::{Complex64, PyArray1, PyArray2, PyArrayDyn, PyArrayMethods, PyReadonlyArrayDyn, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
 
@@ -335,12 +335,13 @@ fn rollout<'py>(
     py: Python<'py>,
     params: PyVehicleParams,
     steering: f64,
-    initial_state: PyReadonlyArrayDyn<'py, f64>,
-    torques: PyReadonlyArrayDyn<'py, f64>,
+    initial_state: &Bound<'py, PyAny>,
+    torques: &Bound<'py, PyAny>,
     dt: f64,
     model: &str,
 ) -> PyResult<Bound<'py, PyArray2<f64>>> {
     let kind = ModelKind::parse(model).map_err(PyDriftError)?;
+    let (initial_state, torques) = (float_array("initial_state", initial_state)?, float_array("torques", torques)?);
     let shape = torques.shape();
     if shape.len() != 2 || shape[1] != 2 {
         return Err(invalid("torques", format!("must have shape (n, 2) = (T_F, T_R) per step, got {shape:?}")).into());
@@ -371,11 +372,12 @@ fn rates<'py>(
     py: Python<'py>,
     params: PyVehicleParams,
     steering: f64,
-    state: PyReadonlyArrayDyn<'py, f64>,
+    state: &Bound<'py, PyAny>,
     torques: (f64, f64),
     model: &str,
 ) -> PyDriftResult<Bound<'py, PyArray1<f64>>> {
     let kind = ModelKind::parse(model)?;
+    let state = float_array("state", state)?;
     let columns = kind.columns();
     if state.shape() != [columns] {
         return Err(invalid(
@@ -517,7 +519,8 @@ impl PySlidingModeController {
 
     /// Torques (T_F, T_R) in N m for a state (V, beta, r, omega_F, omega_R): shape (5,) gives
     /// (2,), shape (n, 5) gives (n, 2).
-    fn torques<'py>(&self, py: Python<'py>, state: PyReadonlyArrayDyn<'py, f64>) -> PyDriftResult<Bound<'py, PyAny>> {
+    fn torques<'py>(&self, py: Python<'py>, state: &Bound<'py, PyAny>) -> PyDriftResult<Bound<'py, PyAny>> {
+        let state = float_array("state", state)?;
         let shape = state.shape().to_vec();
         let single = shape == [5];
         if !(single || (shape.len() == 2 && shape[1] == 5)) {
@@ -552,14 +555,14 @@ impl PySlidingModeController {
     fn simulate<'py>(
         &self,
         py: Python<'py>,
-        initial_state: PyReadonlyArrayDyn<'py, f64>,
+        initial_state: &Bound<'py, PyAny>,
         steps: usize,
         control_dt: f64,
         model: &str,
         params: Option<PyVehicleParams>,
     ) -> PyResult<StatesAndTorques<'py>> {
         let kind = ModelKind::parse(model).map_err(PyDriftError)?;
-        let start = state5("initial_state", &initial_state)?;
+        let start = state5("initial_state", &float_array("initial_state", initial_state)?)?;
         let plant = params.map(|p| p.inner).unwrap_or_else(|| self.inner.model.base().params.clone());
         let ctrl = &self.inner;
         let steering = ctrl.model.base().steering.angle;
@@ -602,9 +605,9 @@ impl PySlidingModeController {
 fn sliding_mode_torques<'py>(
     py: Python<'py>,
     controllers: Vec<PyRef<'py, PySlidingModeController>>,
-    states: PyReadonlyArrayDyn<'py, f64>,
+    states: &Bound<'py, PyAny>,
 ) -> PyDriftResult<Bound<'py, PyArray2<f64>>> {
-    per_row_torques(py, &states, controllers.len(), |i, x| controllers[i].inner.torques(x))
+    per_row_torques(py, &float_array("states", states)?, controllers.len(), |i, x| controllers[i].inner.torques(x))
 }
 
 /// Torques (n, 2) from `torques(i, row i)` for each row of `states`, which must be (n, 5).
@@ -677,9 +680,32 @@ impl PyTorqueLqr {
 fn torque_lqr_torques<'py>(
     py: Python<'py>,
     controllers: Vec<PyRef<'py, PyTorqueLqr>>,
-    states: PyReadonlyArrayDyn<'py, f64>,
+    states: &Bound<'py, PyAny>,
 ) -> PyDriftResult<Bound<'py, PyArray2<f64>>> {
-    per_row_torques(py, &states, controllers.len(), |i, x| controllers[i].inner.torques(x))
+    per_row_torques(py, &float_array("states", states)?, controllers.len(), |i, x| controllers[i].inner.torques(x))
+}
+
+/// `value` as a float64 array, from any array-like of real numbers (a list, a float32 or int
+/// array, ...), or an error naming `name`; nothing else is converted (not strings, not
+/// booleans, not objects).
+fn float_array<'py>(name: &str, value: &Bound<'py, PyAny>) -> PyDriftResult<PyReadonlyArrayDyn<'py, f64>> {
+    let py = value.py();
+    let refused = |reason: String| invalid(name, format!("must be an array of real numbers, {reason}"));
+    let numpy = py.import("numpy").map_err(|e| refused(e.to_string()))?;
+    let array = numpy.call_method1("asarray", (value,)).map_err(|e| refused(format!("got {e}")))?;
+    let dtype = array.getattr("dtype").and_then(|d| d.str()).map_err(|e| refused(e.to_string()))?;
+    let kind: String =
+        array.getattr("dtype").and_then(|d| d.getattr("kind")?.extract()).map_err(|e| refused(e.to_string()))?;
+    if !matches!(kind.as_str(), "i" | "u" | "f") {
+        return Err(refused(format!(
+            "got {} of dtype {dtype}",
+            value.get_type().name().map_or_else(|_| "?".into(), |n| n.to_string())
+        )));
+    }
+    numpy
+        .call_method1("ascontiguousarray", (array, "float64"))
+        .and_then(|a| Ok(a.cast_into::<PyArrayDyn<f64>>()?.readonly()))
+        .map_err(|e| refused(e.to_string()))
 }
 
 fn state5(name: &str, a: &PyReadonlyArrayDyn<'_, f64>) -> PyDriftResult<[f64; 5]> {

@@ -564,6 +564,7 @@ impl Kernel<'_> {
         let Some(settings) = lanes else {
             return slots.iter_mut().zip(rows).enumerate().try_for_each(|(i, (slot, row))| {
                 step_slot(config, targets, self.integrator, slot, action(i), row, autoreset)
+                    .map_err(|e| e.in_env(first + i))
             });
         };
         // Every env's step starts, then the lanes advance all of them, then each ends: in the
@@ -572,7 +573,9 @@ impl Kernel<'_> {
             .iter_mut()
             .zip(rows.iter_mut())
             .enumerate()
-            .map(|(i, (slot, row))| begin_step(config, targets, slot, action(i), row, autoreset))
+            .map(|(i, (slot, row))| {
+                begin_step(config, targets, slot, action(i), row, autoreset).map_err(|e| e.in_env(first + i))
+            })
             .collect::<Result<Vec<_>>>()?;
         let results = match (config.model, config.steering) {
             (ModelKind::Suspension, _) => advance_on_lanes::<SUSPENSION_STATES>(slots, &pending, settings),
@@ -580,10 +583,11 @@ impl Kernel<'_> {
             (_, Some(_)) => advance_on_lanes::<STEERED_BASE_STATES>(slots, &pending, settings),
         };
         let mut results = results.into_iter();
-        for ((slot, row), pending) in slots.iter_mut().zip(rows).zip(&pending) {
+        for (i, ((slot, row), pending)) in slots.iter_mut().zip(rows).zip(&pending).enumerate() {
             let Some(pending) = pending else { continue };
-            results.next().expect("one result per job")?;
-            end_step(config, targets, slot, pending, row, autoreset)?;
+            let in_env = |e: DriftError| e.in_env(first + i);
+            results.next().expect("one result per job").map_err(in_env)?;
+            end_step(config, targets, slot, pending, row, autoreset).map_err(in_env)?;
         }
         Ok(())
     }
@@ -790,7 +794,7 @@ fn advance(
         }
         (ModelKind::Suspension, Some(_)) => {
             // EnvConfig::validate refuses this pair; an error rather than a panic all the same.
-            return Err(DriftError::invalid("action_mode", "steering actions need model=\"base\""));
+            return Err(DriftError::invalid("action_mode", "steering actions need model=\"base\" or \"four_wheel\""));
         }
     };
     slot.count_evaluations(evaluations);

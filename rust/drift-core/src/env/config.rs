@@ -6,6 +6,7 @@
 //! error that names it. Nothing here has a default.
 
 use serde::Deserialize;
+use std::f64::consts::FRAC_PI_2;
 
 use crate::equilibrium::{drifting_equilibrium_of, steady_states_of, Equilibrium};
 use crate::error::{require_non_negative, require_positive, DriftError, Result};
@@ -15,6 +16,11 @@ use crate::sim::ModelKind;
 
 use super::course::{CourseScenario, CourseSpec};
 use super::task::RewardWeights;
+
+/// The range of every per-episode factor on the plant (`friction_scale`, `mass_scale`, ...):
+/// domain randomisation around the car, not another car (a yaw inertia 1e-6 of the car's makes
+/// every step too stiff to integrate).
+pub const PLANT_FACTOR_RANGE: (f64, f64) = (0.1, 10.0);
 
 /// Everything fixed across the episodes of a batch.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
@@ -258,6 +264,16 @@ impl EnvConfig {
         let factors = self.plant_factors();
         for (name, range, apply) in factors {
             require_range(name, range, Low::Positive)?;
+            let (lo, hi) = PLANT_FACTOR_RANGE;
+            if range.0 < lo || range.1 > hi {
+                return Err(DriftError::invalid(
+                    name,
+                    format!(
+                        "got ({}, {}), each factor must be in [{lo}, {hi}] (of the nominal car's value)",
+                        range.0, range.1
+                    ),
+                ));
+            }
             for factor in [range.0, range.1] {
                 apply(&self.params, factor)
                     .validate()
@@ -289,7 +305,7 @@ impl EnvConfig {
                 // accuracy bound; the suspension model with it does not (1.2e-5).
                 return Err(DriftError::invalid(
                     "action_mode",
-                    "\"steering_and_torques\" needs model=\"base\" (the suspension model with the steering as an input misses the integrator's accuracy bound)",
+                    "\"steering_and_torques\" needs model=\"base\" or \"four_wheel\" (the suspension model with the steering as an input misses the integrator's accuracy bound)",
                 ));
             }
         }
@@ -302,6 +318,15 @@ impl EnvConfig {
                     require_range(&format!("course family {name}"), range, Low::Positive)?;
                 }
                 require_range("course family sideslip", f.sideslip, Low::Any)?;
+                if !(f.sideslip.0 > -FRAC_PI_2 && f.sideslip.1 < 0.0) {
+                    return Err(DriftError::invalid(
+                        "course family sideslip",
+                        format!(
+                            "got {:?} rad, must lie in (-pi/2, 0): the sideslip of the counter-clockwise drift (clockwise legs hold -beta)",
+                            f.sideslip
+                        ),
+                    ));
+                }
                 if !(1 <= f.legs.0 && f.legs.0 <= f.legs.1 && f.legs.1 <= super::course::MAX_LEGS) {
                     return Err(DriftError::invalid(
                         "course family legs",

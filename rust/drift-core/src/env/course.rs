@@ -25,7 +25,7 @@ use crate::error::{DriftError, Result};
 use crate::model::Planar;
 use crate::params::VehicleParams;
 
-use super::task::Target;
+use super::task::{no_target_error, Target};
 
 /// One leg of a course: an arc and the drift held on it.
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
@@ -264,6 +264,9 @@ impl Course {
                 direction = -direction;
             }
             let duration = draw(rng, family.duration);
+            // The least steering a draw would have needed, over the draws whose every piece has
+            // an equilibrium but some piece needs more than the lock.
+            let mut least_steering = f64::INFINITY;
             let found = (0..RANDOM_LEG_TRIES).find_map(|_| {
                 let (radius, speed, sideslip) =
                     (draw(rng, family.radius), draw(rng, family.speed), draw(rng, family.sideslip));
@@ -273,15 +276,18 @@ impl Course {
                     .map(|(is_ramp, piece)| {
                         drifting_equilibrium_of(model, piece.radius, piece.speed, piece.sideslip, params)
                             .ok()
-                            .filter(|eq| eq.steering.abs() <= lock)
                             .map(|equilibrium| Piece { leg: piece, leg_index: k, ramp: is_ramp, equilibrium })
                     })
                     .collect();
+                let needed = solved.as_ref()?.iter().map(|p| p.equilibrium.steering.abs()).fold(0.0, f64::max);
+                if needed > lock {
+                    least_steering = least_steering.min(needed);
+                    return None;
+                }
                 solved.map(|solved| (leg, solved))
             });
-            let (leg, solved) = found.ok_or_else(|| {
-                DriftError::invalid("course", "the random course family's ranges hold no drifting equilibrium")
-            })?;
+            let (leg, solved) =
+                found.ok_or_else(|| no_target_error("course", "course_family", least_steering, lock))?;
             legs.push(leg);
             pieces.extend(solved);
         }

@@ -18,7 +18,7 @@ use crate::params::VehicleParams;
 use crate::sim::rolling_wheel_speeds;
 
 use super::config::{EnvConfig, RandomFamily, Scenario};
-use super::course::{Course, CourseSpec, PathErrors};
+use super::course::{Course, CourseScenario, CourseSpec, PathErrors};
 
 /// The target of an episode, as the observation and `info["target"]` report it.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -375,8 +375,16 @@ impl Targets {
         if let Some(eq) = config.fixed_target()? {
             return Ok(Self::Fixed(Target::of(&eq)));
         }
+        // A family that holds nothing fails here, when the env is made, not at a later reset:
+        // one draw from a fixed stream (cheap when the family holds targets).
+        let mut probe = ChaCha8Rng::seed_from_u64(TARGET_POOL_SEED);
         match &config.scenario {
             Scenario::Random(family) if config.target_pool > 0 => Ok(Self::Pool(target_pool(config, family)?)),
+            Scenario::Random(family) => random_target(config, family, &mut probe).map(|_| Self::Solved),
+            Scenario::Course(CourseScenario { course: CourseSpec::Random(family), transition_ramp, .. }) => {
+                let (lock, model) = (config.steering_lock(), config.target_model);
+                Course::random(family, &config.params, model, lock, *transition_ramp, &mut probe).map(|_| Self::Solved)
+            }
             _ => Ok(Self::Solved),
         }
     }
@@ -397,15 +405,33 @@ pub const TARGET_POOL_SEED: u64 = 20_091_216;
 /// A target of the random family: (R, V, β) drawn uniformly until one has a drifting
 /// equilibrium within the steering lock.
 fn random_target(config: &EnvConfig, family: &RandomFamily, rng: &mut ChaCha8Rng) -> Result<Target> {
+    let mut least_steering = f64::INFINITY;
     for _ in 0..RANDOM_TRIES {
         let (r, v, b) = (sample(rng, family.radius), sample(rng, family.speed), sample(rng, family.sideslip));
         if let Ok(eq) = drifting_equilibrium_of(config.target_model, r, v, b, &config.params) {
             if eq.steering.abs() <= config.steering_lock() {
                 return Ok(Target::of(&eq));
             }
+            least_steering = least_steering.min(eq.steering.abs());
         }
     }
-    Err(DriftError::invalid("scenario", "the random family's ranges hold no drifting equilibrium"))
+    Err(no_target_error("scenario", "random_family", least_steering, config.steering_lock()))
+}
+
+/// The error of a family that held no target: blamed on the steering lock (`max_steering`) when
+/// it held equilibria that all need more steering (the least of them `least_steering`, rad),
+/// else on the family's ranges (`family`, the keyword).
+pub(crate) fn no_target_error(name: &str, family: &str, least_steering: f64, lock: f64) -> DriftError {
+    if least_steering.is_finite() {
+        DriftError::invalid(
+            "max_steering",
+            format!(
+                "got {lock} rad, below the steering of every drifting equilibrium {family} gave (the least {least_steering:.4} rad)"
+            ),
+        )
+    } else {
+        DriftError::invalid(name, format!("the ranges of {family} hold no drifting equilibrium"))
+    }
 }
 
 /// Pools already built in this process, by what they depend on.

@@ -58,7 +58,7 @@ results: setup
 	$(PY) -m training.courses
 	$(PY) -m training.vehicles
 
-# The evidence over seeds (about two and a half hours on 2 cores): 5 seeds of each config of the sweep as
+# The evidence over seeds (3-4 hours on 2 cores: the 40 trials' records add up to 6.3 hours): 5 seeds of each config of the sweep as
 # Ray tasks into results/sweep/, the median trial by validation score of each shipped config
 # shipped, docs/sweep.md and the README's table, then docs/results.md for the shipped policies.
 # Rerunning continues an interrupted sweep.

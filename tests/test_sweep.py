@@ -244,3 +244,34 @@ def test_the_vectorised_bootstrap_gives_rliables_intervals():
     assert float(improvement_over(x, y)) == pytest.approx(p_point["p"][0])
     ours = percentile_interval(improvement_over(stratified_resamples(x, 1), y))
     np.testing.assert_allclose(ours, p_interval["p"][:, 0], atol=0.06)
+
+
+@pytest.mark.slow
+def test_a_sweep_runs_on_a_ray_cluster_started_with_a_token_and_without_it_says_so(tmp_path):
+    """Ray 2.61's `ray start --head` requires an auth token; the driver needs the same one."""
+    import secrets
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    token = tmp_path / "token"
+    token.write_text(secrets.token_hex(32))
+    env = {**os.environ, "RAY_AUTH_TOKEN_PATH": str(token)}
+    ray = str(Path(sys.executable).parent / "ray")
+    head = [ray, "start", "--head", f"--port={port}", "--num-cpus=2", "--include-dashboard=false"]
+    subprocess.run([*head, "--disable-usage-stats"], env=env, check=True, capture_output=True, timeout=180)
+    try:
+        argv = [sys.executable, "-m", "training.sweep", "--address", f"127.0.0.1:{port}", "--configs", "smoke"]
+        argv += ["--seeds", "0", "--timesteps", "2048", "--episodes", "1", "--out", str(tmp_path / "sweep")]
+        done = subprocess.run(argv, env=env, capture_output=True, text=True, timeout=900)
+        assert done.returncode == 0, done.stdout + done.stderr
+        assert _record(tmp_path / "sweep" / "smoke" / "seed-0")["status"] == "done"
+        without = {k: v for k, v in env.items() if k != "RAY_AUTH_TOKEN_PATH"}
+        refused = subprocess.run(
+            [*argv[:-1], str(tmp_path / "other")], env=without, capture_output=True, text=True, timeout=300
+        )
+        assert refused.returncode != 0 and "RAY_AUTH_TOKEN_PATH" in refused.stderr
+        assert "Traceback" not in refused.stderr
+    finally:
+        subprocess.run([ray, "stop", "--force"], env=env, capture_output=True, timeout=120)

@@ -2,7 +2,8 @@
 
     python -m training.sweep                          # 5 seeds x the configs below -> results/sweep/
     python -m training.sweep --configs smoke --seeds 0 1 --timesteps 8192 --episodes 4 --out /tmp/sweep
-    python -m training.sweep --address auto           # the same on a running Ray cluster (or set RAY_ADDRESS)
+    python -m training.sweep --address auto           # the same on a running Ray cluster (or set RAY_ADDRESS;
+                                                      # with the cluster's token, docs/training.md)
     python -m training.sweep --ship                   # also ship each config's median trial (see below)
     python -m training.evaluate --sweep results/sweep # intervals over the runs -> docs/sweep.md, the README
 
@@ -332,7 +333,14 @@ def run_on_ray(
 
     address = address or os.environ.get("RAY_ADDRESS")
     local = {} if address else {"num_cpus": workers, "include_dashboard": False}
-    ray.init(address=address, log_to_driver=False, **local)
+    try:
+        ray.init(address=address, log_to_driver=False, **local)
+    except ray.exceptions.AuthenticationError as error:
+        # Ray 2.61 clusters require a token by default (docs/training.md, "On a Ray cluster").
+        raise SystemExit(
+            f"error: the Ray cluster at {address} refused this driver's token: {error}\n"
+            "Start the head and run the sweep with the same token: RAY_AUTH_TOKEN_PATH=<file> for both"
+        ) from None
     trial_task = ray.remote(num_cpus=1, max_retries=max_retries)(run_trial)
     pending: dict[Any, Trial | None] = {trial_task.remote(t, out, settings): t for t in todo}
     if not baselines_done:

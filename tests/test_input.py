@@ -15,6 +15,7 @@ from helpers import assert_pickled_copy_continues_identically, assert_vector_env
 
 import drift_env
 from drift_env import SimulationError, SlidingModeController, VehicleParams, rolling_wheel_speeds, rollout
+from drift_env._core import TorqueLqrController
 from drift_env.baselines import SlidingModePolicy
 from drift_env.envs import DriftCorneringEnv, DriftCorneringVectorEnv
 from drift_env.envs.core import observation_fields
@@ -188,6 +189,30 @@ def test_bad_configuration_gets_a_typed_error_naming_it(build, name):
 )
 def test_a_wrong_type_for_a_core_function_names_the_argument_in_the_message(call, name):
     with pytest.raises(TypeError, match=rf"argument {name}:"):
+        call()
+
+
+def _equilibrium():
+    return drift_env.drifting_equilibrium(7.0, 7.0, -0.18)
+
+
+@pytest.mark.parametrize(
+    ("call", "name"),
+    [
+        (lambda: SlidingModeController(1), "equilibrium"),
+        (lambda: SlidingModeController(_equilibrium(), params="paper"), "params"),
+        (lambda: SlidingModeController(_equilibrium(), q="abc"), "q"),
+        (lambda: SlidingModeController(_equilibrium(), r=[1.0, "x"]), "r"),
+        (lambda: SlidingModeController(_equilibrium(), lam="x"), "lam"),
+        (lambda: SlidingModeController(_equilibrium(), torque_limit=True), "torque_limit"),
+        (lambda: SlidingModeController(_equilibrium()).simulate([7.0, -0.18, 1.0, 22.3, 32.2], "x", 0.01), "steps"),
+        (lambda: SlidingModeController(_equilibrium()).simulate([7.0, -0.18, 1.0, 22.3, 32.2], 5, None), "control_dt"),
+        (lambda: SlidingModeController(_equilibrium()).simulate([7.0, -0.18, 1.0, 22.3, 32.2], 5, 0.01, 3), "model"),
+        (lambda: TorqueLqrController(_equilibrium(), [1.0] * 5, [1.0] * 2, "0.01", 1.0), "dt"),
+    ],
+)
+def test_a_wrong_type_for_a_controller_names_the_argument_in_the_message(call, name):
+    with pytest.raises(TypeError, match=rf"^{name} must be"):
         call()
 
 

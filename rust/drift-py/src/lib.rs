@@ -1,5 +1,6 @@
 //! `drift_env._core`: the Python face of drift-core. Conversions only; no physics here.
 
+mod args;
 mod env;
 mod errors;
 
@@ -446,12 +447,12 @@ impl PySlidingModeController {
     #[new]
     #[pyo3(signature = (equilibrium, params=None, q=None, r=None, lam=1000.0, torque_limit=5000.0))]
     fn new(
-        equilibrium: Bound<'_, PyEquilibrium>,
-        params: Option<PyVehicleParams>,
-        q: Option<Vec<f64>>,
-        r: Option<Vec<f64>>,
-        lam: f64,
-        torque_limit: f64,
+        #[pyo3(from_py_with = args::equilibrium)] equilibrium: Bound<'_, PyEquilibrium>,
+        #[pyo3(from_py_with = args::params)] params: Option<PyVehicleParams>,
+        #[pyo3(from_py_with = args::q)] q: Option<Vec<f64>>,
+        #[pyo3(from_py_with = args::r)] r: Option<Vec<f64>>,
+        #[pyo3(from_py_with = args::lam)] lam: f64,
+        #[pyo3(from_py_with = args::torque_limit)] torque_limit: f64,
     ) -> PyDriftResult<Self> {
         let eq = equilibrium.get();
         let nominal = params.map(|p| p.inner).unwrap_or_else(|| eq.params.clone());
@@ -551,17 +552,20 @@ impl PySlidingModeController {
     /// torques evaluated at each step's start and held. `params` is the plant (default: the
     /// controller's nominal model); `model` is "base" or "suspension".
     /// Returns (states (steps + 1, k) as `rollout`, torques (steps, 2)).
-    #[pyo3(signature = (initial_state, steps, control_dt, model="base", params=None))]
+    #[pyo3(
+        signature = (initial_state, steps, control_dt, model="base".to_owned(), params=None),
+        text_signature = "($self, initial_state, steps, control_dt, model='base', params=None)"
+    )]
     fn simulate<'py>(
         &self,
         py: Python<'py>,
         initial_state: &Bound<'py, PyAny>,
-        steps: usize,
-        control_dt: f64,
-        model: &str,
-        params: Option<PyVehicleParams>,
+        #[pyo3(from_py_with = args::steps)] steps: usize,
+        #[pyo3(from_py_with = args::control_dt)] control_dt: f64,
+        #[pyo3(from_py_with = args::model)] model: String,
+        #[pyo3(from_py_with = args::params)] params: Option<PyVehicleParams>,
     ) -> PyResult<StatesAndTorques<'py>> {
-        let kind = ModelKind::parse(model).map_err(PyDriftError)?;
+        let kind = ModelKind::parse(&model).map_err(PyDriftError)?;
         let start = state5("initial_state", &float_array("initial_state", initial_state)?)?;
         let plant = params.map(|p| p.inner).unwrap_or_else(|| self.inner.model.base().params.clone());
         let ctrl = &self.inner;
@@ -645,15 +649,19 @@ impl PyTorqueLqr {
     #[new]
     #[pyo3(signature = (equilibrium, q, r, dt, torque_limit, params=None))]
     fn new(
-        equilibrium: Bound<'_, PyEquilibrium>,
-        q: Vec<f64>,
-        r: Vec<f64>,
-        dt: f64,
-        torque_limit: f64,
-        params: Option<PyVehicleParams>,
+        #[pyo3(from_py_with = args::equilibrium)] equilibrium: Bound<'_, PyEquilibrium>,
+        #[pyo3(from_py_with = args::q)] q: Option<Vec<f64>>,
+        #[pyo3(from_py_with = args::r)] r: Option<Vec<f64>>,
+        #[pyo3(from_py_with = args::dt)] dt: f64,
+        #[pyo3(from_py_with = args::torque_limit)] torque_limit: f64,
+        #[pyo3(from_py_with = args::params)] params: Option<PyVehicleParams>,
     ) -> PyDriftResult<Self> {
         let eq = equilibrium.get();
         let nominal = params.map(|p| p.inner).unwrap_or_else(|| eq.params.clone());
+        let (q, r) = (
+            q.ok_or_else(|| invalid("q", "must hold 5 diagonal weights, got None"))?,
+            r.ok_or_else(|| invalid("r", "must hold 2 diagonal weights, got None"))?,
+        );
         let w = TorqueLqrWeights { q: weights("q", Some(q), [0.0; 5])?, r: weights("r", Some(r), [0.0; 2])? };
         Ok(Self { inner: TorqueLqr::new(&eq.inner, &nominal, w, dt, torque_limit)? })
     }

@@ -71,6 +71,62 @@ def test_the_controllers_interval_is_over_its_starts_and_the_improvement_counts_
     assert probability_of_improvement(data, "ppo_nominal", "nominal", "rms_dV").point == pytest.approx(0.5)
 
 
+def test_up_to_six_runs_the_bootstrap_is_every_resample_and_so_needs_no_seed():
+    from training.sweep_report import SWEEP_RESAMPLES, run_interval, run_resamples
+
+    for runs in (1, 2, 5, 6):
+        resamples = run_resamples(runs)
+        assert resamples.shape == (runs**runs, runs)
+        assert len({tuple(r) for r in resamples}) == runs**runs  # each ordered resample once
+    assert run_resamples(7).shape == (SWEEP_RESAMPLES, 7)
+    scores = np.array([0.2, 0.9, 0.4, 0.7, 0.5])
+    # The same interval whatever order the runs come in: nothing random is left in it.
+    assert run_interval(scores) == run_interval(scores[::-1]) == run_interval(np.roll(scores, 2))
+
+
+def _sweep_with_episodes(tmp_path: Path, ppo_rms: list[np.ndarray], controller_rms: np.ndarray) -> Path:
+    """A sweep whose runs and controller differ only in their per-start RMS dV on every suite."""
+    sweep = tmp_path / "sweep"
+    check_settings(sweep, SweepSettings(timesteps=None, episodes=len(controller_rms)))
+
+    def write(path: Path, policy: str, rms: np.ndarray) -> None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with open(path, "w", newline="") as f:
+            writer = csv.writer(f)
+            writer.writerow(["suite", "policy", "episode", *EPISODE_COLUMNS])
+            for suite in suites():
+                for i in range(suite.episodes or len(rms)):
+                    writer.writerow([suite.name, policy, i, 1, 1, 400.0, rms[i], 1.0, 0.01])
+
+    for seed, rms in enumerate(ppo_rms):
+        folder = Trial("nominal", seed).folder(sweep)
+        write(folder / "episodes.csv", "ppo_nominal", rms)
+        write_record(folder, {"status": "done"})
+    write(sweep / BASELINES / "episodes.csv", "sliding_mode", controller_rms)
+    write_record(sweep / BASELINES, {"status": "done"})
+    return sweep
+
+
+def test_verdicts_are_paired_per_start(tmp_path):
+    """The starts differ far more than the policies do: every run is 0.01 m/s below the
+    controller on every start, which the paired difference finds and the two intervals, over
+    runs and over starts, do not separate."""
+    from training.sweep_report import paired_difference, verdict
+
+    starts = np.linspace(0.05, 1.0, 10)
+    runs = [starts - 0.01 + 0.001 * k for k in range(5)]
+    data = load(_sweep_with_episodes(tmp_path, runs, starts))
+    ppo, controller = (
+        estimate(data, "random", "ppo_nominal", "rms_dV"),
+        estimate(data, "random", "sliding_mode", "rms_dV"),
+    )
+    assert ppo.low <= controller.high and controller.low <= ppo.high  # the unpaired intervals overlap
+    d = paired_difference(data, "random", "ppo_nominal", "rms_dV")
+    assert d.point == pytest.approx(-0.008) and d.high < 0
+    assert verdict(data, "random", "ppo_nominal", "rms_dV") == "better"
+    assert verdict(data, "random", "ppo_nominal", "success") == "≈"  # no difference at all
+
+
 def test_an_unfinished_trial_or_other_settings_are_refused(tmp_path):
     sweep = fake_sweep(tmp_path, [0.5], [400.0])
     with pytest.raises(SystemExit, match="swept with"):

@@ -29,7 +29,9 @@ from training.evaluate import EPISODE_COLUMNS, suites, write_results_block
 from training.sweep import BASELINES, DEFAULT_CONFIGS, SHIPPED_CONFIGS, VALIDATION_SEED, Trial, read_record
 
 CONTROLLER = "sliding_mode"
-BOOTSTRAP_REPS = 2000
+BOOTSTRAP_REPS = 2000  # resamples of the per-start intervals of training.vehicles and training.courses
+SWEEP_RESAMPLES = 10_000  # resamples of a bootstrap here that is not enumerated exactly
+EXACT_MAX_RUNS = 6  # up to this many runs, every resample of the runs is enumerated (6**6 = 46,656)
 IQM_MIN_RUNS = 5
 # Per column of episodes.csv (EPISODE_COLUMNS): (label, factor to the shown unit, digits shown).
 SHOWN = {
@@ -73,6 +75,7 @@ class SweepData:
     suites: list[str]
     groups: dict[str, str]  # suite -> "nominal" / "robustness"
     runs: dict[tuple[str, str], np.ndarray]  # (suite, PPO family) -> (runs, metrics) per-run scores
+    run_episodes: dict[tuple[str, str], list[dict[str, np.ndarray]]]  # (suite, family) -> per run, per episode
     starts: dict[tuple[str, str], dict[str, np.ndarray]]  # (suite, baseline) -> per-episode values
     families: list[str]
     baselines: list[str]
@@ -97,6 +100,7 @@ def load(sweep: Path) -> SweepData:
         raise SystemExit(f"error: {sweep} has no finished baselines; run python -m training.sweep --out {sweep}")
     starts = read_episodes(sweep / BASELINES / "episodes.csv")
     runs: dict[tuple[str, str], list[np.ndarray]] = defaultdict(list)
+    run_episodes: dict[tuple[str, str], list[dict[str, np.ndarray]]] = defaultdict(list)
     trials: dict[str, list[int]] = defaultdict(list)
     order = {name: k for k, name in enumerate(DEFAULT_CONFIGS)}  # the pages list configs in this order
     config_dirs = [p for p in sweep.iterdir() if p.is_dir() and p.name != BASELINES]
@@ -108,6 +112,7 @@ def load(sweep: Path) -> SweepData:
             trials[f"ppo_{trial.config}"].append(trial.seed)
             for (suite, policy), values in read_episodes(seed_dir / "episodes.csv").items():
                 runs[(suite, policy)].append(run_score(values))
+                run_episodes[(suite, policy)].append(values)
     if not trials:
         raise SystemExit(f"error: {sweep} holds no trials")
     # A family is evaluated on a suite by every one of its runs or by none (a suite added to the
@@ -124,6 +129,7 @@ def load(sweep: Path) -> SweepData:
         suites=seen,
         groups={s: known[s] for s in seen},
         runs={k: np.array(v) for k, v in runs.items()},
+        run_episodes=dict(run_episodes),
         starts=starts,
         families=list(trials),
         baselines=list(dict.fromkeys(policy for _, policy in starts)),
@@ -132,12 +138,28 @@ def load(sweep: Path) -> SweepData:
     )
 
 
-def stratified_resamples(scores: np.ndarray, seed: int) -> np.ndarray:
+def stratified_resamples(scores: np.ndarray, seed: int, reps: int = BOOTSTRAP_REPS) -> np.ndarray:
     """(reps, runs, tasks) resamples of a (runs, tasks) score matrix: each task's runs drawn
     with replacement, independently per task (rliable's stratified bootstrap), vectorised."""
     runs, tasks = scores.shape
-    idx = np.random.default_rng(seed).integers(0, runs, size=(BOOTSTRAP_REPS, runs, tasks))
+    idx = np.random.default_rng(seed).integers(0, runs, size=(reps, runs, tasks))
     return scores[idx, np.arange(tasks)]
+
+
+def run_resamples(runs: int) -> np.ndarray:
+    """(resamples, runs) indices of bootstrap resamples of ``runs`` runs (with replacement):
+    every one of the runs**runs ordered resamples up to EXACT_MAX_RUNS runs, so that the
+    interval is the bootstrap's own, the same on every call (no resampling seed to move a
+    bound or a verdict); beyond, SWEEP_RESAMPLES drawn from a fixed seed."""
+    if runs <= EXACT_MAX_RUNS:
+        return np.stack(np.meshgrid(*[np.arange(runs)] * runs, indexing="ij"), axis=-1).reshape(-1, runs)
+    return np.random.default_rng(0).integers(0, runs, size=(SWEEP_RESAMPLES, runs))
+
+
+def run_interval(scores: np.ndarray) -> tuple[float, float]:
+    """The 95 % percentile interval of iqm_or_mean over the resamples of ``scores`` (one per run)."""
+    resampled = scores[run_resamples(len(scores))]  # (resamples, runs)
+    return percentile_interval(iqm_or_mean_of_resamples(resampled[:, :, None]))
 
 
 def percentile_interval(statistics: np.ndarray) -> tuple[float, float]:
@@ -174,11 +196,11 @@ def _estimate(data: SweepData, suite: str, policy: str, metric: str) -> Estimate
         if (suite, policy) not in data.runs:  # the family was not evaluated on this suite
             return Estimate(math.nan, math.nan, math.nan, 0, "runs")
         scores = data.runs[(suite, policy)][:, index]
-        scores = scores[np.isfinite(scores), None]
+        scores = scores[np.isfinite(scores)]
         if len(scores) == 0:
             return Estimate(math.nan, math.nan, math.nan, 0, "runs")
-        low, high = percentile_interval(iqm_or_mean_of_resamples(stratified_resamples(scores, seed)))
-        return Estimate(iqm_or_mean(scores), low, high, len(scores), "runs")
+        low, high = run_interval(scores)
+        return Estimate(iqm_or_mean(scores[:, None]), low, high, len(scores), "runs")
     values = data.starts[(suite, policy)][metric]
     values = values[np.isfinite(values), None]
     if len(values) == 0:
@@ -186,7 +208,7 @@ def _estimate(data: SweepData, suite: str, policy: str, metric: str) -> Estimate
     mean = float(values.mean())
     if len(values) == 1:  # a paper start: one deterministic episode, no interval
         return Estimate(mean, mean, mean, 1, "starts")
-    low, high = percentile_interval(stratified_resamples(values, seed).mean(axis=(1, 2)))
+    low, high = percentile_interval(stratified_resamples(values, seed, SWEEP_RESAMPLES).mean(axis=(1, 2)))
     return Estimate(mean, low, high, len(values), "starts")
 
 
@@ -209,7 +231,7 @@ def probability_of_improvement(data: SweepData, family: str, group: str, metric:
 
     x = better_is_higher(np.stack([data.runs[(s, family)][:, index] for s in chosen], axis=1))  # (runs, suites)
     y = better_is_higher(np.array([[run_score(data.starts[(s, CONTROLLER)])[index] for s in chosen]]))
-    low, high = percentile_interval(improvement_over(stratified_resamples(x, index), y))
+    low, high = percentile_interval(improvement_over(stratified_resamples(x, index, SWEEP_RESAMPLES), y))
     return Estimate(float(improvement_over(x, y)), low, high, len(x), "runs")
 
 
@@ -256,14 +278,34 @@ HIGHER_IS_BETTER = {
 VERDICT_METRICS = ("success", "survived", "rms_dV", "rms_dbeta_deg", "rms_dr")
 
 
+def paired_difference(data: SweepData, suite: str, family: str, metric: str, baseline: str = CONTROLLER) -> Estimate:
+    """The family minus ``baseline`` on ``metric``, paired per start: each run's score is its
+    mean over the suite's starts of (its episode - the baseline's episode from the same start),
+    over the starts where both have a value (for an RMS error: both survived; survival has its
+    own difference); then iqm_or_mean over the runs, with the run bootstrap's interval."""
+    if (suite, family) not in data.run_episodes:
+        return Estimate(math.nan, math.nan, math.nan, 0, "runs")
+    reference = data.starts[(suite, baseline)][metric]
+    per_run = []
+    for episodes in data.run_episodes[(suite, family)]:
+        d = episodes[metric] - reference
+        if np.isfinite(d).any():
+            per_run.append(float(d[np.isfinite(d)].mean()))
+    if not per_run:
+        return Estimate(math.nan, math.nan, math.nan, 0, "runs")
+    scores = np.array(per_run)
+    low, high = run_interval(scores)
+    return Estimate(iqm_or_mean(scores[:, None]), low, high, len(scores), "runs")
+
+
 def verdict(data: SweepData, suite: str, family: str, metric: str) -> str:
-    """ "better" / "worse" where the family's interval and the controller's do not overlap, else "≈"."""
-    ppo, smc = estimate(data, suite, family, metric), estimate(data, suite, CONTROLLER, metric)
-    if not (math.isfinite(ppo.point) and math.isfinite(smc.point)):
+    """ "better" / "worse" where the paired difference's interval excludes 0, else "≈"."""
+    d = paired_difference(data, suite, family, metric)
+    if not math.isfinite(d.point):
         return "–"
-    if ppo.low > smc.high:
+    if d.low > 0:
         return "better" if HIGHER_IS_BETTER[metric] else "worse"
-    if ppo.high < smc.low:
+    if d.high < 0:
         return "worse" if HIGHER_IS_BETTER[metric] else "better"
     return "≈"
 
@@ -374,13 +416,14 @@ every number below: `{sweep}/intervals.csv`. The trials' records (`trial.json`, 
 add up to {trial_hours:.1f} hours of trial time.{coverage}
 
 Each cell: point estimate [95 % confidence interval]. PPO rows: the interquartile mean over
-training runs (the mean below {iqm_min} runs) with a stratified-bootstrap interval over runs
-(rliable's, {reps} resamples), each run's score being its mean over the suite's episodes. The
-sliding-mode controller and the open-loop floor are deterministic per start: their figure is the
-mean over the starts, their interval a bootstrap over the starts (none for the paper's single
-start). The two intervals measure different things: PPO's how much the result depends on the
-training seed, the controller's how much on the sample of starts. The RMS errors are over
-surviving episodes.
+training runs (the mean below {iqm_min} runs) with a bootstrap interval over runs, each run's
+score being its mean over the suite's episodes; with at most {exact_max} runs the bootstrap is
+enumerated exactly (all 5^5 = 3,125 resamples of five runs), so no resampling seed moves a bound.
+The sliding-mode controller and the open-loop floor are deterministic per start: their figure
+is the mean over the starts, their interval a bootstrap over the starts ({reps:,} resamples;
+none for the paper's single start). The two intervals measure different things: PPO's how much
+the result depends on the training seed, the controller's how much on the sample of starts.
+The RMS errors are over surviving episodes; the survival rate is reported beside them.
 
 ## The shipped policies
 
@@ -401,9 +444,12 @@ episodes counts as the worst):
 
 ## Against the controller, suite by suite
 
-"better" or "worse" where the PPO family's interval and the controller's are disjoint, "≈"
-where they overlap, "–" where a side has no surviving episode or the family was not evaluated
-on the suite.
+Paired per start: every policy drives the same starts, so each run is compared with the
+controller start by start. A run's score is its mean over the starts of (its episode minus the
+controller's from the same start); for an RMS error over the starts where both survived (the
+survival column compares survival itself). "better" or "worse" where the 95 % interval of the
+runs' interquartile mean of that difference (exact bootstrap over runs) excludes 0, "≈" where it
+does not, "–" where no start has both values or the family was not evaluated on the suite.
 
 {verdicts}
 
@@ -466,7 +512,8 @@ def report(sweep: Path, page: Path | None, readme: Path | None, root: Path) -> s
                 else f"each trained for {timesteps} steps",
                 episodes=data.settings["episodes"],
                 iqm_min=IQM_MIN_RUNS,
-                reps=BOOTSTRAP_REPS,
+                exact_max=EXACT_MAX_RUNS,
+                reps=SWEEP_RESAMPLES,
                 validation_seed=f"{VALIDATION_SEED:,}",
                 shipped=shipped_table(sweep, data),
                 improvement=improvement_table(data),

@@ -51,7 +51,7 @@ error and lag up to 30 ms, sensor noise well inside the success band, and wheel 
 of 100 N (under 1 % of the car's weight)."""
 
 COURSE_ID = "DriftCourse-v0"
-COURSE_EPISODE_STEPS = 3000  # 30 s at 100 Hz: every course of the random family ends within 25 s
+COURSE_EPISODE_STEPS = 3000  # 30 s at 100 Hz, the shortest limit: a longer course gets 1.5x its nominal time
 COURSE_DEFAULTS: dict[str, Any] = {
     "course": "random",
     "action_mode": "steering_and_torques",

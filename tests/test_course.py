@@ -32,7 +32,8 @@ def test_checkers_pass_without_warnings(course, action_mode):
         env = gym.make("DriftCourse-v0", course=course, action_mode=action_mode)
         check_env(env.unwrapped, skip_render_check=True)
         sb3_check_env(env.unwrapped)
-    assert env.spec.max_episode_steps == COURSE_EPISODE_STEPS
+    assert env.spec.max_episode_steps is None  # each course's own limit, at least COURSE_EPISODE_STEPS
+    assert env.unwrapped.config.episode_steps == COURSE_EPISODE_STEPS
     structure = env.unwrapped.observation_structure
     assert structure["lateral_error"] == OBS_DIM
     assert ("steering_error" in structure) == (action_mode == "steering_and_torques")
@@ -278,3 +279,21 @@ def test_a_config_over_its_runs_is_their_interquartile_mean_with_an_interval():
     one = summary([run(0.4)])
     assert one["runs"] == 1 and one["in_band"] == pytest.approx((0.4, 0.4, 0.4))
     assert np.isnan(one["settled"])  # no transitions
+
+
+def test_a_course_longer_than_the_episode_seconds_is_driven_to_its_end():
+    """The limit follows the course: 1.5 times its nominal duration when that is longer than
+    episode_seconds (here 40 s of circle against 5 s)."""
+    from drift_env.baselines import CourseController
+
+    circle = [{"radius": 7.0, "direction": 1.0, "speed": 7.0, "sideslip": -0.35, "turn": 40.0}]
+    env = DriftCorneringEnv(**{**COURSE_DEFAULTS, "course": circle, "episode_seconds": 5.0})
+    policy = CourseController.for_env(env)
+    obs, _ = env.reset(seed=0)
+    steps = 0
+    while True:
+        obs, _, terminated, truncated, info = env.step(policy.predict(obs)[0])
+        steps += 1
+        if terminated or truncated:
+            break
+    assert steps > 3900 and terminated and info["termination"] == "completed"

@@ -590,8 +590,9 @@ def test_the_core_counts_the_integrators_model_evaluations():
         ("DriftCornering-v0", {"model": "suspension"}),
         ("DriftCornering-v0", {"model": "four_wheel"}),
         ("DriftCorneringTenthScale-v0", {}),
-        ("DriftCourse-v0", {}),
-        ("DriftCourse-v0", {"model": "four_wheel"}),
+        # Short courses: a course's episodes last at least 1.5 times its nominal duration.
+        ("DriftCourse-v0", {"course_family": {"legs": 1, "duration": (0.2, 0.3)}}),
+        ("DriftCourse-v0", {"model": "four_wheel", "course_family": {"legs": 1, "duration": (0.2, 0.3)}}),
     ],
 )
 def test_simd_lanes_step_exactly_as_the_scalar_integrator(env_id, kwargs):
@@ -619,7 +620,8 @@ def test_simd_lanes_step_exactly_as_the_scalar_integrator(env_id, kwargs):
             outputs += [obs, reward, terminated, truncated, info["state"]]
         runs.append((outputs, venv.unwrapped._core.evaluations()))
     (lanes, lanes_count), (scalar, scalar_count) = runs
-    assert any(o.any() for o in scalar[4::5]), "episodes should end (resets covered)"
+    ended = [t | u for t, u in zip(scalar[3::5], scalar[4::5], strict=True)]  # terminated or truncated
+    assert any(e.any() for e in ended), "episodes should end (resets covered)"
     for got, want in zip(lanes, scalar, strict=True):
         np.testing.assert_array_equal(got, want)
     assert lanes_count == scalar_count

@@ -49,6 +49,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import itertools
 import json
 from dataclasses import dataclass
 from pathlib import Path
@@ -218,7 +219,7 @@ def run_suite(policy: Any, suite: Suite, episodes: int, seed: int = EVAL_SEED) -
     settling = Settling(episodes, venv.config.control_dt)
     band = np.array(venv.config.success_band, dtype=float)
     leg = np.zeros(episodes, dtype=int)
-    for k in range(venv.config.episode_steps):
+    for k in itertools.count():  # every episode ends: at its course's end or its step limit
         obs, reward, terminated, truncated, info = venv.step(policy.predict(obs)[0])
         err = info["state"] - info["target"]
         inside = np.all(np.abs(err[:, :3]) <= band, axis=1)
@@ -318,7 +319,7 @@ def record(course: str) -> dict[str, Any]:
     view = CourseView(*venv._core.course(0))
     keys = ("pose", "state", "target", "steering", "steering_target", "torques", "torque_targets")
     rows: dict[str, list[Any]] = {k: [] for k in keys}
-    for _ in range(venv.config.episode_steps):
+    while True:  # the episode ends: at the course's end or its step limit
         targets = decode(obs[:, :OBS_DIM], ("steering", "target_torque_front", "target_torque_rear"))[0]
         obs, _, terminated, truncated, info = venv.step(policy.predict(obs)[0])
         for key, value in (

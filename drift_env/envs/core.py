@@ -167,7 +167,9 @@ class EpisodeLimitSpec:
     """``spec.max_episode_steps`` is the env's episode length. The ids register no limit (the
     env truncates itself, so ``episode_seconds`` alone sets the length), and make sets the
     spec it builds the env from; this fills the length in, so that ``env.spec`` still says
-    where episodes end and ``gymnasium.make(env.spec)`` rebuilds the same env."""
+    where episodes end and ``gymnasium.make(env.spec)`` rebuilds the same env. On a course the
+    length is the course's own (``drift_core::env::course::Course::step_limit``), so there is
+    no one number and it stays None."""
 
     config: DriftConfig
     _spec: EnvSpec | None = None
@@ -178,7 +180,7 @@ class EpisodeLimitSpec:
 
     @spec.setter
     def spec(self, value: EnvSpec | None) -> None:
-        if value is not None and value.max_episode_steps is None:
+        if value is not None and value.max_episode_steps is None and not self.config.is_course:
             value = replace(value, max_episode_steps=self.config.episode_steps)
         self._spec = value
 

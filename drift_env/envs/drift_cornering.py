@@ -135,8 +135,10 @@ class DriftCorneringEnv(EpisodeLimitSpec, RebuildsCore, gym.Env):
     ``info["termination"] == "completed"`` and ``info["is_success"]``; farther than
     ``corridor`` from the path terminates it ("left_corridor"). ``info["path_errors"]`` holds
     (offset, heading error), ``info["path_point"]`` the nearest path point (X, Y) and the
-    distance along the path. docs/model.md section 10 lists the named courses and the random
-    family.
+    distance along the path. An episode on a course truncates after ``episode_seconds`` or 1.5
+    times the course's nominal duration (its arcs' lengths over their target speeds), whichever
+    is longer, so no course is cut before its end by a fixed time (``env.spec.max_episode_steps``
+    is None there). docs/model.md section 10 lists the named courses and the random family.
 
     ## Arguments
 

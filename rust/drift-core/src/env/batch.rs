@@ -908,7 +908,11 @@ fn end_step(
     let target = slot.target;
     let termination = task::termination(config, &planar, finite, path.as_ref().map(|(e, done)| (e, *done)));
     let terminated = termination.is_some();
-    let truncated = !terminated && slot.steps >= config.episode_steps;
+    let limit = slot
+        .course
+        .as_ref()
+        .map_or(config.episode_steps, |(course, _)| course.step_limit(config.control_dt, config.episode_steps));
+    let truncated = !terminated && slot.steps >= limit;
     slot.in_band_steps = if task::in_band(&planar, &target, &config.success_band) { slot.in_band_steps + 1 } else { 0 };
     let is_success = match &slot.course {
         Some(_) => termination == Some(task::Termination::Completed),

@@ -27,6 +27,11 @@ use crate::params::VehicleParams;
 
 use super::task::{no_target_error, Target};
 
+/// An episode on a course may last this many times the course's nominal duration (its arcs'
+/// lengths over their target speeds): room for a car that lags its targets, not for one that
+/// stalls.
+pub const COURSE_TIME_ALLOWANCE: f64 = 1.5;
+
 /// One leg of a course: an arc and the drift held on it.
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -298,6 +303,18 @@ impl Course {
     /// Total length, m.
     pub fn length(&self) -> f64 {
         self.arcs.iter().map(|a| a.length).sum()
+    }
+
+    /// The time the course takes at its targets' speeds, s.
+    pub fn nominal_duration(&self) -> f64 {
+        self.arcs.iter().map(|a| a.length / a.leg.speed).sum()
+    }
+
+    /// Control steps of `dt` s before an episode on this course truncates: `floor_steps` (the
+    /// env's `episode_seconds`), or [`COURSE_TIME_ALLOWANCE`] times its nominal duration if
+    /// that is longer, so that no course is cut before its end by a fixed time.
+    pub fn step_limit(&self, dt: f64, floor_steps: usize) -> usize {
+        floor_steps.max((COURSE_TIME_ALLOWANCE * self.nominal_duration() / dt).ceil() as usize)
     }
 
     /// The arc at distance `s` (m) from the start (the last one past the end).

@@ -80,7 +80,10 @@ class FeedForward:
 
     def __init__(self, config: DriftConfig) -> None:
         self.torques = EquilibriumTorquePolicy(config.torque_limit)
-        self.max_steering = config.steering_rack["max_angle"]
+        rack = config.steering_rack
+        if rack is None:
+            raise ValueError("the feed-forward floor steers: it needs action_mode='steering_and_torques'")
+        self.max_steering = rack["max_angle"]
 
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
         obs = np.atleast_2d(observation)[:, :OBS_DIM]
@@ -200,6 +203,14 @@ EPISODE_FIELDS = (
 )
 
 
+def course_of(venv: DriftCorneringVectorEnv, index: int) -> tuple[list[Any], float, float]:
+    """Env ``index``'s course as the core gives it: (arcs, x, y)."""
+    course = venv._core.course(index)
+    if course is None:
+        raise ValueError(f"env {index} drives no course")
+    return course
+
+
 def run_suite(policy: Any, suite: Suite, episodes: int, seed: int = EVAL_SEED) -> dict[str, NDArray[np.float64]]:
     """Per-episode results (``EPISODE_FIELDS``) of ``policy`` (a name in ``POLICIES`` or an
     object with ``predict``) on ``episodes`` episodes of ``suite``, seeded from ``seed``."""
@@ -207,7 +218,7 @@ def run_suite(policy: Any, suite: Suite, episodes: int, seed: int = EVAL_SEED) -
     if isinstance(policy, str):
         policy = POLICIES[policy](venv.config)
     obs, _ = venv.reset(seed=seed)
-    courses = [venv._core.course(i)[0] for i in range(episodes)]
+    courses = [course_of(venv, i)[0] for i in range(episodes)]
     leg_of = LegOf(courses)
     length = np.array([sum(arc[2] * arc[5] for arc in arcs) for arcs in courses])  # R * turn
     alive = np.ones(episodes, dtype=bool)
@@ -316,7 +327,7 @@ def record(course: str) -> dict[str, Any]:
     venv = DriftCorneringVectorEnv(num_envs=1, autoreset_mode="SameStep", **{**COURSE_DEFAULTS, "course": course})
     policy = CourseController(venv.config)
     obs, _ = venv.reset(seed=EVAL_SEED)
-    view = CourseView(*venv._core.course(0))
+    view = CourseView(*course_of(venv, 0))
     keys = ("pose", "state", "target", "steering", "steering_target", "torques", "torque_targets")
     rows: dict[str, list[Any]] = {k: [] for k in keys}
     while True:  # the episode ends: at the course's end or its step limit
@@ -334,7 +345,7 @@ def record(course: str) -> dict[str, Any]:
             rows[key].append(value)
         if terminated[0] or truncated[0]:
             break
-    out = {k: np.array(v) for k, v in rows.items()}
+    out: dict[str, Any] = {k: np.array(v) for k, v in rows.items()}
     out.update(view=view, dt=venv.config.control_dt, termination=str(info["termination"][0]))
     return out
 

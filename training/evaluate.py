@@ -90,7 +90,7 @@ def suites() -> list[Suite]:
         Suite("b", "nominal", {"scenario": "b"}),
         Suite("random", "nominal", {"scenario": "random"}),
     ]
-    changes = {
+    changes: dict[str, dict[str, Any]] = {
         "friction_0.9": {"friction_scale": 0.9},
         "friction_0.8": {"friction_scale": 0.8},
         "mass_1.2": {"mass_scale": 1.2},
@@ -401,7 +401,7 @@ def plot_figures(policies: dict[str, Any], out: Path) -> list[Path]:
             ref["full"][-1, 1],
         )
         course = psi + math.atan2(vy, vx)
-        radius = ref["radius"]
+        radius = float(ref["radius"])
         ax.add_patch(
             plt.Circle(
                 (x - radius * math.sin(course), y + radius * math.cos(course)),

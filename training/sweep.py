@@ -332,7 +332,7 @@ def run_on_ray(
     import ray
 
     address = address or os.environ.get("RAY_ADDRESS")
-    local = {} if address else {"num_cpus": workers, "include_dashboard": False}
+    local: dict[str, Any] = {} if address else {"num_cpus": workers, "include_dashboard": False}
     try:
         ray.init(address=address, log_to_driver=False, **local)
     except ray.exceptions.AuthenticationError as error:

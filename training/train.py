@@ -132,6 +132,7 @@ def train(
         run_dir.mkdir(parents=True, exist_ok=False)
     else:
         run_dir.mkdir(parents=True, exist_ok=True)
+    folder: Path = run_dir  # the run's folder, for the callbacks below
     checkpoint = run_dir / CHECKPOINT
     resuming = (checkpoint / "model.zip").exists()
     if not resuming and (run_dir / "throughput.json").exists():
@@ -189,7 +190,7 @@ def train(
         """Called on each new best evaluation: keeps the normalisation of best_model.zip."""
 
         def _on_step(self) -> bool:
-            env.save(run_dir / "vecnormalize.pkl")
+            env.save(str(folder / "vecnormalize.pkl"))
             return True
 
     class SaveCheckpoint(BaseCallback):
@@ -198,6 +199,7 @@ def train(
         def _on_step(self) -> bool:
             checkpoint.mkdir(exist_ok=True)
             evaluations = self.parent
+            assert isinstance(evaluations, EvalCallback)  # the callback_after_eval of one
             np.savez(
                 checkpoint / "evaluations.tmp.npz",
                 timesteps=np.array(evaluations.evaluations_timesteps),
@@ -206,7 +208,7 @@ def train(
                 successes=np.array(evaluations.evaluations_successes),
                 best_mean_reward=np.array(evaluations.best_mean_reward),
             )
-            env.save(checkpoint / "vecnormalize.tmp.pkl")
+            env.save(str(checkpoint / "vecnormalize.tmp.pkl"))
             model.save(checkpoint / "model.tmp.zip")
             for name in ("evaluations.npz", "vecnormalize.pkl", "model.zip"):
                 stem, suffix = name.split(".")
@@ -254,9 +256,9 @@ def train(
     env.close()
     eval_env.close()
     model.save(run_dir / "final_model")
-    env.save(run_dir / "vecnormalize_final.pkl")
+    env.save(str(run_dir / "vecnormalize_final.pkl"))
     if not (run_dir / "vecnormalize.pkl").exists():
-        env.save(run_dir / "vecnormalize.pkl")
+        env.save(str(run_dir / "vecnormalize.pkl"))
 
     steps = model.num_timesteps - resumed_from
     throughput = {

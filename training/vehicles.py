@@ -62,7 +62,10 @@ def suites() -> list[tuple[str, dict[str, Any], int | None]]:
     return out
 
 
-CONTROLLERS = {"sliding_mode": SlidingModePolicy, "torque_lqr": TorqueLqrPolicy}
+CONTROLLERS: dict[str, type[SlidingModePolicy] | type[TorqueLqrPolicy]] = {
+    "sliding_mode": SlidingModePolicy,
+    "torque_lqr": TorqueLqrPolicy,
+}
 
 
 def closed_loop_row(

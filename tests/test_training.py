@@ -327,3 +327,15 @@ def test_a_console_command_without_its_extra_names_the_extra(monkeypatch, comman
     monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name in absent else installed(name, *a))
     with pytest.raises(SystemExit, match=rf"pip install 'drift-env\[{extra}\]'"):
         getattr(console, command)()
+
+
+def test_the_sweep_report_without_its_extra_names_the_extra(monkeypatch, capsys, tmp_path):
+    import importlib.util
+
+    installed = importlib.util.find_spec
+    monkeypatch.setattr(
+        importlib.util, "find_spec", lambda name, *a: None if name == "rliable" else installed(name, *a)
+    )
+    with pytest.raises(SystemExit) as stop:
+        evaluate.main(["--sweep", str(tmp_path)])
+    assert stop.value.code == 2 and "pip install 'drift-env[sweep]'" in capsys.readouterr().err

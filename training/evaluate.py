@@ -514,6 +514,11 @@ def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
     )
     args = parser.parse_args(argv)
     if args.sweep is not None:
+        from training.console import missing_extras
+
+        missing = sorted({module for _, module in missing_extras(("sweep",))})
+        if missing:
+            parser.error(f"--sweep needs {', '.join(missing)}: pip install 'drift-env[sweep]'")
         from training.sweep_report import report
 
         sweep = args.sweep.resolve()

@@ -239,6 +239,14 @@ def test_a_killed_trial_is_retried_a_lost_one_reported_and_a_rerun_finishes_it(t
     added = subprocess.run([*argv, "--add-suites", "a"], capture_output=True, text=True, timeout=300)
     assert added.returncode == 0, added.stdout + added.stderr
     assert {folder: (folder / "episodes.csv").read_text() for folder in before} == before
+    # Every trial keeps its model (policy.npz), so the whole sweep re-evaluates without
+    # retraining; on the same env its records come out the same.
+    validation = {folder: (folder / "validation.csv").read_text() for folder in (killed, lost)}
+    again = subprocess.run([*argv, "--reevaluate"], capture_output=True, text=True, timeout=600)
+    assert again.returncode == 0, again.stdout + again.stderr
+    assert {folder: (folder / "episodes.csv").read_text() for folder in before} == before
+    assert {folder: (folder / "validation.csv").read_text() for folder in validation} == validation
+    assert all((folder / "policy.npz").exists() for folder in (killed, lost))
 
 
 @pytest.mark.slow

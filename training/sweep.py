@@ -5,6 +5,7 @@
     python -m training.sweep --address auto           # the same on a running Ray cluster (or set RAY_ADDRESS;
                                                       # with the cluster's token, docs/training.md)
     python -m training.sweep --ship                   # also ship each config's median trial (see below)
+    python -m training.sweep --reevaluate             # the records anew from the trials' kept models
     python -m training.evaluate --sweep results/sweep # intervals over the runs -> docs/sweep.md, the README
 
 Ray Core tasks rather than Ray Tune: the sweep is a fixed grid of independent runs, with no
@@ -20,7 +21,8 @@ installed and ``--out`` on a file system all nodes share, at the same path.
 Layout of ``--out``:
 
 - ``sweep.json``: the settings every trial of the folder shares (budget, evaluation episodes);
-- ``<config>/seed-<k>/``: a ``training.train`` run folder, plus ``trial.json`` (status, attempts,
+- ``<config>/seed-<k>/``: a ``training.train`` run folder (its model kept as ``policy.npz``, which
+  ``--add-suites`` and ``--reevaluate`` evaluate), plus ``trial.json`` (status, attempts,
   worker), ``episodes.csv`` (every episode of the test suites of ``training.evaluate``, starts
   from seed 1,000,000) and ``validation.csv`` (the same suites from seed 2,000,000);
 - ``baselines/``: ``episodes.csv`` of the sliding-mode controller and the open-loop floor on
@@ -164,12 +166,37 @@ def _in_log(folder: Path):
     return stack
 
 
+def evaluate_trial(trial: Trial, out: Path, settings: SweepSettings) -> None:
+    """The trial's records from the model its folder keeps (``policy.npz``): every suite of
+    training.evaluate on the test starts (``episodes.csv``) and the validation starts
+    (``validation.csv``)."""
+    from drift_env.baselines import policy_of_run
+    from training.evaluate import EVAL_SEED
+
+    folder = trial.folder(out)
+    policy = {f"ppo_{trial.config}": policy_of_run(folder)}
+    write_episodes(folder / "episodes.csv", evaluate_policies(policy, settings.episodes, EVAL_SEED))
+    write_episodes(folder / "validation.csv", evaluate_policies(policy, settings.episodes, VALIDATION_SEED))
+
+
+def reevaluate(out: Path, trials: list[Trial], settings: SweepSettings) -> None:
+    """Every finished trial of ``trials`` and the baselines evaluated anew from the models
+    they keep, on every suite: after a change to the env the records follow it, without
+    retraining (on an unchanged env the records come out the same)."""
+    for trial in trials:
+        if read_record(trial.folder(out)).get("status") != "done":
+            raise SystemExit(f"error: {trial.folder(out)} is not finished; run the sweep first")
+    run_baselines(out, settings)
+    print(f"{out / BASELINES}: re-evaluated", flush=True)
+    for trial in trials:
+        evaluate_trial(trial, out, settings)
+        print(f"{trial.folder(out)}: re-evaluated", flush=True)
+
+
 def run_trial(trial: Trial, out: Path, settings: SweepSettings) -> str:
     """Trains (or continues) one trial and evaluates its best model; returns its folder."""
     import torch
 
-    from drift_env.baselines import policy_of_run
-    from training.evaluate import EVAL_SEED
     from training.train import train
 
     torch.set_num_threads(1)
@@ -191,9 +218,7 @@ def run_trial(trial: Trial, out: Path, settings: SweepSettings) -> str:
     with _in_log(folder):
         if not (folder / "throughput.json").exists():  # trained, perhaps not yet evaluated
             train(config, folder.parent, progress_bar=False, run_dir=folder, command=command)
-        policy = {f"ppo_{trial.config}": policy_of_run(folder)}
-        write_episodes(folder / "episodes.csv", evaluate_policies(policy, settings.episodes, EVAL_SEED))
-        write_episodes(folder / "validation.csv", evaluate_policies(policy, settings.episodes, VALIDATION_SEED))
+        evaluate_trial(trial, out, settings)
     record.update(status="done", finished=time.strftime("%Y-%m-%dT%H:%M:%S"))
     write_record(folder, record)
     return str(folder)
@@ -280,6 +305,12 @@ def main(argv: list[str] | None = None) -> int:
         help="evaluate the finished trials and baselines on these suites of training.evaluate (new since the sweep "
         "ran) and merge them into the records, without training",
     )
+    parser.add_argument(
+        "--reevaluate",
+        action="store_true",
+        help="evaluate the finished trials and baselines anew from their kept models (policy.npz) on every suite, "
+        "test and validation starts, without training",
+    )
     args = parser.parse_args(argv)
     for name in ("timesteps", "episodes", "workers"):
         value = getattr(args, name)
@@ -299,6 +330,10 @@ def main(argv: list[str] | None = None) -> int:
             parser.error(f"--add-suites: unknown suites {sorted(unknown)}")
         add_suites(out, args.add_suites, trials, settings)
         print(f"suites added: python -m training.evaluate --sweep {args.out}")
+        return 0
+    if args.reevaluate:
+        reevaluate(out, trials, settings)
+        print(f"re-evaluated: python -m training.evaluate --sweep {args.out}")
         return 0
     todo = [t for t in trials if read_record(t.folder(out)).get("status") != "done"]
     skipped = len(trials) - len(todo)

@@ -336,8 +336,8 @@ def coverage(data: SweepData) -> str:
     if not parts:
         return ""
     return (
-        " Not evaluated (a suite added to the evaluation after these families' models, which stay"
-        " local, were gone; `--add-suites` evaluates a sweep's models on it): " + "; ".join(parts) + "."
+        " Not evaluated (a suite added to the evaluation after these families' models were gone;"
+        " `--add-suites` evaluates a sweep's kept models on it): " + "; ".join(parts) + "."
     )
 
 

@@ -162,6 +162,12 @@ def run_interval(scores: np.ndarray) -> tuple[float, float]:
     return percentile_interval(iqm_or_mean_of_resamples(resampled[:, :, None]))
 
 
+def run_estimate(scores: np.ndarray) -> Estimate:
+    """iqm_or_mean of one score per run, with the run bootstrap's interval."""
+    low, high = run_interval(scores)
+    return Estimate(iqm_or_mean(scores[:, None]), low, high, len(scores), "runs")
+
+
 def percentile_interval(statistics: np.ndarray) -> tuple[float, float]:
     low, high = np.percentile(statistics, [2.5, 97.5])
     return float(low), float(high)
@@ -199,8 +205,7 @@ def _estimate(data: SweepData, suite: str, policy: str, metric: str) -> Estimate
         scores = scores[np.isfinite(scores)]
         if len(scores) == 0:
             return Estimate(math.nan, math.nan, math.nan, 0, "runs")
-        low, high = run_interval(scores)
-        return Estimate(iqm_or_mean(scores[:, None]), low, high, len(scores), "runs")
+        return run_estimate(scores)
     values = data.starts[(suite, policy)][metric]
     values = values[np.isfinite(values), None]
     if len(values) == 0:
@@ -293,9 +298,7 @@ def paired_difference(data: SweepData, suite: str, family: str, metric: str, bas
             per_run.append(float(d[np.isfinite(d)].mean()))
     if not per_run:
         return Estimate(math.nan, math.nan, math.nan, 0, "runs")
-    scores = np.array(per_run)
-    low, high = run_interval(scores)
-    return Estimate(iqm_or_mean(scores[:, None]), low, high, len(scores), "runs")
+    return run_estimate(np.array(per_run))
 
 
 def verdict(data: SweepData, suite: str, family: str, metric: str) -> str:

@@ -381,6 +381,10 @@ PPO_VARIANTS = ("nominal", "domain_randomised", "small_residual_narrow_reward")
 """The shipped policies of DriftCornering-v0 (one target drift)."""
 COURSE_PPO_VARIANTS = ("residual_course",)
 """The shipped policies of DriftCourse-v0."""
+TENTH_SCALE_PPO_VARIANTS = ("tenth_scale",)
+"""The shipped policies of DriftCorneringTenthScale-v0."""
+SHIPPED_VARIANTS = (*PPO_VARIANTS, *COURSE_PPO_VARIANTS, *TENTH_SCALE_PPO_VARIANTS)
+"""Every shipped policy (``load_ppo``'s variants; each trained by the config of its name)."""
 
 
 class PPOPolicy:
@@ -510,13 +514,14 @@ def load_ppo(variant: str = "nominal") -> ArrayPolicy | ResidualPolicy:
     PyTorch): ``"nominal"`` (trained on the random family), ``"domain_randomised"`` (the same
     with tire friction and mass randomised) or ``"small_residual_narrow_reward"`` (a
     ``ResidualPolicy``: a learned correction of the sliding-mode controller of at most 0.1 per
-    action, trained with the narrow reward), all for DriftCornering-v0; or
+    action, trained with the narrow reward), all for DriftCornering-v0;
     ``"residual_course"`` for DriftCourse-v0 (a learned correction of the ``CourseController``,
-    steering and torques, of at most 0.1 per action). The SB3 zip beside it
+    steering and torques, of at most 0.1 per action); or ``"tenth_scale"`` for
+    DriftCorneringTenthScale-v0 (a learned correction of the 1/10-scale car's torque LQR of at
+    most 0.1 per action, docs/vehicles.md). The SB3 zip beside it
     (``POLICY_DIR / f"ppo_{variant}.zip"``) is the same policy, for fine-tuning."""
-    variants = (*PPO_VARIANTS, *COURSE_PPO_VARIANTS)
-    if variant not in variants:
-        raise InvalidArgumentError(f"variant must be one of {variants}, got {variant!r}")
+    if variant not in SHIPPED_VARIANTS:
+        raise InvalidArgumentError(f"variant must be one of {SHIPPED_VARIANTS}, got {variant!r}")
     path = POLICY_DIR / f"ppo_{variant}.npz"
     if not path.exists():
         raise FileNotFoundError(

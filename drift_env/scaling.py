@@ -68,6 +68,19 @@ class Similarity:
         }
 
 
+TENTH_SCALE_FRONT_SLIP = 0.3
+"""The 1/10-scale car's bound on the front tire's combined slip at a target's equilibrium
+(``max_front_slip`` of its families). Its flat tire (E = 1) gives 97.6 % of its peak force at
+slip 0.3 and gains under 3 % beyond, and the paper's family carried to this car puts 44 % of its
+targets beyond it, where the torque LQR holds few (docs/model.md section 16)."""
+
+
+def front_slip_bound(params: Any) -> float | None:
+    """The car's ``max_front_slip`` for its scaled families: ``TENTH_SCALE_FRONT_SLIP`` for the
+    1/10-scale car, None (no bound, the paper's family) for any other."""
+    return TENTH_SCALE_FRONT_SLIP if params_of(params) == VehicleParams.tenth_scale() else None
+
+
 def _field_default(name: str) -> Any:
     return DriftConfig.__dataclass_fields__[name].default
 
@@ -81,7 +94,7 @@ def scaled_keywords(params: Any) -> dict[str, Any]:
     speed, sideslip, yaw_rate = k.state((noise["speed"], noise["sideslip"], noise["yaw_rate"]))
     return {
         "params": params,
-        "random_family": k.family(DEFAULT_RANDOM_FAMILY),
+        "random_family": {**k.family(DEFAULT_RANDOM_FAMILY), "max_front_slip": front_slip_bound(params)},
         "torque_limit": _field_default("torque_limit") * k.torque,
         "start_noise": {"speed": speed, "sideslip": sideslip, "yaw_rate": yaw_rate},
         "reward_narrow_scale": k.state(_field_default("reward_narrow_scale")),
@@ -99,7 +112,7 @@ def scaled_course_keywords(params: Any) -> dict[str, Any]:
     del keywords["random_family"]
     return {
         **keywords,
-        "course_family": k.family(DEFAULT_COURSE_FAMILY),
+        "course_family": {**k.family(DEFAULT_COURSE_FAMILY), "max_front_slip": front_slip_bound(params)},
         "corridor": DEFAULT_CORRIDOR * k.length,
         "reward_path_scale": _field_default("reward_path_scale") * k.length,
     }

@@ -15,18 +15,15 @@ import pytest
 
 from drift_env.array_policy import ArrayPolicy, exp_nonpositive, tanh
 from drift_env.baselines import (
-    COURSE_PPO_VARIANTS,
     POLICY_DIR,
     POLICY_FILE,
-    PPO_VARIANTS,
+    SHIPPED_VARIANTS,
     PPOPolicy,
     ResidualPolicy,
     load_ppo,
     policy_of_run,
 )
 from drift_env.errors import InvalidArgumentError, UntrustedFileError
-
-VARIANTS = (*PPO_VARIANTS, *COURSE_PPO_VARIANTS)
 
 
 def observations(width: int, n: int = 200) -> np.ndarray:
@@ -42,7 +39,7 @@ def test_tanh_and_exp_from_basic_operations_are_within_a_few_ulp():
     assert np.max(np.abs(exp_nonpositive(u) - np.exp(u)) / np.spacing(np.exp(u))) <= 2
 
 
-@pytest.mark.parametrize("variant", VARIANTS)
+@pytest.mark.parametrize("variant", SHIPPED_VARIANTS)
 def test_each_shipped_array_policy_acts_as_its_sb3_model(variant):
     stem = POLICY_DIR / f"ppo_{variant}"
     arrays = ArrayPolicy.load(stem.with_suffix(".npz"))

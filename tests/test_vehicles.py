@@ -17,7 +17,13 @@ from drift_env.envs import DriftCorneringEnv
 from drift_env.envs.config import DEFAULT_COURSE_FAMILY, DEFAULT_RANDOM_FAMILY, DEFAULT_START_NOISE, DriftConfig
 from drift_env.errors import InvalidArgumentError, InvalidParameterError
 from drift_env.registration import TENTH_SCALE
-from drift_env.scaling import Similarity, scaled_case, scaled_course_keywords, scaled_keywords
+from drift_env.scaling import (
+    TENTH_SCALE_FRONT_SLIP,
+    Similarity,
+    scaled_case,
+    scaled_course_keywords,
+    scaled_keywords,
+)
 from drift_env.scenarios import PAPER_CASES, SUCCESS_BAND
 from training import vehicles
 from training.evaluate import metrics, run_batch
@@ -70,6 +76,43 @@ def test_the_scaled_cases_have_the_papers_kind_of_drifting_equilibrium():
         assert abs(eq.slip_rear - paper.slip_rear) < 0.05
         assert eq.torque_rear < TENTH_SCALE["torque_limit"]
         assert len(steady_states(*scaled_case(name, params), params)) >= 1
+
+
+def _front_slips(env_kwargs, episodes=60):
+    """The front tire's combined slip at the target equilibrium of each of ``episodes`` resets."""
+    from drift_env.envs import DriftCorneringVectorEnv
+
+    venv = DriftCorneringVectorEnv(num_envs=episodes, **env_kwargs)
+    venv.reset(seed=11)
+    _, _, _, _, info = venv.step(np.zeros((episodes, 2), np.float32))
+    params = env_kwargs["params"]
+    slips = []
+    for speed, sideslip, yaw_rate in info["target"][:, :3]:
+        eq = drifting_equilibrium(speed / yaw_rate, speed, sideslip, VehicleParams.tenth_scale())
+        assert eq.front_slip == math.hypot(eq.slip_front, eq.lateral_slip_front)
+        slips.append(eq.front_slip)
+    assert params == "tenth_scale"
+    return np.array(slips)
+
+
+def test_the_small_cars_targets_keep_the_front_tire_within_its_bound():
+    """DriftCorneringTenthScale-v0's family (and its courses') bounds the front tire's slip at
+    the target; without the bound the same family draws targets beyond it. The paper car's
+    families have no bound."""
+    assert TENTH_SCALE["random_family"]["max_front_slip"] == TENTH_SCALE_FRONT_SLIP
+    assert scaled_course_keywords("tenth_scale")["course_family"]["max_front_slip"] == TENTH_SCALE_FRONT_SLIP
+    assert DEFAULT_RANDOM_FAMILY["max_front_slip"] is None and DEFAULT_COURSE_FAMILY["max_front_slip"] is None
+    assert _front_slips(TENTH_SCALE).max() <= TENTH_SCALE_FRONT_SLIP
+    unbounded = {**TENTH_SCALE, "random_family": {**TENTH_SCALE["random_family"], "max_front_slip": None}}
+    assert _front_slips(unbounded).max() > TENTH_SCALE_FRONT_SLIP
+
+
+@pytest.mark.parametrize("family", ["random_family", "course_family"])
+@pytest.mark.parametrize("bound", [0.0, -0.3, "0.3", math.inf])
+def test_a_bad_front_slip_bound_names_itself(family, bound):
+    kwargs = {"course": "random"} if family == "course_family" else {}
+    with pytest.raises(InvalidArgumentError, match=f"{family}\\['max_front_slip'\\] must be None or a positive"):
+        DriftConfig(**kwargs, **{family: {"max_front_slip": bound}}).core_settings()
 
 
 @pytest.mark.parametrize("model", ["base", "suspension", "four_wheel"])

@@ -7,6 +7,7 @@ import math
 from dataclasses import asdict, dataclass, field, fields, replace
 from typing import Any
 
+from drift_env import VehicleParams
 from drift_env.baselines import checked_residual_scale
 from drift_env.envs.config import DriftConfig
 from drift_env.envs.core import make_core
@@ -22,6 +23,7 @@ from drift_env.presets import (
     PPOSettings,
 )
 from drift_env.registration import COURSE_DEFAULTS, TENTH_SCALE
+from drift_env.scaling import Similarity
 
 
 @dataclass(frozen=True)
@@ -86,15 +88,27 @@ NOMINAL = TrainConfig(name="nominal")
 DOMAIN_RANDOMISED = TrainConfig(name="domain_randomised", env_kwargs=dict(DOMAIN_RANDOMISED_ENV_KWARGS))
 # Every randomisation axis (drift_env.registration.SIM_TO_REAL), for transfer to other plants.
 SIM_TO_REAL = TrainConfig(name="sim_to_real", env_kwargs=dict(SIM_TO_REAL_ENV_KWARGS))
-# The nominal config on the 1/10-scale car (DriftCorneringTenthScale-v0: the task scaled to it),
-# the same dimensionless start factors.
-TENTH_SCALE_CONFIG = TrainConfig(
-    name="tenth_scale", env_kwargs={**TENTH_SCALE, "start_factors": PAPER_LIKE_START_FACTORS}
+# The nominal config (PPO from scratch) on the 1/10-scale car (DriftCorneringTenthScale-v0: the
+# task scaled to it), the same dimensionless start factors: 0 % success at 300k steps.
+TENTH_SCALE_NOMINAL = TrainConfig(
+    name="tenth_scale_nominal", env_kwargs={**TENTH_SCALE, "start_factors": PAPER_LIKE_START_FACTORS}
 )
-# PPO correcting the 1/10-scale car's torque controller (the torque LQR at the control rate,
-# drift_env.baselines.torque_controller) by at most 0.2 of the torque limit. One run (seed 0)
-# stayed at 50-63 % success in its evaluations over 600k steps, no better than the controller.
-TENTH_SCALE_RESIDUAL = replace(TENTH_SCALE_CONFIG, name="tenth_scale_residual", residual_scale=0.2)
+# The shipped 1/10-scale policy (load_ppo("tenth_scale")): PPO correcting the car's torque
+# controller (the torque LQR, drift_env.baselines.torque_controller) by at most 0.1 of the torque
+# limit, with small_residual_narrow_reward's narrow reward at the car's scale, for 1M steps.
+# Tried on validation starts, seed 0: reach 0.2 with the default reward stayed at 50-63 % over
+# 600k steps before the family bounded the front slip, and after it succeeded on 91.5 % against
+# the controller's 98.5 %; this config 98.5 %.
+TENTH_SCALE_POLICY = replace(
+    TENTH_SCALE_NOMINAL,
+    name="tenth_scale",
+    residual_scale=0.1,
+    total_timesteps=1_000_000,
+    env_kwargs={
+        **TENTH_SCALE_NOMINAL.env_kwargs,
+        "reward_narrow_scale": Similarity.of(VehicleParams.tenth_scale()).state((0.1, math.radians(1.0), 0.04)),
+    },
+)
 SMOKE = TrainConfig(
     name="smoke",
     total_timesteps=4096,
@@ -121,7 +135,7 @@ RESIDUAL_NARROW_REWARD = replace(NARROW_REWARD, name="residual_narrow_reward", r
 SMALL_RESIDUAL_NARROW_REWARD = replace(RESIDUAL_NARROW_REWARD, name="small_residual_narrow_reward", residual_scale=0.1)
 RESIDUAL_NARROW_REWARD_6M = replace(RESIDUAL_NARROW_REWARD, name="residual_narrow_reward_6m", total_timesteps=6_000_000)
 SMOKE_RESIDUAL = replace(SMOKE, name="smoke_residual", residual_scale=0.2)
-SMOKE_TENTH_SCALE = replace(SMOKE, name="smoke_tenth_scale", env_kwargs=dict(TENTH_SCALE_CONFIG.env_kwargs))
+SMOKE_TENTH_SCALE = replace(SMOKE, name="smoke_tenth_scale", env_kwargs=dict(TENTH_SCALE_NOMINAL.env_kwargs))
 # One policy for the course family (DriftCourse-v0's keywords: random courses, steering as an action).
 COURSE = TrainConfig(name="course", env_kwargs=dict(COURSE_DEFAULTS))
 SMOKE_COURSE = replace(SMOKE, name="smoke_course", env_kwargs=dict(COURSE_DEFAULTS))
@@ -142,8 +156,8 @@ CONFIGS = {
         RESIDUAL_NARROW_REWARD_6M,
         COURSE,
         RESIDUAL_COURSE,
-        TENTH_SCALE_CONFIG,
-        TENTH_SCALE_RESIDUAL,
+        TENTH_SCALE_NOMINAL,
+        TENTH_SCALE_POLICY,
         SMOKE,
         SMOKE_RESIDUAL,
         SMOKE_COURSE,

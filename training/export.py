@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from drift_env.array_policy import ArrayPolicy
-from drift_env.baselines import COURSE_PPO_VARIANTS, POLICY_DIR, POLICY_FILE, PPO_VARIANTS
+from drift_env.baselines import POLICY_DIR, POLICY_FILE, SHIPPED_VARIANTS
 
 
 def array_policy(model: Any, normalization: Any | None, config: dict[str, Any]) -> ArrayPolicy:
@@ -96,7 +96,7 @@ def main(argv: list[str] | None = None) -> None:
             parser.error(f"{run_dir} has no best_model.zip")
     written = [export_run(d) for d in args.run_dirs]
     if args.shipped:
-        written += [export_shipped(v) for v in (*PPO_VARIANTS, *COURSE_PPO_VARIANTS)]
+        written += [export_shipped(v) for v in SHIPPED_VARIANTS]
     for path in written:
         print(f"wrote {path}")
 

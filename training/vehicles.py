@@ -16,7 +16,10 @@ from __future__ import annotations
 
 import argparse
 import csv
+import itertools
+import json
 import math
+import shutil
 import time
 from pathlib import Path
 from typing import Any
@@ -24,14 +27,15 @@ from typing import Any
 import numpy as np
 
 from drift_env import VehicleParams, drifting_equilibrium, steady_states
-from drift_env.baselines import SlidingModePolicy, TorqueLqrPolicy, sliding_stiffness
+from drift_env.baselines import POLICY_FILE, SlidingModePolicy, TorqueLqrPolicy, policy_of_run, sliding_stiffness
 from drift_env.envs.config import DriftConfig, params_of
 from drift_env.registration import TENTH_SCALE, TENTH_SCALE_COURSE
-from drift_env.scaling import Similarity, scaled_case
+from drift_env.scaling import TENTH_SCALE_FRONT_SLIP, Similarity, scaled_case
 from drift_env.scenarios import PAPER_CASES
 from training import courses
 from training.evaluate import EVAL_SEED, IN_SOURCE_TREE, ROOT, episode_metrics, metrics, run_batch
-from training.sweep_report import percentile_interval, stratified_resamples
+from training.sweep import VALIDATION_SEED, median_trial
+from training.sweep_report import iqm_or_mean, iqm_or_mean_of_resamples, percentile_interval, stratified_resamples
 
 PAGE = ROOT / "docs" / "vehicles.md"
 OUT = ROOT / "results" / "vehicles"
@@ -100,6 +104,41 @@ def run(episodes: int) -> list[dict[str, Any]]:
 
 
 FOUR_WHEEL_SUITES = ("a", "b", "random")
+# Bins of the front tire's combined slip at the target (docs/model.md section 16).
+FRONT_SLIP_BINS = (0.0, 0.15, 0.3, 0.45, 0.6, math.inf)
+FRONT_SLIP_EPISODES = 300
+
+
+def run_front_slip(episodes: int = FRONT_SLIP_EPISODES) -> list[dict[str, Any]]:
+    """Why the small car's family bounds the front tire's slip: the torque LQR on ``episodes``
+    starts of the family without the bound (single-track plant, 100 Hz, from ``EVAL_SEED``),
+    its success by the front slip of each episode's target equilibrium."""
+    family = {**TENTH_SCALE["random_family"], "max_front_slip": None}
+    kwargs = {**TENTH_SCALE, "random_family": family}
+    ep = run_batch(TorqueLqrPolicy.for_env(DriftConfig(**kwargs)), kwargs, episodes, EVAL_SEED)
+    car = VehicleParams.tenth_scale()
+    slips = np.array(
+        [
+            drifting_equilibrium(speed / yaw_rate, speed, sideslip, car).front_slip
+            for speed, sideslip, yaw_rate in ep.targets[0, :, :3]
+        ]
+    )
+    rows = []
+    for low, high in itertools.pairwise(FRONT_SLIP_BINS):
+        inside = (slips >= low) & (slips < high)
+        values = ep.success[inside].astype(float)[:, None]
+        interval = percentile_interval(stratified_resamples(values, seed=0).mean(axis=(1, 2)))
+        rows.append({"low": low, "high": high, "targets": int(inside.sum()), "success": (values.mean(), *interval)})
+    return rows
+
+
+def front_slip_table(rows: list[dict[str, Any]]) -> str:
+    lines = ["| front slip at the target | targets | share | torque LQR success |", "|---|---|---|---|"]
+    total = sum(r["targets"] for r in rows)
+    for r in rows:
+        span = f"{r['low']:g} or more" if math.isinf(r["high"]) else f"{r['low']:g} to {r['high']:g}"
+        lines.append(f"| {span} | {r['targets']} | {r['targets'] / total:.0%} | {_cell(r['success'])} |")
+    return "\n".join(lines)
 
 
 def run_four_wheel(episodes: int) -> list[dict[str, Any]]:
@@ -123,6 +162,106 @@ def run_courses(episodes: int) -> list[dict[str, Any]]:
         run = courses.run_suite("course_controller", suite, episodes)
         rows.append({"suite": suite.name, "policy": "course_controller", **courses.summary([run])})
     return rows
+
+
+KEPT = OUT / "ppo"
+"""The kept runs of the 1/10-scale car's PPO config: per run its best model (``policy.npz``),
+``run.json`` (config, seed, run folder) and its validation episodes (``validation.csv``)."""
+PPO_CONFIG = "tenth_scale"
+PPO_SUITES = ("a", "b", "random")
+
+
+def _suite_kwargs(name: str) -> dict[str, Any]:
+    """The keywords of PPO_SUITES' suite ``name`` on the single-track plant at 100 Hz."""
+    return {**TENTH_SCALE, **{suite: change for suite, change, _ in suites()}[name]}
+
+
+def keep_run(run_dir: Path, episodes: int) -> Path:
+    """Keeps a training run of ``PPO_CONFIG``: its best model and its validation episodes
+    (the random suite from ``VALIDATION_SEED``, never the page's starts)."""
+    config = json.loads((run_dir / "config.json").read_text())
+    if config["name"] != PPO_CONFIG:
+        raise SystemExit(f"{run_dir} is a run of {config['name']!r}, not of {PPO_CONFIG!r}")
+    folder = KEPT / f"{PPO_CONFIG}-{config['seed']}"
+    folder.mkdir(parents=True, exist_ok=True)
+    shutil.copy(run_dir / POLICY_FILE, folder / POLICY_FILE)
+    run = {"config": PPO_CONFIG, "seed": config["seed"], "run_dir": str(run_dir)}
+    (folder / "run.json").write_text(json.dumps(run, indent=1) + "\n")
+    ep = run_batch(policy_of_run(folder), _suite_kwargs("random"), episodes, VALIDATION_SEED)
+    with open(folder / "validation.csv", "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["episode", "return", "success"])
+        for i, (ret, ok) in enumerate(zip(ep.rewards.sum(axis=0), ep.success, strict=True)):
+            w.writerow([i, f"{ret:.6f}", int(ok)])
+    return folder
+
+
+def kept_runs() -> list[Path]:
+    return sorted(KEPT.glob(f"{PPO_CONFIG}-*"), key=lambda f: json.loads((f / "run.json").read_text())["seed"])
+
+
+def run_ppo(episodes: int) -> list[dict[str, Any]]:
+    """The kept PPO runs against the torque LQR on PPO_SUITES, the same starts for both: per
+    suite the controller's row (intervals over the starts) and the PPO config's (the IQM over
+    its runs of each run's mean, intervals over the runs)."""
+    rows = []
+    folders = kept_runs()
+    for name in PPO_SUITES:
+        kwargs = _suite_kwargs(name)
+        rows.append(
+            {
+                "policy": "torque_lqr",
+                "suite": name,
+                "runs": 1,
+                **_scores([TorqueLqrPolicy.for_env(DriftConfig(**kwargs))], kwargs, episodes),
+            }
+        )
+        if folders:
+            policies = [policy_of_run(f) for f in folders]
+            rows.append(
+                {
+                    "policy": f"ppo {PPO_CONFIG}",
+                    "suite": name,
+                    "runs": len(folders),
+                    **_scores(policies, kwargs, episodes),
+                }
+            )
+    return rows
+
+
+PPO_METRICS = ("success", "rms_dV", "rms_dbeta_deg", "rms_dr")
+
+
+def _scores(policies: list[Any], kwargs: dict[str, Any], episodes: int) -> dict[str, tuple[float, float, float]]:
+    """Each metric as (estimate, low, high): over the starts for one policy, else the IQM over the
+    policies' means with the interval over the policies. RMS over the surviving episodes."""
+    per_policy = [episode_metrics(run_batch(p, kwargs, episodes, EVAL_SEED)) for p in policies]
+    out = {}
+    for index, metric in enumerate(PPO_METRICS):
+        if len(policies) == 1:
+            values = per_policy[0][metric].astype(float)
+            values = values[np.isfinite(values)][:, None]
+            resampled = stratified_resamples(values, seed=index).mean(axis=(1, 2))
+            out[metric] = (float(values.mean()), *percentile_interval(resampled))
+        else:
+            means = np.array([[np.nanmean(m[metric].astype(float))] for m in per_policy])
+            resampled = iqm_or_mean_of_resamples(stratified_resamples(means, seed=index))
+            out[metric] = (iqm_or_mean(means), *percentile_interval(resampled))
+    return out
+
+
+def ppo_table(rows: list[dict[str, Any]]) -> str:
+    lines = [
+        "| suite | policy | runs | success | RMS dV (m/s) | RMS dbeta (deg) | RMS dr (rad/s) |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        cells = [_cell(r["success"])]
+        for metric, digits in (("rms_dV", 4), ("rms_dbeta_deg", 3), ("rms_dr", 4)):
+            estimate, low, high = r[metric]
+            cells.append(f"{estimate:.{digits}f} [{low:.{digits}f}, {high:.{digits}f}]")
+        lines.append(f"| {r['suite']} | {r['policy']} | {r['runs']} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
 
 
 def parameter_table() -> str:
@@ -255,6 +394,11 @@ def _success(rows: list[dict[str, Any]], model: str, controller: str = "sliding_
     return f"{shares['a']} of (a), {shares['b']} of (b) and {shares['random']} of the random family"
 
 
+def _completed(course_rows: list[dict[str, Any]], hz: float) -> str:
+    row = next(r for r in course_rows if r["suite"] == f"random, {hz:.0f} Hz")
+    return f"{row['completed'][0]:.0%}"
+
+
 def _steering(case: str, params: str, model: str) -> float:
     return drifting_equilibrium(*scaled_case(case, params), params_of(params), model=model).steering
 
@@ -272,7 +416,12 @@ def _spin_up(params: VehicleParams, torque_limit: float) -> float:
 
 
 def page(
-    rows: list[dict[str, Any]], four_wheel_rows: list[dict[str, Any]], course_rows: list[dict[str, Any]], episodes: int
+    rows: list[dict[str, Any]],
+    four_wheel_rows: list[dict[str, Any]],
+    course_rows: list[dict[str, Any]],
+    front_slip_rows: list[dict[str, Any]],
+    ppo_rows: list[dict[str, Any]],
+    episodes: int,
 ) -> str:
     k = Similarity.of(VehicleParams.tenth_scale())
     lam = SlidingModePolicy().lam
@@ -298,6 +447,15 @@ from the paper's car are {k.length:.4f} (length), {k.speed:.4f} (speed), {k.yaw_
 rate) and {k.torque:.3e} (torque).
 
 {keyword_table()}
+
+Its random families (targets and courses) keep only targets whose equilibrium has the front
+tire's combined slip at most {TENTH_SCALE_FRONT_SLIP:g} (`max_front_slip`, docs/model.md §16): the paper's
+family carried to this car puts many of its targets where its flat tire gives almost no more
+front force for more slip, and there the controllers below hold few of them. The torque LQR
+(below) on {FRONT_SLIP_EPISODES} starts of the family without the bound, from seed {EVAL_SEED:,}, by the front
+slip at the episode's target:
+
+{front_slip_table(front_slip_rows)}
 
 ## Steady states
 
@@ -350,6 +508,17 @@ with training.courses' metrics and intervals over the courses:
 
 {courses.table(course_rows)}
 
+## PPO on the 1/10-scale car
+
+`load_ppo("{PPO_CONFIG}")`: PPO correcting the torque LQR by at most 0.1 of the torque limit
+(`python -m training.train --config {PPO_CONFIG}`, training/configs.py). {_runs_sentence()}
+Against the torque LQR on the same {episodes} starts per suite (seed {EVAL_SEED:,}), single-track plant at 100 Hz;
+a config's row is the interquartile mean over its runs (the mean below four runs) with the
+bootstrap interval over the runs, the controller's the mean with the interval over the starts;
+RMS over the last second of the surviving episodes:
+
+{ppo_table(ppo_rows)}
+
 ## What the tables say
 
 - On the paper's car the four-wheel plant is drivable once the task is posed on its own
@@ -365,12 +534,9 @@ with training.courses' metrics and intervals over the courses:
   {_success(rows, "base", "torque_lqr")} on the single-track plant and on
   {_success(rows, "four_wheel", "torque_lqr")} on the four-wheel plant, where the paper's controller
   succeeds on {_success(rows, "base")} and {_success(rows, "four_wheel")}. It keeps the wheels'
-  dynamics in its model, so it does not need wheels that follow a fast wheel-speed loop. Its
-  misses on the random family are targets whose equilibrium brakes the front wheel far beyond
-  the tire's peak (s_Fx above about 0.3, where this car's flat tire gives a front force nearly
-  independent of the wheel speed) or drives it hard against the steering; from the free-rolling
-  start their wheel speeds lie far from the target's, and at this torque limit the heavy wheels
-  reach them too late.
+  dynamics in its model, so it does not need wheels that follow a fast wheel-speed loop. On the
+  four-wheel plant its misses are the family's largest sideslips, where the four-wheel
+  equilibrium needs a countersteer near the 45 deg the targets allow.
 - At the env's 100 Hz the controller does not carry over to the small car: it chatters
   between the torque limits (mean abs T near the limit of {TENTH_SCALE["torque_limit"]:.3f} N m)
   and keeps case (a) alive but off the speed band. Its sliding gain (lambda = {lam:g} 1/s) is ten
@@ -387,27 +553,72 @@ with training.courses' metrics and intervals over the courses:
   {_spin_up(VehicleParams.paper(), DriftConfig.torque_limit):.0f} ms on the paper's car: the slip-input LQR, which takes the slips as set at once, does not
   hold here, and no control rate, gain or LQR weighting of that design tried brings the random
   family near the paper car's success (what was tried is in the project's history).
-- On courses the scheduled controller completes few random courses at either rate (the paper's
-  car: all of them, docs/courses.md), and no more at 1 kHz than at 100 Hz, with the car inside
-  the success band on a small share of the steps: its path feedback and schedule were tuned on
-  the paper's car, and carrying them over by similarity alone does not make them work here.
-- No PPO policy is trained for this car here; the env and the controller are the baseline such a
-  policy would be compared with.
+- On courses the scheduled controller, with the paper's sliding-mode torques, completes
+  {_completed(course_rows, 100.0)} of the random courses at 100 Hz and {_completed(course_rows, 1000.0)} at 1 kHz: along a course
+  the wheels follow a slowly changing target from a drift already under way, and the legs
+  keep the front tire within its bound.
+{_ppo_sentence(ppo_rows)}
 """
+
+
+def _runs_sentence() -> str:
+    folders = kept_runs()
+    if not folders:
+        return "No run is kept yet."
+    seeds = [json.loads((f / "run.json").read_text())["seed"] for f in folders]
+    chosen = json.loads((median_trial(folders) / "run.json").read_text())["seed"]
+    return (
+        f"{len(folders)} runs (seeds {', '.join(map(str, seeds))}) are kept in `results/vehicles/ppo/` "
+        f"(`python -m training.vehicles --keep RUN_DIR`); the shipped one is seed {chosen}, the median "
+        f"validation return (random targets from seed {VALIDATION_SEED:,}; `--ship`)."
+    )
+
+
+def _ppo_sentence(ppo_rows: list[dict[str, Any]]) -> str:
+    ppo = {r["suite"]: r for r in ppo_rows if r["policy"].startswith("ppo")}
+    if not ppo:
+        return "- No PPO run is kept for this car."
+    lqr = {r["suite"]: r for r in ppo_rows if r["policy"] == "torque_lqr"}
+    shares = ", ".join(
+        f"{ppo[s]['success'][0]:.0%} of ({s})" if s != "random" else f"{ppo[s]['success'][0]:.0%} of the random family"
+        for s in PPO_SUITES
+    )
+    base = ", ".join(f"{lqr[s]['success'][0]:.0%}" for s in PPO_SUITES)
+    return (
+        f"- PPO on top of the torque LQR succeeds on {shares} (IQM over {ppo['random']['runs']} runs), the "
+        f"torque LQR alone on {base}."
+    )
 
 
 def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--episodes", type=int, default=100, help="episodes per suite with a start distribution")
     parser.add_argument("--out", type=Path, default=OUT, help="folder of metrics.csv")
+    parser.add_argument(
+        "--keep", type=Path, nargs="+", metavar="RUN_DIR", help=f"keep these runs of --config {PPO_CONFIG} in {KEPT}"
+    )
+    parser.add_argument("--ship", action="store_true", help="ship the kept run with the median validation score")
     args = parser.parse_args(argv)
+    if args.episodes < 1:
+        parser.error(f"--episodes must be a positive int, got {args.episodes}")
+    if args.keep or args.ship:
+        for run_dir in args.keep or []:
+            print(f"kept {keep_run(run_dir, args.episodes)}")
+        if args.ship:
+            from training.train import ship_policy
+
+            chosen = median_trial(kept_runs())
+            ship_policy(Path(json.loads((chosen / "run.json").read_text())["run_dir"]), PPO_CONFIG)
+        return []
     started = time.time()
     rows = run(args.episodes)
     four_wheel_rows = run_four_wheel(args.episodes)
     course_rows = run_courses(args.episodes)
+    front_slip_rows = run_front_slip()
+    ppo_rows = run_ppo(args.episodes)
     args.out.mkdir(parents=True, exist_ok=True)
     write_csv(rows + four_wheel_rows, args.out / "metrics.csv")
-    text = page(rows, four_wheel_rows, course_rows, args.episodes)
+    text = page(rows, four_wheel_rows, course_rows, front_slip_rows, ppo_rows, args.episodes)
     if IN_SOURCE_TREE and args.out == OUT:
         PAGE.write_text(text)
         print(f"wrote {PAGE}")

@@ -60,6 +60,7 @@ DEFAULT_COURSE_FAMILY: dict[str, Any] = {
     "sideslip": (math.radians(-40.0), math.radians(-10.0)),
     "duration": (2.0, 5.0),
     "reverse_probability": 0.3,
+    "max_front_slip": None,
 }
 DEFAULT_CORRIDOR = 3.0
 DEFAULT_TRANSITION_RAMP = 2.0
@@ -67,7 +68,19 @@ DEFAULT_RANDOM_FAMILY = {
     "radius": (5.0, 20.0),
     "speed": (4.0, 12.0),
     "sideslip": (math.radians(-55.0), math.radians(-5.0)),
+    "max_front_slip": None,
 }
+"""The paper's random family. ``max_front_slip`` (None: no bound) keeps only the targets whose
+equilibrium has the front tire's combined slip at most that (docs/model.md section 10)."""
+
+
+def _front_slip_bound(name: str, value: Any) -> float | None:
+    """A family's ``max_front_slip``: None, or a positive real."""
+    if value is None:
+        return None
+    if not isinstance(value, numbers.Real) or isinstance(value, bool) or not (math.isfinite(value) and value > 0):
+        raise InvalidArgumentError(f"{name} must be None or a positive real number, got {value!r}")
+    return float(value)
 
 
 def _keyword(default: Any, doc: str, shown: str | None = None) -> Any:
@@ -224,7 +237,9 @@ class DriftConfig:
     )
     random_family: Any = _keyword(
         None,
-        'override of the "random" ranges: dict with keys among radius, speed, sideslip (m, m/s, rad), each a (low, high) range',
+        'override of the "random" family: dict with keys among radius, speed, sideslip (m, m/s, rad), each a (low, '
+        "high) range, and max_front_slip (None, or the bound on the front tire's combined slip at the target's "
+        "equilibrium)",
     )
     target_pool: int = _keyword(
         0,
@@ -329,7 +344,8 @@ class DriftConfig:
     course_family: Any = _keyword(
         None,
         'override of the random course family (course="random"): dict with keys among legs (an int range), radius, '
-        "speed, sideslip (ranges, m, m/s, rad), duration (range, s per leg at its speed) and reverse_probability",
+        "speed, sideslip (ranges, m, m/s, rad), duration (range, s per leg at its speed), reverse_probability and "
+        "max_front_slip (as in random_family, for every leg and ramp)",
         "legs 3-5, R 5-15 m, V 5-10 m/s, beta -40 to -10 deg, 2-5 s per leg, reverse 0.3",
     )
     corridor: Any = _keyword(
@@ -571,25 +587,30 @@ class DriftConfig:
             for key, value in self.course_family.items():
                 if key == "reverse_probability":
                     family[key] = _real("course_family['reverse_probability']", value)
+                elif key == "max_front_slip":
+                    family[key] = _front_slip_bound("course_family['max_front_slip']", value)
                 elif key == "legs":
                     family[key] = _legs_range(value)
                 else:
                     family[key] = _range(f"course_family[{key!r}]", value, family[key])
         return family
 
-    def _random_family(self) -> dict[str, Range]:
+    def _random_family(self) -> dict[str, Any]:
         family = dict(DEFAULT_RANDOM_FAMILY)
+        allowed = ", ".join(family)
         if self.random_family is not None:
             if not isinstance(self.random_family, dict):
                 raise InvalidArgumentError(
-                    f"random_family must be a dict with keys among radius, speed, sideslip, got {self.random_family!r}"
+                    f"random_family must be a dict with keys among {allowed}, got {self.random_family!r}"
                 )
             unknown = set(self.random_family) - set(family)
             if unknown:
-                raise InvalidArgumentError(
-                    f"random_family has unknown keys {sorted(unknown)}; allowed: radius, speed, sideslip"
-                )
-            family.update({k: _range(f"random_family[{k!r}]", v, family[k]) for k, v in self.random_family.items()})
+                raise InvalidArgumentError(f"random_family has unknown keys {sorted(unknown)}; allowed: {allowed}")
+            for k, v in self.random_family.items():
+                if k == "max_front_slip":
+                    family[k] = _front_slip_bound("random_family['max_front_slip']", v)
+                else:
+                    family[k] = _range(f"random_family[{k!r}]", v, family[k])
         return family
 
 

@@ -113,6 +113,17 @@ impl Equilibrium {
         [self.torque_front, self.torque_rear]
     }
 
+    /// The front tire's combined slip √(s_Fx² + s_Fy²) (the axle centre's on the four-wheel
+    /// model).
+    pub fn front_slip(&self) -> f64 {
+        self.slip_front.hypot(self.lateral_slip_front)
+    }
+
+    /// Whether the front tire slips at most `bound` (any slip when `None`).
+    pub fn front_slip_within(&self, bound: Option<f64>) -> bool {
+        bound.is_none_or(|b| self.front_slip() <= b)
+    }
+
     /// Whether the torque-driven model is open-loop stable here.
     pub fn is_stable(&self) -> bool {
         self.eigenvalues.iter().all(|e| e.re < 0.0)

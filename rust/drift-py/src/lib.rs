@@ -193,6 +193,11 @@ impl PyEquilibrium {
     fn lateral_slip_rear(&self) -> f64 {
         self.inner.lateral_slip_rear
     }
+    /// The front tire's combined slip √(s_Fx² + s_Fy²), what a family's `max_front_slip` bounds.
+    #[getter]
+    fn front_slip(&self) -> f64 {
+        self.inner.front_slip()
+    }
     /// Front tire force (f_Fx, f_Fy) in the wheel frame, N.
     #[getter]
     fn force_front(&self) -> (f64, f64) {

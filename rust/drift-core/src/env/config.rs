@@ -160,7 +160,8 @@ impl FixedTarget {
 }
 
 /// The random family of targets: (R, V, β) uniform in these ranges, kept when the triple
-/// has a drifting equilibrium ([`drifting_equilibrium_of`]).
+/// has a drifting equilibrium ([`drifting_equilibrium_of`]) whose front tire slips at most
+/// `max_front_slip`.
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RandomFamily {
@@ -170,6 +171,10 @@ pub struct RandomFamily {
     pub speed: (f64, f64),
     /// Sideslip range, rad.
     pub sideslip: (f64, f64),
+    /// Bound on the front tire's combined slip at the equilibrium
+    /// ([`Equilibrium::front_slip`]); `None` keeps every equilibrium.
+    #[serde(default)]
+    pub max_front_slip: Option<f64>,
 }
 
 /// Half-widths of the uniform start distribution around its centre.
@@ -309,6 +314,11 @@ impl EnvConfig {
                 ));
             }
         }
+        if let Scenario::Random(f) = &self.scenario {
+            if let Some(bound) = f.max_front_slip {
+                require_positive("random_family max_front_slip", bound)?;
+            }
+        }
         if let Some(course) = self.course() {
             require_positive("corridor", course.corridor)?;
             require_non_negative("transition_ramp", course.transition_ramp)?;
@@ -332,6 +342,9 @@ impl EnvConfig {
                         "course family legs",
                         format!("got {:?}, must be 1 <= low <= high <= {}", f.legs, super::course::MAX_LEGS),
                     ));
+                }
+                if let Some(bound) = f.max_front_slip {
+                    require_positive("course family max_front_slip", bound)?;
                 }
                 if !(0.0..=1.0).contains(&f.reverse_probability) {
                     return Err(DriftError::invalid_argument(

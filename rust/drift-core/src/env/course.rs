@@ -67,6 +67,10 @@ pub struct RandomCourseFamily {
     pub duration: (f64, f64),
     /// Chance that a leg drives the other way round from the one before.
     pub reverse_probability: f64,
+    /// Bound on the front tire's combined slip at every piece's equilibrium
+    /// ([`crate::Equilibrium::front_slip`]); `None` keeps every equilibrium.
+    #[serde(default)]
+    pub max_front_slip: Option<f64>,
 }
 
 /// A course scenario: what its episodes drive, and how far off the path the car may go.
@@ -281,6 +285,7 @@ impl Course {
                     .map(|(is_ramp, piece)| {
                         drifting_equilibrium_of(model, piece.radius, piece.speed, piece.sideslip, params)
                             .ok()
+                            .filter(|eq| eq.front_slip_within(family.max_front_slip))
                             .map(|equilibrium| Piece { leg: piece, leg_index: k, ramp: is_ramp, equilibrium })
                     })
                     .collect();
@@ -620,6 +625,7 @@ mod tests {
             sideslip: (-0.7, -0.17),
             duration: (2.0, 5.0),
             reverse_probability: 0.3,
+            max_front_slip: None,
         };
         let params = VehicleParams::paper();
         let draw = |seed, ramp| {

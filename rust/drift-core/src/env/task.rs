@@ -403,12 +403,13 @@ impl Targets {
 pub const TARGET_POOL_SEED: u64 = 20_091_216;
 
 /// A target of the random family: (R, V, β) drawn uniformly until one has a drifting
-/// equilibrium within the steering lock.
+/// equilibrium within the steering lock and the family's front-slip bound.
 fn random_target(config: &EnvConfig, family: &RandomFamily, rng: &mut ChaCha8Rng) -> Result<Target> {
     let mut least_steering = f64::INFINITY;
     for _ in 0..RANDOM_TRIES {
         let (r, v, b) = (sample(rng, family.radius), sample(rng, family.speed), sample(rng, family.sideslip));
-        if let Ok(eq) = drifting_equilibrium_of(config.target_model, r, v, b, &config.params) {
+        let eq = drifting_equilibrium_of(config.target_model, r, v, b, &config.params);
+        if let Some(eq) = eq.ok().filter(|eq| eq.front_slip_within(family.max_front_slip)) {
             if eq.steering.abs() <= config.steering_lock() {
                 return Ok(Target::of(&eq));
             }
@@ -430,7 +431,10 @@ pub(crate) fn no_target_error(name: &str, family: &str, least_steering: f64, loc
             ),
         )
     } else {
-        DriftError::invalid(name, format!("the ranges of {family} hold no drifting equilibrium"))
+        DriftError::invalid(
+            name,
+            format!("the ranges of {family} hold no drifting equilibrium (within its max_front_slip, if set)"),
+        )
     }
 }
 

@@ -13,6 +13,7 @@ pub fn random_family() -> Scenario {
         radius: (5.0, 20.0),
         speed: (4.0, 12.0),
         sideslip: ((-55f64).to_radians(), (-5f64).to_radians()),
+        max_front_slip: None,
     })
 }
 

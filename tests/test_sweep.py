@@ -339,3 +339,27 @@ def test_a_sweep_runs_on_a_ray_cluster_started_with_a_token_and_without_it_says_
         assert "Traceback" not in refused.stderr
     finally:
         subprocess.run([ray, "stop", "--force"], env=env, capture_output=True, timeout=120)
+
+
+def test_validation_holds_no_test_episode(tmp_path):
+    """The exact-start suites start alike at any seed, so their validation episodes would be their
+    test episodes: validation leaves them out, and a record that still holds them (from before)
+    is scored without them."""
+    from drift_env.baselines import SlidingModePolicy
+    from training.evaluate import EVAL_SEED, exact_start_suites, run_batch
+    from training.sweep import VALIDATION_SEED, validation_score
+
+    assert exact_start_suites() == ["a_paper", "b_paper"]
+    exact = next(s for s in suites() if s.name == "a_paper")
+    test, validation = (
+        run_batch(SlidingModePolicy(), exact.env_kwargs, 1, seed) for seed in (EVAL_SEED, VALIDATION_SEED)
+    )
+    assert np.array_equal(test.states, validation.states)
+    folder = tmp_path / "trial"
+    folder.mkdir()
+    with open(folder / "validation.csv", "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["suite", "policy", "episode", *EPISODE_COLUMNS])
+        for suite, ret in (("a_paper", 1000.0), ("b_paper", 1000.0), ("a", 10.0), ("random", 20.0)):
+            w.writerow([suite, "ppo_x", 0, 1, 1, ret, 0.1, 0.1, 0.1])
+    assert validation_score(folder) == 15.0

@@ -103,6 +103,12 @@ def suites() -> list[Suite]:
     return out
 
 
+def exact_start_suites() -> list[str]:
+    """The suites whose one start is exact (``start_noise=0``): the same at any seed, so they
+    have no validation episodes (they would be their test episodes)."""
+    return [s.name for s in suites() if s.env_kwargs.get("start_noise") == 0]
+
+
 @dataclass
 class Episodes:
     """Recorded first episodes of a batch: per step and env."""

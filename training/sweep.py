@@ -24,7 +24,8 @@ Layout of ``--out``:
 - ``<config>/seed-<k>/``: a ``training.train`` run folder (its model kept as ``policy.npz``, which
   ``--add-suites`` and ``--reevaluate`` evaluate), plus ``trial.json`` (status, attempts,
   worker), ``episodes.csv`` (every episode of the test suites of ``training.evaluate``, starts
-  from seed 1,000,000) and ``validation.csv`` (the same suites from seed 2,000,000);
+  from seed 1,000,000) and ``validation.csv`` (the same suites from seed 2,000,000, but the
+  exact-start ones, which would repeat their test episodes);
 - ``baselines/``: ``episodes.csv`` of the sliding-mode controller and the open-loop floor on
   the test starts.
 
@@ -34,7 +35,7 @@ small_residual_narrow_reward, residual_narrow_reward_6m); nominal, domain_random
 small_residual_narrow_reward are shipped.
 
 Shipping rule (``--ship``): for each shipped config, the trial with the median validation score (mean
-return over all validation episodes; the lower median for an even count) becomes
+return over the validation episodes; the lower median for an even count) becomes
 ``drift_env/policies/ppo_<config>*``. Test-suite results never choose a policy.
 """
 
@@ -168,15 +169,17 @@ def _in_log(folder: Path):
 
 def evaluate_trial(trial: Trial, out: Path, settings: SweepSettings) -> None:
     """The trial's records from the model its folder keeps (``policy.npz``): every suite of
-    training.evaluate on the test starts (``episodes.csv``) and the validation starts
-    (``validation.csv``)."""
+    training.evaluate on the test starts (``episodes.csv``), and those whose starts depend on
+    the seed on the validation starts (``validation.csv``: no test episode among them)."""
     from drift_env.baselines import policy_of_run
-    from training.evaluate import EVAL_SEED
+    from training.evaluate import EVAL_SEED, exact_start_suites, suites
 
     folder = trial.folder(out)
     policy = {f"ppo_{trial.config}": policy_of_run(folder)}
     write_episodes(folder / "episodes.csv", evaluate_policies(policy, settings.episodes, EVAL_SEED))
-    write_episodes(folder / "validation.csv", evaluate_policies(policy, settings.episodes, VALIDATION_SEED))
+    seeded = [s.name for s in suites() if s.name not in exact_start_suites()]
+    validation = evaluate_policies(policy, settings.episodes, VALIDATION_SEED, seeded)
+    write_episodes(folder / "validation.csv", validation)
 
 
 def reevaluate(out: Path, trials: list[Trial], settings: SweepSettings) -> None:
@@ -238,9 +241,13 @@ def run_baselines(out: Path, settings: SweepSettings) -> str:
 
 
 def validation_score(folder: Path) -> float:
-    """Mean return over every validation episode of a trial."""
+    """Mean return over the validation episodes of a trial, the exact-start suites' aside (the
+    records of trials run before those left validation still hold them: their test episodes)."""
+    from training.evaluate import exact_start_suites
+
+    exact = set(exact_start_suites())
     with open(folder / "validation.csv") as f:
-        return float(np.mean([float(row["return"]) for row in csv.DictReader(f)]))
+        return float(np.mean([float(row["return"]) for row in csv.DictReader(f) if row.get("suite") not in exact]))
 
 
 def median_trial(folders: list[Path]) -> Path:

@@ -430,8 +430,9 @@ The RMS errors are over surviving episodes; the survival rate is reported beside
 
 ## The shipped policies
 
-The median trial of each shipped config by validation score (the mean return over every
-validation episode, starts from seed {validation_seed}; never the test suites below):
+The median trial of each shipped config by validation score (the mean return over its
+validation episodes, starts from seed {validation_seed}, the exact-start suites aside: those
+would repeat their test episodes; never the test suites below):
 
 {shipped}
 

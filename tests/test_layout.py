@@ -58,3 +58,37 @@ def test_the_core_reads_settings_by_name_and_names_what_is_wrong():
         _core.BatchEnv(missing, [0])
     with pytest.raises(InvalidArgumentError, match="friction_scale"):
         make_core(DriftConfig(friction_scale=(1.1, 0.9)), [0])
+
+
+LIBRARY = ("configs", "console", "export", "pages", "records", "rollout", "stats")
+"""training/'s modules that the commands share; they import no command."""
+
+
+def _training_imports() -> dict[str, set[str]]:
+    """Each module of training/ -> the modules of training/ it imports (anywhere in it)."""
+    import ast
+    from pathlib import Path
+
+    graph = {}
+    for path in (Path(__file__).resolve().parents[1] / "training").glob("*.py"):
+        deps = set()
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom) and node.module and node.module.startswith("training."):
+                deps.add(node.module.split(".")[1])
+            elif isinstance(node, ast.ImportFrom) and node.module == "training":
+                deps.update(alias.name for alias in node.names)
+        graph[path.stem] = deps
+    return graph
+
+
+def test_training_has_no_import_cycle_and_its_library_imports_no_command():
+    graph = _training_imports()
+    assert set(LIBRARY) <= set(graph)
+    for module in LIBRARY:
+        assert graph[module] <= set(LIBRARY), f"{module} imports the commands {graph[module] - set(LIBRARY)}"
+
+    def reaches(start: str, goal: str, seen: set[str]) -> bool:
+        return any(dep == goal or (dep not in seen and reaches(dep, goal, seen | {dep})) for dep in graph[start])
+
+    cyclic = [m for m in graph if reaches(m, m, {m})]
+    assert not cyclic, f"import cycles through {cyclic}"

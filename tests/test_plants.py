@@ -22,7 +22,7 @@ from drift_env.registration import TENTH_SCALE, TENTH_SCALE_COURSE
 from drift_env.sb3 import DriftVecEnv
 from drift_env.scaling import Similarity, scaled_case, scaled_course
 from drift_env.scenarios import PAPER_CASES
-from training.evaluate import run_batch
+from training.rollout import run_batch
 
 # Starts no other test or page uses.
 HELD_OUT_SEED = 7_300_000

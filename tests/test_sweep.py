@@ -14,8 +14,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from training.evaluate import EPISODE_COLUMNS, suites
-from training.sweep import BASELINES, SweepSettings, Trial, check_settings, median_trial, write_record
+from training.records import BASELINES, Trial, median_trial, write_record
+from training.rollout import EPISODE_COLUMNS, suites
+from training.sweep import SweepSettings, check_settings
 from training.sweep_report import estimate, load, probability_of_improvement
 
 
@@ -72,7 +73,7 @@ def test_the_controllers_interval_is_over_its_starts_and_the_improvement_counts_
 
 
 def test_up_to_six_runs_the_bootstrap_is_every_resample_and_so_needs_no_seed():
-    from training.sweep_report import SWEEP_RESAMPLES, run_interval, run_resamples
+    from training.stats import SWEEP_RESAMPLES, run_interval, run_resamples
 
     for runs in (1, 2, 5, 6):
         resamples = run_resamples(runs)
@@ -251,7 +252,7 @@ def test_a_killed_trial_is_retried_a_lost_one_reported_and_a_rerun_finishes_it(t
 
 @pytest.mark.slow
 def test_the_committed_sweep_records_give_the_committed_pages(tmp_path):
-    from training.evaluate import README, RESULTS_BEGIN, RESULTS_END, ROOT, SWEEP, SWEEP_PAGE
+    from training.pages import README, RESULTS_BEGIN, RESULTS_END, ROOT, SWEEP, SWEEP_PAGE
     from training.sweep_report import headline_table, load, report
 
     copy = tmp_path / SWEEP.relative_to(ROOT)
@@ -277,13 +278,8 @@ def test_the_vectorised_bootstrap_gives_rliables_intervals():
 
     from rliable import library, metrics
 
-    from training.sweep_report import (
-        improvement_over,
-        iqm_or_mean,
-        iqm_or_mean_of_resamples,
-        percentile_interval,
-        stratified_resamples,
-    )
+    from training.stats import iqm_or_mean, iqm_or_mean_of_resamples, percentile_interval, stratified_resamples
+    from training.sweep_report import improvement_over
 
     rng = np.random.default_rng(7)
     scores = rng.uniform(size=(7, 1))
@@ -346,8 +342,8 @@ def test_validation_holds_no_test_episode(tmp_path):
     test episodes: validation leaves them out, and a record that still holds them (from before)
     is scored without them."""
     from drift_env.baselines import SlidingModePolicy
-    from training.evaluate import EVAL_SEED, exact_start_suites, run_batch
-    from training.sweep import VALIDATION_SEED, validation_score
+    from training.records import validation_score
+    from training.rollout import EVAL_SEED, VALIDATION_SEED, exact_start_suites, run_batch
 
     assert exact_start_suites() == ["a_paper", "b_paper"]
     exact = next(s for s in suites() if s.name == "a_paper")

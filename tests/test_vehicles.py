@@ -26,7 +26,7 @@ from drift_env.scaling import (
 )
 from drift_env.scenarios import PAPER_CASES, SUCCESS_BAND
 from training import vehicles
-from training.evaluate import metrics, run_batch
+from training.rollout import metrics, run_batch
 
 
 def test_the_tenth_scale_preset_is_its_sources_car():

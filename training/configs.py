@@ -8,7 +8,7 @@ from dataclasses import asdict, dataclass, field, fields, replace
 from typing import Any
 
 from drift_env import VehicleParams
-from drift_env.baselines import checked_residual_scale
+from drift_env.baselines import PPO_VARIANTS, checked_residual_scale
 from drift_env.envs.config import DriftConfig
 from drift_env.envs.core import make_core
 from drift_env.errors import InvalidArgumentError
@@ -164,3 +164,15 @@ CONFIGS = {
         SMOKE_TENTH_SCALE,
     )
 }
+
+SHIPPED_CONFIGS = PPO_VARIANTS  # the configs behind drift_env/policies/ppo_<config> that the sweep ships
+SWEEP_CONFIGS = (
+    "nominal",
+    "domain_randomised",
+    "residual",
+    "narrow_reward",
+    "residual_narrow_reward",
+    "small_residual_narrow_reward",
+    "residual_narrow_reward_6m",
+)
+"""The sweep's default configs, in the order its pages list them."""

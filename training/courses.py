@@ -64,9 +64,10 @@ from drift_env.envs.config import COURSES, DriftConfig
 from drift_env.envs.core import OBS_DIM, decode
 from drift_env.registration import COURSE_DEFAULTS, TENTH_SCALE_COURSE
 from drift_env.scaling import scaled_task
-from training.evaluate import EVAL_SEED, IN_SOURCE_TREE, ROOT, write_results_block
-from training.sweep import VALIDATION_SEED
-from training.sweep_report import iqm_or_mean, iqm_or_mean_of_resamples, percentile_interval, stratified_resamples
+from training.pages import IN_SOURCE_TREE, ROOT, write_results_block
+from training.records import median_trial, validation_score
+from training.rollout import EVAL_SEED, VALIDATION_SEED
+from training.stats import iqm_or_mean, iqm_or_mean_of_resamples, percentile_interval, stratified_resamples
 
 PAGE = ROOT / "docs" / "courses.md"
 COURSE_SUITES = (*COURSES, "random")
@@ -467,7 +468,6 @@ def recorded(records: Path) -> dict[str, list[Path]]:
 def ship(config: str, records: Path) -> Path:
     """Ships the recorded run of ``config`` with the median validation score (training.sweep's
     rule) as ``drift_env/policies/ppo_<config>``; returns its record folder."""
-    from training.sweep import median_trial
     from training.train import ship_policy
 
     folders = recorded(records).get(config)
@@ -479,8 +479,6 @@ def ship(config: str, records: Path) -> Path:
 
 
 def shipped_table(records: Path) -> str:
-    from training.sweep import median_trial, validation_score
-
     lines = ["| config | validation score per seed | shipped |", "|---|---|---|"]
     for config, folders in recorded(records).items():
         if config not in COURSE_PPO_VARIANTS:

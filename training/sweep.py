@@ -43,7 +43,6 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import csv
 import json
 import os
 import socket
@@ -55,25 +54,23 @@ from typing import Any
 
 import numpy as np
 
-from drift_env.baselines import PPO_VARIANTS
-from training.configs import CONFIGS
+from training.configs import CONFIGS, SHIPPED_CONFIGS, SWEEP_CONFIGS
+from training.records import (
+    BASELINES,
+    Trial,
+    median_trial,
+    read_episodes,
+    read_record,
+    validation_score,
+    write_episodes,
+    write_record,
+)
+from training.rollout import EVAL_SEED, VALIDATION_SEED, episode_metrics, exact_start_suites, run_batch, suites
 
-SHIPPED_CONFIGS = PPO_VARIANTS  # the configs behind drift_env/policies/ppo_<config>
-# The trials are evaluated on the suites of training.evaluate, which hold one target each; the
+# The trials are evaluated on the suites of training.rollout, which hold one target each; the
 # course configs are evaluated by training.courses instead.
 SWEEPABLE = sorted(name for name, c in CONFIGS.items() if "course" not in c.env_kwargs)
-DEFAULT_CONFIGS = (
-    "nominal",
-    "domain_randomised",
-    "residual",
-    "narrow_reward",
-    "residual_narrow_reward",
-    "small_residual_narrow_reward",
-    "residual_narrow_reward_6m",
-)
 DEFAULT_SEEDS = (0, 1, 2, 3, 4)
-VALIDATION_SEED = 2_000_000
-BASELINES = "baselines"
 
 
 @dataclass(frozen=True)
@@ -84,49 +81,11 @@ class SweepSettings:
     episodes: int  # per suite with a start distribution
 
 
-@dataclass(frozen=True)
-class Trial:
-    config: str
-    seed: int
-
-    def folder(self, out: Path) -> Path:
-        return out / self.config / f"seed-{self.seed}"
-
-
-def read_record(folder: Path) -> dict[str, Any]:
-    path = folder / "trial.json"
-    return json.loads(path.read_text()) if path.exists() else {}
-
-
-def write_record(folder: Path, record: dict[str, Any]) -> None:
-    folder.mkdir(parents=True, exist_ok=True)
-    tmp = folder / "trial.tmp.json"
-    tmp.write_text(json.dumps(record, indent=2) + "\n")
-    tmp.replace(folder / "trial.json")
-
-
-def write_episodes(path: Path, per_suite: dict[tuple[str, str], dict[str, np.ndarray]]) -> None:
-    """One row per episode: suite, policy, episode index, then EPISODE_COLUMNS."""
-    from training.evaluate import EPISODE_COLUMNS
-
-    with open(path, "w", newline="") as f:
-        writer = csv.writer(f)
-        writer.writerow(["suite", "policy", "episode", *EPISODE_COLUMNS])
-        for (suite, policy), columns in per_suite.items():
-            for i in range(len(columns["success"])):
-                values = [columns[c][i] for c in EPISODE_COLUMNS]
-                writer.writerow(
-                    [suite, policy, i, *(int(v) if isinstance(v, np.bool_) else f"{float(v):.6g}" for v in values)]
-                )
-
-
 def evaluate_policies(
     policies: dict[str, Any], episodes: int, seed: int, only: list[str] | None = None
 ) -> dict[tuple[str, str], dict[str, np.ndarray]]:
     """Per-episode metrics of each policy on every suite of training.evaluate (or ``only``
     those)."""
-    from training.evaluate import episode_metrics, run_batch, suites
-
     return {
         (suite.name, name): episode_metrics(run_batch(policy, suite.env_kwargs, suite.episodes or episodes, seed))
         for suite in suites()
@@ -140,8 +99,6 @@ def add_suites(out: Path, names: list[str], trials: list[Trial], settings: Sweep
     training.evaluate since they ran) and merges the episodes into their records, each suite's
     rows replaced; the models are the trials' own, so nothing is retrained."""
     from drift_env.baselines import EquilibriumTorquePolicy, SlidingModePolicy, policy_of_run
-    from training.evaluate import EVAL_SEED, suites
-    from training.sweep_report import read_episodes
 
     order = [s.name for s in suites()]
     baselines = {"sliding_mode": SlidingModePolicy(), "equilibrium_torques": EquilibriumTorquePolicy()}
@@ -172,7 +129,6 @@ def evaluate_trial(trial: Trial, out: Path, settings: SweepSettings) -> None:
     training.evaluate on the test starts (``episodes.csv``), and those whose starts depend on
     the seed on the validation starts (``validation.csv``: no test episode among them)."""
     from drift_env.baselines import policy_of_run
-    from training.evaluate import EVAL_SEED, exact_start_suites, suites
 
     folder = trial.folder(out)
     policy = {f"ppo_{trial.config}": policy_of_run(folder)}
@@ -230,7 +186,6 @@ def run_trial(trial: Trial, out: Path, settings: SweepSettings) -> str:
 def run_baselines(out: Path, settings: SweepSettings) -> str:
     """The controller and the open-loop floor on the test starts (deterministic: once per sweep)."""
     from drift_env.baselines import EquilibriumTorquePolicy, SlidingModePolicy
-    from training.evaluate import EVAL_SEED
 
     folder = out / BASELINES
     folder.mkdir(parents=True, exist_ok=True)
@@ -238,22 +193,6 @@ def run_baselines(out: Path, settings: SweepSettings) -> str:
     write_episodes(folder / "episodes.csv", evaluate_policies(policies, settings.episodes, EVAL_SEED))
     write_record(folder, {"status": "done", "finished": time.strftime("%Y-%m-%dT%H:%M:%S")})
     return str(folder)
-
-
-def validation_score(folder: Path) -> float:
-    """Mean return over the validation episodes of a trial, the exact-start suites' aside (the
-    records of trials run before those left validation still hold them: their test episodes)."""
-    from training.evaluate import exact_start_suites
-
-    exact = set(exact_start_suites())
-    with open(folder / "validation.csv") as f:
-        return float(np.mean([float(row["return"]) for row in csv.DictReader(f) if row.get("suite") not in exact]))
-
-
-def median_trial(folders: list[Path]) -> Path:
-    """The shipping rule: the median validation score (the lower median for an even count)."""
-    ranked = sorted(folders, key=validation_score)
-    return ranked[(len(ranked) - 1) // 2]
 
 
 def ship_median(config: str, folders: list[Path]) -> None:
@@ -292,7 +231,7 @@ def check_settings(out: Path, settings: SweepSettings) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--configs", nargs="+", choices=SWEEPABLE, default=list(DEFAULT_CONFIGS))
+    parser.add_argument("--configs", nargs="+", choices=SWEEPABLE, default=list(SWEEP_CONFIGS))
     parser.add_argument("--seeds", nargs="+", type=int, default=list(DEFAULT_SEEDS))
     parser.add_argument("--timesteps", type=int, help="training budget of every trial (default: each config's own)")
     parser.add_argument("--episodes", type=int, default=100, help="episodes per suite with a start distribution")
@@ -330,8 +269,6 @@ def main(argv: list[str] | None = None) -> int:
     check_settings(out, settings)
     trials = [Trial(c, s) for c in args.configs for s in dict.fromkeys(args.seeds)]
     if args.add_suites:
-        from training.evaluate import suites
-
         unknown = set(args.add_suites) - {s.name for s in suites()}
         if unknown:
             parser.error(f"--add-suites: unknown suites {sorted(unknown)}")

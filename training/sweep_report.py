@@ -25,14 +25,21 @@ from pathlib import Path
 
 import numpy as np
 
-from training.evaluate import EPISODE_COLUMNS, suites, write_results_block
-from training.sweep import BASELINES, DEFAULT_CONFIGS, SHIPPED_CONFIGS, VALIDATION_SEED, Trial, read_record
+from training.configs import SHIPPED_CONFIGS, SWEEP_CONFIGS
+from training.pages import write_results_block
+from training.records import BASELINES, Trial, median_trial, read_episodes, read_record, validation_score
+from training.rollout import VALIDATION_SEED, suites
+from training.stats import (
+    EXACT_MAX_RUNS,
+    IQM_MIN_RUNS,
+    SWEEP_RESAMPLES,
+    iqm_or_mean,
+    percentile_interval,
+    run_interval,
+    stratified_resamples,
+)
 
 CONTROLLER = "sliding_mode"
-BOOTSTRAP_REPS = 2000  # resamples of the per-start intervals of training.vehicles and training.courses
-SWEEP_RESAMPLES = 10_000  # resamples of a bootstrap here that is not enumerated exactly
-EXACT_MAX_RUNS = 6  # up to this many runs, every resample of the runs is enumerated (6**6 = 46,656)
-IQM_MIN_RUNS = 5
 # Per column of episodes.csv (EPISODE_COLUMNS): (label, factor to the shown unit, digits shown).
 SHOWN = {
     "success": ("success rate (%)", 100.0, 0),
@@ -58,16 +65,6 @@ class Estimate:
             return "–"
         p, lo, hi = (f"{scale * v:.{digits}f}" for v in (self.point, self.low, self.high))
         return f"{p} [{lo}, {hi}]"
-
-
-def read_episodes(path: Path) -> dict[tuple[str, str], dict[str, np.ndarray]]:
-    """episodes.csv -> {(suite, policy): {column: per-episode values}}."""
-    columns: dict[tuple[str, str], dict[str, list[float]]] = defaultdict(lambda: defaultdict(list))
-    with open(path) as f:
-        for row in csv.DictReader(f):
-            for c in EPISODE_COLUMNS:
-                columns[(row["suite"], row["policy"])][c].append(float(row[c]))
-    return {key: {c: np.array(v) for c, v in cols.items()} for key, cols in columns.items()}
 
 
 @dataclass
@@ -102,7 +99,7 @@ def load(sweep: Path) -> SweepData:
     runs: dict[tuple[str, str], list[np.ndarray]] = defaultdict(list)
     run_episodes: dict[tuple[str, str], list[dict[str, np.ndarray]]] = defaultdict(list)
     trials: dict[str, list[int]] = defaultdict(list)
-    order = {name: k for k, name in enumerate(DEFAULT_CONFIGS)}  # the pages list configs in this order
+    order = {name: k for k, name in enumerate(SWEEP_CONFIGS)}  # the pages list configs in this order
     config_dirs = [p for p in sweep.iterdir() if p.is_dir() and p.name != BASELINES]
     for config_dir in sorted(config_dirs, key=lambda p: (order.get(p.name, len(order)), p.name)):
         for seed_dir in sorted(config_dir.glob("seed-*"), key=lambda p: int(p.name.split("-")[1])):
@@ -138,54 +135,10 @@ def load(sweep: Path) -> SweepData:
     )
 
 
-def stratified_resamples(scores: np.ndarray, seed: int, reps: int = BOOTSTRAP_REPS) -> np.ndarray:
-    """(reps, runs, tasks) resamples of a (runs, tasks) score matrix: each task's runs drawn
-    with replacement, independently per task (rliable's stratified bootstrap), vectorised."""
-    runs, tasks = scores.shape
-    idx = np.random.default_rng(seed).integers(0, runs, size=(reps, runs, tasks))
-    return scores[idx, np.arange(tasks)]
-
-
-def run_resamples(runs: int) -> np.ndarray:
-    """(resamples, runs) indices of bootstrap resamples of ``runs`` runs (with replacement):
-    every one of the runs**runs ordered resamples up to EXACT_MAX_RUNS runs, so that the
-    interval is the bootstrap's own, the same on every call (no resampling seed to move a
-    bound or a verdict); beyond, SWEEP_RESAMPLES drawn from a fixed seed."""
-    if runs <= EXACT_MAX_RUNS:
-        return np.stack(np.meshgrid(*[np.arange(runs)] * runs, indexing="ij"), axis=-1).reshape(-1, runs)
-    return np.random.default_rng(0).integers(0, runs, size=(SWEEP_RESAMPLES, runs))
-
-
-def run_interval(scores: np.ndarray) -> tuple[float, float]:
-    """The 95 % percentile interval of iqm_or_mean over the resamples of ``scores`` (one per run)."""
-    resampled = scores[run_resamples(len(scores))]  # (resamples, runs)
-    return percentile_interval(iqm_or_mean_of_resamples(resampled[:, :, None]))
-
-
 def run_estimate(scores: np.ndarray) -> Estimate:
     """iqm_or_mean of one score per run, with the run bootstrap's interval."""
     low, high = run_interval(scores)
     return Estimate(iqm_or_mean(scores[:, None]), low, high, len(scores), "runs")
-
-
-def percentile_interval(statistics: np.ndarray) -> tuple[float, float]:
-    low, high = np.percentile(statistics, [2.5, 97.5])
-    return float(low), float(high)
-
-
-def iqm_or_mean(scores: np.ndarray) -> float:
-    """The aggregate of (runs, tasks) scores: rliable's IQM from IQM_MIN_RUNS runs, else the mean."""
-    from rliable import metrics
-
-    return float(metrics.aggregate_iqm(scores)) if scores.shape[0] >= IQM_MIN_RUNS else float(np.mean(scores))
-
-
-def iqm_or_mean_of_resamples(samples: np.ndarray) -> np.ndarray:
-    """iqm_or_mean of each (runs, tasks) resample: the same trimmed mean rliable's IQM takes."""
-    from scipy import stats
-
-    flat = samples.reshape(len(samples), -1)
-    return stats.trim_mean(flat, 0.25, axis=1) if samples.shape[1] >= IQM_MIN_RUNS else flat.mean(axis=1)
 
 
 def estimate(data: SweepData, suite: str, policy: str, metric: str) -> Estimate:
@@ -345,8 +298,6 @@ def coverage(data: SweepData) -> str:
 
 
 def shipped_table(sweep: Path, data: SweepData) -> str:
-    from training.sweep import SHIPPED_CONFIGS, median_trial, validation_score
-
     lines = ["| config | validation score per seed | shipped |", "|---|---|---|"]
     for config in SHIPPED_CONFIGS:
         seeds = data.trials.get(f"ppo_{config}", [])

@@ -33,9 +33,10 @@ from drift_env.registration import TENTH_SCALE, TENTH_SCALE_COURSE
 from drift_env.scaling import TENTH_SCALE_FRONT_SLIP, Similarity, scaled_case
 from drift_env.scenarios import PAPER_CASES
 from training import courses
-from training.evaluate import EVAL_SEED, IN_SOURCE_TREE, ROOT, episode_metrics, metrics, run_batch
-from training.sweep import VALIDATION_SEED, median_trial
-from training.sweep_report import iqm_or_mean, iqm_or_mean_of_resamples, percentile_interval, stratified_resamples
+from training.pages import IN_SOURCE_TREE, ROOT
+from training.records import median_trial
+from training.rollout import EVAL_SEED, VALIDATION_SEED, episode_metrics, metrics, run_batch
+from training.stats import iqm_or_mean, iqm_or_mean_of_resamples, percentile_interval, stratified_resamples
 
 PAGE = ROOT / "docs" / "vehicles.md"
 OUT = ROOT / "results" / "vehicles"

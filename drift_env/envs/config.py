@@ -78,9 +78,10 @@ def _front_slip_bound(name: str, value: Any) -> float | None:
     """A family's ``max_front_slip``: None, or a positive real."""
     if value is None:
         return None
-    if not isinstance(value, numbers.Real) or isinstance(value, bool) or not (math.isfinite(value) and value > 0):
+    bound = float(value) if isinstance(value, numbers.Real) and not isinstance(value, bool) else math.nan
+    if not (math.isfinite(bound) and bound > 0):
         raise InvalidArgumentError(f"{name} must be None or a positive real number, got {value!r}")
-    return float(value)
+    return bound
 
 
 def _keyword(default: Any, doc: str, shown: str | None = None) -> Any:
@@ -596,7 +597,7 @@ class DriftConfig:
         return family
 
     def _random_family(self) -> dict[str, Any]:
-        family = dict(DEFAULT_RANDOM_FAMILY)
+        family: dict[str, Any] = dict(DEFAULT_RANDOM_FAMILY)
         allowed = ", ".join(family)
         if self.random_family is not None:
             if not isinstance(self.random_family, dict):

@@ -1,0 +1,149 @@
+"""The single-drift suites and the loop that runs a policy on them: every policy sees the same
+starts (the test starts from ``EVAL_SEED``, the validation starts from ``VALIDATION_SEED``), and
+each episode's metrics are ``EPISODE_COLUMNS``."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from drift_env.envs import DriftCorneringVectorEnv
+
+EVAL_SEED = 1_000_000
+"""The first seed of the test starts."""
+VALIDATION_SEED = 2_000_000
+"""The first seed of the validation starts (choosing among runs; never a test start)."""
+
+
+@dataclass(frozen=True)
+class Suite:
+    name: str
+    group: str  # "nominal" or "robustness"
+    env_kwargs: dict[str, Any]
+    episodes: int | None = None  # None: the --episodes setting
+
+
+def suites() -> list[Suite]:
+    out = [
+        Suite("a_paper", "nominal", {"scenario": "a", "start_noise": 0}, episodes=1),
+        Suite("b_paper", "nominal", {"scenario": "b", "start_noise": 0}, episodes=1),
+        Suite("a", "nominal", {"scenario": "a"}),
+        Suite("b", "nominal", {"scenario": "b"}),
+        Suite("random", "nominal", {"scenario": "random"}),
+    ]
+    changes: dict[str, dict[str, Any]] = {
+        "friction_0.9": {"friction_scale": 0.9},
+        "friction_0.8": {"friction_scale": 0.8},
+        "mass_1.2": {"mass_scale": 1.2},
+        "suspension": {"model": "suspension"},
+        "four_wheel": {"model": "four_wheel", "target_model": "base"},
+    }
+    for label, change in changes.items():
+        for scenario in ("a", "b", "random"):
+            out.append(Suite(f"{scenario}_{label}", "robustness", {"scenario": scenario, **change}))
+    return out
+
+
+def exact_start_suites() -> list[str]:
+    """The suites whose one start is exact (``start_noise=0``): the same at any seed, so they
+    have no validation episodes (they would be their test episodes)."""
+    return [s.name for s in suites() if s.env_kwargs.get("start_noise") == 0]
+
+
+@dataclass
+class Episodes:
+    """Recorded first episodes of a batch: per step and env."""
+
+    states: np.ndarray  # (T, N, 5)
+    targets: np.ndarray  # (T, N, 5)
+    torques: np.ndarray  # (T, N, 2)
+    rewards: np.ndarray  # (T, N)
+    length: np.ndarray  # (N,) steps taken
+    terminated: np.ndarray  # (N,)
+    success: np.ndarray  # (N,) the env's info["is_success"] at the end of the episode
+    band: np.ndarray  # (3,) the env's success band (V, beta, r)
+    control_hz: float  # the env's control rate
+
+
+def run_batch(policy, env_kwargs: dict[str, Any], episodes: int, seed: int) -> Episodes:
+    venv = DriftCorneringVectorEnv(num_envs=episodes, autoreset_mode="SameStep", **env_kwargs)
+    obs, _ = venv.reset(seed=seed)
+    steps = venv.config.episode_steps
+    states, targets = np.zeros((steps, episodes, 5)), np.zeros((steps, episodes, 5))
+    torques, rewards = np.zeros((steps, episodes, 2)), np.zeros((steps, episodes))
+    alive = np.ones(episodes, dtype=bool)
+    length = np.zeros(episodes, dtype=int)
+    terminated = np.zeros(episodes, dtype=bool)
+    success = np.zeros(episodes, dtype=bool)
+    for k in range(steps):
+        actions, _ = policy.predict(obs, deterministic=True)
+        obs, reward, term, trunc, info = venv.step(actions)
+        states[k], targets[k], torques[k] = info["state"], info["target"], info["torques"]
+        rewards[k] = np.where(alive, reward, 0.0)
+        length += alive
+        terminated |= alive & term
+        success |= alive & info["is_success"]
+        alive &= ~(term | trunc)
+        if not alive.any():
+            break
+    band = np.array(venv.config.success_band, dtype=float)
+    return Episodes(states, targets, torques, rewards, length, terminated, success, band, venv.config.control_hz)
+
+
+def survived(ep: Episodes) -> np.ndarray:
+    """(N,) episodes that ran to the time limit."""
+    return ~ep.terminated & (ep.length == ep.states.shape[0])
+
+
+def final_second_rms(ep: Episodes) -> np.ndarray:
+    """(N, 3) RMS of V, beta, r minus the target over the last second; NaN where the episode
+    ended early."""
+    window = round(ep.control_hz)
+    err = ep.states[-window:, :, :3] - ep.targets[-window:, :, :3]
+    rms = np.sqrt(np.mean(err**2, axis=0))
+    rms[~survived(ep)] = np.nan
+    return rms
+
+
+EPISODE_COLUMNS = ("success", "survived", "return", "rms_dV", "rms_dbeta_deg", "rms_dr")
+
+
+def episode_metrics(ep: Episodes) -> dict[str, np.ndarray]:
+    """Per episode (what the sweep's intervals are drawn from): the columns of EPISODE_COLUMNS."""
+    rms = final_second_rms(ep)
+    return {
+        "success": ep.success,
+        "survived": survived(ep),
+        "return": ep.rewards.sum(axis=0),
+        "rms_dV": rms[:, 0],
+        "rms_dbeta_deg": np.degrees(rms[:, 1]),
+        "rms_dr": rms[:, 2],
+    }
+
+
+def metrics(ep: Episodes) -> dict[str, float]:
+    steps = ep.states.shape[0]
+    err = ep.states[:, :, :3] - ep.targets[:, :, :3]
+    alive_at_end = survived(ep)
+    in_band = np.all(np.abs(err) <= ep.band, axis=2)  # (T, N)
+    success = ep.success  # the env's own definition: survived, and the last second in the band
+    rms = final_second_rms(ep)[alive_at_end].mean(axis=0) if alive_at_end.any() else np.full(3, np.nan)
+    settle = []
+    for i in np.flatnonzero(success):
+        outside = np.flatnonzero(~in_band[:, i])
+        settle.append(0.0 if len(outside) == 0 else (outside[-1] + 1) / ep.control_hz)
+    alive_mask = np.arange(steps)[:, None] < ep.length[None, :]
+    return {
+        "episodes": len(ep.length),
+        "success_rate": float(success.mean()),
+        "survival_rate": float(alive_at_end.mean()),
+        "mean_return": float(ep.rewards.sum(axis=0).mean()),
+        "rms_dV": float(rms[0]),
+        "rms_dbeta_deg": float(math.degrees(rms[1])) if np.isfinite(rms[1]) else float("nan"),
+        "rms_dr": float(rms[2]),
+        "settling_time": float(np.mean(settle)) if settle else float("nan"),
+        "mean_abs_torque": float(np.abs(ep.torques[alive_mask]).mean()),
+    }

@@ -35,8 +35,13 @@ class SimulationError(DriftError, RuntimeError):
     """The simulated state left the finite numbers."""
 
 
-def _rebuild_params(fields: dict[str, float]):
-    """Unpickling helper of ``VehicleParams`` (its ``__reduce__`` names it)."""
-    from drift_env._core import VehicleParams
+def _hand_over() -> None:
+    """Gives the Rust core the classes it raises, once, when drift_env is imported (the bindings
+    import nothing from the package)."""
+    from drift_env import _core
 
-    return VehicleParams(**fields)
+    raised = (InvalidParameterError, InvalidArgumentError, NoSteadyStateError, SimulationError, ControllerDesignError)
+    _core._use_errors({error.__name__: error for error in raised})
+
+
+_hand_over()

@@ -92,3 +92,22 @@ def test_training_has_no_import_cycle_and_its_library_imports_no_command():
 
     cyclic = [m for m in graph if reaches(m, m, {m})]
     assert not cyclic, f"import cycles through {cyclic}"
+
+
+def test_the_bindings_import_nothing_from_the_package():
+    """drift_env hands its exception classes to the bindings (errors.py); VehicleParams unpickles
+    through its own class. Every core error still arrives as drift_env's."""
+    import pickle
+    from pathlib import Path
+
+    import drift_env
+    from drift_env.errors import InvalidParameterError, NoSteadyStateError
+
+    sources = (Path(__file__).resolve().parents[1] / "rust" / "drift-py" / "src").glob("*.rs")
+    assert not [p.name for p in sources if 'import("drift_env' in p.read_text()]
+    params = drift_env.VehicleParams.tenth_scale()
+    assert pickle.loads(pickle.dumps(params)) == params
+    with pytest.raises(InvalidParameterError):
+        drift_env.VehicleParams.paper(mass=-1.0)
+    with pytest.raises(NoSteadyStateError):
+        drift_env.drifting_equilibrium(5.0, 30.0, -0.9)

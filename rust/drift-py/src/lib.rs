@@ -115,9 +115,14 @@ impl PyVehicleParams {
     }
 
     fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<(Bound<'py, PyAny>, (Bound<'py, PyDict>,))> {
-        let py = slf.py();
-        let rebuild = py.import("drift_env.errors")?.getattr("_rebuild_params")?;
-        Ok((rebuild, (slf.get().to_dict(py)?,)))
+        let rebuild = slf.get_type().getattr("_from_fields")?;
+        Ok((rebuild, (slf.get().to_dict(slf.py())?,)))
+    }
+
+    /// Unpickling (`__reduce__`): the params with every field of `fields`.
+    #[staticmethod]
+    fn _from_fields(fields: &Bound<'_, PyDict>) -> PyResult<Self> {
+        with_overrides(drift_core::VehicleParams::physical(), Some(fields))
     }
 }
 
@@ -745,6 +750,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyTorqueLqr>()?;
     m.add_function(wrap_pyfunction!(torque_lqr_torques, m)?)?;
     m.add_class::<env::PyBatchEnv>()?;
+    m.add_function(wrap_pyfunction!(errors::_use_errors, m)?)?;
     m.add("SLIP_SPEED_FLOOR", drift_core::tire::SLIP_SPEED_FLOOR)?;
     let observation: Vec<_> =
         drift_core::env::OBSERVATION.iter().map(|f| (f.name, f.meaning, f.unit, f.scale)).collect();

@@ -71,8 +71,29 @@ class Similarity:
 TENTH_SCALE_FRONT_SLIP = 0.3
 """The 1/10-scale car's bound on the front tire's combined slip at a target's equilibrium
 (``max_front_slip`` of its families). Its flat tire (E = 1) gives 97.6 % of its peak force at
-slip 0.3 and gains under 3 % beyond, and the paper's family carried to this car puts 44 % of its
-targets beyond it, where the torque LQR holds few (docs/model.md section 16)."""
+slip 0.3 and gains under 3 % beyond; the paper's family carried to this car puts many targets
+beyond it, where the torque LQR holds few (docs/model.md section 16, docs/vehicles.md)."""
+
+
+TENTH_SCALE_COURSES: dict[str, tuple[str, list[dict[str, float]]]] = {
+    "figure8_57": (
+        "XCAR's figure-eight at its size: two circles of R = 1 m at 1.8 m/s, counter-clockwise then "
+        "clockwise, at -57 deg (+57 deg) sideslip, where this car's drifting equilibria on 1 m circles "
+        "exist only from about 1.70 to 1.83 m/s",
+        [
+            {"radius": 1.0, "direction": direction, "speed": 1.8, "sideslip": math.radians(-57.0), "turn": 2 * math.pi}
+            for direction in (1.0, -1.0)
+        ],
+    )
+}
+"""The 1/10-scale car's own named courses (``course=`` of ``DriftCourseTenthScale-v0``): name ->
+(what it is, its legs), at the car's size already."""
+
+
+def own_courses(params: Any) -> dict[str, tuple[str, list[dict[str, float]]]]:
+    """The named courses of ``params``'s car beyond the paper car's: ``TENTH_SCALE_COURSES`` for
+    the 1/10-scale car, none for any other."""
+    return TENTH_SCALE_COURSES if params_of(params) == VehicleParams.tenth_scale() else {}
 
 
 def front_slip_bound(params: Any) -> float | None:
@@ -146,7 +167,8 @@ def scaled_task(params: Any, on_course: bool = False, **keywords: Any) -> dict[s
     (``on_course=False``) or ``scaled_course_keywords`` (``on_course=True``, random courses by default).
     A paper case ``scenario="a"`` or ``"b"`` becomes that case at the car's size
     (``scaled_case``, started with the paper's start factors unless ``start_factors`` is given),
-    and a named ``course`` the named course at its size (``scaled_course``). A fixed scenario,
+    and a named ``course`` the named course at its size (``scaled_course``) or one of the car's
+    own (``own_courses``: ``course="figure8_57"`` on the 1/10-scale car). A fixed scenario,
     or a course that is not random, takes the place of the scaled random family, which then does
     not apply. The registered 1/10-scale envs are built from this."""
     out = scaled_course_keywords(params) if on_course else scaled_keywords(params)
@@ -166,4 +188,6 @@ def scaled_task(params: Any, on_course: bool = False, **keywords: Any) -> dict[s
         out.pop("course_family", None)
     if isinstance(named, str) and named in COURSES:
         keywords = {**keywords, "course": scaled_course(named, params)}
+    elif isinstance(named, str) and named in own_courses(params):
+        keywords = {**keywords, "course": own_courses(params)[named][1]}
     return {**out, **keywords}

@@ -207,3 +207,32 @@ def test_with_reversals_some_tenth_scale_courses_cannot_be_built():
     venv = DriftCorneringVectorEnv(num_envs=1, **{**TENTH_SCALE_COURSE, "course_family": family})
     with pytest.raises(InvalidArgumentError, match="hold no drifting equilibrium"):
         venv.reset(seed=81)
+
+
+def test_the_small_car_drives_xcars_figure_eight_as_a_named_course():
+    """course="figure8_57": 1 m circles at 57 deg sideslip, where the car's drifting equilibria
+    exist; it is the 1/10-scale car's own, not a course of the paper's car."""
+    env = gym.make("DriftCourseTenthScale-v0", course="figure8_57")
+    env.reset(seed=0)
+    legs = env.unwrapped.config.course
+    assert [leg["direction"] for leg in legs] == [1.0, -1.0]
+    for leg in legs:
+        assert (leg["radius"], leg["speed"], round(math.degrees(leg["sideslip"]))) == (1.0, 1.8, -57)
+        drifting_equilibrium(leg["radius"], leg["speed"], leg["sideslip"], VehicleParams.tenth_scale())
+    with pytest.raises(InvalidArgumentError, match="course must be"):
+        gym.make("DriftCourse-v0", course="figure8_57")
+
+
+def test_the_shipped_small_car_policy_corrects_its_torque_lqr_and_holds_case_b():
+    """load_ppo("tenth_scale") is the torque LQR plus a correction of at most 0.1, and it holds
+    the scaled case (b) from the paper's start."""
+    from drift_env.baselines import ResidualPolicy, TorqueLqrPolicy, load_ppo
+
+    policy = load_ppo("tenth_scale")
+    assert isinstance(policy, ResidualPolicy) and isinstance(policy.base, TorqueLqrPolicy) and policy.scale == 0.1
+    env = gym.make("DriftCorneringTenthScale-v0", scenario="b", start_noise=0)
+    obs, _ = env.reset(seed=0)
+    terminated = truncated = False
+    while not (terminated or truncated):
+        obs, _, terminated, truncated, info = env.step(policy.predict(obs)[0])
+    assert truncated and not terminated and info["is_success"]

@@ -19,6 +19,7 @@ each course with the steering as an action (``DriftCourse-v0``'s defaults):
 | {course}_friction_0.9 | as above, for the ramped courses | tire friction D x 0.9 |
 | random_four_wheel, figure8_four_wheel | as random and figure8 | the four-wheel model, on its own equilibria |
 | random_tenth_scale, figure8_tenth_scale | ``DriftCourseTenthScale-v0``'s random courses and its figure-eight | the 1/10-scale car |
+| figure8_57_tenth_scale | its ``course="figure8_57"``: XCAR's figure-eight, 1 m circles at 57 deg | the 1/10-scale car |
 
 Policies: ``course_controller`` (``drift_env.baselines.CourseController``: the sliding-mode
 torques of each leg's equilibrium, its steering as feed-forward plus our path feedback),
@@ -120,6 +121,7 @@ def suites() -> list[Suite]:
         Suite("figure8_four_wheel", course("figure8", model="four_wheel")),
         Suite("random_tenth_scale", dict(TENTH_SCALE_COURSE)),
         Suite("figure8_tenth_scale", tenth_scale_course("figure8")),
+        Suite("figure8_57_tenth_scale", tenth_scale_course("figure8_57")),
     ]
 
 

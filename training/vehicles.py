@@ -1,15 +1,19 @@
 """The 1/10-scale car (``VehicleParams.tenth_scale``): its parameters, its steady states beside
-the paper's, and the paper's controller in closed loop on it.
+the paper's, the controllers in closed loop on it, and its PPO policy against them.
 
-    python -m training.vehicles            # -> docs/vehicles.md, results/vehicles/metrics.csv (about a minute)
+    python -m training.vehicles            # -> docs/vehicles.md, results/vehicles/metrics.csv (about five minutes)
     python -m training.vehicles --episodes 10 --out /tmp/vehicles
+    python -m training.vehicles --keep runs/tenth_scale-K ...   # keep runs of --config tenth_scale
+    python -m training.vehicles --ship                         # ship the kept run of median validation
 
 The task is ``DriftCorneringTenthScale-v0``'s (``drift_env.scaling``: the paper's cases and the
 random family carried to the car's size). Closed-loop suites, 100 episodes each from the held-out
 seed 1,000,000 (the exact-start ones a single episode), for each plant (base, suspension,
-four-wheel) and for two control rates: the env's 100 Hz and 1 kHz. The controller keeps the
-paper's settings (LQR weights, lambda = 1000 1/s) and the scaled torque limit. Then the
-scheduled course controller on ``DriftCourseTenthScale-v0``'s random courses at both rates.
+four-wheel) and for two control rates: the env's 100 Hz and 1 kHz. The paper's controller keeps
+its settings (LQR weights, lambda = 1000 1/s) and the scaled torque limit; the torque LQR runs at
+the env's rate. Then the torque LQR by the front slip at the target, the scheduled course
+controller on ``DriftCourseTenthScale-v0``'s random courses at both rates, and the kept PPO runs
+(``results/vehicles/ppo/``) against the torque LQR.
 """
 
 from __future__ import annotations
@@ -395,6 +399,14 @@ def _success(rows: list[dict[str, Any]], model: str, controller: str = "sliding_
     return f"{shares['a']} of (a), {shares['b']} of (b) and {shares['random']} of the random family"
 
 
+def _tire_share(slip: float) -> float:
+    """The 1/10-scale car's tire force at combined slip ``slip`` over its peak (docs/model.md
+    section 3: D sin(C atan(B s - E (B s - atan(B s)))), whose peak is D when C > 1)."""
+    p = VehicleParams.tenth_scale()
+    bs = p.tire_b * slip
+    return math.sin(p.tire_c * math.atan(bs - p.tire_e * (bs - math.atan(bs))))
+
+
 def _completed(course_rows: list[dict[str, Any]], hz: float) -> str:
     row = next(r for r in course_rows if r["suite"] == f"random, {hz:.0f} Hz")
     return f"{row['completed'][0]:.0%}"
@@ -450,9 +462,9 @@ rate) and {k.torque:.3e} (torque).
 {keyword_table()}
 
 Its random families (targets and courses) keep only targets whose equilibrium has the front
-tire's combined slip at most {TENTH_SCALE_FRONT_SLIP:g} (`max_front_slip`, docs/model.md §16): the paper's
-family carried to this car puts many of its targets where its flat tire gives almost no more
-front force for more slip, and there the controllers below hold few of them. The torque LQR
+tire's combined slip at most {TENTH_SCALE_FRONT_SLIP:g} (`max_front_slip`, docs/model.md §16), where its flat
+tire gives {_tire_share(TENTH_SCALE_FRONT_SLIP):.1%} of its peak force and little more beyond: the paper's family
+carried to this car puts many of its targets there, and the controllers below hold few of them. The torque LQR
 (below) on {FRONT_SLIP_EPISODES} starts of the family without the bound, from seed {EVAL_SEED:,}, by the front
 slip at the episode's target:
 
@@ -544,10 +556,10 @@ RMS over the last second of the surviving episodes:
   times the control rate, and I_wR lambda / torque_limit, the share of the torque range it
   spends per rad/s of wheel-speed error, is {tenth:.2f} s/rad here against {paper:.2f} on the
   paper's car: each held torque overshoots the wheel speed it aims at.
-- At 1 kHz the same controller settles case (a) from every start and (b) from most, on the
-  single-track and suspension plants, with a mean torque near the equilibrium's: at 100 Hz the
-  loss is the hold, not the model. It loses most of the random family even at 1 kHz, where on
-  the paper's car it succeeds on every start (docs/results.md).
+- At 1 kHz the same controller succeeds on {_success(rows, "base", hz=1000.0)} on the
+  single-track plant, with a mean torque near the equilibrium's: at 100 Hz the loss is mostly
+  the hold, not the model. On the paper's car it succeeds on every start of the random family
+  (docs/results.md).
 - The small car's wheels are heavy for its size: I_w / (m r²) is {_wheel_ratio(VehicleParams.tenth_scale()):.3f} per axle
   against {_wheel_ratio(VehicleParams.paper()):.4f} on the paper's car, and at the scaled torque limit a wheel
   takes about {_spin_up(VehicleParams.tenth_scale(), TENTH_SCALE["torque_limit"]):.0f} ms to change its speed by its rolling speed, against
@@ -585,9 +597,13 @@ def _ppo_sentence(ppo_rows: list[dict[str, Any]]) -> str:
         for s in PPO_SUITES
     )
     base = ", ".join(f"{lqr[s]['success'][0]:.0%}" for s in PPO_SUITES)
+    errors = [("rms_dV", "dV", 4), ("rms_dbeta_deg", "dbeta", 3), ("rms_dr", "dr", 4)]
+    rms = ", ".join(f"{label} {ppo['random'][m][0]:.{d}f}" for m, label, d in errors)
+    rms_lqr = ", ".join(f"{lqr['random'][m][0]:.{d}f}" for m, _, d in errors)
     return (
         f"- PPO on top of the torque LQR succeeds on {shares} (IQM over {ppo['random']['runs']} runs), the "
-        f"torque LQR alone on {base}."
+        f"torque LQR alone on {base}. On the random family its final-second "
+        f"RMS errors are {rms} against the controller's {rms_lqr} (m/s, deg, rad/s)."
     )
 
 

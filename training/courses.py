@@ -66,9 +66,9 @@ from drift_env.envs.core import OBS_DIM, decode
 from drift_env.registration import COURSE_DEFAULTS, TENTH_SCALE_COURSE
 from drift_env.scaling import scaled_task
 from training.pages import IN_SOURCE_TREE, ROOT, write_results_block
-from training.records import median_trial, validation_score
+from training.records import median_trial, ship_policy, validation_score
 from training.rollout import EVAL_SEED, VALIDATION_SEED
-from training.stats import iqm_or_mean, iqm_or_mean_of_resamples, percentile_interval, stratified_resamples
+from training.stats import runs_estimate
 
 PAGE = ROOT / "docs" / "courses.md"
 COURSE_SUITES = (*COURSES, "random")
@@ -280,14 +280,7 @@ def summary(runs: list[dict[str, NDArray[np.float64]]]) -> dict[str, Any]:
     pooled over every transition."""
     row: dict[str, Any] = {"runs": len(runs)}
     for index, metric in enumerate(INTERVAL_METRICS):
-        if len(runs) == 1:
-            values = runs[0][metric][:, None]
-            resampled = stratified_resamples(values, seed=index).mean(axis=(1, 2))
-            row[metric] = (float(values.mean()), *percentile_interval(resampled))
-        else:
-            means = np.array([[run[metric].mean()] for run in runs])
-            resampled = iqm_or_mean_of_resamples(stratified_resamples(means, seed=index))
-            row[metric] = (iqm_or_mean(means), *percentile_interval(resampled))
+        row[metric] = runs_estimate([run[metric] for run in runs], seed=index)
     transitions, settled, time = (
         sum(float(run[k].sum()) for run in runs) for k in ("transitions", "settled", "settle_time")
     )
@@ -470,8 +463,6 @@ def recorded(records: Path) -> dict[str, list[Path]]:
 def ship(config: str, records: Path) -> Path:
     """Ships the recorded run of ``config`` with the median validation score (training.sweep's
     rule) as ``drift_env/policies/ppo_<config>``; returns its record folder."""
-    from training.train import ship_policy
-
     folders = recorded(records).get(config)
     if not folders:
         raise SystemExit(f"no records of {config} under {records}: run --record on its runs first")

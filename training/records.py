@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import csv
 import json
+import shutil
 from collections import defaultdict
 from dataclasses import dataclass
 from pathlib import Path
@@ -13,6 +14,7 @@ from typing import Any
 
 import numpy as np
 
+from drift_env.baselines import POLICY_DIR, POLICY_FILE
 from training.rollout import EPISODE_COLUMNS, exact_start_suites
 
 BASELINES = "baselines"
@@ -74,3 +76,22 @@ def read_episodes(path: Path) -> dict[tuple[str, str], dict[str, np.ndarray]]:
             for c in EPISODE_COLUMNS:
                 columns[(row["suite"], row["policy"])][c].append(float(row[c]))
     return {key: {c: np.array(v) for c, v in cols.items()} for key, cols in columns.items()}
+
+
+def ship_policy(run_dir: Path, name: str) -> None:
+    """Copies a run's best model (as arrays, and as the SB3 zip with its normalisation for
+    fine-tuning) and its records into drift_env/policies/."""
+    POLICY_DIR.mkdir(exist_ok=True)
+    shutil.copy(run_dir / POLICY_FILE, POLICY_DIR / f"ppo_{name}.npz")
+    shutil.copy(run_dir / "best_model.zip", POLICY_DIR / f"ppo_{name}.zip")
+    shutil.copy(run_dir / "vecnormalize.pkl", POLICY_DIR / f"ppo_{name}_vecnormalize.pkl")
+    for extra in (
+        "learning_curve.csv",
+        "learning_curve.png",
+        "config.json",
+        "command.txt",
+        "versions.json",
+        "throughput.json",
+    ):
+        shutil.copy(run_dir / extra, POLICY_DIR / f"ppo_{name}_{extra}")
+    print(f"shipped {run_dir / 'best_model.zip'} as {POLICY_DIR / f'ppo_{name}.zip'}")

@@ -59,3 +59,16 @@ def iqm_or_mean_of_resamples(samples: np.ndarray) -> np.ndarray:
 
     flat = samples.reshape(len(samples), -1)
     return stats.trim_mean(flat, 0.25, axis=1) if samples.shape[1] >= IQM_MIN_RUNS else flat.mean(axis=1)
+
+
+def runs_estimate(runs: list[np.ndarray], seed: int) -> tuple[float, float, float]:
+    """(estimate, low, high) of one metric from its per-episode values in each run (NaN, no value,
+    left out): for one run the mean over its episodes with the bootstrap over them, for several
+    the IQM (the mean below IQM_MIN_RUNS) of the runs' means with the bootstrap over the runs."""
+    if len(runs) == 1:
+        values = runs[0][np.isfinite(runs[0])][:, None]
+        resampled = stratified_resamples(values, seed=seed).mean(axis=(1, 2))
+        return (float(values.mean()), *percentile_interval(resampled))
+    means = np.array([[np.nanmean(run)] for run in runs])
+    resampled = iqm_or_mean_of_resamples(stratified_resamples(means, seed=seed))
+    return (iqm_or_mean(means), *percentile_interval(resampled))

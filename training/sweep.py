@@ -54,6 +54,7 @@ from typing import Any
 
 import numpy as np
 
+from drift_env.baselines import POLICY_DIR
 from training.configs import CONFIGS, SHIPPED_CONFIGS, SWEEP_CONFIGS
 from training.records import (
     BASELINES,
@@ -61,6 +62,7 @@ from training.records import (
     median_trial,
     read_episodes,
     read_record,
+    ship_policy,
     validation_score,
     write_episodes,
     write_record,
@@ -198,8 +200,6 @@ def run_baselines(out: Path, settings: SweepSettings) -> str:
 def ship_median(config: str, folders: list[Path]) -> None:
     """Ships the median trial of a config. Its model is local (git keeps only the records), so
     where it is missing the shipped policy must already be that trial's."""
-    from training.train import POLICY_DIR, ship_policy
-
     chosen = median_trial(folders)
     score = f"median validation score {validation_score(chosen):.2f}"
     if (chosen / "best_model.zip").exists():

@@ -29,9 +29,9 @@ from pathlib import Path
 
 import numpy as np
 
-from drift_env.baselines import POLICY_DIR, POLICY_FILE
 from training.configs import CONFIGS, TrainConfig
 from training.export import export_run
+from training.records import ship_policy
 
 ROOT = Path(__file__).resolve().parent.parent
 RECORDED_PACKAGES = ("drift-env", "numpy", "torch", "gymnasium", "stable-baselines3")
@@ -286,25 +286,6 @@ def train(
     if ship:
         ship_policy(run_dir, config.name)
     return run_dir
-
-
-def ship_policy(run_dir: Path, name: str) -> None:
-    """Copies a run's best model (as arrays, and as the SB3 zip with its normalisation for
-    fine-tuning) and its records into drift_env/policies/."""
-    POLICY_DIR.mkdir(exist_ok=True)
-    shutil.copy(run_dir / POLICY_FILE, POLICY_DIR / f"ppo_{name}.npz")
-    shutil.copy(run_dir / "best_model.zip", POLICY_DIR / f"ppo_{name}.zip")
-    shutil.copy(run_dir / "vecnormalize.pkl", POLICY_DIR / f"ppo_{name}_vecnormalize.pkl")
-    for extra in (
-        "learning_curve.csv",
-        "learning_curve.png",
-        "config.json",
-        "command.txt",
-        "versions.json",
-        "throughput.json",
-    ):
-        shutil.copy(run_dir / extra, POLICY_DIR / f"ppo_{name}_{extra}")
-    print(f"shipped {run_dir / 'best_model.zip'} as {POLICY_DIR / f'ppo_{name}.zip'}")
 
 
 def key_values(option: str, items: list[str]) -> dict[str, object]:

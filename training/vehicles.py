@@ -38,9 +38,9 @@ from drift_env.scaling import TENTH_SCALE_FRONT_SLIP, Similarity, scaled_case
 from drift_env.scenarios import PAPER_CASES
 from training import courses
 from training.pages import IN_SOURCE_TREE, ROOT
-from training.records import median_trial
+from training.records import median_trial, ship_policy, write_episodes
 from training.rollout import EVAL_SEED, VALIDATION_SEED, episode_metrics, metrics, run_batch
-from training.stats import iqm_or_mean, iqm_or_mean_of_resamples, percentile_interval, stratified_resamples
+from training.stats import percentile_interval, runs_estimate, stratified_resamples
 
 PAGE = ROOT / "docs" / "vehicles.md"
 OUT = ROOT / "results" / "vehicles"
@@ -193,11 +193,7 @@ def keep_run(run_dir: Path, episodes: int) -> Path:
     run = {"config": PPO_CONFIG, "seed": config["seed"], "run_dir": str(run_dir)}
     (folder / "run.json").write_text(json.dumps(run, indent=1) + "\n")
     ep = run_batch(policy_of_run(folder), _suite_kwargs("random"), episodes, VALIDATION_SEED)
-    with open(folder / "validation.csv", "w", newline="") as f:
-        w = csv.writer(f)
-        w.writerow(["episode", "return", "success"])
-        for i, (ret, ok) in enumerate(zip(ep.rewards.sum(axis=0), ep.success, strict=True)):
-            w.writerow([i, f"{ret:.6f}", int(ok)])
+    write_episodes(folder / "validation.csv", {("random", f"ppo_{PPO_CONFIG}"): episode_metrics(ep)})
     return folder
 
 
@@ -241,18 +237,10 @@ def _scores(policies: list[Any], kwargs: dict[str, Any], episodes: int) -> dict[
     """Each metric as (estimate, low, high): over the starts for one policy, else the IQM over the
     policies' means with the interval over the policies. RMS over the surviving episodes."""
     per_policy = [episode_metrics(run_batch(p, kwargs, episodes, EVAL_SEED)) for p in policies]
-    out = {}
-    for index, metric in enumerate(PPO_METRICS):
-        if len(policies) == 1:
-            values = per_policy[0][metric].astype(float)
-            values = values[np.isfinite(values)][:, None]
-            resampled = stratified_resamples(values, seed=index).mean(axis=(1, 2))
-            out[metric] = (float(values.mean()), *percentile_interval(resampled))
-        else:
-            means = np.array([[np.nanmean(m[metric].astype(float))] for m in per_policy])
-            resampled = iqm_or_mean_of_resamples(stratified_resamples(means, seed=index))
-            out[metric] = (iqm_or_mean(means), *percentile_interval(resampled))
-    return out
+    return {
+        metric: runs_estimate([m[metric].astype(float) for m in per_policy], seed=index)
+        for index, metric in enumerate(PPO_METRICS)
+    }
 
 
 def ppo_table(rows: list[dict[str, Any]]) -> str:
@@ -622,8 +610,6 @@ def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
         for run_dir in args.keep or []:
             print(f"kept {keep_run(run_dir, args.episodes)}")
         if args.ship:
-            from training.train import ship_policy
-
             chosen = median_trial(kept_runs())
             ship_policy(Path(json.loads((chosen / "run.json").read_text())["run_dir"]), PPO_CONFIG)
         return []

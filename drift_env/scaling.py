@@ -93,13 +93,17 @@ TENTH_SCALE_COURSES: dict[str, tuple[str, list[dict[str, float]]]] = {
 def own_courses(params: Any) -> dict[str, tuple[str, list[dict[str, float]]]]:
     """The named courses of ``params``'s car beyond the paper car's: ``TENTH_SCALE_COURSES`` for
     the 1/10-scale car, none for any other."""
-    return TENTH_SCALE_COURSES if params_of(params) == VehicleParams.tenth_scale() else {}
+    return TENTH_SCALE_COURSES if _is_tenth_scale(params) else {}
 
 
 def front_slip_bound(params: Any) -> float | None:
     """The car's ``max_front_slip`` for its scaled families: ``TENTH_SCALE_FRONT_SLIP`` for the
     1/10-scale car, None (no bound, the paper's family) for any other."""
-    return TENTH_SCALE_FRONT_SLIP if params_of(params) == VehicleParams.tenth_scale() else None
+    return TENTH_SCALE_FRONT_SLIP if _is_tenth_scale(params) else None
+
+
+def _is_tenth_scale(params: Any) -> bool:
+    return params_of(params) == VehicleParams.tenth_scale()
 
 
 def _field_default(name: str) -> Any:

@@ -85,13 +85,12 @@ def _front_slips(env_kwargs, episodes=60):
     venv = DriftCorneringVectorEnv(num_envs=episodes, **env_kwargs)
     venv.reset(seed=11)
     _, _, _, _, info = venv.step(np.zeros((episodes, 2), np.float32))
-    params = env_kwargs["params"]
+    assert env_kwargs["params"] == "tenth_scale"
     slips = []
     for speed, sideslip, yaw_rate in info["target"][:, :3]:
         eq = drifting_equilibrium(speed / yaw_rate, speed, sideslip, VehicleParams.tenth_scale())
         assert eq.front_slip == math.hypot(eq.slip_front, eq.lateral_slip_front)
         slips.append(eq.front_slip)
-    assert params == "tenth_scale"
     return np.array(slips)
 
 

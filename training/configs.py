@@ -84,6 +84,9 @@ class TrainConfig:
         return replace(self, **changes)
 
 
+# The narrow reward of the precision configs (see NARROW_REWARD), on V, beta, r.
+NARROW_REWARD_SCALE = (0.1, math.radians(1.0), 0.04)
+
 NOMINAL = TrainConfig(name="nominal")
 DOMAIN_RANDOMISED = TrainConfig(name="domain_randomised", env_kwargs=dict(DOMAIN_RANDOMISED_ENV_KWARGS))
 # Every randomisation axis (drift_env.registration.SIM_TO_REAL), for transfer to other plants.
@@ -106,7 +109,7 @@ TENTH_SCALE_POLICY = replace(
     total_timesteps=1_000_000,
     env_kwargs={
         **TENTH_SCALE_NOMINAL.env_kwargs,
-        "reward_narrow_scale": Similarity.of(VehicleParams.tenth_scale()).state((0.1, math.radians(1.0), 0.04)),
+        "reward_narrow_scale": Similarity.of(VehicleParams.tenth_scale()).state(NARROW_REWARD_SCALE),
     },
 )
 SMOKE = TrainConfig(
@@ -126,7 +129,7 @@ RESIDUAL = TrainConfig(name="residual", residual_scale=0.2)
 # so that a steady offset inside the band still costs reward.
 NARROW_REWARD = TrainConfig(
     name="narrow_reward",
-    env_kwargs={**NOMINAL_ENV_KWARGS, "reward_narrow_scale": (0.1, math.radians(1.0), 0.04)},
+    env_kwargs={**NOMINAL_ENV_KWARGS, "reward_narrow_scale": NARROW_REWARD_SCALE},
 )
 # Both: the correction of the controller, rewarded for staying inside the band.
 RESIDUAL_NARROW_REWARD = replace(NARROW_REWARD, name="residual_narrow_reward", residual_scale=0.2)

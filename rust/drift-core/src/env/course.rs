@@ -189,6 +189,8 @@ pub struct Course {
     pub legs: Vec<Leg>,
     /// The arcs, end to end: the legs, and the ramps between them.
     pub arcs: Vec<Arc>,
+    /// [`Course::nominal_duration`], summed once: an episode's step limit reads it every step.
+    nominal_duration: f64,
 }
 
 /// Longest course (legs), so that a course's size is bounded.
@@ -248,7 +250,8 @@ impl Course {
             offset += arc.length;
             arcs.push(arc);
         }
-        Self { legs, arcs }
+        let nominal_duration = arcs.iter().map(|a| a.length / a.leg.speed).sum();
+        Self { legs, arcs, nominal_duration }
     }
 
     /// A random course of `family` (retrying a leg while it, or the ramp into it, has no
@@ -312,7 +315,7 @@ impl Course {
 
     /// The time the course takes at its targets' speeds, s.
     pub fn nominal_duration(&self) -> f64 {
-        self.arcs.iter().map(|a| a.length / a.leg.speed).sum()
+        self.nominal_duration
     }
 
     /// Control steps of `dt` s before an episode on this course truncates: `floor_steps` (the

@@ -24,6 +24,8 @@ from drift_env.envs.config import (
     DEFAULT_COURSE_FAMILY,
     DEFAULT_RANDOM_FAMILY,
     DEFAULT_START_NOISE,
+    DEFAULT_TRANSITION_RAMP,
+    FAMILY_BOUNDS,
     DriftConfig,
     params_of,
 )
@@ -33,7 +35,8 @@ from drift_env.scenarios import PAPER_CASES, SUCCESS_BAND
 
 @dataclass(frozen=True)
 class Similarity:
-    """Factors from the paper's car to ``car``: length, speed, yaw rate and torque."""
+    """Factors from the paper's car to ``car``: length, speed, yaw rate and torque (and time, one
+    over the yaw rate's)."""
 
     length: float
     speed: float
@@ -51,6 +54,10 @@ class Similarity:
             return p.mass * p.gravity * p.tire_d * p.wheel_radius_rear
 
         return cls(length, speed, speed / length, torque_scale(car) / torque_scale(paper))
+
+    @property
+    def time(self) -> float:
+        return 1.0 / self.yaw_rate
 
     def state(self, values: tuple[float, ...]) -> tuple[float, float, float]:
         """(V, beta, r) quantities (a band, sigmas) at the car's scale."""
@@ -106,6 +113,14 @@ def _is_tenth_scale(params: Any) -> bool:
     return params_of(params) == VehicleParams.tenth_scale()
 
 
+def _family_at_scale(k: Similarity, family: dict[str, Any], params: Any) -> dict[str, Any]:
+    """A default family at the car's scale with the car's front-slip bound; the other bounds are
+    left to the config's defaults (those of the targets' equations)."""
+    scaled = {key: value for key, value in k.family(family).items() if key not in FAMILY_BOUNDS}
+    bound = front_slip_bound(params)
+    return scaled if bound is None else {**scaled, "max_front_slip": bound}
+
+
 def _field_default(name: str) -> Any:
     return DriftConfig.__dataclass_fields__[name].default
 
@@ -119,7 +134,7 @@ def scaled_keywords(params: Any) -> dict[str, Any]:
     speed, sideslip, yaw_rate = k.state((noise["speed"], noise["sideslip"], noise["yaw_rate"]))
     return {
         "params": params,
-        "random_family": {**k.family(DEFAULT_RANDOM_FAMILY), "max_front_slip": front_slip_bound(params)},
+        "random_family": _family_at_scale(k, DEFAULT_RANDOM_FAMILY, params),
         "torque_limit": _field_default("torque_limit") * k.torque,
         "start_noise": {"speed": speed, "sideslip": sideslip, "yaw_rate": yaw_rate},
         "reward_narrow_scale": k.state(_field_default("reward_narrow_scale")),
@@ -130,15 +145,17 @@ def scaled_keywords(params: Any) -> dict[str, Any]:
 
 
 def scaled_course_keywords(params: Any) -> dict[str, Any]:
-    """``scaled_keywords`` plus the random course family, corridor and path-reward scale of
-    ``DriftCourse-v0`` at ``params``'s scale (the named courses are the paper car's)."""
+    """``scaled_keywords`` plus the random course family, corridor, transition ramp (a time:
+    its length scales as the car's) and path-reward scale of ``DriftCourse-v0`` at ``params``'s
+    scale (the named courses are the paper car's)."""
     k = Similarity.of(params_of(params))
     keywords = scaled_keywords(params)
     del keywords["random_family"]
     return {
         **keywords,
-        "course_family": {**k.family(DEFAULT_COURSE_FAMILY), "max_front_slip": front_slip_bound(params)},
+        "course_family": _family_at_scale(k, DEFAULT_COURSE_FAMILY, params),
         "corridor": DEFAULT_CORRIDOR * k.length,
+        "transition_ramp": DEFAULT_TRANSITION_RAMP * k.time,
         "reward_path_scale": _field_default("reward_path_scale") * k.length,
     }
 

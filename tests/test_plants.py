@@ -15,7 +15,7 @@ import drift_env
 from drift_env import VehicleParams, drifting_equilibrium, steady_states
 from drift_env.baselines import CourseController, SlidingModePolicy, TorqueLqrPolicy
 from drift_env.envs import DriftCorneringEnv
-from drift_env.envs.config import COURSES, DriftConfig
+from drift_env.envs.config import COURSES, FOUR_WHEEL_REAR_SPIN, DriftConfig
 from drift_env.envs.core import decode
 from drift_env.errors import InvalidArgumentError, NoSteadyStateError
 from drift_env.registration import TENTH_SCALE, TENTH_SCALE_COURSE
@@ -73,15 +73,43 @@ def test_no_four_wheel_steady_state_is_a_typed_error():
 @pytest.mark.parametrize("scenario", ["a", "b", "random"])
 def test_the_controller_for_the_four_wheel_plant_holds_its_drifts(scenario):
     """docs/vehicles.md: the single track's controller missed the band on (a) and (b) of the
-    four-wheel plant from every start; designed on its own equilibria it holds them, and most
-    of the random family (88-90 % of held-out starts measured, short of the 90 % aimed at)."""
+    four-wheel plant from every start; designed on its own equilibria it holds them and at
+    least 90 % of the random family (its rear wheels spinning at most ``FOUR_WHEEL_REAR_SPIN``
+    times their free-rolling speed)."""
     kwargs = {"model": "four_wheel", "scenario": scenario}
     policy = SlidingModePolicy.for_env(gym.make("DriftCornering-v0", **kwargs))
     assert policy.model == "four_wheel"
     episodes = run_batch(policy, kwargs, 200 if scenario == "random" else 100, HELD_OUT_SEED)
-    assert episodes.success.mean() >= (0.85 if scenario == "random" else 0.95)
+    assert episodes.success.mean() >= (0.9 if scenario == "random" else 0.95)
     mismatched = run_batch(SlidingModePolicy("paper"), {**kwargs, "target_model": "base"}, 50, HELD_OUT_SEED)
     assert mismatched.success.mean() < episodes.success.mean() - 0.3
+
+
+def _rear_spins(env_kwargs, episodes=100):
+    """The rear wheels' spin at the target equilibrium of each of ``episodes`` resets."""
+    venv = drift_env.envs.DriftCorneringVectorEnv(num_envs=episodes, **env_kwargs)
+    venv.reset(seed=HELD_OUT_SEED)
+    _, _, _, _, info = venv.step(np.zeros((episodes, 2), np.float32))
+    spins = []
+    for (speed, sideslip, yaw_rate, _, omega_rear), steering in zip(info["target"], info["steering"], strict=True):
+        eqs = steady_states(speed / yaw_rate, speed, sideslip, VehicleParams.paper(), model=venv.config.targets_on)
+        eq = min(eqs, key=lambda e: abs(e.steering - steering))
+        assert eq.rear_spin == pytest.approx(omega_rear * eq.params.wheel_radius_rear / (speed * math.cos(sideslip)))
+        spins.append(eq.rear_spin)
+    return np.array(spins)
+
+
+def test_the_four_wheel_targets_keep_the_rear_wheels_within_their_spin_bound():
+    """On the four-wheel model's own targets the random families bound the rear wheels' spin
+    (the single track's targets and the paper's family keep none); without the bound the same
+    family draws targets beyond it."""
+    assert DriftConfig(model="four_wheel")._random_family()["max_rear_spin"] == FOUR_WHEEL_REAR_SPIN
+    assert DriftConfig(model="four_wheel", course="random")._course_family()["max_rear_spin"] == FOUR_WHEEL_REAR_SPIN
+    assert DriftConfig(model="four_wheel", target_model="base")._random_family()["max_rear_spin"] is None
+    assert DriftConfig()._course_family()["max_rear_spin"] is None
+    assert _rear_spins({"model": "four_wheel"}).max() <= FOUR_WHEEL_REAR_SPIN
+    unbounded = {"model": "four_wheel", "random_family": {"max_rear_spin": None}}
+    assert _rear_spins(unbounded).max() > FOUR_WHEEL_REAR_SPIN
 
 
 def test_for_env_reads_the_config_through_wrappers_and_vector_envs():
@@ -139,6 +167,21 @@ def test_the_tenth_scale_course_env_drives_the_named_courses_at_its_size(name):
     assert gym.make("DriftCourseTenthScale-v0").unwrapped.config == DriftConfig(**TENTH_SCALE_COURSE)
     with pytest.raises(InvalidArgumentError, match="course"):
         scaled_course("no_such_course", "tenth_scale")
+
+
+@pytest.mark.parametrize("course", ["random", "figure8"])
+def test_the_course_controller_completes_the_small_cars_courses(course):
+    """docs/vehicles.md: ``CourseController.for_env`` completes at least 90 % of held-out random
+    courses of DriftCourseTenthScale-v0 and of its figure-eight, whose transition ramp is the
+    paper car's carried to its time scale (an S-bend as long in car lengths as the paper car's)."""
+    from training import courses
+
+    env = gym.make("DriftCourseTenthScale-v0", course=course)
+    config = env.unwrapped.config
+    assert config.transition_ramp == pytest.approx(2.0 / Similarity.of(VehicleParams.tenth_scale()).yaw_rate)
+    suite = courses.Suite(course, dict(config.__dict__))
+    result = courses.run_suite(CourseController.for_env(env), suite, 30, HELD_OUT_SEED)
+    assert result["completed"].mean() >= 0.9
 
 
 @pytest.mark.parametrize("model", ["base", "four_wheel"])

@@ -14,7 +14,13 @@ from gymnasium.utils.env_checker import check_env
 from drift_env import VehicleParams, drifting_equilibrium, steady_states
 from drift_env.baselines import SlidingModePolicy
 from drift_env.envs import DriftCorneringEnv
-from drift_env.envs.config import DEFAULT_COURSE_FAMILY, DEFAULT_RANDOM_FAMILY, DEFAULT_START_NOISE, DriftConfig
+from drift_env.envs.config import (
+    DEFAULT_COURSE_FAMILY,
+    DEFAULT_RANDOM_FAMILY,
+    DEFAULT_START_NOISE,
+    DEFAULT_TRANSITION_RAMP,
+    DriftConfig,
+)
 from drift_env.errors import InvalidArgumentError, InvalidParameterError
 from drift_env.registration import TENTH_SCALE
 from drift_env.scaling import (
@@ -57,11 +63,13 @@ def test_the_paper_car_scales_to_itself():
     k = Similarity.of(VehicleParams.paper())
     assert (k.length, k.speed, k.yaw_rate, k.torque) == (1.0, 1.0, 1.0, 1.0)
     kw = scaled_keywords("paper")
-    assert kw["random_family"] == DEFAULT_RANDOM_FAMILY
+    assert DriftConfig(**kw)._random_family() == DEFAULT_RANDOM_FAMILY
     assert kw["start_noise"] == DEFAULT_START_NOISE
     assert kw["torque_limit"] == DriftConfig.torque_limit
     assert kw["success_band"] == SUCCESS_BAND
-    assert scaled_course_keywords("paper")["course_family"] == DEFAULT_COURSE_FAMILY
+    course = scaled_course_keywords("paper")
+    assert DriftConfig(**course, course="random")._course_family() == DEFAULT_COURSE_FAMILY
+    assert course["transition_ramp"] == DEFAULT_TRANSITION_RAMP
     assert scaled_case("b", "paper") == PAPER_CASES["b"].triple
 
 
@@ -107,11 +115,12 @@ def test_the_small_cars_targets_keep_the_front_tire_within_its_bound():
 
 
 @pytest.mark.parametrize("family", ["random_family", "course_family"])
+@pytest.mark.parametrize("key", ["max_front_slip", "max_rear_spin"])
 @pytest.mark.parametrize("bound", [0.0, -0.3, "0.3", math.inf])
-def test_a_bad_front_slip_bound_names_itself(family, bound):
+def test_a_bad_family_bound_names_itself(family, key, bound):
     kwargs = {"course": "random"} if family == "course_family" else {}
-    with pytest.raises(InvalidArgumentError, match=f"{family}\\['max_front_slip'\\] must be None or a positive"):
-        DriftConfig(**kwargs, **{family: {"max_front_slip": bound}}).core_settings()
+    with pytest.raises(InvalidArgumentError, match=f"{family}\\['{key}'\\] must be None or a positive"):
+        DriftConfig(**kwargs, **{family: {key: bound}}).core_settings()
 
 
 @pytest.mark.parametrize("model", ["base", "suspension", "four_wheel"])

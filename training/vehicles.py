@@ -11,9 +11,11 @@ random family carried to the car's size). Closed-loop suites, 100 episodes each 
 seed 1,000,000 (the exact-start ones a single episode), for each plant (base, suspension,
 four-wheel) and for two control rates: the env's 100 Hz and 1 kHz. The paper's controller keeps
 its settings (LQR weights, lambda = 1000 1/s) and the scaled torque limit; the torque LQR runs at
-the env's rate. Then the torque LQR by the front slip at the target, the scheduled course
-controller on ``DriftCourseTenthScale-v0``'s random courses at both rates, and the kept PPO runs
-(``results/vehicles/ppo/``) against the torque LQR.
+the env's rate; the paper's design with its weights carried to the car at 1 kHz and more
+torque. The paper's car on the four-wheel plant. Then the torque LQR by the front slip at the
+target, both controllers by the rear spin on the four-wheel family, the scheduled course
+controller on ``DriftCourseTenthScale-v0``'s random courses at both rates and its
+figure-eights, and the kept PPO runs (``results/vehicles/ppo/``) against the torque LQR.
 """
 
 from __future__ import annotations
@@ -25,14 +27,15 @@ import json
 import math
 import shutil
 import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from drift_env import VehicleParams, drifting_equilibrium, steady_states
+from drift_env import SlidingModeController, VehicleParams, drifting_equilibrium, steady_states
 from drift_env.baselines import POLICY_FILE, SlidingModePolicy, TorqueLqrPolicy, policy_of_run, sliding_stiffness
-from drift_env.envs.config import DriftConfig, params_of
+from drift_env.envs.config import DEFAULT_TRANSITION_RAMP, FOUR_WHEEL_REAR_SPIN, DriftConfig, params_of
 from drift_env.registration import TENTH_SCALE, TENTH_SCALE_COURSE
 from drift_env.scaling import TENTH_SCALE_FRONT_SLIP, Similarity, scaled_case
 from drift_env.scenarios import PAPER_CASES
@@ -78,11 +81,13 @@ CONTROLLERS: dict[str, type[SlidingModePolicy] | type[TorqueLqrPolicy]] = {
 
 
 def closed_loop_row(
-    kwargs: dict[str, Any], episodes: int, controller: str = "sliding_mode", **labels: Any
+    kwargs: dict[str, Any], episodes: int, controller: str = "sliding_mode", policy: Any = None, **labels: Any
 ) -> dict[str, Any]:
-    """``controller``'s ``for_env`` on ``episodes`` episodes of the env of ``kwargs`` from
-    ``EVAL_SEED``: success and survival with intervals over the starts, the RMS errors."""
-    policy = CONTROLLERS[controller].for_env(DriftConfig(**kwargs))
+    """``controller``'s ``for_env`` (or ``policy``, labelled ``controller``) on ``episodes``
+    episodes of the env of ``kwargs`` from ``EVAL_SEED``: success and survival with intervals
+    over the starts, the RMS errors."""
+    if policy is None:
+        policy = CONTROLLERS[controller].for_env(DriftConfig(**kwargs))
     ep = run_batch(policy, kwargs, episodes, EVAL_SEED)
     per_episode, summary = episode_metrics(ep), metrics(ep)
     row: dict[str, Any] = {"controller": controller, **labels, "episodes": episodes}
@@ -108,41 +113,101 @@ def run(episodes: int) -> list[dict[str, Any]]:
     return rows
 
 
-FOUR_WHEEL_SUITES = ("a", "b", "random")
-# Bins of the front tire's combined slip at the target (docs/model.md section 16).
-FRONT_SLIP_BINS = (0.0, 0.15, 0.3, 0.45, 0.6, math.inf)
-FRONT_SLIP_EPISODES = 300
+# The scaled torque limit times these, for the paper's design with its weights carried to the car.
+TORQUE_HEADROOM = (1.0, 3.0, 10.0)
 
 
-def run_front_slip(episodes: int = FRONT_SLIP_EPISODES) -> list[dict[str, Any]]:
-    """Why the small car's family bounds the front tire's slip: the torque LQR on ``episodes``
-    starts of the family without the bound (single-track plant, 100 Hz, from ``EVAL_SEED``),
-    its success by the front slip of each episode's target equilibrium."""
-    family = {**TENTH_SCALE["random_family"], "max_front_slip": None}
-    kwargs = {**TENTH_SCALE, "random_family": family}
-    ep = run_batch(TorqueLqrPolicy.for_env(DriftConfig(**kwargs)), kwargs, episodes, EVAL_SEED)
-    car = VehicleParams.tenth_scale()
-    slips = np.array(
-        [
-            drifting_equilibrium(speed / yaw_rate, speed, sideslip, car).front_slip
-            for speed, sideslip, yaw_rate in ep.targets[0, :, :3]
-        ]
-    )
+def run_torque_headroom(episodes: int) -> list[dict[str, Any]]:
+    """What the paper's design needs on the small car: its LQR weights carried by similarity
+    (the paper's weights on V and r over the speed and yaw-rate factors squared, the rest
+    kept), at 1 kHz, with the env's and the controller's torque limit the scaled one times each
+    of ``TORQUE_HEADROOM``; single-track plant, the suites with a start distribution."""
+    car, k = VehicleParams.tenth_scale(), Similarity.of(VehicleParams.tenth_scale())
+    q_speed, q_sideslip, q_yaw_rate = SlidingModeController(drifting_equilibrium(*PAPER_CASES["a"].triple)).q
+    q = (q_speed / k.speed**2, q_sideslip, q_yaw_rate / k.yaw_rate**2)
     rows = []
-    for low, high in itertools.pairwise(FRONT_SLIP_BINS):
-        inside = (slips >= low) & (slips < high)
-        values = ep.success[inside].astype(float)[:, None]
-        interval = percentile_interval(stratified_resamples(values, seed=0).mean(axis=(1, 2)))
-        rows.append({"low": low, "high": high, "targets": int(inside.sum()), "success": (values.mean(), *interval)})
+    for factor in TORQUE_HEADROOM:
+        limit = TENTH_SCALE["torque_limit"] * factor
+        policy = SlidingModePolicy(car, limit, q=q)
+        for name, change, fixed_episodes in suites():
+            if fixed_episodes is None:
+                kwargs = {**TENTH_SCALE, **change, "control_hz": 1000.0, "torque_limit": limit}
+                label = f"base, torque limit x{factor:g}"
+                rows.append(
+                    closed_loop_row(
+                        kwargs,
+                        episodes,
+                        "sliding_mode, similar weights",
+                        policy,
+                        control_hz=1000.0,
+                        model=label,
+                        suite=name,
+                    )
+                )
     return rows
 
 
-def front_slip_table(rows: list[dict[str, Any]]) -> str:
-    lines = ["| front slip at the target | targets | share | torque LQR success |", "|---|---|---|---|"]
+FOUR_WHEEL_SUITES = ("a", "b", "random")
+# Bins of the front tire's combined slip at the target (docs/model.md section 16) and of the
+# rear wheels' spin (section 15).
+FRONT_SLIP_BINS = (0.0, 0.15, 0.3, 0.45, 0.6, math.inf)
+REAR_SPIN_BINS = (1.0, 3.0, 6.0, 10.0, 20.0, math.inf)
+BIN_EPISODES = 300
+
+
+def success_by_bin(
+    kwargs: dict[str, Any], controllers: tuple[str, ...], quantity: str, bins: tuple[float, ...]
+) -> list[dict[str, Any]]:
+    """Why a family is bounded: each of ``controllers`` on ``BIN_EPISODES`` starts of the env of
+    ``kwargs`` (a family without the bound, 100 Hz, from ``EVAL_SEED``), its success by
+    ``quantity`` (an ``Equilibrium`` property) of each episode's target equilibrium."""
+    config = DriftConfig(**kwargs)
+    episodes = {
+        name: run_batch(CONTROLLERS[name].for_env(config), kwargs, BIN_EPISODES, EVAL_SEED) for name in controllers
+    }
+    targets = next(iter(episodes.values())).targets[0, :, :3]
+    values = np.array(
+        [
+            getattr(drifting_equilibrium(v / r, v, beta, config.vehicle, model=config.targets_on), quantity)
+            for v, beta, r in targets
+        ]
+    )
+    rows = []
+    for low, high in itertools.pairwise(bins):
+        inside = (values >= low) & (values < high)
+        row: dict[str, Any] = {"low": low, "high": high, "targets": int(inside.sum())}
+        for name, ep in episodes.items():
+            success = ep.success[inside].astype(float)[:, None]
+            row[name] = (success.mean(), *percentile_interval(stratified_resamples(success, seed=0).mean(axis=(1, 2))))
+        rows.append(row)
+    return rows
+
+
+def run_front_slip() -> list[dict[str, Any]]:
+    """The torque LQR on the small car's family without its front-slip bound."""
+    kwargs = {**TENTH_SCALE, "random_family": {**TENTH_SCALE["random_family"], "max_front_slip": None}}
+    return success_by_bin(kwargs, ("torque_lqr",), "front_slip", FRONT_SLIP_BINS)
+
+
+def run_rear_spin() -> list[dict[str, Any]]:
+    """Both controllers on the paper car's four-wheel family without its rear-spin bound."""
+    kwargs = {"model": "four_wheel", "random_family": {"max_rear_spin": None}}
+    return success_by_bin(kwargs, ("sliding_mode", "torque_lqr"), "rear_spin", REAR_SPIN_BINS)
+
+
+def bin_table(rows: list[dict[str, Any]], quantity: str) -> str:
+    names = [name for name in CONTROLLERS if name in rows[0]]
+    lines = [
+        f"| {quantity} at the target | targets | share | "
+        + " | ".join(f"{n.replace('_', ' ')} success" for n in names)
+        + " |",
+        "|---" * (3 + len(names)) + "|",
+    ]
     total = sum(r["targets"] for r in rows)
     for r in rows:
         span = f"{r['low']:g} or more" if math.isinf(r["high"]) else f"{r['low']:g} to {r['high']:g}"
-        lines.append(f"| {span} | {r['targets']} | {r['targets'] / total:.0%} | {_cell(r['success'])} |")
+        cells = " | ".join(_cell(r[n]) if r["targets"] else "–" for n in names)
+        lines.append(f"| {span} | {r['targets']} | {r['targets'] / total:.0%} | {cells} |")
     return "\n".join(lines)
 
 
@@ -159,13 +224,14 @@ def run_four_wheel(episodes: int) -> list[dict[str, Any]]:
 
 
 def run_courses(episodes: int) -> list[dict[str, Any]]:
-    """The scheduled course controller on ``DriftCourseTenthScale-v0``'s random courses, at each
-    control rate: training.courses' metrics and table rows."""
+    """The scheduled course controller on ``DriftCourseTenthScale-v0``'s random courses at each
+    control rate and on its two figure-eights at 100 Hz: training.courses' metrics and table rows."""
+    named = [(f"{name}, 100 Hz", courses.tenth_scale_course(name)) for name in ("figure8", "figure8_57")]
+    random = [(f"random, {hz:.0f} Hz", {**TENTH_SCALE_COURSE, "control_hz": hz}) for hz in CONTROL_RATES]
     rows = []
-    for hz in CONTROL_RATES:
-        suite = courses.Suite(f"random, {hz:.0f} Hz", {**TENTH_SCALE_COURSE, "control_hz": hz})
-        run = courses.run_suite("course_controller", suite, episodes)
-        rows.append({"suite": suite.name, "policy": "course_controller", **courses.summary([run])})
+    for name, kwargs in random + named:
+        run = courses.run_suite("course_controller", courses.Suite(name, kwargs), episodes)
+        rows.append({"suite": name, "policy": "course_controller", **courses.summary([run])})
     return rows
 
 
@@ -395,8 +461,8 @@ def _tire_share(slip: float) -> float:
     return math.sin(p.tire_c * math.atan(bs - p.tire_e * (bs - math.atan(bs))))
 
 
-def _completed(course_rows: list[dict[str, Any]], hz: float) -> str:
-    row = next(r for r in course_rows if r["suite"] == f"random, {hz:.0f} Hz")
+def _completed(course_rows: list[dict[str, Any]], course: str, hz: float) -> str:
+    row = next(r for r in course_rows if r["suite"] == f"{course}, {hz:.0f} Hz")
     return f"{row['completed'][0]:.0%}"
 
 
@@ -416,14 +482,23 @@ def _spin_up(params: VehicleParams, torque_limit: float) -> float:
     return 1000 * params.wheel_inertia_rear * speed / params.wheel_radius_rear / torque_limit
 
 
-def page(
-    rows: list[dict[str, Any]],
-    four_wheel_rows: list[dict[str, Any]],
-    course_rows: list[dict[str, Any]],
-    front_slip_rows: list[dict[str, Any]],
-    ppo_rows: list[dict[str, Any]],
-    episodes: int,
-) -> str:
+Rows = list[dict[str, Any]]
+
+
+@dataclass(frozen=True)
+class Results:
+    """What the page shows: the rows of each run_* above."""
+
+    closed_loop: Rows
+    headroom: Rows
+    four_wheel: Rows
+    courses: Rows
+    front_slip: Rows
+    rear_spin: Rows
+    ppo: Rows
+
+
+def page(r: Results, episodes: int) -> str:
     k = Similarity.of(VehicleParams.tenth_scale())
     lam = SlidingModePolicy().lam
     tenth = sliding_stiffness(VehicleParams.tenth_scale(), TENTH_SCALE["torque_limit"], lam)
@@ -453,10 +528,10 @@ Its random families (targets and courses) keep only targets whose equilibrium ha
 tire's combined slip at most {TENTH_SCALE_FRONT_SLIP:g} (`max_front_slip`, docs/model.md §16), where its flat
 tire gives {_tire_share(TENTH_SCALE_FRONT_SLIP):.1%} of its peak force and little more beyond: the paper's family
 carried to this car puts many of its targets there, and the controllers below hold few of them. The torque LQR
-(below) on {FRONT_SLIP_EPISODES} starts of the family without the bound, from seed {EVAL_SEED:,}, by the front
+(below) on {BIN_EPISODES} starts of the family without the bound, from seed {EVAL_SEED:,}, by the front
 slip at the episode's target:
 
-{front_slip_table(front_slip_rows)}
+{bin_table(r.front_slip, "front slip")}
 
 ## Steady states
 
@@ -487,7 +562,14 @@ model="four_wheel", ...))`, the env's default targets there) against the single 
 and controller on the same plant (`target_model="base"`, the model-mismatch suites of
 docs/sweep.md), {episodes} episodes per suite from seed {EVAL_SEED:,}:
 
-{closed_loop_table(four_wheel_rows)}
+{closed_loop_table(r.four_wheel)}
+
+The random family on the four-wheel model's own targets keeps only those whose rear wheels spin
+at most {FOUR_WHEEL_REAR_SPIN:g} times their free-rolling speed (`max_rear_spin`, docs/model.md §15). Both
+controllers on {BIN_EPISODES} starts of the family without the bound (seed {EVAL_SEED:,}), by the rear wheels'
+spin at the episode's target (`Equilibrium.rear_spin`):
+
+{bin_table(r.rear_spin, "rear spin")}
 
 ## The paper's controller on the 1/10-scale car
 
@@ -501,13 +583,23 @@ from seed {EVAL_SEED:,}. Success and survival as in docs/model.md §11 with the 
 each with a bootstrap interval over the starts; RMS errors over the last second of surviving
 episodes.
 
-{closed_loop_table(rows)}
+{closed_loop_table(r.closed_loop)}
+
+What the paper's design would need here: its LQR weights carried to the car by similarity (the
+weights on V and r divided by the squares of the speed and yaw-rate factors, the rest kept), at
+1 kHz, with the torque limit (the env's and the controller's) the scaled one times
+{", ".join(f"{f:g}" for f in TORQUE_HEADROOM)}:
+
+{closed_loop_table(r.headroom)}
 
 Courses: the scheduled course controller (`CourseController`, its lateral gain scaled to the
-car) on {episodes} random courses of `DriftCourseTenthScale-v0` (one direction per course),
-with training.courses' metrics and intervals over the courses:
+car) on {episodes} random courses of `DriftCourseTenthScale-v0` (one direction per course) and
+{episodes} starts of each of its figure-eights (`course="figure8"`, the paper car's at the
+car's size, and `course="figure8_57"`, XCAR's), with training.courses' metrics and intervals
+over the courses. Their transition ramps last the paper car's 2 s carried to this car's time
+scale ({DEFAULT_TRANSITION_RAMP / k.yaw_rate:.2f} s, so an S-bend is as long in car lengths as on the paper's car):
 
-{courses.table(course_rows)}
+{courses.table(r.courses)}
 
 ## PPO on the 1/10-scale car
 
@@ -518,23 +610,25 @@ a config's row is the interquartile mean over its runs (the mean below four runs
 bootstrap interval over the runs, the controller's the mean with the interval over the starts;
 RMS over the last second of the surviving episodes:
 
-{ppo_table(ppo_rows)}
+{ppo_table(r.ppo)}
 
 ## What the tables say
 
 - On the paper's car the four-wheel plant is drivable once the task is posed on its own
   equilibria: the paper's controller designed on them succeeds on
-  {_success(four_wheel_rows, "four_wheel (four_wheel targets)")}, the torque LQR on
-  {_success(four_wheel_rows, "four_wheel (four_wheel targets)", "torque_lqr")} (its weights were chosen
+  {_success(r.four_wheel, "four_wheel (four_wheel targets)")}, the torque LQR on
+  {_success(r.four_wheel, "four_wheel (four_wheel targets)", "torque_lqr")} (its weights were chosen
   on the 1/10-scale car; from (a)'s start, at twice the target's sideslip, its linear feedback
   on this car's torques does not keep the drift), where the single track's
-  targets and controller on the same plant succeed on {_success(four_wheel_rows, "four_wheel (base targets)")}.
-  The paper controller's misses on the random family are slow targets (V below about 7.5 m/s)
-  that the closed loop circles without settling.
+  targets and controller on the same plant succeed on {_success(r.four_wheel, "four_wheel (base targets)")}.
+  On the random family that is with the rear-spin bound: beyond it both controllers miss most
+  targets (the table by rear spin), slow ones (V below about 7.5 m/s) whose rear wheels turn
+  ten to thousands of times their free-rolling speed, which the closed loop circles without
+  settling.
 - On the 1/10-scale car the torque LQR at the env's 100 Hz (`TorqueLqrPolicy.for_env`) succeeds on
-  {_success(rows, "base", "torque_lqr")} on the single-track plant and on
-  {_success(rows, "four_wheel", "torque_lqr")} on the four-wheel plant, where the paper's controller
-  succeeds on {_success(rows, "base")} and {_success(rows, "four_wheel")}. It keeps the wheels'
+  {_success(r.closed_loop, "base", "torque_lqr")} on the single-track plant and on
+  {_success(r.closed_loop, "four_wheel", "torque_lqr")} on the four-wheel plant, where the paper's controller
+  succeeds on {_success(r.closed_loop, "base")} and {_success(r.closed_loop, "four_wheel")}. It keeps the wheels'
   dynamics in its model, so it does not need wheels that follow a fast wheel-speed loop. On the
   four-wheel plant its misses are the family's largest sideslips, where the four-wheel
   equilibrium needs a countersteer near the 45 deg the targets allow.
@@ -544,7 +638,7 @@ RMS over the last second of the surviving episodes:
   times the control rate, and I_wR lambda / torque_limit, the share of the torque range it
   spends per rad/s of wheel-speed error, is {tenth:.2f} s/rad here against {paper:.2f} on the
   paper's car: each held torque overshoots the wheel speed it aims at.
-- At 1 kHz the same controller succeeds on {_success(rows, "base", hz=1000.0)} on the
+- At 1 kHz the same controller succeeds on {_success(r.closed_loop, "base", hz=1000.0)} on the
   single-track plant, with a mean torque near the equilibrium's: at 100 Hz the loss is mostly
   the hold, not the model. On the paper's car it succeeds on every start of the random family
   (docs/results.md).
@@ -552,13 +646,21 @@ RMS over the last second of the surviving episodes:
   against {_wheel_ratio(VehicleParams.paper()):.4f} on the paper's car, and at the scaled torque limit a wheel
   takes about {_spin_up(VehicleParams.tenth_scale(), TENTH_SCALE["torque_limit"]):.0f} ms to change its speed by its rolling speed, against
   {_spin_up(VehicleParams.paper(), DriftConfig.torque_limit):.0f} ms on the paper's car: the slip-input LQR, which takes the slips as set at once, does not
-  hold here, and no control rate, gain or LQR weighting of that design tried brings the random
-  family near the paper car's success (what was tried is in the project's history).
+  hold here. With its weights carried to the car and the wheel loop at 1 kHz it succeeds on
+  {_success(r.headroom, "base, torque limit x1", "sliding_mode, similar weights", 1000.0)} at the car's torque limit,
+  {_success(r.headroom, f"base, torque limit x{TORQUE_HEADROOM[1]:g}", "sliding_mode, similar weights", 1000.0)} at {TORQUE_HEADROOM[1]:g} times it and
+  {_success(r.headroom, f"base, torque limit x{TORQUE_HEADROOM[2]:g}", "sliding_mode, similar weights", 1000.0)} at {TORQUE_HEADROOM[2]:g} times it: the design asks the
+  wheels for more torque than this car has. So
+  `SlidingModePolicy.for_env` keeps the paper's law, and this car's controller is the torque
+  LQR (`torque_controller(env)` picks it).
 - On courses the scheduled controller, with the paper's sliding-mode torques, completes
-  {_completed(course_rows, 100.0)} of the random courses at 100 Hz and {_completed(course_rows, 1000.0)} at 1 kHz: along a course
-  the wheels follow a slowly changing target from a drift already under way, and the legs
-  keep the front tire within its bound.
-{_ppo_sentence(ppo_rows)}
+  {_completed(r.courses, "random", 100.0)} of the random courses at 100 Hz and {_completed(r.courses, "random", 1000.0)} at 1 kHz and
+  {_completed(r.courses, "figure8", 100.0)} of the figure-eights: along a course the wheels follow a slowly changing target
+  from a drift already under way, and the legs keep the front tire within its bound. It does not
+  hold the drift in the band for most of the course, and XCAR's figure-eight at 57 deg it
+  completes {_completed(r.courses, "figure8_57", 100.0)}: the torque LQR alone, scheduled the same way, loses the
+  drift in the reversal (tried; a course law for this car is open).
+{_ppo_sentence(r.ppo)}
 """
 
 
@@ -614,21 +716,25 @@ def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
             ship_policy(Path(json.loads((chosen / "run.json").read_text())["run_dir"]), PPO_CONFIG)
         return []
     started = time.time()
-    rows = run(args.episodes)
-    four_wheel_rows = run_four_wheel(args.episodes)
-    course_rows = run_courses(args.episodes)
-    front_slip_rows = run_front_slip()
-    ppo_rows = run_ppo(args.episodes)
+    results = Results(
+        closed_loop=run(args.episodes),
+        headroom=run_torque_headroom(args.episodes),
+        four_wheel=run_four_wheel(args.episodes),
+        courses=run_courses(args.episodes),
+        front_slip=run_front_slip(),
+        rear_spin=run_rear_spin(),
+        ppo=run_ppo(args.episodes),
+    )
     args.out.mkdir(parents=True, exist_ok=True)
-    write_csv(rows + four_wheel_rows, args.out / "metrics.csv")
-    text = page(rows, four_wheel_rows, course_rows, front_slip_rows, ppo_rows, args.episodes)
+    write_csv(results.closed_loop + results.headroom + results.four_wheel, args.out / "metrics.csv")
+    text = page(results, args.episodes)
     if IN_SOURCE_TREE and args.out == OUT:
         PAGE.write_text(text)
         print(f"wrote {PAGE}")
     else:
         (args.out / "vehicles.md").write_text(text)
     print(f"wrote {args.out / 'metrics.csv'} in {time.time() - started:.0f} s")
-    return rows
+    return results.closed_loop
 
 
 if __name__ == "__main__":

@@ -61,6 +61,7 @@ DEFAULT_COURSE_FAMILY: dict[str, Any] = {
     "duration": (2.0, 5.0),
     "reverse_probability": 0.3,
     "max_front_slip": None,
+    "max_rear_spin": None,
 }
 DEFAULT_CORRIDOR = 3.0
 DEFAULT_TRANSITION_RAMP = 2.0
@@ -69,13 +70,21 @@ DEFAULT_RANDOM_FAMILY = {
     "speed": (4.0, 12.0),
     "sideslip": (math.radians(-55.0), math.radians(-5.0)),
     "max_front_slip": None,
+    "max_rear_spin": None,
 }
-"""The paper's random family. ``max_front_slip`` (None: no bound) keeps only the targets whose
-equilibrium has the front tire's combined slip at most that (docs/model.md section 10)."""
+"""The paper's random family. ``max_front_slip`` and ``max_rear_spin`` (None: no bound) keep only
+the targets whose equilibrium has the front tire's combined slip at most the one and the rear
+wheels' speed over their free-rolling speed (``Equilibrium.rear_spin``) at most the other
+(docs/model.md section 10)."""
+FAMILY_BOUNDS = ("max_front_slip", "max_rear_spin")
+FOUR_WHEEL_REAR_SPIN = 10.0
+"""``max_rear_spin`` of the families of the four-wheel model's own targets: beyond rear wheels
+spinning ten times their free-rolling speed neither the sliding-mode controller nor the torque
+LQR holds most of them (docs/vehicles.md), and the slip commands' floor (20 times) is near."""
 
 
-def _front_slip_bound(name: str, value: Any) -> float | None:
-    """A family's ``max_front_slip``: None, or a positive real."""
+def _family_bound(name: str, value: Any) -> float | None:
+    """A family's ``max_front_slip`` or ``max_rear_spin``: None, or a positive real."""
     if value is None:
         return None
     bound = float(value) if isinstance(value, numbers.Real) and not isinstance(value, bool) else math.nan
@@ -239,8 +248,9 @@ class DriftConfig:
     random_family: Any = _keyword(
         None,
         'override of the "random" family: dict with keys among radius, speed, sideslip (m, m/s, rad), each a (low, '
-        "high) range, and max_front_slip (None, or the bound on the front tire's combined slip at the target's "
-        "equilibrium)",
+        "high) range, max_front_slip (None, or the bound on the front tire's combined slip at the target's "
+        "equilibrium) and max_rear_spin (None, or the bound on the rear wheels' speed over their free-rolling speed "
+        "there; 10 by default on the four-wheel model's own targets, else None)",
     )
     target_pool: int = _keyword(
         0,
@@ -346,7 +356,7 @@ class DriftConfig:
         None,
         'override of the random course family (course="random"): dict with keys among legs (an int range), radius, '
         "speed, sideslip (ranges, m, m/s, rad), duration (range, s per leg at its speed), reverse_probability and "
-        "max_front_slip (as in random_family, for every leg and ramp)",
+        "max_front_slip and max_rear_spin (as in random_family, for every leg and ramp)",
         "legs 3-5, R 5-15 m, V 5-10 m/s, beta -40 to -10 deg, 2-5 s per leg, reverse 0.3",
     )
     corridor: Any = _keyword(
@@ -579,7 +589,7 @@ class DriftConfig:
         return {"legs": legs}
 
     def _course_family(self) -> dict[str, Any]:
-        family = dict(DEFAULT_COURSE_FAMILY)
+        family = {**DEFAULT_COURSE_FAMILY, **self._own_bounds()}
         if self.course_family is not None:
             if not isinstance(self.course_family, dict) or set(self.course_family) - set(family):
                 raise InvalidArgumentError(
@@ -588,16 +598,20 @@ class DriftConfig:
             for key, value in self.course_family.items():
                 if key == "reverse_probability":
                     family[key] = _real("course_family['reverse_probability']", value)
-                elif key == "max_front_slip":
-                    family[key] = _front_slip_bound("course_family['max_front_slip']", value)
+                elif key in FAMILY_BOUNDS:
+                    family[key] = _family_bound(f"course_family[{key!r}]", value)
                 elif key == "legs":
                     family[key] = _legs_range(value)
                 else:
                     family[key] = _range(f"course_family[{key!r}]", value, family[key])
         return family
 
+    def _own_bounds(self) -> dict[str, Any]:
+        """The bounds a family has by default on the targets' equations."""
+        return {"max_rear_spin": FOUR_WHEEL_REAR_SPIN} if self.targets_on == "four_wheel" else {}
+
     def _random_family(self) -> dict[str, Any]:
-        family: dict[str, Any] = dict(DEFAULT_RANDOM_FAMILY)
+        family: dict[str, Any] = {**DEFAULT_RANDOM_FAMILY, **self._own_bounds()}
         allowed = ", ".join(family)
         if self.random_family is not None:
             if not isinstance(self.random_family, dict):
@@ -608,8 +622,8 @@ class DriftConfig:
             if unknown:
                 raise InvalidArgumentError(f"random_family has unknown keys {sorted(unknown)}; allowed: {allowed}")
             for k, v in self.random_family.items():
-                if k == "max_front_slip":
-                    family[k] = _front_slip_bound("random_family['max_front_slip']", v)
+                if k in FAMILY_BOUNDS:
+                    family[k] = _family_bound(f"random_family[{k!r}]", v)
                 else:
                     family[k] = _range(f"random_family[{k!r}]", v, family[k])
         return family

@@ -119,9 +119,16 @@ impl Equilibrium {
         self.slip_front.hypot(self.lateral_slip_front)
     }
 
-    /// Whether the front tire slips at most `bound` (any slip when `None`).
-    pub fn front_slip_within(&self, bound: Option<f64>) -> bool {
-        bound.is_none_or(|b| self.front_slip() <= b)
+    /// The rear wheels' speed over their free-rolling speed, ω_R r_R / V_Rx = 1 / (1 + s_Rx)
+    /// (the axle centre's on the four-wheel model): 1 rolling, 10 spinning ten times as fast.
+    pub fn rear_spin(&self) -> f64 {
+        1.0 / (1.0 + self.slip_rear)
+    }
+
+    /// Whether the equilibrium lies within a family's bounds: the front tire slips at most
+    /// `max_front_slip` and the rear wheels spin at most `max_rear_spin` (no bound when `None`).
+    pub fn within(&self, max_front_slip: Option<f64>, max_rear_spin: Option<f64>) -> bool {
+        max_front_slip.is_none_or(|b| self.front_slip() <= b) && max_rear_spin.is_none_or(|b| self.rear_spin() <= b)
     }
 
     /// Whether the torque-driven model is open-loop stable here.

@@ -203,6 +203,12 @@ impl PyEquilibrium {
     fn front_slip(&self) -> f64 {
         self.inner.front_slip()
     }
+    /// The rear wheels' speed over their free-rolling speed, 1 / (1 + s_Rx), what a family's
+    /// `max_rear_spin` bounds.
+    #[getter]
+    fn rear_spin(&self) -> f64 {
+        self.inner.rear_spin()
+    }
     /// Front tire force (f_Fx, f_Fy) in the wheel frame, N.
     #[getter]
     fn force_front(&self) -> (f64, f64) {

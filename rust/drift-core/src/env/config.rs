@@ -160,8 +160,8 @@ impl FixedTarget {
 }
 
 /// The random family of targets: (R, V, β) uniform in these ranges, kept when the triple
-/// has a drifting equilibrium ([`drifting_equilibrium_of`]) whose front tire slips at most
-/// `max_front_slip`.
+/// has a drifting equilibrium ([`drifting_equilibrium_of`]) within `max_front_slip` and
+/// `max_rear_spin`.
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RandomFamily {
@@ -175,6 +175,10 @@ pub struct RandomFamily {
     /// ([`Equilibrium::front_slip`]); `None` keeps every equilibrium.
     #[serde(default)]
     pub max_front_slip: Option<f64>,
+    /// Bound on the rear wheels' spin at the equilibrium ([`Equilibrium::rear_spin`]); `None`
+    /// keeps every equilibrium.
+    #[serde(default)]
+    pub max_rear_spin: Option<f64>,
 }
 
 /// Half-widths of the uniform start distribution around its centre.
@@ -318,6 +322,9 @@ impl EnvConfig {
             if let Some(bound) = f.max_front_slip {
                 require_positive("random_family max_front_slip", bound)?;
             }
+            if let Some(bound) = f.max_rear_spin {
+                require_positive("random_family max_rear_spin", bound)?;
+            }
         }
         if let Some(course) = self.course() {
             require_positive("corridor", course.corridor)?;
@@ -345,6 +352,9 @@ impl EnvConfig {
                 }
                 if let Some(bound) = f.max_front_slip {
                     require_positive("course family max_front_slip", bound)?;
+                }
+                if let Some(bound) = f.max_rear_spin {
+                    require_positive("course family max_rear_spin", bound)?;
                 }
                 if !(0.0..=1.0).contains(&f.reverse_probability) {
                     return Err(DriftError::invalid_argument(

@@ -71,6 +71,10 @@ pub struct RandomCourseFamily {
     /// ([`crate::Equilibrium::front_slip`]); `None` keeps every equilibrium.
     #[serde(default)]
     pub max_front_slip: Option<f64>,
+    /// Bound on the rear wheels' spin at every piece's equilibrium
+    /// ([`crate::Equilibrium::rear_spin`]); `None` keeps every equilibrium.
+    #[serde(default)]
+    pub max_rear_spin: Option<f64>,
 }
 
 /// A course scenario: what its episodes drive, and how far off the path the car may go.
@@ -288,7 +292,7 @@ impl Course {
                     .map(|(is_ramp, piece)| {
                         drifting_equilibrium_of(model, piece.radius, piece.speed, piece.sideslip, params)
                             .ok()
-                            .filter(|eq| eq.front_slip_within(family.max_front_slip))
+                            .filter(|eq| eq.within(family.max_front_slip, family.max_rear_spin))
                             .map(|equilibrium| Piece { leg: piece, leg_index: k, ramp: is_ramp, equilibrium })
                     })
                     .collect();
@@ -629,6 +633,7 @@ mod tests {
             duration: (2.0, 5.0),
             reverse_probability: 0.3,
             max_front_slip: None,
+            max_rear_spin: None,
         };
         let params = VehicleParams::paper();
         let draw = |seed, ramp| {

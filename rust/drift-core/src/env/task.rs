@@ -403,13 +403,13 @@ impl Targets {
 pub const TARGET_POOL_SEED: u64 = 20_091_216;
 
 /// A target of the random family: (R, V, β) drawn uniformly until one has a drifting
-/// equilibrium within the steering lock and the family's front-slip bound.
+/// equilibrium within the steering lock and the family's bounds.
 fn random_target(config: &EnvConfig, family: &RandomFamily, rng: &mut ChaCha8Rng) -> Result<Target> {
     let mut least_steering = f64::INFINITY;
     for _ in 0..RANDOM_TRIES {
         let (r, v, b) = (sample(rng, family.radius), sample(rng, family.speed), sample(rng, family.sideslip));
         let eq = drifting_equilibrium_of(config.target_model, r, v, b, &config.params);
-        if let Some(eq) = eq.ok().filter(|eq| eq.front_slip_within(family.max_front_slip)) {
+        if let Some(eq) = eq.ok().filter(|eq| eq.within(family.max_front_slip, family.max_rear_spin)) {
             if eq.steering.abs() <= config.steering_lock() {
                 return Ok(Target::of(&eq));
             }
@@ -433,7 +433,7 @@ pub(crate) fn no_target_error(name: &str, family: &str, least_steering: f64, loc
     } else {
         DriftError::invalid(
             name,
-            format!("the ranges of {family} hold no drifting equilibrium (within its max_front_slip, if set)"),
+            format!("the ranges of {family} hold no drifting equilibrium (within its max_front_slip and max_rear_spin, if set)"),
         )
     }
 }

@@ -14,6 +14,7 @@ pub fn random_family() -> Scenario {
         speed: (4.0, 12.0),
         sideslip: ((-55f64).to_radians(), (-5f64).to_radians()),
         max_front_slip: None,
+        max_rear_spin: None,
     })
 }
 

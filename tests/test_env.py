@@ -522,9 +522,10 @@ def test_reset_options_fix_one_episodes_target_and_start():
             env.reset(options=bad)
 
 
+@pytest.mark.parametrize("model", ["four_wheel", "suspension"])
 @pytest.mark.parametrize("action_mode", ["torques", "steering_and_torques"])
-def test_the_four_wheel_plant_runs_in_every_env(action_mode):
-    kwargs = {"model": "four_wheel", "action_mode": action_mode}
+def test_the_four_wheel_and_suspension_plants_run_in_every_env(model, action_mode):
+    kwargs = {"model": model, "action_mode": action_mode}
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         check_env(DriftCorneringEnv(**kwargs), skip_render_check=True)
@@ -532,7 +533,7 @@ def test_the_four_wheel_plant_runs_in_every_env(action_mode):
     width = 3 if action_mode == "steering_and_torques" else 2
     actions = np.random.default_rng(0).uniform(-1, 1, size=(200, 2, width)).astype(np.float32)
     assert_vector_env_equals_single_envs("DriftCornering-v0", kwargs, actions, seed=5)
-    course = gym.make("DriftCourse-v0", course="figure8", model="four_wheel")
+    course = gym.make("DriftCourse-v0", course="figure8", model=model)
     course.reset(seed=0)
     course.step(course.action_space.sample())
 

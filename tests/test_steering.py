@@ -99,7 +99,6 @@ def test_pickles_mid_episode_and_continues_identically(kind):
         ({**STEERING, "max_steering": "wide"}, "max_steering"),
         ({**STEERING, "steering_rate_limit": -1.0}, "steering_rate_limit"),
         ({**STEERING, "steering_time_constant": 0.0}, "steering_time_constant"),
-        ({**STEERING, "model": "suspension"}, "action_mode"),
         ({"action_mode": "steering"}, "action_mode"),
         ({**STEERING, "scenario": "b", "max_steering": math.radians(30.0)}, "max_steering"),
     ],

@@ -17,6 +17,7 @@ each course with the steering as an action (``DriftCourse-v0``'s defaults):
 | random_steps | the same courses without the transition ramps | nominal |
 | random_same_direction | the family without direction reversals | nominal |
 | {course}_friction_0.9 | as above, for the ramped courses | tire friction D x 0.9 |
+| random_suspension, figure8_suspension | as random and figure8 | the suspension model (the single track's targets) |
 | random_four_wheel, figure8_four_wheel | as random and figure8 | the four-wheel model, on its own equilibria |
 | random_tenth_scale, figure8_tenth_scale | ``DriftCourseTenthScale-v0``'s random courses and its figure-eight | the 1/10-scale car |
 | figure8_57_tenth_scale | its ``course="figure8_57"``: XCAR's figure-eight, 1 m circles at 57 deg | the 1/10-scale car |
@@ -117,6 +118,8 @@ def suites() -> list[Suite]:
         Suite("random_steps", course("random", **step)),
         Suite("random_same_direction", course("random", course_family={"reverse_probability": 0.0})),
         *(Suite(f"{name}_friction_0.9", course(name, friction_scale=0.9)) for name in COURSE_SUITES),
+        Suite("random_suspension", course("random", model="suspension")),
+        Suite("figure8_suspension", course("figure8", model="suspension")),
         Suite("random_four_wheel", course("random", model="four_wheel")),
         Suite("figure8_four_wheel", course("figure8", model="four_wheel")),
         Suite("random_tenth_scale", dict(TENTH_SCALE_COURSE)),

@@ -41,7 +41,23 @@ impl ModelKind {
             Self::Suspension => SUSPENSION_STATES,
         }
     }
+
+    /// `integrator` as this model needs it, `steered` or not: with the steering as an input the
+    /// suspension model runs at [`STEERED_SUSPENSION_TOLERANCE_SCALE`] times its tolerance,
+    /// every other plant at the tolerance given.
+    pub fn integrator(self, steered: bool, integrator: &Integrator) -> Integrator {
+        match (self, steered, *integrator) {
+            (Self::Suspension, true, Integrator::Adaptive { tolerance, first_step, pose }) => {
+                Integrator::Adaptive { tolerance: tolerance * STEERED_SUSPENSION_TOLERANCE_SCALE, first_step, pose }
+            }
+            _ => *integrator,
+        }
+    }
 }
+
+/// The steered suspension model's tolerance over the one given (docs/model.md §13): at the
+/// default 1e-9 one start of the accuracy test missed the bound.
+pub const STEERED_SUSPENSION_TOLERANCE_SCALE: f64 = 0.5;
 
 /// Integrator state from (V, β, r, ω_F, ω_R), pose and suspension at zero.
 pub fn initial_state<const N: usize>(planar: [f64; 5]) -> [f64; N] {
@@ -143,6 +159,7 @@ pub fn steered_rollout(
         return Err(DriftError::invalid_argument("steering", steering, "must be within +-max_steering"));
     }
     let base = BaseModel::new(params.clone(), steering)?;
+    let integrator = &kind.integrator(true, integrator);
     match kind {
         ModelKind::Base => run_steered::<STEERED_BASE_STATES, _>(
             Steered { plant: base, servo, command: steering },

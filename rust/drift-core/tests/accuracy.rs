@@ -48,6 +48,13 @@ fn steered_base_model_meets_the_accuracy_bound() {
 
 #[test]
 #[ignore = "slow tier (make test-all, CI)"]
+fn steered_suspension_model_meets_the_accuracy_bound() {
+    // At half the tolerance (`ModelKind::integrator`), which steered_rollout applies.
+    assert_within_bound("suspension with steering", worst_steered_errors(ModelKind::Suspension, &integrators()));
+}
+
+#[test]
+#[ignore = "slow tier (make test-all, CI)"]
 fn four_wheel_model_meets_the_accuracy_bound() {
     assert_within_bound("four-wheel", worst_errors(ModelKind::FourWheel, &Car::paper(), &integrators()));
 }

@@ -3,7 +3,9 @@
 mod common;
 
 use common::{env_config, random_family};
-use drift_core::env::{info_fields, Autoreset, BatchEnv, StepOutputs, INFO_WIDTH, OBSERVATION, OBS_DIM, REWARD_TERMS};
+use drift_core::env::{
+    info_fields, Autoreset, BatchEnv, EnvConfig, StepOutputs, INFO_WIDTH, OBSERVATION, OBS_DIM, REWARD_TERMS,
+};
 use drift_core::model::{Dynamics, SteeringServo, SuspensionModel, BASE_STATES};
 use drift_core::sim::ModelKind;
 use rand::{Rng, SeedableRng};
@@ -153,12 +155,19 @@ fn steered(mut config: drift_core::env::EnvConfig) -> drift_core::env::EnvConfig
 
 /// Commanding the target's own steering angle with the steering as an action is the torque
 /// mode: the command differs from the angle only by the float32 rounding of the action, so the
-/// rack barely moves and the two runs agree to 1e-6.
+/// rack barely moves and the two runs agree to 1e-6, on every plant.
 #[test]
 fn steering_held_at_the_target_matches_the_torque_mode() {
+    for kind in [ModelKind::Base, ModelKind::Suspension, ModelKind::FourWheel] {
+        let config = EnvConfig { model: kind, ..env_config(random_family()) };
+        steering_held_matches_the_torque_mode(config);
+    }
+}
+
+fn steering_held_matches_the_torque_mode(config: EnvConfig) {
     let seeds = [11, 12, 13];
-    let mut held = BatchEnv::new(env_config(random_family()), &seeds).unwrap();
-    let mut steering = BatchEnv::new(steered(env_config(random_family())), &seeds).unwrap();
+    let mut held = BatchEnv::new(config.clone(), &seeds).unwrap();
+    let mut steering = BatchEnv::new(steered(config), &seeds).unwrap();
     held.reset_all().unwrap();
     steering.reset_all().unwrap();
     let close = |a: &[f64], b: &[f64]| a.iter().zip(b).all(|(x, y)| (x - y).abs() <= 1e-6 * y.abs().max(1.0));

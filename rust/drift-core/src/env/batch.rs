@@ -11,7 +11,7 @@ use crate::integrate::{Integrator, PoseMethod};
 use crate::lanes::{self, advance_base, LaneJob, LANES};
 use crate::model::{
     BaseModel, Dynamics, FourWheelModel, Steered, SteeringServo, SuspensionModel, BASE_STATES, STEERED_BASE_STATES,
-    SUSPENSION_STATES,
+    STEERED_SUSPENSION_STATES, SUSPENSION_STATES,
 };
 use crate::params::VehicleParams;
 use crate::sim::{initial_state, planar_state, ModelKind};
@@ -517,7 +517,7 @@ impl BatchEnv {
         let kernel = Kernel {
             config: &self.config,
             targets: &self.targets,
-            integrator: &self.integrator,
+            integrator: &self.config.model.integrator(self.config.steering.is_some(), &self.integrator),
             lanes: self.lanes,
             actions,
             autoreset,
@@ -555,7 +555,12 @@ impl Kernel<'_> {
         let dim = config.action_dim();
         let action = |i: usize| &self.actions[dim * (first + i)..dim * (first + i + 1)];
         let lanes = match *self.integrator {
-            Integrator::Adaptive { tolerance, first_step, pose } if self.lanes && slots.len() >= LANES => {
+            // The lanes have no steered suspension model (docs/model.md §12).
+            Integrator::Adaptive { tolerance, first_step, pose }
+                if self.lanes
+                    && slots.len() >= LANES
+                    && !(config.model == ModelKind::Suspension && config.steering.is_some()) =>
+            {
                 let four_wheel = config.model == ModelKind::FourWheel;
                 Some(lanes::Settings { dt: config.control_dt, tolerance, first_step, pose, four_wheel })
             }
@@ -792,9 +797,14 @@ fn advance(
             slot.steering = x[BASE_STATES];
             n
         }
-        (ModelKind::Suspension, Some(_)) => {
-            // EnvConfig::validate refuses this pair; an error rather than a panic all the same.
-            return Err(DriftError::invalid("action_mode", "steering actions need model=\"base\" or \"four_wheel\""));
+        (ModelKind::Suspension, Some((servo, command))) => {
+            let model = Steered { plant: slot.plant.clone(), servo, command };
+            let mut x: [f64; STEERED_SUSPENSION_STATES] =
+                std::array::from_fn(|k| if k < SUSPENSION_STATES { slot.state[k] } else { slot.steering });
+            let n = integrator.advance(&model, &mut x, u, dt)?;
+            slot.state.copy_from_slice(&x[..SUSPENSION_STATES]);
+            slot.steering = x[SUSPENSION_STATES];
+            n
         }
     };
     slot.count_evaluations(evaluations);

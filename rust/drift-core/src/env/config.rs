@@ -309,14 +309,6 @@ impl EnvConfig {
         }
         if let Some(servo) = &self.steering {
             servo.validate()?;
-            if self.model == ModelKind::Suspension {
-                // tests/accuracy.rs: the base model with the steering as an input meets the
-                // accuracy bound; the suspension model with it does not (1.2e-5).
-                return Err(DriftError::invalid(
-                    "action_mode",
-                    "\"steering_and_torques\" needs model=\"base\" or \"four_wheel\" (the suspension model with the steering as an input misses the integrator's accuracy bound)",
-                ));
-            }
         }
         if let Scenario::Random(f) = &self.scenario {
             if let Some(bound) = f.max_front_slip {

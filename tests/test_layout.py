@@ -60,7 +60,18 @@ def test_the_core_reads_settings_by_name_and_names_what_is_wrong():
         make_core(DriftConfig(friction_scale=(1.1, 0.9)), [0])
 
 
-LIBRARY = ("configs", "console", "export", "pages", "records", "rollout", "stats")
+LIBRARY = (
+    "configs",
+    "console",
+    "course_rollout",
+    "export",
+    "learn",
+    "pages",
+    "records",
+    "rollout",
+    "stats",
+    "sweep_report",
+)
 """training/'s modules that the commands share; they import no command."""
 
 
@@ -92,6 +103,9 @@ def test_training_has_no_import_cycle_and_its_library_imports_no_command():
 
     cyclic = [m for m in graph if reaches(m, m, {m})]
     assert not cyclic, f"import cycles through {cyclic}"
+    commands = set(graph) - set(LIBRARY) - {"__init__"}
+    for command in commands:
+        assert not graph[command] & commands, f"the command {command} imports the commands {graph[command] & commands}"
 
 
 def test_the_bindings_import_nothing_from_the_package():

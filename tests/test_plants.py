@@ -174,13 +174,13 @@ def test_the_course_controller_completes_the_small_cars_courses(course):
     """docs/vehicles.md: ``CourseController.for_env`` completes at least 90 % of held-out random
     courses of DriftCourseTenthScale-v0 and of its figure-eight, whose transition ramp is the
     paper car's carried to its time scale (an S-bend as long in car lengths as the paper car's)."""
-    from training import courses
+    from training import course_rollout
 
     env = gym.make("DriftCourseTenthScale-v0", course=course)
     config = env.unwrapped.config
     assert config.transition_ramp == pytest.approx(2.0 / Similarity.of(VehicleParams.tenth_scale()).yaw_rate)
-    suite = courses.Suite(course, dict(config.__dict__))
-    result = courses.run_suite(CourseController.for_env(env), suite, 30, HELD_OUT_SEED)
+    suite = course_rollout.Suite(course, dict(config.__dict__))
+    result = course_rollout.run_suite(CourseController.for_env(env), suite, 30, HELD_OUT_SEED)
     assert result["completed"].mean() >= 0.9
 
 

@@ -299,13 +299,13 @@ def test_a_residual_run_evaluates_as_the_controller_plus_its_correction(tmp_path
 
 @pytest.mark.slow
 def test_a_course_policy_trains_is_recorded_and_shown_beside_the_course_baselines(tmp_path):
-    from training import courses
+    from training import course_rollout, courses
 
     run_dir = train.main(["--config", "smoke_course", "--out", str(tmp_path / "runs"), "--no-progress"])
     records, out = tmp_path / "records", tmp_path / "courses"
     courses.main(["--episodes", "2", "--record", str(run_dir), "--records", str(records)])
     recorded = courses.read_episodes(records / "smoke_course-0" / "test.csv")
-    assert set(recorded) == {s.name for s in courses.recorded_suites()} and len(recorded) == 8
+    assert set(recorded) == {s.name for s in course_rollout.recorded_suites()} and len(recorded) == 8
     assert set(courses.read_episodes(records / "smoke_course-0" / "validation.csv")) == {"random"}
     rows = courses.main(["--episodes", "2", "--suites", "transition", "--records", str(records), "--out", str(out)])
     assert [r["policy"] for r in rows] == ["course_controller", "feed_forward", "ppo_smoke_course"]

@@ -159,7 +159,7 @@ def run_trial(trial: Trial, out: Path, settings: SweepSettings) -> str:
     """Trains (or continues) one trial and evaluates its best model; returns its folder."""
     import torch
 
-    from training.train import train
+    from training.learn import train
 
     torch.set_num_threads(1)
     folder = trial.folder(out)

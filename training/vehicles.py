@@ -39,7 +39,7 @@ from drift_env.envs.config import DEFAULT_TRANSITION_RAMP, FOUR_WHEEL_REAR_SPIN,
 from drift_env.registration import TENTH_SCALE, TENTH_SCALE_COURSE
 from drift_env.scaling import TENTH_SCALE_FRONT_SLIP, Similarity, scaled_case
 from drift_env.scenarios import PAPER_CASES
-from training import courses
+from training import course_rollout
 from training.pages import IN_SOURCE_TREE, ROOT
 from training.records import median_trial, ship_policy, write_episodes
 from training.rollout import EVAL_SEED, VALIDATION_SEED, episode_metrics, metrics, run_batch
@@ -226,12 +226,12 @@ def run_four_wheel(episodes: int) -> list[dict[str, Any]]:
 def run_courses(episodes: int) -> list[dict[str, Any]]:
     """The scheduled course controller on ``DriftCourseTenthScale-v0``'s random courses at each
     control rate and on its two figure-eights at 100 Hz: training.courses' metrics and table rows."""
-    named = [(f"{name}, 100 Hz", courses.tenth_scale_course(name)) for name in ("figure8", "figure8_57")]
+    named = [(f"{name}, 100 Hz", course_rollout.tenth_scale_course(name)) for name in ("figure8", "figure8_57")]
     random = [(f"random, {hz:.0f} Hz", {**TENTH_SCALE_COURSE, "control_hz": hz}) for hz in CONTROL_RATES]
     rows = []
     for name, kwargs in random + named:
-        run = courses.run_suite("course_controller", courses.Suite(name, kwargs), episodes)
-        rows.append({"suite": name, "policy": "course_controller", **courses.summary([run])})
+        run = course_rollout.run_suite("course_controller", course_rollout.Suite(name, kwargs), episodes)
+        rows.append({"suite": name, "policy": "course_controller", **course_rollout.summary([run])})
     return rows
 
 
@@ -599,7 +599,7 @@ car's size, and `course="figure8_57"`, XCAR's), with training.courses' metrics a
 over the courses. Their transition ramps last the paper car's 2 s carried to this car's time
 scale ({DEFAULT_TRANSITION_RAMP / k.yaw_rate:.2f} s, so an S-bend is as long in car lengths as on the paper's car):
 
-{courses.table(r.courses)}
+{course_rollout.table(r.courses)}
 
 ## PPO on the 1/10-scale car
 

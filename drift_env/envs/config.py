@@ -375,7 +375,7 @@ class DriftConfig:
         "torques",
         '"torques": the action is (T_F, T_R) and the steering is held at the target\'s angle; '
         '"steering_and_torques": the action is (delta, T_F, T_R) and the steering angle is a state that a rate-limited '
-        'rack moves toward the command (docs/model.md section 13; model="base" or "four_wheel", not "suspension")',
+        "rack moves toward the command (docs/model.md section 13)",
     )
     max_steering: Any = _keyword(
         None,

@@ -57,6 +57,7 @@ class Similarity:
 
     @property
     def time(self) -> float:
+        """Durations (a transition ramp) at the car's scale: one over the yaw-rate factor."""
         return 1.0 / self.yaw_rate
 
     def state(self, values: tuple[float, ...]) -> tuple[float, float, float]:

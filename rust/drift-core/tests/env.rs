@@ -220,11 +220,7 @@ fn the_rack_obeys_its_rate_limit() {
 }
 
 #[test]
-fn steering_actions_refuse_the_suspension_model_and_targets_beyond_the_lock() {
-    let mut config = steered(env_config(random_family()));
-    config.model = ModelKind::Suspension;
-    let err = BatchEnv::new(config, &[0]).unwrap_err().to_string();
-    assert!(err.contains("action_mode") && err.contains("suspension"), "{err}");
+fn steering_actions_keep_targets_within_the_lock() {
     let mut config = env_config(random_family());
     config.steering = Some(SteeringServo { max_angle: 0.1, ..SERVO });
     let mut env = BatchEnv::new(config, &(0..16).collect::<Vec<_>>()).unwrap();

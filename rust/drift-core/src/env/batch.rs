@@ -555,7 +555,7 @@ impl Kernel<'_> {
         let dim = config.action_dim();
         let action = |i: usize| &self.actions[dim * (first + i)..dim * (first + i + 1)];
         let lanes = match *self.integrator {
-            // The lanes have no steered suspension model (docs/model.md §12).
+            // The lanes have no steered suspension model (docs/model.md §13).
             Integrator::Adaptive { tolerance, first_step, pose }
                 if self.lanes
                     && slots.len() >= LANES

@@ -239,7 +239,7 @@ def test_frames_show_the_path_and_its_preview():
 
 
 def test_settling_counts_the_time_from_a_transition_to_staying_in_the_band():
-    from training.courses import Settling
+    from training.course_rollout import Settling
 
     s = Settling(2, dt=0.1)
     alive = np.ones(2, bool)
@@ -256,7 +256,7 @@ def test_settling_counts_the_time_from_a_transition_to_staying_in_the_band():
 
 
 def test_the_leg_of_a_distance_counts_a_ramp_with_the_leg_it_leads_into():
-    from training.courses import LegOf
+    from training.course_rollout import LegOf
 
     arcs = [(0, 0, 7.0, 1.0, 0, 1.0, 0), (0, 0, 70.0, 1.0, 0, 0.1, 1), (0, 0, 7.0, -1.0, 0, 1.0, 1)]
     short = [(0, 0, 10.0, 1.0, 0, 1.0, 0)]
@@ -267,7 +267,7 @@ def test_the_leg_of_a_distance_counts_a_ramp_with_the_leg_it_leads_into():
 
 
 def test_a_config_over_its_runs_is_their_interquartile_mean_with_an_interval():
-    from training.courses import EPISODE_FIELDS, summary
+    from training.course_rollout import EPISODE_FIELDS, summary
 
     def run(value):
         return {k: np.full(10, value if k == "in_band" else 0.0) for k in EPISODE_FIELDS}

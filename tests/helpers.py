@@ -11,6 +11,21 @@ import numpy as np
 from drift_env.envs import DriftCorneringVectorEnv
 
 
+def target_equilibria(env_kwargs: dict[str, Any], episodes: int, seed: int) -> list[tuple[Any, np.ndarray]]:
+    """(its drifting equilibrium, the info's target row) of each of ``episodes`` resets of the
+    vector env of ``env_kwargs`` from ``seed``."""
+    from drift_env import drifting_equilibrium
+
+    venv = DriftCorneringVectorEnv(num_envs=episodes, **env_kwargs)
+    venv.reset(seed=seed)
+    _, _, _, _, info = venv.step(np.zeros((episodes, venv.config.action_dim), np.float32))
+    config = venv.config
+    return [
+        (drifting_equilibrium(row[0] / row[2], row[0], row[1], config.vehicle, model=config.targets_on), row)
+        for row in info["target"]
+    ]
+
+
 def assert_vector_env_equals_single_envs(env_id: str, kwargs: dict[str, Any], actions: np.ndarray, seed: int) -> bool:
     """``gymnasium.make_vec(env_id)`` is the native vector env, and its env i steps bit for bit
     (observations and rewards) as ``gymnasium.make(env_id)`` reset with ``seed + i``, same-step

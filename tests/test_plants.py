@@ -9,6 +9,7 @@ import math
 import gymnasium as gym
 import numpy as np
 import pytest
+from helpers import target_equilibria
 from stable_baselines3.common.vec_env import VecNormalize
 
 import drift_env
@@ -87,13 +88,8 @@ def test_the_controller_for_the_four_wheel_plant_holds_its_drifts(scenario):
 
 def _rear_spins(env_kwargs, episodes=100):
     """The rear wheels' spin at the target equilibrium of each of ``episodes`` resets."""
-    venv = drift_env.envs.DriftCorneringVectorEnv(num_envs=episodes, **env_kwargs)
-    venv.reset(seed=HELD_OUT_SEED)
-    _, _, _, _, info = venv.step(np.zeros((episodes, 2), np.float32))
     spins = []
-    for (speed, sideslip, yaw_rate, _, omega_rear), steering in zip(info["target"], info["steering"], strict=True):
-        eqs = steady_states(speed / yaw_rate, speed, sideslip, VehicleParams.paper(), model=venv.config.targets_on)
-        eq = min(eqs, key=lambda e: abs(e.steering - steering))
+    for eq, (speed, sideslip, _, _, omega_rear) in target_equilibria(env_kwargs, episodes, seed=HELD_OUT_SEED):
         assert eq.rear_spin == pytest.approx(omega_rear * eq.params.wheel_radius_rear / (speed * math.cos(sideslip)))
         spins.append(eq.rear_spin)
     return np.array(spins)

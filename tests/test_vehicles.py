@@ -10,6 +10,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
+from helpers import target_equilibria
 
 from drift_env import VehicleParams, drifting_equilibrium, steady_states
 from drift_env.baselines import SlidingModePolicy
@@ -88,15 +89,9 @@ def test_the_scaled_cases_have_the_papers_kind_of_drifting_equilibrium():
 
 def _front_slips(env_kwargs, episodes=60):
     """The front tire's combined slip at the target equilibrium of each of ``episodes`` resets."""
-    from drift_env.envs import DriftCorneringVectorEnv
-
-    venv = DriftCorneringVectorEnv(num_envs=episodes, **env_kwargs)
-    venv.reset(seed=11)
-    _, _, _, _, info = venv.step(np.zeros((episodes, 2), np.float32))
     assert env_kwargs["params"] == "tenth_scale"
     slips = []
-    for speed, sideslip, yaw_rate in info["target"][:, :3]:
-        eq = drifting_equilibrium(speed / yaw_rate, speed, sideslip, VehicleParams.tenth_scale())
+    for eq, _ in target_equilibria(env_kwargs, episodes, seed=11):
         assert eq.front_slip == math.hypot(eq.slip_front, eq.lateral_slip_front)
         slips.append(eq.front_slip)
     return np.array(slips)

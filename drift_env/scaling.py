@@ -176,8 +176,7 @@ def scaled_course(name: str, params: Any) -> list[dict[str, float]]:
         raise InvalidArgumentError(f"course must be one of {sorted(COURSES)} to be scaled, got {name!r}")
     k = Similarity.of(params_of(params))
     return [
-        {"radius": radius * k.length, "direction": direction, "speed": speed * k.speed, "sideslip": beta, "turn": turn}
-        for radius, direction, speed, beta, turn in COURSES[name][1]
+        {**leg.as_dict(), "radius": leg.radius * k.length, "speed": leg.speed * k.speed} for leg in COURSES[name][1]
     ]
 
 

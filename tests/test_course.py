@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 import warnings
+from types import SimpleNamespace
 
 import gymnasium as gym
 import numpy as np
@@ -93,7 +94,7 @@ def test_random_courses_differ_by_seed_and_repeat_with_it():
     def legs(seed):
         env = DriftCorneringEnv(**COURSE_DEFAULTS)
         env.reset(seed=seed)
-        return env._core.snapshot()[0][5][0]
+        return env._core.snapshot().course_legs(0)
 
     assert legs(1) == legs(1) and legs(1) != legs(2)
 
@@ -181,16 +182,41 @@ def test_without_its_ramp_the_figure_eight_defeats_the_controller():
 def test_a_ramp_joins_the_figure_eights_loops_through_zero_sideslip():
     env = DriftCorneringEnv(**{**COURSE_DEFAULTS, "course": "figure8"})
     env.reset(seed=0)
-    arcs, _, _ = env._core.course(0)
-    legs = [arc[6] for arc in arcs]
+    arcs = env._core.course(0).arcs
+    legs = [arc.leg_index for arc in arcs]
     assert legs == [0] + [1] * 11  # the ramp's ten arcs belong to the clockwise loop they lead into
-    directions = [arc[3] for arc in arcs]
+    directions = [arc.leg.direction for arc in arcs]
     assert directions == [1.0] * 6 + [-1.0] * 6
-    radii = [arc[2] for arc in arcs]
+    radii = [arc.leg.radius for arc in arcs]
     assert radii[0] == radii[-1] == 7.0 and max(radii) == pytest.approx(70.0)  # curvature 1/10 of the loops'
     step = DriftCorneringEnv(**{**COURSE_DEFAULTS, "course": "figure8", "transition_ramp": 0.0})
     step.reset(seed=0)
-    assert len(step._core.course(0)[0]) == 2
+    assert len(step._core.course(0).arcs) == 2
+
+
+def test_the_course_geometry_crosses_from_the_core():
+    """The tangent circles of the step figure-eight, as CourseView and Arc give them: lengths,
+    points along the path and beside it."""
+    env = DriftCorneringEnv(**{**COURSE_DEFAULTS, "course": "figure8", "transition_ramp": 0.0})
+    env.reset(seed=0)
+    course = env._core.course(0)
+    first, second = course.arcs
+    assert course.length == pytest.approx(4 * math.pi * 7.0) and first.length == pytest.approx(2 * math.pi * 7.0)
+    assert (first.centre, first.curvature, second.curvature) == (pytest.approx((0.0, 7.0)), 1 / 7.0, -1 / 7.0)
+    assert course.point_at(0.0) == pytest.approx((0.0, 0.0), abs=1e-12)
+    assert course.point_at(first.length / 4) == pytest.approx((7.0, 7.0))  # a quarter of the left turn
+    assert course.point_at(first.length + second.length / 4) == pytest.approx((7.0, -7.0))  # then right
+    assert course.point_at(10 * course.length) == pytest.approx(course.point_at(course.length))  # past the end
+    assert second.point(0.0, left=1.0) == pytest.approx((0.0, 1.0), abs=1e-12)  # left of a right turn: outward
+    ends = math.ceil(first.length / 0.25) + 1  # the first circle's points, then the second's
+    for left in (0.0, 1.0):
+        x, y = course.points(0.25, left).T
+        np.testing.assert_allclose(np.hypot(x[:ends], y[:ends] - 7.0), 7.0 - left, atol=1e-9)
+        np.testing.assert_allclose(np.hypot(x[ends:], y[ends:] + 7.0), 7.0 + left, atol=1e-9)
+    assert np.hypot(*np.diff(course.points(0.25), axis=0).T).max() <= 0.25
+    assert [leg.as_dict() for leg in course.legs] == [leg.as_dict() for leg in COURSES["figure8"][1]]
+    with pytest.raises(InvalidArgumentError, match="step"):
+        course.points(0.0)
 
 
 def test_a_residual_policy_corrects_the_course_controller():
@@ -258,8 +284,11 @@ def test_settling_counts_the_time_from_a_transition_to_staying_in_the_band():
 def test_the_leg_of_a_distance_counts_a_ramp_with_the_leg_it_leads_into():
     from training.course_rollout import LegOf
 
-    arcs = [(0, 0, 7.0, 1.0, 0, 1.0, 0), (0, 0, 70.0, 1.0, 0, 0.1, 1), (0, 0, 7.0, -1.0, 0, 1.0, 1)]
-    short = [(0, 0, 10.0, 1.0, 0, 1.0, 0)]
+    def arc(length, leg_index):
+        return SimpleNamespace(length=length, leg_index=leg_index)
+
+    arcs = [arc(7.0, 0), arc(7.0, 1), arc(7.0, 1)]
+    short = [arc(10.0, 0)]
     leg_of = LegOf([arcs, short])
     np.testing.assert_array_equal(leg_of(np.array([6.9, 5.0])), [0, 0])
     np.testing.assert_array_equal(leg_of(np.array([7.1, 50.0])), [1, 0])  # past the end: the last leg

@@ -86,8 +86,8 @@ def test_random_family_spans_sideslip_and_radius():
     venv = DriftCorneringVectorEnv(num_envs=300, scenario="random")
     venv.reset(seed=0)
     targets = [venv._core.target(i) for i in range(300)]
-    sideslip = np.degrees([t[0][1] for t in targets])
-    radius = np.array([t[3] for t in targets])
+    sideslip = np.degrees([t.state[1] for t in targets])
+    radius = np.array([t.radius for t in targets])
     assert sideslip.min() <= -40 and sideslip.max() < 0
     assert radius.min() < 6 and radius.max() > 19
     assert np.all((radius >= 5) & (radius <= 20))
@@ -302,7 +302,7 @@ def test_sb3_vec_env_infos_and_methods():
     assert saw_truncation
     assert venv.get_attr("control_hz") == [100.0] * 3
     targets = venv.env_method("target", indices=[0, 2])
-    assert len(targets) == 2 and targets[0][3] == 7.0
+    assert len(targets) == 2 and targets[0].radius == 7.0
     assert venv.env_is_wrapped(gym.Wrapper) == [False] * 3
 
 
@@ -334,7 +334,7 @@ def test_rendered_forces_are_those_of_the_suspension_model():
     core = env._core
     x = core.full_state(0)
     p = core.plant_params(0).to_dict()
-    model = PythonModel(p, core.target(0)[1])
+    model = PythonModel(p, core.target(0).steering)
     vx, vy, r, wf, wr = x[:5]
     z, z_dot, pitch, pitch_rate = x[8:12]
     static_front = p["mass"] * p["gravity"] * p["l_rear"] / (p["l_front"] + p["l_rear"])
@@ -390,11 +390,12 @@ def test_restore_refuses_non_finite_snapshots():
     env = DriftCorneringEnv(scenario="a")
     env.reset(seed=0)
     snapshot = env._core.snapshot()
-    first = list(snapshot[0])
+    rebuild, (slots,) = snapshot.__reduce__()  # what pickle stores
+    first = list(slots[0])
     first[3] = [math.nan, *first[3][1:]]  # the state
     with pytest.raises(InvalidArgumentError, match="non-finite"):
-        env._core.restore([tuple(first)])
-    np.testing.assert_array_equal(env._core.full_state(0), snapshot[0][3])  # unchanged
+        env._core.restore(rebuild([tuple(first)]))
+    np.testing.assert_array_equal(env._core.full_state(0), snapshot.full_state(0))  # unchanged
 
 
 def test_info_reports_success_termination_pose_and_dt():

@@ -554,7 +554,7 @@ def test_wheel_disturbances_are_an_ar1_process_pushing_the_car():
     controller = SlidingModePolicy()
     draws = []
     for _ in range(400):
-        draws.append(np.array(env._core.snapshot()[0][8][4]))
+        draws.append(np.array(env._core.snapshot().disturbance(0)).ravel())
         obs, _, terminated, _, info = env.step(controller.predict(obs)[0])
         clean_obs, *_, clean_info = clean.step(controller.predict(clean_obs)[0])
         assert not terminated
@@ -594,9 +594,9 @@ def test_resets_draw_from_the_target_pool_the_same_for_the_same_seed():
     for n, seed in ((64, 0), (64, 0), (64, 100)):
         venv = DriftCorneringVectorEnv(num_envs=n, target_pool=32)
         venv.reset(seed=seed)
-        targets.append({tuple(venv._core.target(i)[0]) for i in range(n)})
+        targets.append({tuple(venv._core.target(i).state) for i in range(n)})
     assert targets[0] == targets[1]
     assert len(targets[0] | targets[2]) <= 32 < len(targets[0]) + len(targets[2])
     solved = DriftCorneringVectorEnv(num_envs=64)
     solved.reset(seed=0)
-    assert len({tuple(solved._core.target(i)[0]) for i in range(64)}) == 64
+    assert len({tuple(solved._core.target(i).state) for i in range(64)}) == 64

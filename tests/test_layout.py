@@ -125,3 +125,33 @@ def test_the_bindings_import_nothing_from_the_package():
         drift_env.VehicleParams.paper(mass=-1.0)
     with pytest.raises(NoSteadyStateError):
         drift_env.drifting_equilibrium(5.0, 30.0, -0.9)
+
+
+def test_records_cross_the_boundary_as_named_frozen_classes():
+    """No positional record of five or more fields in the stub (``step_one`` returns the one
+    tuple of five: Gymnasium's step, not a record), and the record classes are frozen."""
+    import ast
+    from pathlib import Path
+
+    stub = ast.parse((Path(_core.__file__).parent / "_core.pyi").read_text())
+    exempt = {
+        id(n) for f in ast.walk(stub) if isinstance(f, ast.FunctionDef) and f.name == "step_one" for n in ast.walk(f)
+    }
+    records = [
+        ast.unparse(n)
+        for n in ast.walk(stub)
+        if isinstance(n, ast.Subscript)
+        and isinstance(n.value, ast.Name)
+        and n.value.id == "tuple"
+        and isinstance(n.slice, ast.Tuple)
+        and len(n.slice.elts) >= 5
+        and id(n) not in exempt
+    ]
+    assert not records
+    venv = DriftCorneringVectorEnv(num_envs=1, course="figure8", action_mode="steering_and_torques")
+    venv.reset(seed=0)
+    course = venv._core.course(0)
+    assert course is not None
+    for record in (venv._core.target(0), course, course.arcs[0], course.legs[0], venv._core.snapshot()):
+        with pytest.raises(AttributeError):
+            record.radius = 1.0  # type: ignore[union-attr,misc]

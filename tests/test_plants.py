@@ -158,7 +158,7 @@ def test_the_tenth_scale_course_env_drives_the_named_courses_at_its_size(name):
     legs = env.unwrapped.config.course
     assert legs == scaled_course(name, "tenth_scale")
     k = Similarity.of(VehicleParams.tenth_scale())
-    assert legs[0]["radius"] == pytest.approx(COURSES[name][1][0][0] * k.length)
+    assert legs[0]["radius"] == pytest.approx(COURSES[name][1][0].radius * k.length)
     env.reset(seed=0)
     assert gym.make("DriftCourseTenthScale-v0").unwrapped.config == DriftConfig(**TENTH_SCALE_COURSE)
     with pytest.raises(InvalidArgumentError, match="course"):

@@ -60,7 +60,7 @@ def test_the_paper_controller_with_the_equilibrium_steering_holds_case_a():
         if terminated or truncated:
             break
     assert info["is_success"] and info["termination"] == "none"
-    target_steering = env.unwrapped._core.target(0)[1]
+    target_steering = env.unwrapped._core.target(0).steering
     assert np.abs(np.array(angles) - target_steering).max() < 1e-6
 
 
@@ -123,7 +123,7 @@ def test_actions_of_the_other_mode_are_refused_by_shape():
 def test_random_targets_stay_within_a_narrow_lock():
     venv = DriftCorneringVectorEnv(num_envs=64, max_steering=math.radians(10.0), **STEERING)
     venv.reset(seed=0)
-    steering = np.array([venv._core.target(i)[1] for i in range(64)])
+    steering = np.array([venv._core.target(i).steering for i in range(64)])
     assert np.abs(steering).max() <= math.radians(10.0)
 
 

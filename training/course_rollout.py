@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from drift_env._core import Arc, CourseView
 from drift_env.baselines import CourseController, EquilibriumTorquePolicy
 from drift_env.envs import DriftCorneringVectorEnv
 from drift_env.envs.config import COURSES, DriftConfig
@@ -128,14 +129,14 @@ class Settling:
 class LegOf:
     """The leg each env's car is on, from its distance along its course."""
 
-    def __init__(self, courses: list[list[tuple]]) -> None:
+    def __init__(self, courses: list[list[Arc]]) -> None:
         width = max(len(arcs) for arcs in courses)
         self.ends = np.full((len(courses), width), np.inf)
         self.legs = np.zeros((len(courses), width), dtype=int)
         for i, arcs in enumerate(courses):
-            self.ends[i, : len(arcs)] = np.cumsum([radius * turn for _, _, radius, _, _, turn, _ in arcs])
-            self.legs[i] = arcs[-1][6]
-            self.legs[i, : len(arcs)] = [arc[6] for arc in arcs]
+            self.ends[i, : len(arcs)] = np.cumsum([arc.length for arc in arcs])
+            self.legs[i] = arcs[-1].leg_index
+            self.legs[i, : len(arcs)] = [arc.leg_index for arc in arcs]
 
     def __call__(self, distance: NDArray[np.float64]) -> NDArray[np.intp]:
         arc = np.minimum((self.ends <= distance[:, None]).sum(axis=1), self.ends.shape[1] - 1)
@@ -157,8 +158,8 @@ EPISODE_FIELDS = (
 )
 
 
-def course_of(venv: DriftCorneringVectorEnv, index: int) -> tuple[list[Any], float, float]:
-    """Env ``index``'s course as the core gives it: (arcs, x, y)."""
+def course_of(venv: DriftCorneringVectorEnv, index: int) -> CourseView:
+    """Env ``index``'s course as the core gives it."""
     course = venv._core.course(index)
     if course is None:
         raise ValueError(f"env {index} drives no course")
@@ -172,9 +173,9 @@ def run_suite(policy: Any, suite: Suite, episodes: int, seed: int = EVAL_SEED) -
     if isinstance(policy, str):
         policy = POLICIES[policy](venv.config)
     obs, _ = venv.reset(seed=seed)
-    courses = [course_of(venv, i)[0] for i in range(episodes)]
-    leg_of = LegOf(courses)
-    length = np.array([sum(arc[2] * arc[5] for arc in arcs) for arcs in courses])  # R * turn
+    courses = [course_of(venv, i) for i in range(episodes)]
+    leg_of = LegOf([course.arcs for course in courses])
+    length = np.array([course.length for course in courses])
     alive = np.ones(episodes, dtype=bool)
     completed = np.zeros(episodes, dtype=bool)
     covered, returns = np.zeros(episodes), np.zeros(episodes)

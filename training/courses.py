@@ -62,6 +62,7 @@ from drift_env.baselines import COURSE_PPO_VARIANTS, CourseController, policy_of
 from drift_env.envs import DriftCorneringVectorEnv
 from drift_env.envs.config import COURSES
 from drift_env.envs.core import OBS_DIM, decode
+from drift_env.envs.rendering import PATH_STEP
 from drift_env.registration import COURSE_DEFAULTS
 from training.course_rollout import (
     EPISODE_FIELDS,
@@ -87,12 +88,10 @@ FOOTPRINT = np.array([[2.6, 0.85], [-2.0, 0.85], [-2.0, -0.85], [2.6, -0.85]])
 def record(course: str) -> dict[str, Any]:
     """One episode of the course controller on ``course`` (seed EVAL_SEED): per step the pose,
     state, target, steering, its target, torques and their targets, and the course's geometry."""
-    from drift_env.envs.rendering import CourseView
-
     venv = DriftCorneringVectorEnv(num_envs=1, autoreset_mode="SameStep", **{**COURSE_DEFAULTS, "course": course})
     policy = CourseController(venv.config)
     obs, _ = venv.reset(seed=EVAL_SEED)
-    view = CourseView(*course_of(venv, 0))
+    view = course_of(venv, 0)
     keys = ("pose", "state", "target", "steering", "steering_target", "torques", "torque_targets")
     rows: dict[str, list[Any]] = {k: [] for k in keys}
     while True:  # the episode ends: at the course's end or its step limit
@@ -134,8 +133,8 @@ def plot_courses(out: Path, names: list[str] | None = None, name: str = "fig_cou
         view, pose = run["view"], run["pose"]
         xy = row[0]
         for side in (-1.0, 1.0):
-            xy.plot(*view.points(side * view.corridor).T, color="0.8", lw=0.8)
-        xy.plot(*view.points().T, color="0.4", lw=1.2, label="path")
+            xy.plot(*view.points(PATH_STEP, side * view.corridor).T, color="0.8", lw=0.8)
+        xy.plot(*view.points(PATH_STEP).T, color="0.4", lw=1.2, label="path")
         xy.plot(pose[:, 0], pose[:, 1], color="tab:orange", lw=1.2, label="car")
         every = round(1.0 / run["dt"])
         for x, y, psi in pose[::every]:

@@ -226,7 +226,7 @@ def single_episode(policy, env_kwargs: dict[str, Any], seed: int) -> dict[str, n
         "states": np.array(states),
         "torques": np.array(torques),
         "target": target,
-        "radius": env._core.target(0)[3],
+        "radius": env._core.target(0).radius,
     }
 
 

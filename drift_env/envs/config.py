@@ -46,12 +46,8 @@ ACTIONS = {
     "steering_and_torques": "(delta / max_steering, T_F / torque_limit, T_R / torque_limit)",
 }
 """What each action mode's action holds, entry by entry."""
-COURSES: dict[str, tuple[str, list[tuple[float, float, float, float, float]]]] = {
-    name: (meaning, legs) for name, meaning, legs in _core.COURSES
-}
-"""The named courses (``drift_core::env::course::COURSES``): name -> (what it is, its legs as
-(radius m, direction +1 counter-clockwise / -1 clockwise, V* m/s, beta* rad of the
-counter-clockwise drift, turn rad))."""
+COURSES: dict[str, tuple[str, list[_core.Leg]]] = {name: (meaning, legs) for name, meaning, legs in _core.COURSES}
+"""The named courses (``drift_core::env::course::COURSES``): name -> (what it is, its legs)."""
 LEG_KEYS = ("radius", "direction", "speed", "sideslip", "turn")
 DEFAULT_COURSE_FAMILY: dict[str, Any] = {
     "legs": (3, 5),
@@ -578,7 +574,7 @@ class DriftConfig:
                 raise InvalidArgumentError(
                     f"course must be None, 'random', one of {sorted(COURSES)} or a list of legs, got {self.course!r}"
                 )
-            return {"legs": [dict(zip(LEG_KEYS, leg, strict=True)) for leg in COURSES[self.course][1]]}
+            return {"legs": [leg.as_dict() for leg in COURSES[self.course][1]]}
         if not isinstance(self.course, (list, tuple)) or not all(isinstance(leg, dict) for leg in self.course):
             raise InvalidArgumentError(f"course legs must be a list of dicts with keys {LEG_KEYS}, got {self.course!r}")
         legs = []

@@ -217,13 +217,13 @@ class DriftCorneringEnv(EpisodeLimitSpec, RebuildsCore, gym.Env):
         return obs, reward, terminated, truncated, info
 
     def _reset_info(self) -> dict[str, Any]:
-        target, steering, torques, radius = self._core.target(0)
+        target = self._core.target(0)
         return {
             "state": self._core.state(0),
-            "target": np.array(target),
-            "steering": steering,
-            "equilibrium_torques": np.array(torques),
-            "radius": radius,
+            "target": target.state,
+            "steering": target.steering,
+            "equilibrium_torques": np.array(target.torques),
+            "radius": target.radius,
         }
 
     # Rendering -----------------------------------------------------------------------------

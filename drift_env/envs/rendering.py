@@ -17,7 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 from PIL import Image, ImageDraw
 
-from drift_env._core import BatchEnv, VehicleParams
+from drift_env._core import BatchEnv, CourseView, VehicleParams
 
 SIZE = 500  # px, square frames
 VIEW_HALF_WIDTH = 10.0  # m, around the car
@@ -65,50 +65,16 @@ class Scene:
 
     @classmethod
     def of(cls, core: BatchEnv, index: int, torques: NDArray[np.float64], trail: NDArray[np.float64]) -> Scene:
-        _, _, _, radius = core.target(index)
-        course = core.course(index)
         return cls(
             core.full_state(index),
             core.steering(index),
-            radius,
+            core.target(index).radius,
             core.plant_params(index),
             core.body_forces(index),
             torques,
             trail,
-            None if course is None else CourseView(*course),
+            core.course(index),
         )
-
-
-@dataclass(frozen=True)
-class CourseView:
-    """A course as a frame draws it: its arcs (centre x, centre y, radius, direction, start
-    angle, turn, leg index), the car's distance along it and the corridor's half-width, m."""
-
-    arcs: list[tuple[float, float, float, float, float, float, int]]
-    distance: float
-    corridor: float
-
-    def points(self, offset: float = 0.0) -> NDArray[np.float64]:
-        """(k, 2) points along the path, shifted ``offset`` m to its left."""
-        out = []
-        for cx, cy, radius, direction, start, turn, _ in self.arcs:
-            angles = start + direction * np.linspace(0.0, turn, max(2, math.ceil(radius * turn / PATH_STEP)))
-            r = radius - direction * offset
-            out.append(np.stack([cx + r * np.cos(angles), cy + r * np.sin(angles)], axis=1))
-        return np.concatenate(out)
-
-    def point_at(self, distance: float) -> tuple[float, float]:
-        """The path point ``distance`` m from the start (the end past it)."""
-        arc, along = self.arcs[-1], self.arcs[-1][2] * self.arcs[-1][5]  # past the end: the end
-        for candidate in self.arcs:
-            length = candidate[2] * candidate[5]
-            if distance <= length:
-                arc, along = candidate, distance
-                break
-            distance -= length
-        cx, cy, radius, direction, start, _, _ = arc
-        angle = start + direction * along / radius
-        return (cx + radius * math.cos(angle), cy + radius * math.sin(angle))
 
 
 def draw(scene: Scene) -> NDArray[np.uint8]:
@@ -140,8 +106,8 @@ def draw(scene: Scene) -> NDArray[np.uint8]:
     else:
         path = scene.course
         for side in (-1.0, 1.0):
-            canvas.line(pixels(path.points(side * path.corridor)), fill=CORRIDOR, width=1)
-        canvas.line(pixels(path.points()), fill=TARGET, width=2)
+            canvas.line(pixels(path.points(PATH_STEP, side * path.corridor)), fill=CORRIDOR, width=1)
+        canvas.line(pixels(path.points(PATH_STEP)), fill=TARGET, width=2)
         for d in PREVIEW_DISTANCES:
             (x, y) = pixels(np.array(path.point_at(path.distance + d)))[0]
             canvas.ellipse([x - 4, y - 4, x + 4, y + 4], fill=PREVIEW)

@@ -174,7 +174,7 @@ class DriftCorneringVectorEnv(EpisodeLimitSpec, RebuildsCore, VectorEnv):
         if self._frames is not None:
             self._frames.reset(self._core, np.flatnonzero(np.ones(self.num_envs, bool) if mask is None else mask))
         info = {
-            "target": np.array([self._core.target(i)[0] for i in range(self.num_envs)]),
+            "target": np.array([self._core.target(i).state for i in range(self.num_envs)]),
             "_target": self._all.copy(),
         }
         return obs, info

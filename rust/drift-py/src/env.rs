@@ -1,7 +1,6 @@
 //! The batched DriftCornering core (`drift_core::env::BatchEnv`) for the Python envs.
 
-use drift_core::env::course::{Leg, Progress};
-use drift_core::env::{BatchEnv, EnvConfig, FixedTarget, ResetOptions, SlotSnapshot, Target, INFO_WIDTH};
+use drift_core::env::{BatchEnv, EnvConfig, FixedTarget, ResetOptions, Target, INFO_WIDTH};
 use drift_core::integrate::PoseMethod;
 use drift_core::Integrator;
 use numpy::{
@@ -10,30 +9,8 @@ use numpy::{
 use pyo3::prelude::*;
 
 use crate::errors::{invalid, PyDriftResult};
+use crate::records::{PyCourseView, PySnapshot, PyTarget};
 use crate::PyVehicleParams;
-
-/// A target as Python sees it: ((V*, beta*, r*, omega_F*, omega_R*), steering, (T_F*, T_R*), R).
-type TargetTuple = ((f64, f64, f64, f64, f64), f64, (f64, f64), f64);
-/// A course in a snapshot: its legs (radius, direction, speed, sideslip, turn) and the car's
-/// progress (arc, along, distance, angle).
-type CourseTuple = (Vec<(f64, f64, f64, f64, f64)>, (usize, f64, f64, f64));
-/// One env's snapshot: (seed, stream, word position, state, steering, course, target, plant,
-/// (torque gain, torque lag, applied torques, measurement noise, wheel disturbance), steps, steps
-/// in the band, done).
-type SnapshotTuple = (
-    Vec<u8>,
-    u64,
-    u128,
-    Vec<f64>,
-    f64,
-    Option<CourseTuple>,
-    (Vec<f64>, f64, (f64, f64), f64),
-    PyVehicleParams,
-    (f64, f64, (f64, f64), Vec<f64>, Vec<f64>),
-    usize,
-    usize,
-    bool,
-);
 
 /// N episodes of DriftCornering stepped in one call, writing into caller-owned NumPy buffers.
 #[pyclass(name = "BatchEnv", module = "drift_env")]
@@ -86,22 +63,14 @@ impl PyBatchEnv {
         self.inner.config().action_dim()
     }
 
-    /// Env `index`'s course: (arcs, distance along the path in m, corridor half-width in m), each
-    /// arc (centre x, centre y, radius, direction, start angle about the centre, turn, index of
-    /// the leg it belongs to: a reversal ramp belongs to the leg it leads into); None off a course.
-    #[allow(clippy::type_complexity)]
-    fn course(&self, index: usize) -> PyDriftResult<Option<(Vec<(f64, f64, f64, f64, f64, f64, usize)>, f64, f64)>> {
+    /// Env `index`'s course as it stands (its arcs, the car's distance along it, the corridor);
+    /// None off a course.
+    fn course(&self, index: usize) -> PyDriftResult<Option<PyCourseView>> {
         let corridor = self.inner.config().course().map_or(0.0, |c| c.corridor);
-        Ok(self.inner.course(index)?.map(|(course, progress)| {
-            let arcs = course
-                .arcs
-                .iter()
-                .map(|a| {
-                    let start = (a.start[1] - a.centre[1]).atan2(a.start[0] - a.centre[0]);
-                    (a.centre[0], a.centre[1], a.leg.radius, a.leg.direction, start, a.leg.turn, a.leg_index)
-                })
-                .collect();
-            (arcs, progress.distance, corridor)
+        Ok(self.inner.course(index)?.map(|(course, progress)| PyCourseView {
+            course: course.clone(),
+            distance: progress.distance,
+            corridor,
         }))
     }
 
@@ -239,11 +208,9 @@ impl PyBatchEnv {
         Ok((PyArray1::from_vec(py, out.obs), reward, terminated, truncated, PyArray1::from_vec(py, out.info)))
     }
 
-    /// Target of env `index`: ((V*, beta*, r*, omega_F*, omega_R*), steering, (T_F*, T_R*), R).
-    fn target(&self, index: usize) -> PyDriftResult<TargetTuple> {
-        let t = self.inner.target(index)?;
-        let s = t.state;
-        Ok(((s[0], s[1], s[2], s[3], s[4]), t.steering, t.torques.into(), t.radius))
+    /// Target of env `index`.
+    fn target(&self, index: usize) -> PyDriftResult<PyTarget> {
+        Ok(PyTarget { inner: self.inner.target(index)? })
     }
 
     /// Full integrator state of env `index`: (V_x, V_y, r, omega_F, omega_R, X, Y, psi, z, z_dot, theta, theta_dot).
@@ -296,101 +263,13 @@ impl PyBatchEnv {
     }
 
     /// Every env's episode and random-stream position, for pickling.
-    fn snapshot(&self) -> Vec<SnapshotTuple> {
-        self.inner
-            .snapshot()
-            .into_iter()
-            .map(|s| {
-                let t = s.target;
-                (
-                    s.seed.to_vec(),
-                    s.stream,
-                    s.word_pos,
-                    s.state.to_vec(),
-                    s.steering,
-                    s.course.map(|(legs, p)| {
-                        let legs = legs.iter().map(|l| (l.radius, l.direction, l.speed, l.sideslip, l.turn)).collect();
-                        (legs, (p.arc, p.along, p.distance, p.angle))
-                    }),
-                    (t.state.to_vec(), t.steering, t.torques.into(), t.radius),
-                    PyVehicleParams { inner: s.plant },
-                    (
-                        s.torque_gain,
-                        s.torque_lag,
-                        s.applied.into(),
-                        s.measurement_noise.to_vec(),
-                        s.disturbance.as_flattened().to_vec(),
-                    ),
-                    s.steps,
-                    s.in_band_steps,
-                    s.done,
-                )
-            })
-            .collect()
+    fn snapshot(&self) -> PySnapshot {
+        PySnapshot { slots: self.inner.snapshot() }
     }
 
     /// Restores what `snapshot` returned.
-    fn restore(&mut self, snapshot: Vec<SnapshotTuple>) -> PyDriftResult<()> {
-        let bad = |what: &str| invalid("snapshot", format!("malformed {what}"));
-        let snaps = snapshot
-            .into_iter()
-            .map(
-                |(
-                    seed,
-                    stream,
-                    word_pos,
-                    state,
-                    slot_steering,
-                    course,
-                    (ts, steering, torques, radius),
-                    plant,
-                    (torque_gain, torque_lag, applied, measurement_noise, disturbance),
-                    steps,
-                    in_band_steps,
-                    done,
-                )| {
-                    Ok(SlotSnapshot {
-                        seed: seed.try_into().map_err(|_| bad("seed"))?,
-                        stream,
-                        word_pos,
-                        state: state.try_into().map_err(|_| bad("state"))?,
-                        steering: slot_steering,
-                        course: course.map(|(legs, (arc, along, distance, angle))| {
-                            let legs = legs
-                                .into_iter()
-                                .map(|(radius, direction, speed, sideslip, turn)| Leg {
-                                    radius,
-                                    direction,
-                                    speed,
-                                    sideslip,
-                                    turn,
-                                })
-                                .collect();
-                            (legs, Progress { arc, along, distance, angle })
-                        }),
-                        target: Target {
-                            state: ts.try_into().map_err(|_| bad("target"))?,
-                            steering,
-                            torques: torques.into(),
-                            radius,
-                        },
-                        plant: plant.inner,
-                        torque_gain,
-                        torque_lag,
-                        applied: applied.into(),
-                        measurement_noise: measurement_noise.try_into().map_err(|_| bad("measurement noise"))?,
-                        disturbance: match disturbance[..] {
-                            [fx, fy, rx, ry] => [[fx, fy], [rx, ry]],
-                            _ => return Err(bad("disturbance")),
-                        },
-                        steps,
-                        in_band_steps,
-                        done,
-                    })
-                },
-            )
-            .collect::<PyDriftResult<Vec<_>>>()?;
-        self.inner.restore(&snaps)?;
+    fn restore(&mut self, snapshot: &PySnapshot) -> PyDriftResult<()> {
+        self.inner.restore(&snapshot.slots)?;
         Ok(())
     }
 }

@@ -3,6 +3,7 @@
 mod args;
 mod env;
 mod errors;
+mod records;
 
 use drift_core::model::{BASE_STATES, SUSPENSION_STATES};
 use drift_core::sim::{closed_loop, rolling_wheel_speeds as core_rolling, rollout_checked, ModelKind};
@@ -756,6 +757,11 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyTorqueLqr>()?;
     m.add_function(wrap_pyfunction!(torque_lqr_torques, m)?)?;
     m.add_class::<env::PyBatchEnv>()?;
+    m.add_class::<records::PyTarget>()?;
+    m.add_class::<records::PyLeg>()?;
+    m.add_class::<records::PyArc>()?;
+    m.add_class::<records::PyCourseView>()?;
+    m.add_class::<records::PySnapshot>()?;
     m.add_function(wrap_pyfunction!(errors::_use_errors, m)?)?;
     m.add("SLIP_SPEED_FLOOR", drift_core::tire::SLIP_SPEED_FLOOR)?;
     let observation: Vec<_> =
@@ -770,7 +776,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let courses: Vec<_> = drift_core::env::course::COURSES
         .iter()
         .map(|(name, meaning, legs)| {
-            let legs: Vec<_> = legs.iter().map(|l| (l.radius, l.direction, l.speed, l.sideslip, l.turn)).collect();
+            let legs: Vec<_> = legs.iter().map(|&inner| records::PyLeg { inner }).collect();
             (*name, *meaning, legs)
         })
         .collect();

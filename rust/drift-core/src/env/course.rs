@@ -160,6 +160,19 @@ impl Arc {
         self.leg.direction / self.leg.radius
     }
 
+    /// Polar angle of the start point about the centre, rad.
+    pub fn start_angle(&self) -> f64 {
+        polar_angle(self.centre, self.start)
+    }
+
+    /// The point `along` m from the arc's start (along its circle, whatever `along` is),
+    /// shifted `left` m to the left of the direction of travel.
+    pub fn point(&self, along: f64, left: f64) -> [f64; 2] {
+        let angle = self.start_angle() + self.leg.direction * along / self.leg.radius;
+        let r = self.leg.radius - self.leg.direction * left;
+        [self.centre[0] + r * angle.cos(), self.centre[1] + r * angle.sin()]
+    }
+
     /// End point and heading.
     fn end(&self) -> ([f64; 2], f64) {
         let angle = polar_angle(self.centre, self.start) + self.leg.direction * self.leg.turn;
@@ -327,6 +340,13 @@ impl Course {
     /// that is longer, so that no course is cut before its end by a fixed time.
     pub fn step_limit(&self, dt: f64, floor_steps: usize) -> usize {
         floor_steps.max((COURSE_TIME_ALLOWANCE * self.nominal_duration() / dt).ceil() as usize)
+    }
+
+    /// The path point at distance `s` (m) from the start, shifted `left` m to its left (the
+    /// end past the end).
+    pub fn point_at(&self, s: f64, left: f64) -> [f64; 2] {
+        let arc = self.arc_at(s);
+        arc.point((s - arc.offset).min(arc.length), left)
     }
 
     /// The arc at distance `s` (m) from the start (the last one past the end).

@@ -155,3 +155,15 @@ def test_records_cross_the_boundary_as_named_frozen_classes():
     for record in (venv._core.target(0), course, course.arcs[0], course.legs[0], venv._core.snapshot()):
         with pytest.raises(AttributeError):
             record.radius = 1.0  # type: ignore[union-attr,misc]
+
+
+def test_the_plant_is_chosen_in_one_place():
+    """The batch dispatches through ``ModelKind::on_plant`` and the lanes' ``lane_form``: it
+    names no model, and sim.rs matches on the model in three places (columns, integrator,
+    on_plant)."""
+    from pathlib import Path
+
+    src = Path(__file__).resolve().parents[1] / "rust" / "drift-core" / "src"
+    assert "ModelKind" not in (src / "env" / "batch.rs").read_text()
+    sim = (src / "sim.rs").read_text()
+    assert sim.count("match self {") + sim.count("match (self,") == 3

@@ -31,6 +31,7 @@ use crate::model::{
     BaseModel, FourWheelModel, LoadTransfer, SteeringServo, BASE_STATES, POSE, STEERED_BASE_STATES, SUSPENSION_STATES,
     WHEEL_SPEEDS,
 };
+use crate::sim::ModelKind;
 use crate::tire::{MagicFormula, SLIP_SPEED_FLOOR, SMALL_SLIP};
 
 /// Envs advanced together.
@@ -563,6 +564,33 @@ pub struct Settings {
     /// The envs are the four-wheel models ([`crate::model::FourWheelModel`]) of their jobs'
     /// base models.
     pub four_wheel: bool,
+}
+
+/// The states the lanes integrate for one plant: [`BASE_STATES`], [`STEERED_BASE_STATES`] or
+/// [`SUSPENSION_STATES`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LaneStates {
+    /// The planar states.
+    Base,
+    /// The planar states and the steering angle.
+    SteeredBase,
+    /// The planar states and the suspension's.
+    Suspension,
+}
+
+/// The lanes' form of `model` with the steering as a state (`steered`) or held: whether its
+/// rates are the four-wheel model's, and its states; None where the lanes have no equations
+/// for it (the steered suspension model, docs/model.md §13), which then runs on the scalar
+/// path. A new model is refused here at compile time until its lanes are decided.
+pub fn lane_form(model: ModelKind, steered: bool) -> Option<(bool, LaneStates)> {
+    match (model, steered) {
+        (ModelKind::Base, false) => Some((false, LaneStates::Base)),
+        (ModelKind::Base, true) => Some((false, LaneStates::SteeredBase)),
+        (ModelKind::FourWheel, false) => Some((true, LaneStates::Base)),
+        (ModelKind::FourWheel, true) => Some((true, LaneStates::SteeredBase)),
+        (ModelKind::Suspension, false) => Some((false, LaneStates::Suspension)),
+        (ModelKind::Suspension, true) => None,
+    }
 }
 
 /// Advances every job by one interval with the adaptive scheme, [`LANES`] at a time; returns

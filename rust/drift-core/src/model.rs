@@ -222,6 +222,14 @@ pub trait Dynamics<const N: usize> {
     fn rates_without_pose(&self, state: &[f64; N], torques: [f64; 2]) -> [f64; N] {
         self.rates(state, torques)
     }
+
+    /// Whether the steering angle is the last of the `N` states (the steering as an input:
+    /// [`Steered`]); otherwise the plant holds its own angle.
+    const STEERED: bool = false;
+
+    /// Sets the steering command the rack follows ([`Steered`]); a plant that holds its angle
+    /// ignores it.
+    fn command_steering(&mut self, _command: f64) {}
 }
 
 /// Where the pose (X, Y, ψ) sits in every model's state. Nothing else depends on it: the
@@ -538,6 +546,12 @@ macro_rules! steered_dynamics {
             fn body_forces(&self, s: &[f64; $n + 1]) -> [[f64; 2]; 2] {
                 let plant: $plant = $at(&self.plant, s[$n]);
                 Dynamics::<$n>::body_forces(&plant, &std::array::from_fn(|k| s[k]))
+            }
+
+            const STEERED: bool = true;
+
+            fn command_steering(&mut self, command: f64) {
+                self.command = command;
             }
         }
     };

@@ -53,6 +53,43 @@ impl ModelKind {
             _ => *integrator,
         }
     }
+
+    /// Runs `job` on this model of `plant`'s car (a suspension model holds every plant's
+    /// parameters): with the steering angle as the last state, following `servo` toward the
+    /// command, when `steering` is given, else held at the plant's angle. The one place where
+    /// the plant's equations are chosen.
+    pub fn on_plant<J: OnPlant>(
+        self,
+        plant: &SuspensionModel,
+        steering: Option<(SteeringServo, f64)>,
+        job: J,
+    ) -> J::Output {
+        let base = plant.base.clone();
+        match (self, steering) {
+            (Self::Base, None) => job.run::<BASE_STATES, _>(base),
+            (Self::Suspension, None) => job.run::<SUSPENSION_STATES, _>(SuspensionModel { base }),
+            (Self::FourWheel, None) => job.run::<BASE_STATES, _>(FourWheelModel { base }),
+            (Self::Base, Some((servo, command))) => {
+                job.run::<STEERED_BASE_STATES, _>(Steered { plant: base, servo, command })
+            }
+            (Self::Suspension, Some((servo, command))) => {
+                job.run::<STEERED_SUSPENSION_STATES, _>(Steered { plant: SuspensionModel { base }, servo, command })
+            }
+            (Self::FourWheel, Some((servo, command))) => {
+                job.run::<STEERED_BASE_STATES, _>(Steered { plant: FourWheelModel { base }, servo, command })
+            }
+        }
+    }
+}
+
+/// Work that runs on whichever plant a config chooses ([`ModelKind::on_plant`]): `run`
+/// receives the plant's equations and their number of states `N` (the steering angle the last
+/// of them when [`Dynamics::STEERED`]).
+pub trait OnPlant {
+    /// What the work returns.
+    type Output;
+    /// Does the work on `model`.
+    fn run<const N: usize, M: Dynamics<N>>(self, model: M) -> Self::Output;
 }
 
 /// The steered suspension model's tolerance over the one given (docs/model.md §13): at the
@@ -123,13 +160,31 @@ pub fn closed_loop(
     policy: impl FnMut(usize, [f64; 5]) -> Result<[f64; 2]>,
 ) -> Result<(Vec<f64>, Vec<[f64; 2]>)> {
     check_run(dt, &initial, steps)?;
-    let base = BaseModel::new(params.clone(), steering)?;
-    match kind {
-        ModelKind::Base => run::<BASE_STATES, _>(&base, initial, dt, steps, integrator, policy),
-        ModelKind::Suspension => {
-            run::<SUSPENSION_STATES, _>(&SuspensionModel { base }, initial, dt, steps, integrator, policy)
-        }
-        ModelKind::FourWheel => run::<BASE_STATES, _>(&FourWheelModel { base }, initial, dt, steps, integrator, policy),
+    let plant = SuspensionModel { base: BaseModel::new(params.clone(), steering)? };
+    kind.on_plant(&plant, None, ClosedLoop { initial, dt, steps, integrator, policy })
+}
+
+/// [`closed_loop`]'s work on its plant.
+struct ClosedLoop<'a, P> {
+    initial: [f64; 5],
+    dt: f64,
+    steps: usize,
+    integrator: &'a Integrator,
+    policy: P,
+}
+
+impl<P: FnMut(usize, [f64; 5]) -> Result<[f64; 2]>> OnPlant for ClosedLoop<'_, P> {
+    type Output = Result<(Vec<f64>, Vec<[f64; 2]>)>;
+
+    fn run<const N: usize, M: Dynamics<N>>(mut self, model: M) -> Self::Output {
+        let mut applied = Vec::with_capacity(self.steps);
+        let rows = record(initial_state(self.initial), self.steps, self.dt, |k, x| {
+            let u = (self.policy)(k, planar_state(x))?;
+            self.integrator.advance(&model, x, u, self.dt)?;
+            applied.push(u);
+            Ok(())
+        })?;
+        Ok((rows, applied))
     }
 }
 
@@ -158,50 +213,32 @@ pub fn steered_rollout(
     if steering.abs() > servo.max_angle {
         return Err(DriftError::invalid_argument("steering", steering, "must be within +-max_steering"));
     }
-    let base = BaseModel::new(params.clone(), steering)?;
+    let plant = SuspensionModel { base: BaseModel::new(params.clone(), steering)? };
     let integrator = &kind.integrator(true, integrator);
-    match kind {
-        ModelKind::Base => run_steered::<STEERED_BASE_STATES, _>(
-            Steered { plant: base, servo, command: steering },
-            initial,
-            dt,
-            controls,
-            integrator,
-        ),
-        ModelKind::Suspension => run_steered::<STEERED_SUSPENSION_STATES, _>(
-            Steered { plant: SuspensionModel { base }, servo, command: steering },
-            initial,
-            dt,
-            controls,
-            integrator,
-        ),
-        ModelKind::FourWheel => run_steered::<STEERED_BASE_STATES, _>(
-            Steered { plant: FourWheelModel { base }, servo, command: steering },
-            initial,
-            dt,
-            controls,
-            integrator,
-        ),
-    }
+    kind.on_plant(&plant, Some((servo, steering)), SteeredRun { initial, steering, dt, controls, integrator })
 }
 
-fn run_steered<const N: usize, M>(
-    mut model: Steered<M>,
+/// [`steered_rollout`]'s work on its plant.
+struct SteeredRun<'a> {
     initial: [f64; 5],
+    steering: f64,
     dt: f64,
-    controls: &[[f64; 3]],
-    integrator: &Integrator,
-) -> Result<Vec<f64>>
-where
-    Steered<M>: Dynamics<N>,
-{
-    let mut x: [f64; N] = initial_state(initial);
-    x[N - 1] = model.command;
-    record(x, controls.len(), dt, |k, x| {
-        let [command, tf, tr] = controls[k];
-        model.command = command;
-        integrator.advance(&model, x, [tf, tr], dt).map(|_| ())
-    })
+    controls: &'a [[f64; 3]],
+    integrator: &'a Integrator,
+}
+
+impl OnPlant for SteeredRun<'_> {
+    type Output = Result<Vec<f64>>;
+
+    fn run<const N: usize, M: Dynamics<N>>(self, mut model: M) -> Self::Output {
+        let mut x: [f64; N] = initial_state(self.initial);
+        x[N - 1] = self.steering;
+        record(x, self.controls.len(), self.dt, |k, x| {
+            let [command, tf, tr] = self.controls[k];
+            model.command_steering(command);
+            self.integrator.advance(&model, x, [tf, tr], self.dt).map(|_| ())
+        })
+    }
 }
 
 /// Refuses a run's settings: a step `dt` that is not positive, a non-finite start, or more
@@ -246,24 +283,6 @@ pub const MAX_STEPS: usize = 10_000_000;
 /// (V, β, r, ω_F, ω_R) of an integrator state.
 pub fn planar_state<const N: usize>(x: &[f64; N]) -> [f64; 5] {
     [x[0].hypot(x[1]), x[1].atan2(x[0]), x[2], x[3], x[4]]
-}
-
-fn run<const N: usize, M: Dynamics<N>>(
-    model: &M,
-    initial: [f64; 5],
-    dt: f64,
-    steps: usize,
-    integrator: &Integrator,
-    mut policy: impl FnMut(usize, [f64; 5]) -> Result<[f64; 2]>,
-) -> Result<(Vec<f64>, Vec<[f64; 2]>)> {
-    let mut applied = Vec::with_capacity(steps);
-    let rows = record(initial_state(initial), steps, dt, |k, x| {
-        let u = policy(k, planar_state(x))?;
-        integrator.advance(model, x, u, dt)?;
-        applied.push(u);
-        Ok(())
-    })?;
-    Ok((rows, applied))
 }
 
 /// Wheel speeds (ω_F, ω_R) of free rolling (zero longitudinal slip, ω_i = V_ix / r_i) at

@@ -8,13 +8,12 @@ use rayon::prelude::*;
 
 use crate::error::{DriftError, Result};
 use crate::integrate::{Integrator, PoseMethod};
-use crate::lanes::{self, advance_base, LaneJob, LANES};
+use crate::lanes::{self, advance_base, LaneJob, LaneStates, LANES};
 use crate::model::{
-    BaseModel, Dynamics, FourWheelModel, Steered, SteeringServo, SuspensionModel, BASE_STATES, STEERED_BASE_STATES,
-    STEERED_SUSPENSION_STATES, SUSPENSION_STATES,
+    BaseModel, Dynamics, SteeringServo, SuspensionModel, BASE_STATES, STEERED_BASE_STATES, SUSPENSION_STATES,
 };
 use crate::params::VehicleParams;
-use crate::sim::{initial_state, planar_state, ModelKind};
+use crate::sim::{initial_state, planar_state, OnPlant};
 
 use super::config::EnvConfig;
 use super::course::{course_values, Course, Leg, PathErrors, Progress};
@@ -355,12 +354,7 @@ impl BatchEnv {
     /// configured model computes them (its own normal loads).
     pub fn body_forces(&self, i: usize) -> Result<[[f64; 2]; 2]> {
         let slot = self.slot(i)?;
-        let planar: [f64; BASE_STATES] = std::array::from_fn(|k| slot.state[k]);
-        Ok(match self.config.model {
-            ModelKind::Base => slot.plant.base.body_forces(&planar),
-            ModelKind::Suspension => slot.plant.body_forces(&slot.state),
-            ModelKind::FourWheel => FourWheelModel { base: slot.plant.base.clone() }.body_forces(&planar),
-        })
+        Ok(self.config.model.on_plant(&slot.plant, None, BodyForces(&slot.state)))
     }
 
     /// Bytes of Rust state per env (the slot; the caller's buffers come on top).
@@ -554,19 +548,15 @@ impl Kernel<'_> {
         let (config, targets, autoreset) = (self.config, self.targets, self.autoreset);
         let dim = config.action_dim();
         let action = |i: usize| &self.actions[dim * (first + i)..dim * (first + i + 1)];
-        let lanes = match *self.integrator {
-            // The lanes have no steered suspension model (docs/model.md §13).
-            Integrator::Adaptive { tolerance, first_step, pose }
-                if self.lanes
-                    && slots.len() >= LANES
-                    && !(config.model == ModelKind::Suspension && config.steering.is_some()) =>
+        let lanes = match (*self.integrator, lanes::lane_form(config.model, config.steering.is_some())) {
+            (Integrator::Adaptive { tolerance, first_step, pose }, Some((four_wheel, states)))
+                if self.lanes && slots.len() >= LANES =>
             {
-                let four_wheel = config.model == ModelKind::FourWheel;
-                Some(lanes::Settings { dt: config.control_dt, tolerance, first_step, pose, four_wheel })
+                Some((lanes::Settings { dt: config.control_dt, tolerance, first_step, pose, four_wheel }, states))
             }
             _ => None,
         };
-        let Some(settings) = lanes else {
+        let Some((settings, states)) = lanes else {
             return slots.iter_mut().zip(rows).enumerate().try_for_each(|(i, (slot, row))| {
                 step_slot(config, targets, self.integrator, slot, action(i), row, autoreset)
                     .map_err(|e| e.in_env(first + i))
@@ -582,10 +572,10 @@ impl Kernel<'_> {
                 begin_step(config, targets, slot, action(i), row, autoreset).map_err(|e| e.in_env(first + i))
             })
             .collect::<Result<Vec<_>>>()?;
-        let results = match (config.model, config.steering) {
-            (ModelKind::Suspension, _) => advance_on_lanes::<SUSPENSION_STATES>(slots, &pending, settings),
-            (_, None) => advance_on_lanes::<BASE_STATES>(slots, &pending, settings),
-            (_, Some(_)) => advance_on_lanes::<STEERED_BASE_STATES>(slots, &pending, settings),
+        let results = match states {
+            LaneStates::Base => advance_on_lanes::<BASE_STATES>(slots, &pending, settings),
+            LaneStates::SteeredBase => advance_on_lanes::<STEERED_BASE_STATES>(slots, &pending, settings),
+            LaneStates::Suspension => advance_on_lanes::<SUSPENSION_STATES>(slots, &pending, settings),
         };
         let mut results = results.into_iter();
         for (i, ((slot, row), pending)) in slots.iter_mut().zip(rows).zip(&pending).enumerate() {
@@ -764,51 +754,46 @@ fn advance(
     u: [f64; 2],
     command: Option<(SteeringServo, f64)>,
 ) -> Result<usize> {
-    let dt = config.control_dt;
-    let evaluations = match (config.model, command) {
-        (ModelKind::Base, None) => {
-            let mut x: [f64; BASE_STATES] = std::array::from_fn(|k| slot.state[k]);
-            let n = integrator.advance(&slot.plant.base, &mut x, u, dt)?;
-            slot.state[..BASE_STATES].copy_from_slice(&x);
-            n
-        }
-        (ModelKind::Suspension, None) => integrator.advance(&slot.plant, &mut slot.state, u, dt)?,
-        (ModelKind::FourWheel, None) => {
-            let mut x: [f64; BASE_STATES] = std::array::from_fn(|k| slot.state[k]);
-            let n = integrator.advance(&FourWheelModel { base: slot.plant.base.clone() }, &mut x, u, dt)?;
-            slot.state[..BASE_STATES].copy_from_slice(&x);
-            n
-        }
-        (ModelKind::FourWheel, Some((servo, command))) => {
-            let model = Steered { plant: FourWheelModel { base: slot.plant.base.clone() }, servo, command };
-            let mut x: [f64; STEERED_BASE_STATES] =
-                std::array::from_fn(|k| if k < BASE_STATES { slot.state[k] } else { slot.steering });
-            let n = integrator.advance(&model, &mut x, u, dt)?;
-            slot.state[..BASE_STATES].copy_from_slice(&x[..BASE_STATES]);
-            slot.steering = x[BASE_STATES];
-            n
-        }
-        (ModelKind::Base, Some((servo, command))) => {
-            let model = Steered { plant: slot.plant.base.clone(), servo, command };
-            let mut x: [f64; STEERED_BASE_STATES] =
-                std::array::from_fn(|k| if k < BASE_STATES { slot.state[k] } else { slot.steering });
-            let n = integrator.advance(&model, &mut x, u, dt)?;
-            slot.state[..BASE_STATES].copy_from_slice(&x[..BASE_STATES]);
-            slot.steering = x[BASE_STATES];
-            n
-        }
-        (ModelKind::Suspension, Some((servo, command))) => {
-            let model = Steered { plant: slot.plant.clone(), servo, command };
-            let mut x: [f64; STEERED_SUSPENSION_STATES] =
-                std::array::from_fn(|k| if k < SUSPENSION_STATES { slot.state[k] } else { slot.steering });
-            let n = integrator.advance(&model, &mut x, u, dt)?;
-            slot.state.copy_from_slice(&x[..SUSPENSION_STATES]);
-            slot.steering = x[SUSPENSION_STATES];
-            n
-        }
-    };
+    let job = Advance { integrator, u, dt: config.control_dt, state: &mut slot.state, steering: &mut slot.steering };
+    let evaluations = config.model.on_plant(&slot.plant, command, job)?;
     slot.count_evaluations(evaluations);
     Ok(evaluations)
+}
+
+/// [`advance`]'s work on the slot's plant: the slot's states (and steering, as the last state
+/// when it is an input) advanced by `dt` under torques `u`.
+struct Advance<'a> {
+    integrator: &'a Integrator,
+    u: [f64; 2],
+    dt: f64,
+    state: &'a mut [f64; SUSPENSION_STATES],
+    steering: &'a mut f64,
+}
+
+impl OnPlant for Advance<'_> {
+    type Output = Result<usize>;
+
+    fn run<const N: usize, M: Dynamics<N>>(self, model: M) -> Result<usize> {
+        let plant_states = N - usize::from(M::STEERED);
+        let mut x: [f64; N] = std::array::from_fn(|k| if k < plant_states { self.state[k] } else { *self.steering });
+        let evaluations = self.integrator.advance(&model, &mut x, self.u, self.dt)?;
+        self.state[..plant_states].copy_from_slice(&x[..plant_states]);
+        if M::STEERED {
+            *self.steering = x[plant_states];
+        }
+        Ok(evaluations)
+    }
+}
+
+/// The tire forces of a plant at a slot's state, body frame ([`Dynamics::body_forces`]).
+struct BodyForces<'a>(&'a [f64; SUSPENSION_STATES]);
+
+impl OnPlant for BodyForces<'_> {
+    type Output = [[f64; 2]; 2];
+
+    fn run<const N: usize, M: Dynamics<N>>(self, model: M) -> [[f64; 2]; 2] {
+        model.body_forces(&std::array::from_fn(|k| self.0[k]))
+    }
 }
 
 /// A step's work between its start and its end: the actions as the task reads them, the

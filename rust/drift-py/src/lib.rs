@@ -5,11 +5,10 @@ mod env;
 mod errors;
 mod records;
 
-use drift_core::model::{BASE_STATES, SUSPENSION_STATES};
-use drift_core::sim::{closed_loop, rolling_wheel_speeds as core_rolling, rollout_checked, ModelKind};
+use drift_core::sim::{closed_loop, rolling_wheel_speeds as core_rolling, rollout_checked, ModelKind, OnPlant};
 use drift_core::{
-    BaseModel, Dynamics, Equilibrium as CoreEquilibrium, FourWheelModel, Integrator, LqrWeights, Planar,
-    SlidingModeController, SuspensionModel, TorqueLqr, TorqueLqrWeights,
+    BaseModel, Dynamics, Equilibrium as CoreEquilibrium, Integrator, LqrWeights, Planar, SlidingModeController,
+    SuspensionModel, TorqueLqr, TorqueLqrWeights,
 };
 use numpy::{Complex64, PyArray1, PyArray2, PyArrayDyn, PyArrayMethods, PyReadonlyArrayDyn, PyUntypedArrayMethods};
 use pyo3::prelude::*;
@@ -407,17 +406,23 @@ fn rates<'py>(
     if let Some(bad) = x.iter().chain([&torques.0, &torques.1]).find(|v| !v.is_finite()) {
         return Err(invalid("state", format!("state and torques must be finite, got {bad}")));
     }
-    let base = BaseModel::new(params.inner, steering)?;
-    let u = [torques.0, torques.1];
-    let planar = || std::array::from_fn::<f64, BASE_STATES, _>(|k| x[k]);
-    let out = match kind {
-        ModelKind::Base => Dynamics::rates(&base, &planar(), u).to_vec(),
-        ModelKind::Suspension => {
-            SuspensionModel { base }.rates(&std::array::from_fn::<f64, SUSPENSION_STATES, _>(|k| x[k]), u).to_vec()
-        }
-        ModelKind::FourWheel => FourWheelModel { base }.rates(&planar(), u).to_vec(),
-    };
+    let plant = SuspensionModel { base: BaseModel::new(params.inner, steering)? };
+    let out = kind.on_plant(&plant, None, Rates { state: &x, torques: [torques.0, torques.1] });
     Ok(PyArray1::from_vec(py, out))
+}
+
+/// [`rates`]' work on its plant.
+struct Rates<'a> {
+    state: &'a [f64],
+    torques: [f64; 2],
+}
+
+impl OnPlant for Rates<'_> {
+    type Output = Vec<f64>;
+
+    fn run<const N: usize, M: Dynamics<N>>(self, model: M) -> Vec<f64> {
+        model.rates(&std::array::from_fn(|k| self.state[k]), self.torques).to_vec()
+    }
 }
 
 /// Free-rolling wheel speeds (omega_F, omega_R) = (V_Fx / r_F, V_Rx / r_R) at (V, beta, r), rad/s.

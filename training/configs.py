@@ -135,7 +135,20 @@ NARROW_REWARD = TrainConfig(
 RESIDUAL_NARROW_REWARD = replace(NARROW_REWARD, name="residual_narrow_reward", residual_scale=0.2)
 # Two levers on residual_narrow_reward's misses of the random family: half the correction's
 # reach (its trials pin the rear correction at the bound), and twice the training.
-SMALL_RESIDUAL_NARROW_REWARD = replace(RESIDUAL_NARROW_REWARD, name="small_residual_narrow_reward", residual_scale=0.1)
+# small_residual_narrow_reward trains in about a minute on 2 cores (docs/training.md): 600k steps,
+# 256 envs x 16 steps per update, a (64, 64) network, learning rate 1e-3, gamma 0.98, and one
+# evaluation, of the final model (the run is shorter than eval_every_timesteps). Chosen on
+# validation starts over training seeds 0-4; the sweep's records of this config predate it
+# (3M steps, 16 x 256, (128, 128), 3e-4, gamma 0.99, the best of 30 evaluations: their config.json).
+SMALL_RESIDUAL_NARROW_REWARD = replace(
+    RESIDUAL_NARROW_REWARD,
+    name="small_residual_narrow_reward",
+    residual_scale=0.1,
+    total_timesteps=600_000,
+    n_envs=256,
+    eval_every_timesteps=1_000_000,
+    ppo=PPOSettings(n_steps=16, net_arch=(64, 64), learning_rate=1e-3, gamma=0.98),
+)
 RESIDUAL_NARROW_REWARD_6M = replace(RESIDUAL_NARROW_REWARD, name="residual_narrow_reward_6m", total_timesteps=6_000_000)
 SMOKE_RESIDUAL = replace(SMOKE, name="smoke_residual", residual_scale=0.2)
 SMOKE_TENTH_SCALE = replace(SMOKE, name="smoke_tenth_scale", env_kwargs=dict(TENTH_SCALE_NOMINAL.env_kwargs))

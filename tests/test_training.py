@@ -339,3 +339,26 @@ def test_the_sweep_report_without_its_extra_names_the_extra(monkeypatch, capsys,
     with pytest.raises(SystemExit) as stop:
         evaluate.main(["--sweep", str(tmp_path)])
     assert stop.value.code == 2 and "pip install 'drift-env[sweep]'" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_the_minute_config_beats_the_controller(tmp_path):
+    """``small_residual_narrow_reward`` with its defaults (600k steps, about a minute), a
+    training seed and starts that neither the validation (training seeds 0-3, seed 2,000,000)
+    nor docs/training.md (seeds 10-14, seed 1,000,000) use: at least as successful as the
+    controller on (a), (b), random and random at 0.9 D, with no larger RMS dV and dbeta on
+    the first three."""
+    from drift_env.baselines import SlidingModePolicy, policy_of_run
+    from drift_env.envs.config import DriftConfig
+    from training.minute import NOMINAL, compare, run
+    from training.rollout import episode_metrics, run_batch, suites
+
+    folder, _ = run(20, tmp_path)
+    policy = policy_of_run(folder)
+    for suite in (s for s in suites() if s.name in (*NOMINAL, "random_friction_0.9")):
+        base, learned = (
+            episode_metrics(run_batch(p, suite.env_kwargs, 40, 3_000_000))
+            for p in (SlidingModePolicy.for_env(DriftConfig(**suite.env_kwargs)), policy)
+        )
+        means, beats = compare(learned, base, suite.name in NOMINAL)
+        assert beats, (suite.name, means)

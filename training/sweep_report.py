@@ -462,7 +462,7 @@ def report(sweep: Path, page: Path | None, readme: Path | None, root: Path) -> s
                 runs=runs,
                 coverage=coverage(data),
                 trial_hours=trial_hours(sweep),
-                timesteps="each trained for its config's budget (`training/configs.py`)"
+                timesteps="each trained with the settings its folder records (`config.json`: the config's at the time)"
                 if timesteps is None
                 else f"each trained for {timesteps} steps",
                 episodes=data.settings["episodes"],

@@ -362,3 +362,30 @@ def test_the_minute_config_beats_the_controller(tmp_path):
         )
         means, beats = compare(learned, base, suite.name in NOMINAL)
         assert beats, (suite.name, means)
+
+
+def test_the_out_of_family_suites_pose_targets_outside_the_training_family():
+    """Each out-of-family suite's targets lie beyond the training family's edge on its axis
+    (and within it on the others), and the suites are labelled as such."""
+    from drift_env.envs import DriftCorneringVectorEnv
+    from drift_env.envs.config import DEFAULT_RANDOM_FAMILY
+    from training.configs import CONFIGS
+    from training.rollout import beyond_the_family, suites
+
+    assert CONFIGS["small_residual_narrow_reward"].env_kwargs.get("random_family") is None  # trained on the default
+    beyond = [s for s in suites() if s.group == "out_of_family"]
+    assert [s.name for s in beyond] == [f"random_{label}" for label in beyond_the_family()]
+    for suite in beyond:
+        venv = DriftCorneringVectorEnv(num_envs=64, **suite.env_kwargs)
+        venv.reset(seed=0)
+        targets = [venv._core.target(i) for i in range(64)]
+        values = {
+            "radius": np.array([t.radius for t in targets]),
+            "speed": np.array([t.state[0] for t in targets]),
+            "sideslip": np.array([t.state[1] for t in targets]),
+        }
+        (axis,) = suite.env_kwargs["random_family"]
+        for key, value in values.items():
+            low, high = DEFAULT_RANDOM_FAMILY[key]
+            inside = (value >= low - 1e-9) & (value <= high + 1e-9)
+            assert (not inside.any()) if key == axis else inside.all(), (suite.name, key)

@@ -14,6 +14,7 @@ The suite (held-out seeds from 1,000,000 on; every policy sees the same starts):
 | {a,b,random}_mass_1.2 | as above | mass + 20 % |
 | {a,b,random}_suspension | as above | suspension (heave/pitch) model |
 | {a,b,random}_four_wheel | as above | four-wheel model (a tire at each corner, lateral load transfer) with the single track's targets (`target_model="base"`) |
+| random_speed_12_14, random_radius_20_30, random_sideslip_55_65 | the "random" family with V, R or beta beyond the training family's edge (out of family) | nominal |
 
 The plant changes are hidden from the policies: the targets (and the sliding-mode controller's
 model) stay nominal. With the steering held at the nominal delta the nominal triple is in
@@ -109,7 +110,7 @@ def write_tables(rows: list[dict[str, Any]], out: Path) -> str:
         "RMS dr (rad/s) | settling (s) | mean abs T (N m) |\n|---|---|---|---|---|---|---|---|---|---|---|\n"
     )
     lines = []
-    for group in ("nominal", "robustness"):
+    for group in ("nominal", "robustness", "out_of_family"):
         lines.append(f"\n### {group}\n\n" + header)
         for r in (r for r in rows if r["group"] == group):
             lines.append(
@@ -142,9 +143,9 @@ def success_table(rows: list[dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
-def robustness_table(rows: list[dict[str, Any]]) -> str:
-    """Survival / success / final-second RMS |dbeta| per robustness suite and policy."""
-    robust = [r for r in rows if r["group"] == "robustness"]
+def robustness_table(rows: list[dict[str, Any]], group: str = "robustness") -> str:
+    """Survival / success / final-second RMS |dbeta| per suite of ``group`` and policy."""
+    robust = [r for r in rows if r["group"] == group]
     suites_seen, policies, cell = _by(robust)
     lines = ["| suite | " + " | ".join(policies) + " |", "|---|" + "---|" * len(policies)]
     for suite in suites_seen:
@@ -188,6 +189,16 @@ survival / success / final-second RMS |dbeta| (surviving episodes).
 
 {robustness}
 
+## Out of the training family
+
+Targets the policies were not trained on: the random family with one axis beyond the training
+family's edge (R in [5, 20] m, V in [4, 12] m/s, beta in [-55, -5] deg, docs/model.md §10):
+faster (`random_speed_12_14`), wider (`random_radius_20_30`) or deeper in sideslip
+(`random_sideslip_55_65`). The controller is designed for each target, as always. Each cell:
+survival / success / final-second RMS |dbeta| (surviving episodes).
+
+{out_of_family}
+
 ## Every metric
 
 {summary}
@@ -203,7 +214,11 @@ def write_pages(rows: list[dict[str, Any]], summary: str, episodes: int) -> None
     """docs/results.md (the README's headline table comes from the sweep: training.sweep_report)."""
     RESULTS_PAGE.write_text(
         RESULTS_TEMPLATE.format(
-            episodes=episodes, success=success_table(rows), robustness=robustness_table(rows), summary=summary.strip()
+            episodes=episodes,
+            success=success_table(rows),
+            robustness=robustness_table(rows),
+            out_of_family=robustness_table(rows, "out_of_family"),
+            summary=summary.strip(),
         )
     )
 

@@ -11,6 +11,7 @@ from typing import Any
 import numpy as np
 
 from drift_env.envs import DriftCorneringVectorEnv
+from drift_env.envs.config import DEFAULT_RANDOM_FAMILY
 
 EVAL_SEED = 1_000_000
 """The first seed of the test starts."""
@@ -21,7 +22,7 @@ VALIDATION_SEED = 2_000_000
 @dataclass(frozen=True)
 class Suite:
     name: str
-    group: str  # "nominal" or "robustness"
+    group: str  # "nominal", "robustness" or "out_of_family"
     env_kwargs: dict[str, Any]
     episodes: int | None = None  # None: the --episodes setting
 
@@ -44,7 +45,23 @@ def suites() -> list[Suite]:
     for label, change in changes.items():
         for scenario in ("a", "b", "random"):
             out.append(Suite(f"{scenario}_{label}", "robustness", {"scenario": scenario, **change}))
+    for label, family in beyond_the_family().items():
+        out.append(Suite(f"random_{label}", "out_of_family", {"scenario": "random", "random_family": family}))
     return out
+
+
+def beyond_the_family() -> dict[str, dict[str, tuple[float, float]]]:
+    """Target families just outside the training family (the random scenario's default,
+    ``DEFAULT_RANDOM_FAMILY``), one axis at a time: faster, wider and deeper in sideslip."""
+    radius, speed, sideslip = (DEFAULT_RANDOM_FAMILY[k] for k in ("radius", "speed", "sideslip"))
+    assert isinstance(radius, tuple) and isinstance(speed, tuple) and isinstance(sideslip, tuple)
+    return {
+        f"speed_{speed[1]:.0f}_{speed[1] + 2:.0f}": {"speed": (speed[1], speed[1] + 2.0)},
+        f"radius_{radius[1]:.0f}_{1.5 * radius[1]:.0f}": {"radius": (radius[1], 1.5 * radius[1])},
+        f"sideslip_{-math.degrees(sideslip[0]):.0f}_{10 - math.degrees(sideslip[0]):.0f}": {
+            "sideslip": (sideslip[0] - math.radians(10.0), sideslip[0])
+        },
+    }
 
 
 def exact_start_suites() -> list[str]:

@@ -129,14 +129,16 @@ def _in_log(folder: Path):
 def evaluate_trial(trial: Trial, out: Path, settings: SweepSettings) -> None:
     """The trial's records from the model its folder keeps (``policy.npz``): every suite of
     training.rollout on the test starts (``episodes.csv``), and those whose starts depend on
-    the seed on the validation starts (``validation.csv``: no test episode among them)."""
+    the seed, the out-of-family ones aside, on the validation starts (``validation.csv``: no
+    test episode among them)."""
     from drift_env.baselines import policy_of_run
 
     folder = trial.folder(out)
     policy = {f"ppo_{trial.config}": policy_of_run(folder)}
     write_episodes(folder / "episodes.csv", evaluate_policies(policy, settings.episodes, EVAL_SEED))
     exact = set(exact_start_suites())
-    seeded = [s.name for s in suites() if s.name not in exact]
+    # The out-of-family suites stay a test: no trial is chosen on them.
+    seeded = [s.name for s in suites() if s.name not in exact and s.group != "out_of_family"]
     validation = evaluate_policies(policy, settings.episodes, VALIDATION_SEED, seeded)
     write_episodes(folder / "validation.csv", validation)
 

@@ -200,14 +200,21 @@ def test_a_killed_trial_is_retried_a_lost_one_reported_and_a_rerun_finishes_it(t
     argv += ["--episodes", "2", "--out", str(out), "--workers", "2", "--max-retries", "1"]
     killed, lost = Trial("smoke", 0).folder(out), Trial("smoke", 1).folder(out)
     sweep = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
-    # Kill the first attempt's worker after its first checkpoint: Ray restarts the trial.
-    _wait_for(lambda: (killed / "checkpoint" / "model.zip").exists(), "checkpoint", sweep)
-    first = _record(killed)
-    os.kill(first["pid"], signal.SIGKILL)
-    # Kill the second attempt too: with --max-retries 1 the trial is lost, and the sweep says so.
-    _wait_for(lambda: _record(killed).get("attempts") == 2, "second attempt", sweep)
-    os.kill(_record(killed)["pid"], signal.SIGKILL)
-    stdout, _ = sweep.communicate(timeout=300)
+    try:
+        # Kill the first attempt's worker after its first checkpoint: Ray restarts the trial.
+        _wait_for(lambda: (killed / "checkpoint" / "model.zip").exists(), "checkpoint", sweep)
+        first = _record(killed)
+        os.kill(first["pid"], signal.SIGKILL)
+        # Kill the second attempt too: with --max-retries 1 the trial is lost, and the sweep says so.
+        _wait_for(lambda: _record(killed).get("attempts") == 2, "second attempt", sweep)
+        os.kill(_record(killed)["pid"], signal.SIGKILL)
+        stdout, _ = sweep.communicate(timeout=300)
+    finally:  # on a failure above, no sweep or open pipe outlives the test (into the next one's warnings)
+        if sweep.poll() is None:
+            sweep.kill()
+            sweep.wait()
+        assert sweep.stdout is not None
+        sweep.stdout.close()
     assert sweep.returncode == 1, stdout
     assert "FAILED smoke/seed-0" in stdout and "0 running, 1 failed" in stdout
     assert _record(killed)["status"] == "failed" and _record(lost)["status"] == "done"

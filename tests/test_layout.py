@@ -108,6 +108,26 @@ def test_training_has_no_import_cycle_and_its_library_imports_no_command():
         assert not graph[command] & commands, f"the command {command} imports the commands {graph[command] & commands}"
 
 
+def test_training_has_one_suite_type_and_one_loop_over_vector_envs():
+    """Single drifts and courses are suites of one type, run by one loop (training.rollout's
+    ``Rollout``); a second loop would be a second definition of an episode's end."""
+    import ast
+    from pathlib import Path
+
+    suites, stepping = [], []
+    for path in (Path(__file__).resolve().parents[1] / "training").glob("*.py"):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ClassDef) and node.name == "Suite":
+                suites.append(path.stem)
+            if isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute) and node.func.attr == "step":
+                receiver = node.func.value
+                name = receiver.attr if isinstance(receiver, ast.Attribute) else getattr(receiver, "id", "")
+                if name == "venv":
+                    stepping.append(path.stem)
+    assert suites == ["rollout"]
+    assert stepping == ["rollout"]
+
+
 def test_the_bindings_import_nothing_from_the_package():
     """drift_env hands its exception classes to the bindings (errors.py); VehicleParams unpickles
     through its own class. Every core error still arrives as drift_env's."""

@@ -175,8 +175,7 @@ def test_the_course_controller_completes_the_small_cars_courses(course):
     env = gym.make("DriftCourseTenthScale-v0", course=course)
     config = env.unwrapped.config
     assert config.transition_ramp == pytest.approx(2.0 / Similarity.of(VehicleParams.tenth_scale()).yaw_rate)
-    suite = course_rollout.Suite(course, dict(config.__dict__))
-    result = course_rollout.run_suite(CourseController.for_env(env), suite, 30, HELD_OUT_SEED)
+    result = course_rollout.run_suite(CourseController.for_env(env), dict(config.__dict__), 30, HELD_OUT_SEED)
     assert result["completed"].mean() >= 0.9
 
 

@@ -1,13 +1,11 @@
-"""The course suites and the loop that runs a policy on them: every policy sees the same
-starts and courses (the test ones from ``EVAL_SEED``, the validation ones from
-``VALIDATION_SEED``), and each episode's results are ``EPISODE_FIELDS``; ``summary`` and
+"""The course suites and their per-episode results (``EPISODE_FIELDS``), measured along
+``training.rollout``'s loop: every policy sees the same starts and courses (the test ones from
+``EVAL_SEED``, the validation ones from ``VALIDATION_SEED``); ``summary`` and
 ``table`` turn runs of them into rows with intervals (``python -m training.courses`` and
 ``python -m training.vehicles`` write them)."""
 
 from __future__ import annotations
 
-import itertools
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -20,7 +18,7 @@ from drift_env.envs.config import COURSES, DriftConfig
 from drift_env.envs.core import OBS_DIM, decode
 from drift_env.registration import COURSE_DEFAULTS, TENTH_SCALE_COURSE
 from drift_env.scaling import scaled_task
-from training.rollout import EVAL_SEED
+from training.rollout import EVAL_SEED, Rollout, Suite, suite_env
 from training.stats import runs_estimate
 
 COURSE_SUITES = (*COURSES, "random")
@@ -46,34 +44,28 @@ class FeedForward:
 POLICIES = {"course_controller": CourseController, "feed_forward": FeedForward}
 
 
-@dataclass(frozen=True)
-class Suite:
-    name: str
-    env_kwargs: dict[str, Any]
-
-
 def suites() -> list[Suite]:
     def course(name: str, **keywords: Any) -> dict[str, Any]:
         return {**COURSE_DEFAULTS, "course": name, **keywords}
 
     step = {"transition_ramp": 0.0}  # what the ramps buy
     return [
-        Suite("transition", course("transition")),
-        Suite("transition_step", course("transition", **step)),
-        Suite("radius_change", course("radius_change")),
-        Suite("figure8", course("figure8")),
-        Suite("figure8_step", course("figure8", **step)),
-        Suite("random", course("random")),
-        Suite("random_steps", course("random", **step)),
-        Suite("random_same_direction", course("random", course_family={"reverse_probability": 0.0})),
-        *(Suite(f"{name}_friction_0.9", course(name, friction_scale=0.9)) for name in COURSE_SUITES),
-        Suite("random_suspension", course("random", model="suspension")),
-        Suite("figure8_suspension", course("figure8", model="suspension")),
-        Suite("random_four_wheel", course("random", model="four_wheel")),
-        Suite("figure8_four_wheel", course("figure8", model="four_wheel")),
-        Suite("random_tenth_scale", dict(TENTH_SCALE_COURSE)),
-        Suite("figure8_tenth_scale", tenth_scale_course("figure8")),
-        Suite("figure8_57_tenth_scale", tenth_scale_course("figure8_57")),
+        Suite("transition", "nominal", course("transition")),
+        Suite("transition_step", "steps", course("transition", **step)),
+        Suite("radius_change", "nominal", course("radius_change")),
+        Suite("figure8", "nominal", course("figure8")),
+        Suite("figure8_step", "steps", course("figure8", **step)),
+        Suite("random", "nominal", course("random")),
+        Suite("random_steps", "steps", course("random", **step)),
+        Suite("random_same_direction", "nominal", course("random", course_family={"reverse_probability": 0.0})),
+        *(Suite(f"{name}_friction_0.9", "robustness", course(name, friction_scale=0.9)) for name in COURSE_SUITES),
+        Suite("random_suspension", "robustness", course("random", model="suspension")),
+        Suite("figure8_suspension", "robustness", course("figure8", model="suspension")),
+        Suite("random_four_wheel", "robustness", course("random", model="four_wheel")),
+        Suite("figure8_four_wheel", "robustness", course("figure8", model="four_wheel")),
+        Suite("random_tenth_scale", "tenth_scale", dict(TENTH_SCALE_COURSE)),
+        Suite("figure8_tenth_scale", "tenth_scale", tenth_scale_course("figure8")),
+        Suite("figure8_57_tenth_scale", "tenth_scale", tenth_scale_course("figure8_57")),
     ]
 
 
@@ -166,17 +158,19 @@ def course_of(venv: DriftCorneringVectorEnv, index: int) -> CourseView:
     return course
 
 
-def run_suite(policy: Any, suite: Suite, episodes: int, seed: int = EVAL_SEED) -> dict[str, NDArray[np.float64]]:
+def run_suite(
+    policy: Any, env_kwargs: dict[str, Any], episodes: int, seed: int = EVAL_SEED
+) -> dict[str, NDArray[np.float64]]:
     """Per-episode results (``EPISODE_FIELDS``) of ``policy`` (a name in ``POLICIES`` or an
-    object with ``predict``) on ``episodes`` episodes of ``suite``, seeded from ``seed``."""
-    venv = DriftCorneringVectorEnv(num_envs=episodes, autoreset_mode="SameStep", **suite.env_kwargs)
+    object with ``predict``) on ``episodes`` episodes of the course env of ``env_kwargs`` (a
+    suite's), seeded from ``seed``."""
+    venv = suite_env(env_kwargs, episodes)
     if isinstance(policy, str):
         policy = POLICIES[policy](venv.config)
-    obs, _ = venv.reset(seed=seed)
+    rollout = Rollout(policy, venv, seed)
     courses = [course_of(venv, i) for i in range(episodes)]
     leg_of = LegOf([course.arcs for course in courses])
     length = np.array([course.length for course in courses])
-    alive = np.ones(episodes, dtype=bool)
     completed = np.zeros(episodes, dtype=bool)
     covered, returns = np.zeros(episodes), np.zeros(episodes)
     sums = {k: np.zeros(episodes) for k in ("lateral", "sideslip", "yaw_rate")}
@@ -185,26 +179,22 @@ def run_suite(policy: Any, suite: Suite, episodes: int, seed: int = EVAL_SEED) -
     settling = Settling(episodes, venv.config.control_dt)
     band = np.array(venv.config.success_band, dtype=float)
     leg = np.zeros(episodes, dtype=int)
-    for k in itertools.count():  # every episode ends: at its course's end or its step limit
-        obs, reward, terminated, truncated, info = venv.step(policy.predict(obs)[0])
+    for step in rollout:
+        k, alive, info = step.index, step.alive, step.info
         err = info["state"] - info["target"]
         inside = np.all(np.abs(err[:, :3]) <= band, axis=1)
         now = leg_of(info["path_point"][:, 2])
         changed, leg = now != leg, now
-        ended = terminated | truncated
-        settling.record(k, changed, inside, alive, ended, info["is_success"])
+        settling.record(k, changed, inside, alive, step.ended, info["is_success"])
         lateral = info["path_errors"][:, 0]
         for key, value in (("lateral", lateral), ("sideslip", np.degrees(err[:, 1])), ("yaw_rate", err[:, 2])):
             sums[key] += np.where(alive, value**2, 0.0)
         worst = np.where(alive, np.maximum(worst, np.abs(lateral)), worst)
         in_band += alive & inside
-        returns += np.where(alive, reward, 0.0)
+        returns += np.where(alive, step.reward, 0.0)
         covered = np.where(alive, info["path_point"][:, 2], covered)
         steps += alive
         completed |= alive & info["is_success"]
-        alive &= ~ended
-        if not alive.any():
-            break
     rms = {k: np.sqrt(v / np.maximum(steps, 1)) for k, v in sums.items()}
     return {
         "return": returns,

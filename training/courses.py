@@ -59,7 +59,6 @@ import numpy as np
 from numpy.typing import NDArray
 
 from drift_env.baselines import COURSE_PPO_VARIANTS, CourseController, policy_of_run
-from drift_env.envs import DriftCorneringVectorEnv
 from drift_env.envs.config import COURSES
 from drift_env.envs.core import OBS_DIM, decode
 from drift_env.envs.rendering import PATH_STEP
@@ -78,7 +77,7 @@ from training.course_rollout import (
 )
 from training.pages import IN_SOURCE_TREE, ROOT, write_results_block
 from training.records import median_trial, ship_policy, validation_score
-from training.rollout import EVAL_SEED, VALIDATION_SEED
+from training.rollout import EVAL_SEED, VALIDATION_SEED, Rollout, suite_env
 
 PAGE = ROOT / "docs" / "courses.md"
 # The car's outline in the figures, m from the centre of mass: forward, left (as the frames draw it).
@@ -88,15 +87,14 @@ FOOTPRINT = np.array([[2.6, 0.85], [-2.0, 0.85], [-2.0, -0.85], [2.6, -0.85]])
 def record(course: str) -> dict[str, Any]:
     """One episode of the course controller on ``course`` (seed EVAL_SEED): per step the pose,
     state, target, steering, its target, torques and their targets, and the course's geometry."""
-    venv = DriftCorneringVectorEnv(num_envs=1, autoreset_mode="SameStep", **{**COURSE_DEFAULTS, "course": course})
-    policy = CourseController(venv.config)
-    obs, _ = venv.reset(seed=EVAL_SEED)
+    venv = suite_env({**COURSE_DEFAULTS, "course": course}, 1)
+    rollout = Rollout(CourseController(venv.config), venv, EVAL_SEED)
     view = course_of(venv, 0)
     keys = ("pose", "state", "target", "steering", "steering_target", "torques", "torque_targets")
     rows: dict[str, list[Any]] = {k: [] for k in keys}
-    while True:  # the episode ends: at the course's end or its step limit
-        targets = decode(obs[:, :OBS_DIM], ("steering", "target_torque_front", "target_torque_rear"))[0]
-        obs, _, terminated, truncated, info = venv.step(policy.predict(obs)[0])
+    for step in rollout:
+        info = step.info
+        targets = decode(step.observation[:, :OBS_DIM], ("steering", "target_torque_front", "target_torque_rear"))[0]
         for key, value in (
             ("pose", info["pose"][0]),
             ("state", info["state"][0]),
@@ -107,8 +105,6 @@ def record(course: str) -> dict[str, Any]:
             ("torque_targets", targets[1:]),
         ):
             rows[key].append(value)
-        if terminated[0] or truncated[0]:
-            break
     out: dict[str, Any] = {k: np.array(v) for k, v in rows.items()}
     out.update(view=view, dt=venv.config.control_dt, termination=str(info["termination"][0]))
     return out
@@ -208,7 +204,7 @@ def record_run(run_dir: Path, episodes: int, records: Path) -> Path:
     ):
         results = {}
         for suite in chosen:
-            results[suite.name] = run_suite(policy, suite, episodes, seed)
+            results[suite.name] = run_suite(policy, suite.env_kwargs, episodes, seed)
             done = results[suite.name]["completed"].mean()
             print(f"{folder.name} {name:10s} {suite.name:26s} completed {done:.0%}")
         write_episodes(folder / f"{name}.csv", results)
@@ -296,7 +292,11 @@ def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
     rows = []
     for suite in (s for s in suites() if args.suites is None or s.name in args.suites):
         for name in POLICIES:
-            row = {"suite": suite.name, "policy": name, **summary([run_suite(name, suite, args.episodes, args.seed)])}
+            row = {
+                "suite": suite.name,
+                "policy": name,
+                **summary([run_suite(name, suite.env_kwargs, args.episodes, args.seed)]),
+            }
             rows.append(row)
             print(f"{suite.name:26s} {name:18s} completed {row['completed'][0]:.0%}")
         for config, runs in records.items():

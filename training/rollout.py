@@ -1,10 +1,13 @@
-"""The single-drift suites and the loop that runs a policy on them: every policy sees the same
-starts (the test starts from ``EVAL_SEED``, the validation starts from ``VALIDATION_SEED``), and
-each episode's metrics are ``EPISODE_COLUMNS``."""
+"""The suites and the one loop that runs a policy on them (``Rollout``): every policy sees the
+same starts (the test starts from ``EVAL_SEED``, the validation starts from ``VALIDATION_SEED``).
+This module holds the single-drift suites and their per-episode metrics (``EPISODE_COLUMNS``);
+``training.course_rollout`` holds the course suites and theirs."""
 
 from __future__ import annotations
 
+import itertools
 import math
+from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Any
 
@@ -21,10 +24,53 @@ VALIDATION_SEED = 2_000_000
 
 @dataclass(frozen=True)
 class Suite:
+    """A named task: the env's keywords, and how many episodes it is evaluated on."""
+
     name: str
-    group: str  # "nominal", "robustness" or "out_of_family"
+    group: str  # its table: "nominal", "robustness", "out_of_family"; courses also "steps", "tenth_scale"
     env_kwargs: dict[str, Any]
     episodes: int | None = None  # None: the --episodes setting
+
+
+@dataclass(frozen=True)
+class Step:
+    """One step of every env of a ``Rollout``."""
+
+    index: int
+    observation: np.ndarray  # (N, obs) what the policy acted on
+    reward: np.ndarray  # (N,)
+    terminated: np.ndarray  # (N,)
+    ended: np.ndarray  # (N,) terminated or truncated on this step
+    alive: np.ndarray  # (N,) envs whose first episode this step belongs to
+    info: dict[str, Any]
+
+
+class Rollout:
+    """``policy`` (deterministic) on every env of ``venv`` (``autoreset_mode="SameStep"``), reset
+    with ``seed`` on construction; iterating steps them all until each env's first episode has
+    ended. What a step shows of an env past its episode's end belongs to the next episode, and
+    its ``alive`` is False."""
+
+    def __init__(self, policy: Any, venv: DriftCorneringVectorEnv, seed: int) -> None:
+        self.policy, self.venv = policy, venv
+        self._obs, _ = venv.reset(seed=seed)
+
+    def __iter__(self) -> Iterator[Step]:
+        alive = np.ones(self.venv.num_envs, dtype=bool)
+        for k in itertools.count():  # every episode ends: at its task's end or its step limit
+            observation = self._obs
+            actions, _ = self.policy.predict(observation, deterministic=True)
+            self._obs, reward, terminated, truncated, info = self.venv.step(actions)
+            ended = terminated | truncated
+            yield Step(k, observation, reward, terminated, ended, alive.copy(), info)
+            alive &= ~ended
+            if not alive.any():
+                return
+
+
+def suite_env(env_kwargs: dict[str, Any], episodes: int) -> DriftCorneringVectorEnv:
+    """The vector env a ``Rollout`` runs ``episodes`` first episodes of a suite on."""
+    return DriftCorneringVectorEnv(num_envs=episodes, autoreset_mode="SameStep", **env_kwargs)
 
 
 def suites() -> list[Suite]:
@@ -86,26 +132,20 @@ class Episodes:
 
 
 def run_batch(policy, env_kwargs: dict[str, Any], episodes: int, seed: int) -> Episodes:
-    venv = DriftCorneringVectorEnv(num_envs=episodes, autoreset_mode="SameStep", **env_kwargs)
-    obs, _ = venv.reset(seed=seed)
+    venv = suite_env(env_kwargs, episodes)
     steps = venv.config.episode_steps
     states, targets = np.zeros((steps, episodes, 5)), np.zeros((steps, episodes, 5))
     torques, rewards = np.zeros((steps, episodes, 2)), np.zeros((steps, episodes))
-    alive = np.ones(episodes, dtype=bool)
     length = np.zeros(episodes, dtype=int)
     terminated = np.zeros(episodes, dtype=bool)
     success = np.zeros(episodes, dtype=bool)
-    for k in range(steps):
-        actions, _ = policy.predict(obs, deterministic=True)
-        obs, reward, term, trunc, info = venv.step(actions)
+    for step in Rollout(policy, venv, seed):
+        k, alive, info = step.index, step.alive, step.info
         states[k], targets[k], torques[k] = info["state"], info["target"], info["torques"]
-        rewards[k] = np.where(alive, reward, 0.0)
+        rewards[k] = np.where(alive, step.reward, 0.0)
         length += alive
-        terminated |= alive & term
+        terminated |= alive & step.terminated
         success |= alive & info["is_success"]
-        alive &= ~(term | trunc)
-        if not alive.any():
-            break
     band = np.array(venv.config.success_band, dtype=float)
     return Episodes(states, targets, torques, rewards, length, terminated, success, band, venv.config.control_hz)
 

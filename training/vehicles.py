@@ -230,7 +230,7 @@ def run_courses(episodes: int) -> list[dict[str, Any]]:
     random = [(f"random, {hz:.0f} Hz", {**TENTH_SCALE_COURSE, "control_hz": hz}) for hz in CONTROL_RATES]
     rows = []
     for name, kwargs in random + named:
-        run = course_rollout.run_suite("course_controller", course_rollout.Suite(name, kwargs), episodes)
+        run = course_rollout.run_suite("course_controller", kwargs, episodes)
         rows.append({"suite": name, "policy": "course_controller", **course_rollout.summary([run])})
     return rows
 

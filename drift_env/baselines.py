@@ -10,6 +10,7 @@ observations alone (single (13,) or batched (n, 13)).
 from __future__ import annotations
 
 import json
+import math
 import pickle
 from pathlib import Path
 from typing import Any, TypeVar
@@ -29,6 +30,7 @@ from drift_env.array_policy import ArrayPolicy
 from drift_env.envs.config import DriftConfig, params_of
 from drift_env.envs.core import OBS_DIM, decode, obs_indices, observation_batch, observation_fields
 from drift_env.errors import InvalidArgumentError, NoSteadyStateError, UntrustedFileError
+from drift_env.general_path import GeneralPathController
 from drift_env.scaling import Similarity
 from drift_env.scenarios import SUCCESS_BAND
 
@@ -277,10 +279,18 @@ class CourseController:
         self._max_steering = None if rack is None else rack["max_angle"]
 
     @classmethod
-    def for_env(cls, env: Any) -> CourseController:
-        """The course controller for ``env``'s course, car, targets (their equations), torque
-        limit and steering rack: ``env`` as ``SlidingModePolicy.for_env`` takes it."""
-        return cls(config_of(env))
+    def for_env(cls, env: Any) -> CourseController | GeneralPathController:
+        """The project's best course controller for ``env`` (as ``SlidingModePolicy.for_env``
+        takes it): the general-path law (``GeneralPathController``) where it was designed and
+        validated, the full-size car steering on the single-track or suspension plant; else this
+        scheduled law for ``env``'s course, car, targets (their equations), torque limit and rack
+        (docs/courses.md says why)."""
+        config = config_of(env)
+        if not config.is_course:
+            raise InvalidArgumentError("CourseController drives courses: the env's config has no course")
+        if uses_general_path(config):
+            return GeneralPathController(config)
+        return cls(config)
 
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
         obs, single = observation_batch(observation, self._dim)
@@ -296,6 +306,19 @@ class CourseController:
             command = np.clip(delta / self._max_steering, -1.0, 1.0)
             actions = np.concatenate([command[:, None], torques], axis=1).astype(np.float32)
         return (actions[0] if single else actions), None
+
+
+GENERAL_PATH_PLANTS = ("base", "suspension")
+"""The plants the general-path law inverts well (on the four-wheel plant it leaves the
+figure-eight, docs/courses.md)."""
+
+
+def uses_general_path(config: DriftConfig) -> bool:
+    """Whether ``CourseController.for_env`` gives the general-path law for ``config``: a course
+    with the steering as an action, on a plant of ``GENERAL_PATH_PLANTS``, with the full-size
+    car its gains were chosen on."""
+    full_size = math.isclose(Similarity.of(config.vehicle).length, 1.0)
+    return config.steering_rack is not None and config.model in GENERAL_PATH_PLANTS and full_size
 
 
 def config_of(env: Any) -> DriftConfig:

@@ -16,7 +16,7 @@ from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 from drift_env.baselines import CourseController
 from drift_env.envs import DriftCorneringEnv, DriftCorneringVectorEnv
-from drift_env.envs.config import COURSES
+from drift_env.envs.config import COURSES, DriftConfig
 from drift_env.envs.core import OBS_DIM
 from drift_env.errors import InvalidArgumentError
 from drift_env.registration import COURSE_DEFAULTS, COURSE_EPISODE_STEPS
@@ -326,3 +326,74 @@ def test_a_course_longer_than_the_episode_seconds_is_driven_to_its_end():
         if terminated or truncated:
             break
     assert steps > 3900 and terminated and info["termination"] == "completed"
+
+
+def test_the_general_path_law_inverts_the_model_exactly_at_the_target():
+    """At each leg's equilibrium (every error zero) the inversion gives back the equilibrium's
+    steering and torques: the law's model is the env's."""
+    from drift_env.envs.core import observation_fields
+    from drift_env.general_path import GeneralPathController
+
+    for course, n in (("random", 12), ("figure8", 1), ("transition", 1)):
+        venv = DriftCorneringVectorEnv(num_envs=n, **{**COURSE_DEFAULTS, "course": course})
+        obs, _ = venv.reset(seed=5)
+        fields = {f.name: f for f in observation_fields(venv.config)}
+        errors = ("speed_error", "sideslip_error", "yaw_rate_error", "omega_front_error", "omega_rear_error")
+        for name in (*errors, "lateral_error", "heading_error", "steering_error"):
+            obs[:, fields[name].index] = 0.0
+        actions, _ = GeneralPathController(venv.config).predict(obs)
+        physical = [
+            obs[:, fields[k].index] * fields[k].scale for k in ("steering", "target_torque_front", "target_torque_rear")
+        ]
+        limits = (venv.config.steering_rack["max_angle"], venv.config.torque_limit, venv.config.torque_limit)
+        expected = np.stack([value / limit for value, limit in zip(physical, limits, strict=True)], axis=1)
+        np.testing.assert_allclose(actions, expected, atol=1e-5)
+
+
+@pytest.mark.parametrize(
+    ("suite", "episodes", "completed", "rms_lateral", "in_band"),
+    [
+        ("random_sideslip_60", 40, 0.95, 0.10, 0.70),
+        ("figure8_step", 10, 0.8, None, None),
+        ("fast_transition", 5, 1.0, 0.15, None),
+    ],
+)
+def test_the_best_course_baseline_drives_at_the_fields_edge(suite, episodes, completed, rms_lateral, in_band):
+    """``CourseController.for_env`` on the field's-edge courses, on seeds neither the validation
+    (2,000,000 on) nor docs/courses.md (1,000,000 on) uses: random courses to 60 deg sideslip,
+    the figure-eight joined directly, and the fast 15 -> 45 -> 15 deg transition."""
+    from drift_env.baselines import CourseController
+    from training.course_rollout import run_suite, suites
+
+    kwargs = next(s for s in suites() if s.name == suite).env_kwargs
+    result = run_suite(CourseController.for_env(DriftConfig(**kwargs)), kwargs, episodes, 7_500_000)
+    assert result["completed"].mean() >= completed
+    if rms_lateral is not None:
+        assert result["rms_lateral_m"].mean() <= rms_lateral
+    if in_band is not None:
+        assert result["in_band"].mean() >= in_band
+
+
+def test_for_env_gives_the_general_path_law_where_it_was_validated():
+    from drift_env.baselines import CourseController
+    from drift_env.general_path import GeneralPathController
+
+    chosen = {
+        kw.get("model", "base") + kw.get("action_mode", ""): type(
+            CourseController.for_env(gym.make("DriftCourse-v0", **kw))
+        )
+        for kw in ({}, {"model": "suspension"}, {"model": "four_wheel"}, {"action_mode": "torques"})
+    }
+    assert chosen == {
+        "base": GeneralPathController,
+        "suspension": GeneralPathController,
+        "four_wheel": CourseController,
+        "basetorques": CourseController,
+    }
+    assert type(CourseController.for_env(gym.make("DriftCourseTenthScale-v0"))) is CourseController
+    with pytest.raises(InvalidArgumentError, match="steering_and_torques"):
+        GeneralPathController(DriftConfig(**{**COURSE_DEFAULTS, "action_mode": "torques"}))
+    with pytest.raises(InvalidArgumentError, match="course"):
+        GeneralPathController(DriftConfig())
+    with pytest.raises(InvalidArgumentError, match=r"yaw_gain must be a finite number > 0, got -1"):
+        GeneralPathController(DriftConfig(**COURSE_DEFAULTS), yaw_gain=-1.0)

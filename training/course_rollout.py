@@ -6,6 +6,7 @@
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -14,8 +15,9 @@ from numpy.typing import NDArray
 from drift_env._core import Arc, CourseView
 from drift_env.baselines import CourseController, EquilibriumTorquePolicy
 from drift_env.envs import DriftCorneringVectorEnv
-from drift_env.envs.config import COURSES, DriftConfig
+from drift_env.envs.config import COURSES, DEFAULT_COURSE_FAMILY, DriftConfig
 from drift_env.envs.core import OBS_DIM, decode
+from drift_env.general_path import GeneralPathController
 from drift_env.registration import COURSE_DEFAULTS, TENTH_SCALE_COURSE
 from drift_env.scaling import scaled_task
 from training.rollout import EVAL_SEED, Rollout, Suite, suite_env
@@ -41,11 +43,11 @@ class FeedForward:
         return np.concatenate([steering, self.torques.predict(obs)[0]], axis=1), None
 
 
-POLICIES = {"course_controller": CourseController, "feed_forward": FeedForward}
+POLICIES = {"course_controller": CourseController, "general_path": GeneralPathController, "feed_forward": FeedForward}
 
 
 def suites() -> list[Suite]:
-    def course(name: str, **keywords: Any) -> dict[str, Any]:
+    def course(name: str | list[dict[str, float]], **keywords: Any) -> dict[str, Any]:
         return {**COURSE_DEFAULTS, "course": name, **keywords}
 
     step = {"transition_ramp": 0.0}  # what the ramps buy
@@ -58,6 +60,8 @@ def suites() -> list[Suite]:
         Suite("random", "nominal", course("random")),
         Suite("random_steps", "steps", course("random", **step)),
         Suite("random_same_direction", "nominal", course("random", course_family={"reverse_probability": 0.0})),
+        Suite("random_sideslip_60", "field_edge", course("random", course_family=FIELD_EDGE_FAMILY)),
+        Suite("fast_transition", "field_edge", course(FAST_TRANSITION)),
         *(Suite(f"{name}_friction_0.9", "robustness", course(name, friction_scale=0.9)) for name in COURSE_SUITES),
         Suite("random_suspension", "robustness", course("random", model="suspension")),
         Suite("figure8_suspension", "robustness", course("figure8", model="suspension")),
@@ -67,6 +71,15 @@ def suites() -> list[Suite]:
         Suite("figure8_tenth_scale", "tenth_scale", tenth_scale_course("figure8")),
         Suite("figure8_57_tenth_scale", "tenth_scale", tenth_scale_course("figure8_57")),
     ]
+
+
+FIELD_EDGE_FAMILY = {"sideslip": (math.radians(-60.0), DEFAULT_COURSE_FAMILY["sideslip"][1])}
+"""The random family with sideslip to 60 deg, where the field drifts (TRI's cars to 63 deg)."""
+FAST_TRANSITION = [
+    {"radius": 10.0, "direction": 1.0, "speed": 9.0, "sideslip": -math.radians(deg), "turn": math.pi}
+    for deg in (15.0, 45.0, 15.0)
+]
+"""A fast transition at the field's edge: R 10 m at 9 m/s, sideslip 15 -> 45 -> 15 deg, half a turn each."""
 
 
 def tenth_scale_course(name: str) -> dict[str, Any]:

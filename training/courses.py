@@ -88,7 +88,7 @@ def record(course: str) -> dict[str, Any]:
     """One episode of the course controller on ``course`` (seed EVAL_SEED): per step the pose,
     state, target, steering, its target, torques and their targets, and the course's geometry."""
     venv = suite_env({**COURSE_DEFAULTS, "course": course}, 1)
-    rollout = Rollout(CourseController(venv.config), venv, EVAL_SEED)
+    rollout = Rollout(CourseController.for_env(venv.config), venv, EVAL_SEED)
     view = course_of(venv, 0)
     keys = ("pose", "state", "target", "steering", "steering_target", "torques", "torque_targets")
     rows: dict[str, list[Any]] = {k: [] for k in keys}

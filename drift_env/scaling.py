@@ -145,6 +145,14 @@ def scaled_keywords(params: Any) -> dict[str, Any]:
     }
 
 
+SCALED_COURSE_SIDESLIP = (math.radians(-40.0), math.radians(-10.0))
+"""The sideslip range of the random course family carried to a car of another size. The paper car's
+family reaches 60 deg, where the general-path law drives it (docs/courses.md); the scheduled
+law, which drives the 1/10-scale car, completed fewer of its validation random courses with
+sideslip to 60 deg than to 40 deg, below the 90 % it holds there, so the carried family keeps
+40 deg."""
+
+
 def scaled_course_keywords(params: Any) -> dict[str, Any]:
     """``scaled_keywords`` plus the random course family, corridor, transition ramp (a time:
     its length scales as the car's) and path-reward scale of ``DriftCourse-v0`` at ``params``'s
@@ -152,9 +160,13 @@ def scaled_course_keywords(params: Any) -> dict[str, Any]:
     k = Similarity.of(params_of(params))
     keywords = scaled_keywords(params)
     del keywords["random_family"]
+    full_size = math.isclose(k.length, 1.0)
+    course_family = (
+        DEFAULT_COURSE_FAMILY if full_size else {**DEFAULT_COURSE_FAMILY, "sideslip": SCALED_COURSE_SIDESLIP}
+    )
     return {
         **keywords,
-        "course_family": _family_at_scale(k, DEFAULT_COURSE_FAMILY, params),
+        "course_family": _family_at_scale(k, course_family, params),
         "corridor": DEFAULT_CORRIDOR * k.length,
         "transition_ramp": DEFAULT_TRANSITION_RAMP * k.time,
         "reward_path_scale": _field_default("reward_path_scale") * k.length,

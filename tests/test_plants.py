@@ -152,7 +152,18 @@ def test_the_tenth_scale_env_poses_the_papers_cases_at_its_size(name):
     assert gym.make("DriftCorneringTenthScale-v0").unwrapped.config == DriftConfig(**TENTH_SCALE)
 
 
-@pytest.mark.parametrize("name", sorted(COURSES))
+CARRIED_COURSES = sorted(set(COURSES) - {"figure8_60"})
+"""The paper car's named courses that have drifting equilibria at the 1/10-scale car's size (its
+60 deg figure-eight has none there: the small car's own is figure8_57)."""
+
+
+def test_a_named_course_without_equilibria_at_the_cars_size_is_refused_by_name():
+    env = gym.make("DriftCourseTenthScale-v0", course="figure8_60")
+    with pytest.raises(InvalidArgumentError, match=r"course.*no steady state"):
+        env.reset(seed=0)
+
+
+@pytest.mark.parametrize("name", CARRIED_COURSES)
 def test_the_tenth_scale_course_env_drives_the_named_courses_at_its_size(name):
     env = gym.make("DriftCourseTenthScale-v0", course=name)
     legs = env.unwrapped.config.course

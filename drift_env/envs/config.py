@@ -53,7 +53,7 @@ DEFAULT_COURSE_FAMILY: dict[str, Any] = {
     "legs": (3, 5),
     "radius": (5.0, 15.0),
     "speed": (5.0, 10.0),
-    "sideslip": (math.radians(-40.0), math.radians(-10.0)),
+    "sideslip": (math.radians(-60.0), math.radians(-10.0)),
     "duration": (2.0, 5.0),
     "reverse_probability": 0.3,
     "max_front_slip": None,
@@ -353,7 +353,7 @@ class DriftConfig:
         'override of the random course family (course="random"): dict with keys among legs (an int range), radius, '
         "speed, sideslip (ranges, m, m/s, rad), duration (range, s per leg at its speed), reverse_probability and "
         "max_front_slip and max_rear_spin (as in random_family, for every leg and ramp)",
-        "legs 3-5, R 5-15 m, V 5-10 m/s, beta -40 to -10 deg, 2-5 s per leg, reverse 0.3",
+        "legs 3-5, R 5-15 m, V 5-10 m/s, beta -60 to -10 deg, 2-5 s per leg, reverse 0.3",
     )
     corridor: Any = _keyword(
         None, "half-width of the corridor about a course's path, m: farther off, the episode terminates", "3.0"

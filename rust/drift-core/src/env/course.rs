@@ -108,7 +108,7 @@ const fn leg(radius: f64, direction: f64, speed: f64, sideslip_deg: f64, turn: f
 }
 
 /// The named courses (the Python keyword `course`).
-pub const COURSES: [NamedCourse; 3] = [
+pub const COURSES: [NamedCourse; 4] = [
     (
         "transition",
         "the paper's (a) -> (b) -> (a) on R = 7 m at 7 m/s: sideslip -10.4 deg, -51 deg, -10.4 deg, 5 rad each",
@@ -123,6 +123,11 @@ pub const COURSES: [NamedCourse; 3] = [
         "figure8",
         "two circles of R = 7 m at 7 m/s, counter-clockwise then clockwise, at -35 deg (+35 deg) sideslip (tangent without a transition ramp)",
         &[leg(7.0, 1.0, 7.0, -35.0, TAU), leg(7.0, -1.0, 7.0, -35.0, TAU)],
+    ),
+    (
+        "figure8_60",
+        "the field's figure-eight: two circles of R = 7 m at 7.5 m/s, counter-clockwise then clockwise, at -60 deg (+60 deg) sideslip, where the car's drifting equilibria on 7 m circles exist only from about 7.3 to 7.8 m/s",
+        &[leg(7.0, 1.0, 7.5, -60.0, TAU), leg(7.0, -1.0, 7.5, -60.0, TAU)],
     ),
 ];
 
@@ -272,8 +277,9 @@ impl Course {
     }
 
     /// A random course of `family` (retrying a leg while it, or the ramp into it, has no
-    /// drifting equilibrium within the lock). Each equilibrium is solved once: the pieces
-    /// that hold become the course.
+    /// drifting equilibrium within the lock, and drawing the course again when a leg after the
+    /// first has none in 10,000 draws: deep sideslips leave legs no ramp leads on
+    /// from). Each equilibrium is solved once: the pieces that hold become the course.
     pub fn random(
         family: &RandomCourseFamily,
         params: &VehicleParams,
@@ -282,6 +288,26 @@ impl Course {
         transition_ramp: f64,
         rng: &mut ChaCha8Rng,
     ) -> Result<Self> {
+        let mut dead_end = None;
+        for _ in 0..RANDOM_COURSE_TRIES {
+            match Self::random_draw(family, params, model, lock, transition_ramp, rng) {
+                Ok(course) => return Ok(course),
+                Err((0, error)) => return Err(error), // no first leg: the family holds none
+                Err((_, error)) => dead_end = Some(error),
+            }
+        }
+        Err(dead_end.expect("RANDOM_COURSE_TRIES > 0"))
+    }
+
+    /// One draw of [`Course::random`], or the index of the leg it found none for and why.
+    fn random_draw(
+        family: &RandomCourseFamily,
+        params: &VehicleParams,
+        model: Planar,
+        lock: f64,
+        transition_ramp: f64,
+        rng: &mut ChaCha8Rng,
+    ) -> std::result::Result<Self, (usize, DriftError)> {
         let (lo, hi) = family.legs;
         let count = if hi > lo { rng.random_range(lo..=hi) } else { lo };
         let draw = |rng: &mut ChaCha8Rng, (lo, hi): (f64, f64)| if hi > lo { rng.random_range(lo..hi) } else { lo };
@@ -317,11 +343,11 @@ impl Course {
                 solved.map(|solved| (leg, solved))
             });
             let (leg, solved) =
-                found.ok_or_else(|| no_target_error("course", "course_family", least_steering, lock))?;
+                found.ok_or_else(|| (k, no_target_error("course", "course_family", least_steering, lock)))?;
             legs.push(leg);
             pieces.extend(solved);
         }
-        check_legs(&legs)?;
+        check_legs(&legs).map_err(|error| (0, error))?;
         Ok(Self::of_pieces(legs, pieces))
     }
 
@@ -362,6 +388,8 @@ impl Course {
 }
 
 const RANDOM_LEG_TRIES: usize = 10_000;
+/// Draws of a whole random course before its dead end is reported.
+const RANDOM_COURSE_TRIES: usize = 100;
 
 /// Fails unless there are 1 to [`MAX_LEGS`] legs, each with a finite positive radius, speed
 /// and turn and a direction of 1 or -1.
@@ -640,6 +668,28 @@ mod tests {
         assert!(course.arcs[RAMP_ARCS + 1].leg == legs[1] && course.arcs[RAMP_ARCS + 2].leg_index == 2);
         let step = Course::new(legs, &VehicleParams::paper(), Planar::Base, PI / 2.0, 0.0).unwrap();
         assert_eq!(step.arcs.len(), 3);
+    }
+
+    #[test]
+    fn a_random_course_at_deep_sideslips_is_drawn_again_past_a_dead_end() {
+        // To 60 deg some legs leave no next leg a ramp leads to; the course is then drawn again.
+        use rand::SeedableRng;
+        let family = RandomCourseFamily {
+            legs: (3, 5),
+            radius: (5.0, 15.0),
+            speed: (5.0, 10.0),
+            sideslip: (-60f64.to_radians(), -10f64.to_radians()),
+            duration: (2.0, 5.0),
+            reverse_probability: 0.3,
+            max_front_slip: None,
+            max_rear_spin: None,
+        };
+        let params = VehicleParams::paper();
+        let lock = 50f64.to_radians();
+        for seed in 0..200 {
+            let mut rng = ChaCha8Rng::seed_from_u64(seed);
+            assert!(Course::random(&family, &params, Planar::Base, lock, 2.0, &mut rng).is_ok(), "seed {seed}");
+        }
     }
 
     #[test]

@@ -359,11 +359,14 @@ def torque_controller(env: Any) -> SlidingModePolicy | TorqueLqrPolicy:
     return paper
 
 
-def residual_base(config: DriftConfig) -> SlidingModePolicy | TorqueLqrPolicy | CourseController:
-    """The controller a residual policy corrects on the env of ``config``: the scheduled course
-    controller on a course, else the car's ``torque_controller``."""
+def residual_base(
+    config: DriftConfig,
+) -> SlidingModePolicy | TorqueLqrPolicy | CourseController | GeneralPathController:
+    """The controller a residual policy corrects on the env of ``config``: the project's best
+    course controller (``CourseController.for_env``) on a course, else the car's
+    ``torque_controller``."""
     if config.is_course:
-        return CourseController(config)
+        return CourseController.for_env(config)
     if config.action_mode != "torques":
         raise InvalidArgumentError(
             "a residual policy off a course corrects the controller's torques: it needs action_mode='torques', "
@@ -538,8 +541,8 @@ def load_ppo(variant: str = "nominal") -> ArrayPolicy | ResidualPolicy:
     with tire friction and mass randomised) or ``"small_residual_narrow_reward"`` (a
     ``ResidualPolicy``: a learned correction of the sliding-mode controller of at most 0.1 per
     action, trained with the narrow reward), all for DriftCornering-v0;
-    ``"residual_course"`` for DriftCourse-v0 (a learned correction of the ``CourseController``,
-    steering and torques, of at most 0.1 per action); or ``"tenth_scale"`` for
+    ``"residual_course"`` for DriftCourse-v0 (a learned correction of ``CourseController.for_env``'s
+    controller, the general-path law there, steering and torques, of at most 0.1 per action); or ``"tenth_scale"`` for
     DriftCorneringTenthScale-v0 (a learned correction of the 1/10-scale car's torque LQR of at
     most 0.1 per action, docs/vehicles.md). The SB3 zip beside it
     (``POLICY_DIR / f"ppo_{variant}.zip"``) is the same policy, for fine-tuning."""

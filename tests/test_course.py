@@ -173,8 +173,9 @@ def test_the_shipped_course_policy_completes_the_named_courses():
         assert completed.all() and worst.max() < 1.0, course
 
 
-def test_without_its_ramp_the_figure_eight_defeats_the_controller():
-    """The reversal in a step: beta*, r* and delta* change sign at once, and the car leaves."""
+def test_without_its_ramp_the_figure_eight_defeats_the_scheduled_controller():
+    """The reversal in a step: beta*, r* and delta* change sign at once, and the car leaves
+    (the general-path law ramps through it itself: test_the_best_course_baseline_drives_at_the_fields_edge)."""
     venv = DriftCorneringVectorEnv(num_envs=4, **{**COURSE_DEFAULTS, "course": "figure8", "transition_ramp": 0.0})
     assert not drive(CourseController(venv.config), venv)[0].any()
 
@@ -221,10 +222,12 @@ def test_the_course_geometry_crosses_from_the_core():
 
 def test_a_residual_policy_corrects_the_course_controller():
     from drift_env.baselines import ResidualPolicy, residual_base
+    from drift_env.general_path import GeneralPathController
     from drift_env.sb3 import DriftVecEnv, ResidualOnController
 
     config = DriftCorneringVectorEnv(num_envs=1, **COURSE_DEFAULTS).config
-    assert isinstance(residual_base(config), CourseController)
+    assert isinstance(residual_base(config), GeneralPathController)  # CourseController.for_env's choice here
+    assert isinstance(residual_base(DriftConfig(**COURSE_DEFAULTS, model="four_wheel")), CourseController)
     with pytest.raises(InvalidArgumentError, match="action_mode"):
         residual_base(DriftCorneringEnv(action_mode="steering_and_torques").config)
 
@@ -235,7 +238,7 @@ def test_a_residual_policy_corrects_the_course_controller():
     venv = DriftVecEnv(n_envs=2, **COURSE_DEFAULTS)
     wrapped = ResidualOnController(venv, scale=0.1)
     obs = wrapped.reset()
-    expected, _ = CourseController(venv.config).predict(obs)
+    expected, _ = CourseController.for_env(venv.config).predict(obs)
     np.testing.assert_array_equal(ResidualPolicy(residual_base(venv.config), Zero(), 0.1).predict(obs)[0], expected)
     wrapped.step_async(np.zeros((2, 3), np.float32))
     wrapped.step_wait()
@@ -310,6 +313,28 @@ def test_a_config_over_its_runs_is_their_interquartile_mean_with_an_interval():
     assert np.isnan(one["settled"])  # no transitions
 
 
+def test_a_config_is_compared_with_a_controller_per_course():
+    """Paired differences: the same courses' episodes are subtracted before averaging, so a
+    config that is the controller plus a constant differs by that constant with no spread,
+    however much the courses vary; five runs take the exact bootstrap (the same every call)."""
+    from training.courses import paired, paired_table
+
+    courses = np.linspace(0.0, 1.0, 20) ** 2  # the controller's error varies widely by course
+    baseline = {"rms_lateral_m": courses}
+    runs = [{"rms_lateral_m": courses + offset} for offset in (0.01, 0.02, 0.02, 0.03, 0.05)]
+    estimate, low, high = paired(runs, baseline, "rms_lateral_m")
+    assert estimate == pytest.approx(np.mean([0.02, 0.02, 0.03]))  # the IQM of the five runs' offsets
+    assert 0.01 <= low < estimate < high <= 0.05
+    assert paired(runs, baseline, "rms_lateral_m") == (estimate, low, high)
+    same = paired([{"rms_lateral_m": courses}] * 5, baseline, "rms_lateral_m")
+    assert same == (0.0, 0.0, 0.0)
+    row = {"suite": "random", "policy": "ppo_x", "paired": {"general_path": {"completed": (0.01, 0.0, 0.02)}}}
+    row["paired"]["general_path"].update(rms_lateral_m=(-0.012, -0.02, -0.005), in_band=(0.03, 0.01, 0.05))
+    assert "| random | ppo_x | general_path | +1 pp [+0, +2] | -0.012 [-0.020, -0.005] | +3 pp [+1, +5] |" in (
+        paired_table([row])
+    )
+
+
 def test_a_course_longer_than_the_episode_seconds_is_driven_to_its_end():
     """The limit follows the course: 1.5 times its nominal duration when that is longer than
     episode_seconds (here 40 s of circle against 5 s)."""
@@ -330,37 +355,48 @@ def test_a_course_longer_than_the_episode_seconds_is_driven_to_its_end():
 
 def test_the_general_path_law_inverts_the_model_exactly_at_the_target():
     """At each leg's equilibrium (every error zero) the inversion gives back the equilibrium's
-    steering and torques: the law's model is the env's."""
+    steering and torques, the law's model being the env's, wherever the front tire is on the
+    rising side of its peak (past it the law holds the peak: docs/courses.md)."""
     from drift_env.envs.core import observation_fields
     from drift_env.general_path import GeneralPathController
 
-    for course, n in (("random", 12), ("figure8", 1), ("transition", 1)):
+    exact = 0
+    for course, n in (("random", 40), ("figure8", 1), ("transition", 1)):
         venv = DriftCorneringVectorEnv(num_envs=n, **{**COURSE_DEFAULTS, "course": course})
         obs, _ = venv.reset(seed=5)
         fields = {f.name: f for f in observation_fields(venv.config)}
         errors = ("speed_error", "sideslip_error", "yaw_rate_error", "omega_front_error", "omega_rear_error")
         for name in (*errors, "lateral_error", "heading_error", "steering_error"):
             obs[:, fields[name].index] = 0.0
-        actions, _ = GeneralPathController(venv.config).predict(obs)
-        physical = [
-            obs[:, fields[k].index] * fields[k].scale for k in ("steering", "target_torque_front", "target_torque_rear")
-        ]
-        limits = (venv.config.steering_rack["max_angle"], venv.config.torque_limit, venv.config.torque_limit)
-        expected = np.stack([value / limit for value, limit in zip(physical, limits, strict=True)], axis=1)
-        np.testing.assert_allclose(actions, expected, atol=1e-5)
+        controller = GeneralPathController(venv.config)
+        actions, _ = controller.predict(obs)
+        p = venv.config.vehicle
+        for i in range(n):
+            target = venv._core.target(i)
+            (v, beta, r, omega_front, _), delta = target.state, target.steering
+            vx, vy = v * math.cos(beta), v * math.sin(beta) + p.l_front * r
+            rim = omega_front * p.wheel_radius_front
+            along, across = vx * math.cos(delta) + vy * math.sin(delta), vy * math.cos(delta) - vx * math.sin(delta)
+            if math.hypot((along - rim) / rim, across / rim) >= controller._front_slip[-1]:
+                continue
+            limit = venv.config.torque_limit
+            expected = [delta / venv.config.steering_rack["max_angle"], *(t / limit for t in target.torques)]
+            np.testing.assert_allclose(actions[i], expected, atol=1e-5)
+            exact += 1
+    assert exact >= 30
 
 
 @pytest.mark.parametrize(
     ("suite", "episodes", "completed", "rms_lateral", "in_band"),
     [
-        ("random_sideslip_60", 40, 0.95, 0.10, 0.70),
+        ("random", 40, 0.95, 0.10, 0.70),
         ("figure8_step", 10, 0.8, None, None),
         ("fast_transition", 5, 1.0, 0.15, None),
     ],
 )
 def test_the_best_course_baseline_drives_at_the_fields_edge(suite, episodes, completed, rms_lateral, in_band):
     """``CourseController.for_env`` on the field's-edge courses, on seeds neither the validation
-    (2,000,000 on) nor docs/courses.md (1,000,000 on) uses: random courses to 60 deg sideslip,
+    (2,000,000 on) nor docs/courses.md (1,000,000 on) uses: random courses (to 60 deg sideslip),
     the figure-eight joined directly, and the fast 15 -> 45 -> 15 deg transition."""
     from drift_env.baselines import CourseController
     from training.course_rollout import run_suite, suites
@@ -397,3 +433,11 @@ def test_for_env_gives_the_general_path_law_where_it_was_validated():
         GeneralPathController(DriftConfig())
     with pytest.raises(InvalidArgumentError, match=r"yaw_gain must be a finite number > 0, got -1"):
         GeneralPathController(DriftConfig(**COURSE_DEFAULTS), yaw_gain=-1.0)
+
+
+def test_every_named_course_is_a_recorded_suite():
+    from training.course_rollout import recorded_suites
+
+    recorded = {s.name for s in recorded_suites()}
+    assert set(COURSES) | {"random", "figure8_step", "fast_transition"} <= recorded
+    assert {f"{name}_friction_0.9" for name in (*COURSES, "random")} <= recorded

@@ -305,11 +305,18 @@ def test_a_course_policy_trains_is_recorded_and_shown_beside_the_course_baseline
     records, out = tmp_path / "records", tmp_path / "courses"
     courses.main(["--episodes", "2", "--record", str(run_dir), "--records", str(records)])
     recorded = courses.read_episodes(records / "smoke_course-0" / "test.csv")
-    assert set(recorded) == {s.name for s in course_rollout.recorded_suites()} and len(recorded) == 8
+    assert set(recorded) == {s.name for s in course_rollout.recorded_suites()} and len(recorded) == 12
     assert set(courses.read_episodes(records / "smoke_course-0" / "validation.csv")) == {"random"}
+    kept = records / "smoke_course-0"  # the model stays with the records: recorded again, the same episodes
+    run_json = (kept / "run.json").read_text()
+    courses.main(["--episodes", "2", "--record", str(kept), "--records", str(records)])
+    again = courses.read_episodes(kept / "test.csv")
+    assert all(np.array_equal(again[s][k], recorded[s][k]) for s in recorded for k in recorded[s])
+    assert (kept / "run.json").read_text() == run_json
     rows = courses.main(["--episodes", "2", "--suites", "transition", "--records", str(records), "--out", str(out)])
-    assert [r["policy"] for r in rows] == ["course_controller", "feed_forward", "ppo_smoke_course"]
-    ppo = rows[2]
+    assert [r["policy"] for r in rows] == ["course_controller", "general_path", "feed_forward", "ppo_smoke_course"]
+    ppo = rows[3]
+    assert set(ppo["paired"]) == {"general_path", "course_controller"}  # the same 2 starts: paired
     assert ppo["runs"] == 1 and ppo["completed"][0] == recorded["transition"]["completed"].mean()
     low, high = ppo["max_lateral_m"][1:]
     assert 0.0 <= low <= ppo["max_lateral_m"][0] <= high

@@ -15,7 +15,7 @@ from numpy.typing import NDArray
 from drift_env._core import Arc, CourseView
 from drift_env.baselines import CourseController, EquilibriumTorquePolicy
 from drift_env.envs import DriftCorneringVectorEnv
-from drift_env.envs.config import COURSES, DEFAULT_COURSE_FAMILY, DriftConfig
+from drift_env.envs.config import COURSES, DriftConfig
 from drift_env.envs.core import OBS_DIM, decode
 from drift_env.general_path import GeneralPathController
 from drift_env.registration import COURSE_DEFAULTS, TENTH_SCALE_COURSE
@@ -57,10 +57,10 @@ def suites() -> list[Suite]:
         Suite("radius_change", "nominal", course("radius_change")),
         Suite("figure8", "nominal", course("figure8")),
         Suite("figure8_step", "steps", course("figure8", **step)),
+        Suite("figure8_60", "nominal", course("figure8_60")),
         Suite("random", "nominal", course("random")),
         Suite("random_steps", "steps", course("random", **step)),
         Suite("random_same_direction", "nominal", course("random", course_family={"reverse_probability": 0.0})),
-        Suite("random_sideslip_60", "field_edge", course("random", course_family=FIELD_EDGE_FAMILY)),
         Suite("fast_transition", "field_edge", course(FAST_TRANSITION)),
         *(Suite(f"{name}_friction_0.9", "robustness", course(name, friction_scale=0.9)) for name in COURSE_SUITES),
         Suite("random_suspension", "robustness", course("random", model="suspension")),
@@ -73,8 +73,6 @@ def suites() -> list[Suite]:
     ]
 
 
-FIELD_EDGE_FAMILY = {"sideslip": (math.radians(-60.0), DEFAULT_COURSE_FAMILY["sideslip"][1])}
-"""The random family with sideslip to 60 deg, where the field drifts (TRI's cars to 63 deg)."""
 FAST_TRANSITION = [
     {"radius": 10.0, "direction": 1.0, "speed": 9.0, "sideslip": -math.radians(deg), "turn": math.pi}
     for deg in (15.0, 45.0, 15.0)
@@ -88,10 +86,16 @@ def tenth_scale_course(name: str) -> dict[str, Any]:
     return scaled_task("tenth_scale", on_course=True, **{**keywords, "course": name})
 
 
+FIELD_EDGE_SUITES = ("figure8_step", "fast_transition")
+"""Beside the random courses to 60 deg, the field's edge: the figure-eight joined directly and
+the fast transition."""
+
+
 def recorded_suites() -> list[Suite]:
-    """The suites a trained run is recorded on: the ramped courses, nominal and off-design (the
-    step suites show what the course design buys, for the baselines)."""
-    return [s for s in suites() if s.name.removesuffix("_friction_0.9") in COURSE_SUITES]
+    """The suites a trained run is recorded on: the ramped courses, nominal and off-design, and
+    the field's edge (the other step suites show what the course design buys, for the
+    baselines)."""
+    return [s for s in suites() if s.name.removesuffix("_friction_0.9") in COURSE_SUITES or s.name in FIELD_EDGE_SUITES]
 
 
 def validation_suites() -> list[Suite]:

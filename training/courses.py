@@ -21,11 +21,18 @@ each course with the steering as an action (``DriftCourse-v0``'s defaults):
 | random_four_wheel, figure8_four_wheel | as random and figure8 | the four-wheel model, on its own equilibria |
 | random_tenth_scale, figure8_tenth_scale | ``DriftCourseTenthScale-v0``'s random courses and its figure-eight | the 1/10-scale car |
 | figure8_57_tenth_scale | its ``course="figure8_57"``: XCAR's figure-eight, 1 m circles at 57 deg | the 1/10-scale car |
+| fast_transition | R 10 m at 9 m/s, sideslip 15 -> 45 -> 15 deg, half a turn each | nominal |
 
 Policies: ``course_controller`` (``drift_env.baselines.CourseController``: the sliding-mode
 torques of each leg's equilibrium, its steering as feed-forward plus our path feedback),
-``feed_forward`` (each leg's equilibrium steering and torques, no feedback: the open-loop floor)
-and every PPO course config recorded under ``results/courses/runs/``.
+``general_path`` (``drift_env.general_path.GeneralPathController``: the model inverted for the
+path's motion, what ``CourseController.for_env`` gives on the full-size car's single-track and
+suspension plants), ``feed_forward`` (each leg's equilibrium steering and torques, no feedback:
+the open-loop floor) and every PPO course config recorded under ``results/courses/runs/``.
+Each PPO config is also compared with each controller per course: a run's score is its mean
+over the suite's episodes of (its episode - the controller's from the same start and course),
+and the page shows the IQM over runs (the mean below 5) with the exact run bootstrap's
+interval (``paired_table``).
 
 ``--record RUN...`` evaluates training.train run folders of course configs on the ramped
 suites, nominal and at 0.9 D (the test starts), and on the validation suite (random courses
@@ -52,13 +59,14 @@ from __future__ import annotations
 import argparse
 import csv
 import json
+import shutil
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from drift_env.baselines import COURSE_PPO_VARIANTS, CourseController, policy_of_run
+from drift_env.baselines import COURSE_PPO_VARIANTS, POLICY_FILE, CourseController, policy_of_run
 from drift_env.envs.config import COURSES
 from drift_env.envs.core import OBS_DIM, decode
 from drift_env.envs.rendering import PATH_STEP
@@ -78,6 +86,7 @@ from training.course_rollout import (
 from training.pages import IN_SOURCE_TREE, ROOT, write_results_block
 from training.records import median_trial, ship_policy, validation_score
 from training.rollout import EVAL_SEED, VALIDATION_SEED, Rollout, suite_env
+from training.stats import iqm_or_mean, run_interval
 
 PAGE = ROOT / "docs" / "courses.md"
 # The car's outline in the figures, m from the centre of mass: forward, left (as the frames draw it).
@@ -191,7 +200,9 @@ def read_episodes(path: Path) -> dict[str, dict[str, NDArray[np.float64]]]:
 
 def record_run(run_dir: Path, episodes: int, records: Path) -> Path:
     """Evaluates a training.train run folder of a course config on every suite (test starts)
-    and the validation suites; writes ``records/<config>-<seed>/``."""
+    and the validation suites; writes ``records/<config>-<seed>/`` with the run's model
+    (``policy.npz``) and ``config.json``, so that the record folder itself can be recorded
+    again (it then keeps its ``run.json``, which names the training folder ``--ship`` copies)."""
     config = json.loads((run_dir / "config.json").read_text())
     if "course" not in config.get("env_kwargs", {}):
         raise SystemExit(f"{run_dir} is not a run of a course config (its env_kwargs have no course)")
@@ -209,9 +220,12 @@ def record_run(run_dir: Path, episodes: int, records: Path) -> Path:
             print(f"{folder.name} {name:10s} {suite.name:26s} completed {done:.0%}")
         write_episodes(folder / f"{name}.csv", results)
     where = run_dir.resolve()
-    shown = where.relative_to(ROOT) if where.is_relative_to(ROOT) else where  # the checkout's runs/ stays relative
-    run = {"config": config["name"], "seed": config["seed"], "run_dir": str(shown), "episodes": episodes}
-    (folder / "run.json").write_text(json.dumps(run, indent=1) + "\n")
+    if where != folder.resolve():  # the model stays with its records: --record FOLDER evaluates it again
+        for kept in (POLICY_FILE, "config.json"):
+            shutil.copy(run_dir / kept, folder / kept)
+        shown = where.relative_to(ROOT) if where.is_relative_to(ROOT) else where  # the checkout's runs/ stays relative
+        run = {"config": config["name"], "seed": config["seed"], "run_dir": str(shown), "episodes": episodes}
+        (folder / "run.json").write_text(json.dumps(run, indent=1) + "\n")
     return folder
 
 
@@ -247,6 +261,35 @@ def shipped_table(records: Path) -> str:
     return "\n".join(lines)
 
 
+PAIRED_METRICS = {"completed": "%", "rms_lateral_m": ".3f", "in_band": "%"}
+"""The paired comparisons' metrics and their formats: finishing, the path, the drift."""
+CONTROLLERS = ("general_path", "course_controller")
+
+
+def paired(runs: list[dict[str, np.ndarray]], baseline: dict[str, np.ndarray], metric: str) -> tuple[float, ...]:
+    """(estimate, low, high) of a config minus a baseline on ``metric``, paired per course: each
+    run's mean over the episodes of its episode minus the baseline's on the same start and
+    course; the IQM over runs (the mean below 5) with the exact run bootstrap's 95 % interval."""
+    scores = np.array([float(np.mean(run[metric] - baseline[metric])) for run in runs])
+    return (iqm_or_mean(scores[:, None]), *run_interval(scores))
+
+
+def paired_table(rows: list[dict[str, Any]]) -> str:
+    """Each (suite, PPO config, controller) of ``rows`` (those that carry ``paired``)."""
+    head = "| suite | config | against | " + " | ".join(f"Δ {m}" for m in PAIRED_METRICS) + " |"
+    lines = [head, "|---|---|---|" + "---|" * len(PAIRED_METRICS)]
+    for r in rows:
+        for controller, differences in r.get("paired", {}).items():
+            cells = []
+            for metric, spec in PAIRED_METRICS.items():
+                estimate, low, high = differences[metric]
+                scale, spec = (100.0, ".0f") if spec == "%" else (1.0, spec)
+                unit = " pp" if scale == 100.0 else ""
+                cells.append(f"{scale * estimate:+{spec}}{unit} [{scale * low:+{spec}}, {scale * high:+{spec}}]")
+            lines.append(f"| {r['suite']} | {r['policy']} | {controller} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
 def write_page(rows: list[dict[str, Any]], episodes: int, records: Path) -> None:
     """Replaces the page's results block."""
     write_results_block(
@@ -254,7 +297,10 @@ def write_page(rows: list[dict[str, Any]], episodes: int, records: Path) -> None
         f"Written by `python -m training.courses` ({episodes} episodes per suite, seed {EVAL_SEED:,} on; RMS and "
         "maximum over each episode; a baseline's mean over the episodes, a PPO config's interquartile mean over its "
         "runs (the mean below 5) of each run's mean, from its records in `results/courses/runs/`; 95 % "
-        f"stratified-bootstrap intervals).\n\n{table(rows)}\n\nThe shipped course policy, by the median validation "
+        f"stratified-bootstrap intervals).\n\n{table(rows)}\n\nEach PPO config against each controller, paired per "
+        "course (a run's mean over the episodes of its episode minus the controller's on the same start and course; the "
+        "IQM over runs, the mean below 5, with the exact run bootstrap's 95 % interval; pp: percentage points):\n\n"
+        f"{paired_table(rows)}\n\nThe shipped course policy, by the median validation "
         f"score (mean return over the validation episodes, seed {VALIDATION_SEED:,} on):\n\n{shipped_table(records)}",
     )
 
@@ -291,18 +337,20 @@ def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
     }
     rows = []
     for suite in (s for s in suites() if args.suites is None or s.name in args.suites):
+        episodes = {}
         for name in POLICIES:
-            row = {
-                "suite": suite.name,
-                "policy": name,
-                **summary([run_suite(name, suite.env_kwargs, args.episodes, args.seed)]),
-            }
-            rows.append(row)
-            print(f"{suite.name:26s} {name:18s} completed {row['completed'][0]:.0%}")
+            episodes[name] = run_suite(name, suite.env_kwargs, args.episodes, args.seed)
+            rows.append({"suite": suite.name, "policy": name, **summary([episodes[name]])})
+            print(f"{suite.name:26s} {name:18s} completed {rows[-1]['completed'][0]:.0%}")
         for config, runs in records.items():
             if args.seed == EVAL_SEED and all(suite.name in run for run in runs):
+                on_suite = [run[suite.name] for run in runs]
+                same_starts = all(len(run["completed"]) == args.episodes for run in on_suite)  # else unpaired
+                differences = {
+                    c: {m: paired(on_suite, episodes[c], m) for m in PAIRED_METRICS} for c in CONTROLLERS if same_starts
+                }
                 rows.append(
-                    {"suite": suite.name, "policy": f"ppo_{config}", **summary([run[suite.name] for run in runs])}
+                    {"suite": suite.name, "policy": f"ppo_{config}", **summary(on_suite), "paired": differences}
                 )
     args.out.mkdir(parents=True, exist_ok=True)
     with (args.out / "metrics.csv").open("w", newline="") as f:

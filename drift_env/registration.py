@@ -73,9 +73,9 @@ TENTH_SCALE_COURSE: dict[str, Any] = {
 }
 """The keywords of ``DriftCourseTenthScale-v0``: random courses without direction reversals. A
 reversal's ramp passes near-straight arcs of small sideslip, where this car has no drifting
-equilibrium for some previous legs (with reversals, seed 81 of the family, for one, cannot be
-built: tests/test_vehicles.py), so a reset could fail; the paper car's family built every course
-of its training runs."""
+equilibrium after some legs (with reversals, seed 81's first draw is such a dead end and the
+course is drawn again: tests/test_vehicles.py); its pages and its policy were validated without
+reversals."""
 
 VARIANTS: dict[str, dict[str, Any]] = {
     ENV_ID: {},

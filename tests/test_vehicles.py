@@ -197,9 +197,10 @@ def test_ppo_trains_on_the_tenth_scale_car_and_its_run_evaluates_there(tmp_path)
 
 
 @pytest.mark.slow
-def test_with_reversals_some_tenth_scale_courses_cannot_be_built():
-    """Why DriftCourseTenthScale-v0 has no reversals: with the paper family's reverse probability
-    seed 81 draws a leg after which no reversed leg has a drifting equilibrium along its ramp."""
+def test_with_reversals_a_tenth_scale_course_past_a_dead_end_is_drawn_again():
+    """With the paper family's reverse probability seed 81 first draws a leg after which no
+    reversed leg has a drifting equilibrium along its ramp (it raised before courses were drawn
+    again past a dead end); the reset now gives a course of the family."""
     from drift_env.envs import DriftCorneringVectorEnv
     from drift_env.registration import TENTH_SCALE_COURSE
 
@@ -208,8 +209,9 @@ def test_with_reversals_some_tenth_scale_courses_cannot_be_built():
         "reverse_probability": DEFAULT_COURSE_FAMILY["reverse_probability"],
     }
     venv = DriftCorneringVectorEnv(num_envs=1, **{**TENTH_SCALE_COURSE, "course_family": family})
-    with pytest.raises(InvalidArgumentError, match="hold no drifting equilibrium"):
-        venv.reset(seed=81)
+    venv.reset(seed=81)
+    legs = venv._core.course(0).legs
+    assert 3 <= len(legs) <= 5
 
 
 def test_the_small_car_drives_xcars_figure_eight_as_a_named_course():

@@ -35,7 +35,7 @@ and the page shows the IQM over runs (the mean below 5) with the exact run boots
 interval (``paired_table``).
 
 ``--record RUN...`` evaluates training.train run folders of course configs on the ramped
-suites, nominal and at 0.9 D (the test starts), and on the validation suite (random courses
+suites, nominal and at 0.9 D, and the field's edge (the test starts), and on the validation suite (random courses
 from seed 2,000,000 on), and writes their per-episode records to
 ``results/courses/runs/<config>-<seed>/``. The page shows each recorded config over its runs:
 the interquartile mean over runs (the mean below 5 runs) of each run's mean, with a 95 %
@@ -94,8 +94,9 @@ FOOTPRINT = np.array([[2.6, 0.85], [-2.0, 0.85], [-2.0, -0.85], [2.6, -0.85]])
 
 
 def record(course: str) -> dict[str, Any]:
-    """One episode of the course controller on ``course`` (seed EVAL_SEED): per step the pose,
-    state, target, steering, its target, torques and their targets, and the course's geometry."""
+    """One episode of ``CourseController.for_env``'s controller on ``course`` (seed EVAL_SEED):
+    per step the pose, state, target, steering, its target, torques and their targets, and the
+    course's geometry."""
     venv = suite_env({**COURSE_DEFAULTS, "course": course}, 1)
     rollout = Rollout(CourseController.for_env(venv.config), venv, EVAL_SEED)
     view = course_of(venv, 0)

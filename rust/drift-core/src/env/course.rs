@@ -670,20 +670,25 @@ mod tests {
         assert_eq!(step.arcs.len(), 3);
     }
 
-    #[test]
-    fn a_random_course_at_deep_sideslips_is_drawn_again_past_a_dead_end() {
-        // To 60 deg some legs leave no next leg a ramp leads to; the course is then drawn again.
-        use rand::SeedableRng;
-        let family = RandomCourseFamily {
+    /// The default random course family (docs/model.md section 10) with `sideslip`, rad.
+    fn family_with_sideslip(sideslip: (f64, f64)) -> RandomCourseFamily {
+        RandomCourseFamily {
             legs: (3, 5),
             radius: (5.0, 15.0),
             speed: (5.0, 10.0),
-            sideslip: (-60f64.to_radians(), -10f64.to_radians()),
+            sideslip,
             duration: (2.0, 5.0),
             reverse_probability: 0.3,
             max_front_slip: None,
             max_rear_spin: None,
-        };
+        }
+    }
+
+    #[test]
+    fn a_random_course_at_deep_sideslips_is_drawn_again_past_a_dead_end() {
+        // To 60 deg some legs leave no next leg a ramp leads to; the course is then drawn again.
+        use rand::SeedableRng;
+        let family = family_with_sideslip((-60f64.to_radians(), -10f64.to_radians()));
         let params = VehicleParams::paper();
         let lock = 50f64.to_radians();
         for seed in 0..200 {
@@ -695,16 +700,7 @@ mod tests {
     #[test]
     fn random_courses_are_seeded_and_within_the_family() {
         use rand::SeedableRng;
-        let family = RandomCourseFamily {
-            legs: (3, 5),
-            radius: (5.0, 15.0),
-            speed: (5.0, 10.0),
-            sideslip: (-0.7, -0.17),
-            duration: (2.0, 5.0),
-            reverse_probability: 0.3,
-            max_front_slip: None,
-            max_rear_spin: None,
-        };
+        let family = family_with_sideslip((-0.7, -0.17));
         let params = VehicleParams::paper();
         let draw = |seed, ramp| {
             Course::random(&family, &params, Planar::Base, 0.8, ramp, &mut ChaCha8Rng::seed_from_u64(seed)).unwrap()

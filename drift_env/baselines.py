@@ -507,14 +507,15 @@ def policy_of_run(
     run_dir = Path(run_dir)
     if (run_dir / POLICY_FILE).is_file():
         policy = ArrayPolicy.load(run_dir / POLICY_FILE)
-        return _as_trained(policy, policy.config)
+        return as_trained(policy, policy.config)
     sb3 = PPOPolicy.from_run(run_dir, trusted=trusted, raw_observations=raw_observations)
     config_path = run_dir / "config.json"
-    return _as_trained(sb3, json.loads(config_path.read_text()) if config_path.exists() else {})
+    return as_trained(sb3, json.loads(config_path.read_text()) if config_path.exists() else {})
 
 
-def _as_trained(policy: Learned, config: dict[str, Any]) -> Learned | ResidualPolicy:
-    """The policy as its training config had it act."""
+def as_trained(policy: Learned, config: dict[str, Any]) -> Learned | ResidualPolicy:
+    """The policy as its training config (a run's ``config.json`` contents) had it act: alone,
+    or as the correction of the controller of the config's car (``residual_scale`` > 0)."""
     scale = config.get("residual_scale", 0.0)
     if not scale:
         return policy
@@ -554,4 +555,4 @@ def load_ppo(variant: str = "nominal") -> ArrayPolicy | ResidualPolicy:
             f"no shipped policy at {path}; train one with: python -m training.train --config {variant} --ship"
         )
     policy = ArrayPolicy.load(path)
-    return _as_trained(policy, policy.config)
+    return as_trained(policy, policy.config)

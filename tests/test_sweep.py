@@ -366,3 +366,20 @@ def test_validation_holds_no_test_episode(tmp_path):
         for suite, ret in (("a_paper", 1000.0), ("b_paper", 1000.0), ("a", 10.0), ("random", 20.0)):
             w.writerow([suite, "ppo_x", 0, 1, 1, ret, 0.1, 0.1, 0.1])
     assert validation_score(folder) == 15.0
+
+
+def test_a_trial_first_beats_the_controller_where_every_compared_suite_does(tmp_path):
+    from training.records import TIME_TO_RESULT, write_time_to_result
+    from training.sweep_report import first_beats
+
+    def rows(steps: int, wall: float, beats: tuple[int, ...]) -> list[dict]:
+        return [
+            {"timesteps": steps, "wall_seconds": wall, "suite": s, "episodes": 4, "beats": b}
+            for s, b in zip(("a", "b", "random"), beats, strict=True)
+        ]
+
+    path = tmp_path / TIME_TO_RESULT
+    write_time_to_result(path, rows(100, 5.0, (1, 1, 0)) + rows(200, 9.0, (1, 1, 1)) + rows(300, 14.0, (0, 1, 1)))
+    assert first_beats(tmp_path) == (200, 9.0)
+    write_time_to_result(path, rows(100, 5.0, (1, 0, 1)) + rows(200, 9.0, (0, 1, 1)))
+    assert first_beats(tmp_path) is None

@@ -12,6 +12,8 @@ from drift_env.baselines import POLICY_DIR, PPO_VARIANTS, load_ppo
 from drift_env.envs import DriftCorneringEnv
 from drift_env.scenarios import SUCCESS_BAND
 from training import evaluate, train
+from training.records import TIME_TO_RESULT, read_time_to_result
+from training.rollout import NOMINAL_SUITES
 
 
 @pytest.mark.slow
@@ -249,9 +251,44 @@ def test_a_killed_run_continues_from_its_last_evaluation(tmp_path):
     evaluations = np.load(run_dir / "evaluations.npz")
     # Every scheduled evaluation is there once, the ones before the kill included.
     assert list(evaluations["timesteps"]) == list(range(2048, 30721, 2048))
+    compared = [int(row["timesteps"]) for row in read_time_to_result(run_dir / TIME_TO_RESULT)]
+    assert compared == [t for t in range(2048, 30721, 2048) for _ in NOMINAL_SUITES]
     assert not (run_dir / "checkpoint").exists()
     again = subprocess.run(argv, capture_output=True, text=True)
     assert again.returncode != 0 and "holds a completed run" in again.stderr
+
+
+def test_each_evaluation_compares_the_current_model_with_the_controller_per_start(tmp_path):
+    """time_to_result.csv: at each evaluation, per nominal suite, the model of that moment and the
+    controller from the same validation starts (checked at the best evaluation, whose model the
+    run keeps)."""
+    from drift_env.baselines import PPOPolicy, SlidingModePolicy, as_trained
+    from training.configs import CONFIGS
+    from training.rollout import VALIDATION_SEED, compare_with_controller, episode_metrics, run_batch, suites
+
+    run_dir = train.main(["--config", "smoke_residual", "--out", str(tmp_path), "--no-progress"])
+    rows = read_time_to_result(run_dir / TIME_TO_RESULT)
+    assert [(int(r["timesteps"]), r["suite"]) for r in rows] == [(t, s) for t in (2048, 4096) for s in NOMINAL_SUITES]
+    walls = [float(r["wall_seconds"]) for r in rows]
+    assert 0 < walls[0] < walls[-1]
+    evaluations = np.load(run_dir / "evaluations.npz")
+    best = int(np.argmax(evaluations["results"].mean(axis=1)))  # the first best: the one best_model.zip holds
+    best_model = as_trained(
+        PPOPolicy.load(run_dir / "best_model.zip", run_dir / "vecnormalize.pkl", trusted=True),
+        CONFIGS["smoke_residual"].to_dict(),
+    )
+    n = CONFIGS["smoke_residual"].comparison_episodes
+    compared = rows[3 * best : 3 * best + 3]
+    for row, suite in zip(compared, (s for s in suites() if s.name in NOMINAL_SUITES), strict=True):
+        learned, base = (
+            episode_metrics(run_batch(p, suite.env_kwargs, n, VALIDATION_SEED))
+            for p in (best_model, SlidingModePolicy())
+        )
+        means, base_means, beats = compare_with_controller(learned, base, nominal=True)
+        assert int(row["episodes"]) == n and row["beats"] == str(int(beats))
+        for key, value in means.items():
+            assert float(row[key]) == pytest.approx(value, rel=1e-5)
+            assert float(row[f"controller_{key}"]) == pytest.approx(base_means[key], rel=1e-5)
 
 
 def test_the_residual_env_adds_the_correction_to_the_controllers_action():
@@ -357,17 +394,17 @@ def test_the_minute_config_beats_the_controller(tmp_path):
     the first three."""
     from drift_env.baselines import SlidingModePolicy, policy_of_run
     from drift_env.envs.config import DriftConfig
-    from training.minute import NOMINAL, compare, run
-    from training.rollout import episode_metrics, run_batch, suites
+    from training.minute import episodes, run
+    from training.rollout import NOMINAL_SUITES, compare_with_controller, suites
 
     folder, _ = run(20, tmp_path)
     policy = policy_of_run(folder)
-    for suite in (s for s in suites() if s.name in (*NOMINAL, "random_friction_0.9")):
+    for suite in (s for s in suites() if s.name in (*NOMINAL_SUITES, "random_friction_0.9")):
         base, learned = (
-            episode_metrics(run_batch(p, suite.env_kwargs, 40, 3_000_000))
+            episodes(p, suite.env_kwargs, 40, seed=3_000_000)
             for p in (SlidingModePolicy.for_env(DriftConfig(**suite.env_kwargs)), policy)
         )
-        means, beats = compare(learned, base, suite.name in NOMINAL)
+        means, _, beats = compare_with_controller(learned, base, suite.name in NOMINAL_SUITES)
         assert beats, (suite.name, means)
 
 

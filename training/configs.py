@@ -39,6 +39,9 @@ class TrainConfig:
     normalize_reward: bool = NORMALIZE_REWARD
     eval_every_timesteps: int = 100_000
     eval_episodes: int = 32
+    # Validation starts per suite of (a), (b), random on which each evaluation also compares the
+    # current model with the controller, per start (the run's time_to_result.csv); 0: not compared.
+    comparison_episodes: int = 100
     torch_threads: int = 1
     # 0: PPO acts alone. s > 0: PPO learns a correction of the sliding-mode controller, and the
     # env receives the controller's action plus s times PPO's (drift_env.baselines.residual_action).
@@ -49,8 +52,10 @@ class TrainConfig:
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
                 raise InvalidArgumentError(f"{name} must be a positive int, got {value!r}")
-        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
-            raise InvalidArgumentError(f"seed must be a non-negative int, got {self.seed!r}")
+        for name in ("seed", "comparison_episodes"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+                raise InvalidArgumentError(f"{name} must be a non-negative int, got {value!r}")
         if self.residual_scale != 0.0:
             checked_residual_scale(self.residual_scale)
 
@@ -119,6 +124,7 @@ SMOKE = TrainConfig(
     ppo=PPOSettings(n_steps=256, batch_size=256, n_epochs=1),
     eval_every_timesteps=2048,
     eval_episodes=2,
+    comparison_episodes=4,
 )
 
 # Levers for the final-second precision (docs/sweep.md measures each over seeds; a lever that

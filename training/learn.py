@@ -1,8 +1,8 @@
 """Training one PPO run (stable-baselines3, CPU) into a run folder: the library behind
 ``python -m training.train`` and the sweep's trials. A run folder holds ``config.json``,
 ``versions.json``, ``command.txt``, TensorBoard logs, the periodic evaluations with the best
-model and its normalisation, the final model, the learning curve, ``throughput.json`` and
-``policy.npz``; until the run completes, ``checkpoint/`` holds its state after the last
+model and its normalisation, the final model, the learning curve, ``time_to_result.csv`` (each
+evaluation's model against the controller), ``throughput.json`` and ``policy.npz``; until the run completes, ``checkpoint/`` holds its state after the last
 evaluation, from which the same call continues."""
 
 from __future__ import annotations
@@ -21,7 +21,16 @@ import numpy as np
 from training.configs import TrainConfig
 from training.export import export_run
 from training.pages import ROOT
-from training.records import ship_policy
+from training.records import TIME_TO_RESULT, read_time_to_result, ship_policy, write_time_to_result
+from training.rollout import (
+    NOMINAL_SUITES,
+    VALIDATION_SEED,
+    Suite,
+    compare_with_controller,
+    episode_metrics,
+    run_batch,
+    suites,
+)
 
 RECORDED_PACKAGES = ("drift-env", "numpy", "torch", "gymnasium", "stable-baselines3")
 
@@ -113,8 +122,10 @@ def train(
     torch.set_num_threads(config.torch_threads)
     run_dir, resuming = open_run_folder(config, out, run_dir, command)
     raw_env, env, model = build_model(config, run_dir, resuming)
-    evaluations = evaluation_callback(config, run_dir, env, model)
+    comparison = TimeToResult(config, run_dir, env, model)
+    evaluations = evaluation_callback(config, run_dir, env, model, comparison)
     resumed_from = restore_evaluations(evaluations, model, run_dir) if resuming else 0
+    comparison.start(resumed_from)
     start = time.perf_counter()
     model.learn(
         total_timesteps=config.total_timesteps - resumed_from,
@@ -222,9 +233,10 @@ def build_model(config: TrainConfig, run_dir: Path, resuming: bool) -> tuple[Any
     return raw_env, env, model
 
 
-def evaluation_callback(config: TrainConfig, run_dir: Path, env: Any, model: Any) -> Any:
+def evaluation_callback(config: TrainConfig, run_dir: Path, env: Any, model: Any, comparison: TimeToResult) -> Any:
     """The periodic evaluation (on envs of its own seeds): it keeps the best model with its
-    normalisation, and after every evaluation the checkpoint a continued run starts from."""
+    normalisation, and after every evaluation the ``comparison`` with the controller and the
+    checkpoint a continued run starts from."""
     from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
     from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
@@ -243,9 +255,10 @@ def evaluation_callback(config: TrainConfig, run_dir: Path, env: Any, model: Any
         """Called after each evaluation: what a continued run needs, each file replaced whole."""
 
         def _on_step(self) -> bool:
-            checkpoint.mkdir(exist_ok=True)
             evaluations = self.parent
             assert isinstance(evaluations, EvalCallback)  # the callback_after_eval of one
+            comparison.record(evaluations.evaluations_timesteps[-1])
+            checkpoint.mkdir(exist_ok=True)
             np.savez(
                 checkpoint / "evaluations.tmp.npz",
                 timesteps=np.array(evaluations.evaluations_timesteps),
@@ -278,6 +291,68 @@ def evaluation_callback(config: TrainConfig, run_dir: Path, env: Any, model: Any
         callback_on_new_best=SaveNormalisation(),
         callback_after_eval=SaveCheckpoint(),
     )
+
+
+def compared_suites(config: TrainConfig) -> list[Suite]:
+    """The suites each evaluation compares the model with the controller on: the nominal ones
+    of the paper's car, for a run on its single drifts (none for courses or another car)."""
+    if not config.comparison_episodes or {"course", "params"} & set(config.env_kwargs):
+        return []
+    return [s for s in suites() if s.name in NOMINAL_SUITES]
+
+
+class TimeToResult:
+    """After each evaluation: the current model against the sliding-mode controller on the
+    validation starts of ``compared_suites``, per start (``compare_with_controller``), one row
+    per suite in the run's time_to_result.csv with the env steps and the training's wall time
+    so far (this comparison's own time left out), from which a page reads when the run first
+    beat the controller."""
+
+    def __init__(self, config: TrainConfig, run_dir: Path, env: Any, model: Any) -> None:
+        self.config, self.path, self.env, self.model = config, run_dir / TIME_TO_RESULT, env, model
+        self.suites = compared_suites(config)
+        self.controller: dict[str, dict[str, np.ndarray]] = {}
+        self.rows: list[dict[str, Any]] = []
+        self.wall_before = self.started = self.own = 0.0
+
+    def start(self, resumed_from: int) -> None:
+        """The clock starts; a continued run keeps the rows up to its checkpoint."""
+        if resumed_from and self.path.exists():
+            self.rows = [row for row in read_time_to_result(self.path) if int(row["timesteps"]) <= resumed_from]
+            self.wall_before = max((float(row["wall_seconds"]) for row in self.rows), default=0.0)
+        self.started = time.perf_counter()
+
+    def record(self, timesteps: int) -> None:
+        if not self.suites:
+            return
+        from drift_env.baselines import PPOPolicy, SlidingModePolicy, as_trained
+
+        began = time.perf_counter()
+        wall = self.wall_before + began - self.started - self.own
+        rms = self.env.obs_rms
+        current = PPOPolicy(self.model, rms.mean, rms.var, self.env.clip_obs, self.env.epsilon)
+        policy = as_trained(current, self.config.to_dict())
+        n = self.config.comparison_episodes
+        for suite in self.suites:
+            if suite.name not in self.controller:
+                self.controller[suite.name] = episode_metrics(
+                    run_batch(SlidingModePolicy(), suite.env_kwargs, n, VALIDATION_SEED)
+                )
+            learned = episode_metrics(run_batch(policy, suite.env_kwargs, n, VALIDATION_SEED))
+            means, base, beats = compare_with_controller(learned, self.controller[suite.name], nominal=True)
+            self.rows.append(
+                {
+                    "timesteps": timesteps,
+                    "wall_seconds": f"{wall:.1f}",
+                    "suite": suite.name,
+                    "episodes": n,
+                    **{k: f"{v:.6g}" for k, v in means.items()},
+                    **{f"controller_{k}": f"{v:.6g}" for k, v in base.items()},
+                    "beats": int(beats),
+                }
+            )
+        write_time_to_result(self.path, self.rows)
+        self.own += time.perf_counter() - began
 
 
 def restore_evaluations(evaluations: Any, model: Any, run_dir: Path) -> int:

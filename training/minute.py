@@ -27,14 +27,20 @@ from drift_env.envs.config import DriftConfig
 from training.configs import CONFIGS
 from training.learn import train
 from training.pages import IN_SOURCE_TREE, ROOT, write_results_block
-from training.rollout import EVAL_SEED, episode_metrics, run_batch, suites
+from training.rollout import (
+    COMPARED_METRICS,
+    EVAL_SEED,
+    NOMINAL_SUITES,
+    compare_with_controller,
+    episode_metrics,
+    run_batch,
+    suites,
+)
 from training.stats import iqm_or_mean, run_interval
 
 CONFIG = "small_residual_narrow_reward"
 PAGE = ROOT / "docs" / "training.md"
-NOMINAL = ("a", "b", "random")
 OFF_DESIGN = ("a_friction_0.9", "b_friction_0.9", "random_friction_0.9")
-METRICS = ("success", "rms_dV", "rms_dbeta_deg")
 TIMING = "minute.json"  # in each run folder: the whole run's wall time
 
 
@@ -52,23 +58,8 @@ def run(seed: int, runs: Path) -> tuple[Path, float]:
     return folder, seconds
 
 
-def episodes(policy: Any, env_kwargs: dict[str, Any], n: int) -> dict[str, np.ndarray]:
-    return episode_metrics(run_batch(policy, env_kwargs, n, EVAL_SEED))
-
-
-def compare(
-    run_eps: dict[str, np.ndarray], base: dict[str, np.ndarray], nominal: bool
-) -> tuple[dict[str, float], bool]:
-    """A run's means on one suite (RMS over the starts both survived) and whether it beats the
-    controller there."""
-    both = run_eps["survived"] & base["survived"]
-    means = {"success": float(run_eps["success"].mean())}
-    beats = means["success"] >= base["success"].mean()
-    for key in METRICS[1:]:
-        means[key] = float(run_eps[key][both].mean()) if both.any() else float("nan")
-        if nominal:
-            beats &= bool(means[key] <= base[key][both].mean())
-    return means, bool(beats)
+def episodes(policy: Any, env_kwargs: dict[str, Any], n: int, seed: int = EVAL_SEED) -> dict[str, np.ndarray]:
+    return episode_metrics(run_batch(policy, env_kwargs, n, seed))
 
 
 def table(rows: list[dict[str, Any]], seconds: list[float], seeds: list[int], n: int) -> str:
@@ -88,7 +79,7 @@ def table(rows: list[dict[str, Any]], seconds: list[float], seeds: list[int], n:
     ]
     for row in rows:
         cells = [row["suite"]]
-        for key, spec in zip(METRICS, ("{:.0%}", "{:.4f}", "{:.3f}"), strict=True):
+        for key, spec in zip(COMPARED_METRICS, ("{:.0%}", "{:.4f}", "{:.3f}"), strict=True):
             est, low, high = row["ppo"][key]
             cells += [
                 spec.format(row["controller"][key]),
@@ -116,22 +107,23 @@ def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
     timed = [run(seed, args.runs) for seed in args.seeds]
     policies = [policy_of_run(folder) for folder, _ in timed]
     rows = []
-    for suite in (s for s in suites() if s.name in NOMINAL + OFF_DESIGN):
+    for suite in (s for s in suites() if s.name in NOMINAL_SUITES + OFF_DESIGN):
         base = episodes(SlidingModePolicy.for_env(DriftConfig(**suite.env_kwargs)), suite.env_kwargs, args.episodes)
         compared = [
-            compare(episodes(p, suite.env_kwargs, args.episodes), base, suite.name in NOMINAL) for p in policies
+            compare_with_controller(episodes(p, suite.env_kwargs, args.episodes), base, suite.name in NOMINAL_SUITES)
+            for p in policies
         ]
-        per_run = {key: np.array([means[key] for means, _ in compared]) for key in METRICS}
+        per_run = {key: np.array([means[key] for means, _, _ in compared]) for key in COMPARED_METRICS}
         rows.append(
             {
                 "suite": suite.name,
                 "controller": {
                     "success": float(base["success"].mean()),
-                    **{k: float(np.nanmean(base[k][base["survived"]])) for k in METRICS[1:]},
+                    **{k: float(np.nanmean(base[k][base["survived"]])) for k in COMPARED_METRICS[1:]},
                 },
                 "ppo": {k: (iqm_or_mean(v[:, None]), *run_interval(v)) for k, v in per_run.items()},
-                "beats": sum(beats for _, beats in compared),
-                "beaten_by": [seed for seed, (_, beats) in zip(args.seeds, compared, strict=True) if beats],
+                "beats": sum(beats for _, _, beats in compared),
+                "beaten_by": [seed for seed, (_, _, beats) in zip(args.seeds, compared, strict=True) if beats],
             }
         )
     body = table(rows, [seconds for _, seconds in timed], args.seeds, args.episodes)

@@ -1,5 +1,6 @@
 """The record files a run's evaluation leaves and the pages read: per-episode rows
-(``episodes.csv``, ``validation.csv``), a trial's ``trial.json``, and the shipping rule over
+(``episodes.csv``, ``validation.csv``), a run's comparison with the controller during training
+(``time_to_result.csv``), a trial's ``trial.json``, and the shipping rule over
 them."""
 
 from __future__ import annotations
@@ -52,6 +53,37 @@ def write_episodes(path: Path, per_suite: dict[tuple[str, str], dict[str, np.nda
                 writer.writerow(
                     [suite, policy, i, *(int(v) if isinstance(v, np.bool_) else f"{float(v):.6g}" for v in values)]
                 )
+
+
+TIME_TO_RESULT = "time_to_result.csv"
+TIME_TO_RESULT_COLUMNS = (
+    "timesteps",
+    "wall_seconds",
+    "suite",
+    "episodes",
+    "success",
+    "controller_success",
+    "rms_dV",
+    "controller_rms_dV",
+    "rms_dbeta_deg",
+    "controller_rms_dbeta_deg",
+    "beats",
+)
+
+
+def write_time_to_result(path: Path, rows: list[dict[str, Any]]) -> None:
+    """A run's time_to_result.csv (TIME_TO_RESULT_COLUMNS), replaced whole."""
+    tmp = path.with_suffix(".tmp")
+    with open(tmp, "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=TIME_TO_RESULT_COLUMNS)
+        writer.writeheader()
+        writer.writerows(rows)
+    tmp.replace(path)
+
+
+def read_time_to_result(path: Path) -> list[dict[str, str]]:
+    with open(path) as f:
+        return list(csv.DictReader(f))
 
 
 def validation_score(folder: Path) -> float:

@@ -204,3 +204,28 @@ def metrics(ep: Episodes) -> dict[str, float]:
         "settling_time": float(np.mean(settle)) if settle else float("nan"),
         "mean_abs_torque": float(np.abs(ep.torques[alive_mask]).mean()),
     }
+
+
+NOMINAL_SUITES = ("a", "b", "random")
+"""The suites on which a learned policy is compared with the controller it should beat."""
+COMPARED_METRICS = ("success", "rms_dV", "rms_dbeta_deg")
+
+
+def compare_with_controller(
+    run_eps: dict[str, np.ndarray], base: dict[str, np.ndarray], nominal: bool
+) -> tuple[dict[str, float], dict[str, float], bool]:
+    """A policy's and the controller's means on one suite (``episode_metrics`` of each from the
+    same starts; RMS over the starts both survived) and whether the policy beats the controller
+    there: it succeeds at least as often and, on a ``nominal`` suite, its final-second RMS of dV
+    and dbeta over those starts is no larger."""
+    both = run_eps["survived"] & base["survived"]
+    means = {"success": float(run_eps["success"].mean())}
+    base_means = {"success": float(base["success"].mean())}
+    for key in COMPARED_METRICS[1:]:
+        means[key], base_means[key] = (
+            (float(run_eps[key][both].mean()), float(base[key][both].mean())) if both.any() else (math.nan, math.nan)
+        )
+    beats = means["success"] >= base_means["success"]
+    if nominal:
+        beats &= all(means[key] <= base_means[key] for key in COMPARED_METRICS[1:])
+    return means, base_means, bool(beats)

@@ -27,7 +27,16 @@ import numpy as np
 
 from training.configs import SHIPPED_CONFIGS, SWEEP_CONFIGS
 from training.pages import write_results_block
-from training.records import BASELINES, Trial, median_trial, read_episodes, read_record, validation_score
+from training.records import (
+    BASELINES,
+    TIME_TO_RESULT,
+    Trial,
+    median_trial,
+    read_episodes,
+    read_record,
+    read_time_to_result,
+    validation_score,
+)
 from training.rollout import VALIDATION_SEED, suites
 from training.stats import (
     EXACT_MAX_RUNS,
@@ -309,6 +318,47 @@ def shipped_table(sweep: Path, data: SweepData) -> str:
     return "\n".join(lines)
 
 
+def first_beats(folder: Path) -> tuple[int, float] | None:
+    """(env steps, training wall seconds) of the first evaluation at which a trial's model beat
+    the controller on every suite its time_to_result.csv compares (None: at none of them)."""
+    rows = read_time_to_result(folder / TIME_TO_RESULT)
+    by_step: dict[int, list[dict[str, str]]] = defaultdict(list)
+    for row in rows:
+        by_step[int(row["timesteps"])].append(row)
+    for steps in sorted(by_step):
+        if all(row["beats"] == "1" for row in by_step[steps]):
+            return steps, float(by_step[steps][0]["wall_seconds"])
+    return None
+
+
+def time_to_result_table(sweep: Path, data: SweepData) -> str:
+    """Per config: when each trial first beat the controller, and when every one had."""
+    lines = [
+        "| config | validation starts per suite | first beat the controller: env steps (training wall time) "
+        "per seed | every seed by |",
+        "|---|---|---|---|",
+    ]
+    for family, seeds in data.trials.items():
+        folders = [Trial(family.removeprefix("ppo_"), k).folder(sweep) for k in seeds]
+        if not all((f / TIME_TO_RESULT).exists() for f in folders):
+            lines.append(f"| {family.removeprefix('ppo_')} | – | not recorded (trained before the record) | – |")
+            continue
+        firsts = [first_beats(f) for f in folders]
+        cells = ", ".join(
+            f"{k}: " + ("never" if hit is None else f"{hit[0] / 1e6:.2f}M ({hit[1]:.0f} s)")
+            for k, hit in zip(seeds, firsts, strict=True)
+        )
+        reached = [hit for hit in firsts if hit is not None]
+        every = (
+            f"{max(h[0] for h in reached) / 1e6:.2f}M steps, {max(h[1] for h in reached):.0f} s"
+            if len(reached) == len(firsts)
+            else f"{len(reached)} of {len(firsts)} seeds ever beat it"
+        )
+        starts = sorted({row["episodes"] for f in folders for row in read_time_to_result(f / TIME_TO_RESULT)})
+        lines.append(f"| {family.removeprefix('ppo_')} | {', '.join(starts)} | {cells} | {every} |")
+    return "\n".join(lines)
+
+
 def write_csv(data: SweepData, path: Path) -> None:
     with open(path, "w", newline="") as f:
         writer = csv.writer(f)
@@ -386,6 +436,18 @@ validation episodes, starts from seed {validation_seed}, the exact-start suites 
 would repeat their test episodes; never the test suites below):
 
 {shipped}
+
+## Time to result
+
+When each run first beat the sliding-mode controller: the first evaluation during training
+at which its current model, on validation starts (seed {validation_seed} on) of (a), (b)
+and random, succeeded at least as often as the controller
+from the same starts and had no larger final-second RMS dV and dbeta over the starts both
+survived (the run's `time_to_result.csv`, written at every evaluation). The wall time is the
+training's own on this 2-core machine with the sweep's trials running side by side (the
+comparison's time left out), so it is an upper bound of a run alone.
+
+{time_to_result}
 
 ## P(PPO > controller)
 
@@ -471,6 +533,7 @@ def report(sweep: Path, page: Path | None, readme: Path | None, root: Path) -> s
                 reps=SWEEP_RESAMPLES,
                 validation_seed=f"{VALIDATION_SEED:,}",
                 shipped=shipped_table(sweep, data),
+                time_to_result=time_to_result_table(sweep, data),
                 improvement=improvement_table(data),
                 verdicts="\n\n".join(f"{family}:\n\n{verdict_table(data, family)}" for family in data.families),
                 success=table(data, "success"),

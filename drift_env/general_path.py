@@ -73,7 +73,7 @@ class GeneralPathController:
             if not (math.isfinite(value) and value > 0):
                 raise InvalidArgumentError(f"{name} must be a finite number > 0, got {value!r}")
         self.config = config
-        self.gains = dict(gains)
+        self.gains = gains
         self.mode = STEPPED if config.transition_ramp == 0 else RAMPED
         p = config.vehicle
         self._front_tire = (p.tire_b, p.tire_c, p.tire_d, p.tire_e)

@@ -386,6 +386,23 @@ def test_the_general_path_law_inverts_the_model_exactly_at_the_target():
     assert exact >= 30
 
 
+def test_the_general_path_law_stays_finite_at_an_arcs_centre():
+    """A lateral offset of one radius (the arc's centre, which a course narrower than its corridor
+    lets the car reach) leaves the law's actions finite and within the action space."""
+    from drift_env.envs.core import observation_fields
+    from drift_env.general_path import GeneralPathController
+
+    venv = DriftCorneringVectorEnv(num_envs=4, **{**COURSE_DEFAULTS, "course": "figure8"})
+    obs, _ = venv.reset(seed=0)
+    fields = {f.name: f for f in observation_fields(venv.config)}
+    lateral = fields["lateral_error"]
+    radius = venv._core.target(0).radius
+    for offset in (radius, -radius):
+        obs[:, lateral.index] = offset / lateral.scale
+        actions, _ = GeneralPathController(venv.config).predict(obs)
+        assert np.isfinite(actions).all() and np.abs(actions).max() <= 1.0
+
+
 @pytest.mark.parametrize(
     ("suite", "episodes", "completed", "rms_lateral", "in_band"),
     [

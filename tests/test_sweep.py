@@ -383,3 +383,14 @@ def test_a_trial_first_beats_the_controller_where_every_compared_suite_does(tmp_
     assert first_beats(tmp_path) == (200, 9.0)
     write_time_to_result(path, rows(100, 5.0, (1, 0, 1)) + rows(200, 9.0, (0, 1, 1)))
     assert first_beats(tmp_path) is None
+
+
+def test_paired_runs_compare_start_by_start_over_the_starts_both_have():
+    from training.stats import paired_runs
+
+    reference = np.array([1.0, 2.0, np.nan, 4.0])
+    runs = [np.array([2.0, 2.0, 5.0, np.nan]), np.array([1.0, 3.0, 1.0, 6.0])]
+    estimate, low, high = paired_runs(runs, reference)
+    assert estimate == pytest.approx(np.mean([0.5, 1.0]))  # (1 + 0) / 2 and (0 + 1 + 2) / 3
+    assert 0.5 <= low < estimate < high <= 1.0  # the bootstrap over the two runs
+    assert paired_runs([np.full(4, np.nan)], reference) is None

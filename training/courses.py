@@ -59,6 +59,7 @@ from __future__ import annotations
 import argparse
 import csv
 import json
+import math
 import shutil
 from pathlib import Path
 from typing import Any
@@ -86,7 +87,7 @@ from training.course_rollout import (
 from training.pages import IN_SOURCE_TREE, ROOT, write_results_block
 from training.records import median_trial, ship_policy, validation_score
 from training.rollout import EVAL_SEED, VALIDATION_SEED, Rollout, suite_env
-from training.stats import iqm_or_mean, run_interval
+from training.stats import paired_runs
 
 PAGE = ROOT / "docs" / "courses.md"
 # The car's outline in the figures, m from the centre of mass: forward, left (as the frames draw it).
@@ -268,11 +269,12 @@ CONTROLLERS = ("general_path", "course_controller")
 
 
 def paired(runs: list[dict[str, np.ndarray]], baseline: dict[str, np.ndarray], metric: str) -> tuple[float, ...]:
-    """(estimate, low, high) of a config minus a baseline on ``metric``, paired per course: each
-    run's mean over the episodes of its episode minus the baseline's on the same start and
-    course; the IQM over runs (the mean below 5) with the exact run bootstrap's 95 % interval."""
-    scores = np.array([float(np.mean(run[metric] - baseline[metric])) for run in runs])
-    return (iqm_or_mean(scores[:, None]), *run_interval(scores))
+    """(estimate, low, high) of a config minus a baseline on ``metric``, paired per course
+    (``paired_runs``: each run's mean over the episodes of its episode minus the baseline's on
+    the same start and course; the IQM over runs, the mean below 5, with the exact run
+    bootstrap's 95 % interval)."""
+    estimate = paired_runs([run[metric] for run in runs], baseline[metric])
+    return (math.nan,) * 3 if estimate is None else estimate
 
 
 def paired_table(rows: list[dict[str, Any]]) -> str:

@@ -72,3 +72,20 @@ def runs_estimate(runs: list[np.ndarray], seed: int) -> tuple[float, float, floa
     means = np.array([[np.nanmean(run)] for run in runs])
     resampled = iqm_or_mean_of_resamples(stratified_resamples(means, seed=seed))
     return (iqm_or_mean(means), *percentile_interval(resampled))
+
+
+def paired_runs(runs: list[np.ndarray], reference: np.ndarray) -> tuple[float, float, float] | None:
+    """(estimate, low, high) of runs minus a reference, paired per start: each run's mean, over
+    the starts where both have a value (NaN: none, e.g. an RMS error of an episode that did not
+    survive), of its value minus the reference's from the same start; iqm_or_mean over the runs
+    with the run bootstrap's 95 % interval. None where no run has such a start."""
+    per_run = []
+    for run in runs:
+        difference = run - reference
+        finite = difference[np.isfinite(difference)]
+        if len(finite):
+            per_run.append(float(finite.mean()))
+    if not per_run:
+        return None
+    scores = np.array(per_run)
+    return (iqm_or_mean(scores[:, None]), *run_interval(scores))

@@ -43,6 +43,7 @@ from training.stats import (
     IQM_MIN_RUNS,
     SWEEP_RESAMPLES,
     iqm_or_mean,
+    paired_runs,
     percentile_interval,
     run_interval,
     stratified_resamples,
@@ -252,15 +253,11 @@ def paired_difference(data: SweepData, suite: str, family: str, metric: str, bas
     own difference); then iqm_or_mean over the runs, with the run bootstrap's interval."""
     if (suite, family) not in data.run_episodes:
         return Estimate(math.nan, math.nan, math.nan, 0, "runs")
-    reference = data.starts[(suite, baseline)][metric]
-    per_run = []
-    for episodes in data.run_episodes[(suite, family)]:
-        d = episodes[metric] - reference
-        if np.isfinite(d).any():
-            per_run.append(float(d[np.isfinite(d)].mean()))
-    if not per_run:
+    runs = [episodes[metric] for episodes in data.run_episodes[(suite, family)]]
+    paired = paired_runs(runs, data.starts[(suite, baseline)][metric])
+    if paired is None:
         return Estimate(math.nan, math.nan, math.nan, 0, "runs")
-    return run_estimate(np.array(per_run))
+    return Estimate(*paired, len(runs), "runs")
 
 
 def verdict(data: SweepData, suite: str, family: str, metric: str) -> str:

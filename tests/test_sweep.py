@@ -394,3 +394,26 @@ def test_paired_runs_compare_start_by_start_over_the_starts_both_have():
     assert estimate == pytest.approx(np.mean([0.5, 1.0]))  # (1 + 0) / 2 and (0 + 1 + 2) / 3
     assert 0.5 <= low < estimate < high <= 1.0  # the bootstrap over the two runs
     assert paired_runs([np.full(4, np.nan)], reference) is None
+
+
+def test_a_trial_retrains_the_settings_its_folder_records(tmp_path):
+    """A trial folder holding a config.json trains that (a trial retrained as it once ran, its
+    missing fields TrainConfig's defaults); without one, its config's of today."""
+    from training.configs import CONFIGS, TrainConfig
+    from training.sweep import trial_config
+
+    settings = SweepSettings(timesteps=None, episodes=10)
+    trial = Trial("smoke", 3)
+    folder = trial.folder(tmp_path)
+    assert trial_config(trial, folder, settings) == CONFIGS["smoke"].with_overrides(seed=3)
+    recorded = CONFIGS["smoke"].with_overrides(seed=3, total_timesteps=1234, n_envs=2).to_dict()
+    for added_since in ("comparison_episodes", "best_model"):
+        del recorded[added_since]
+    folder.mkdir(parents=True)
+    (folder / "config.json").write_text(json.dumps(recorded))
+    config = trial_config(trial, folder, settings)
+    assert (config.total_timesteps, config.n_envs, config.seed) == (1234, 2, 3)
+    defaults = TrainConfig(name="smoke")
+    assert (config.comparison_episodes, config.best_model) == (defaults.comparison_episodes, defaults.best_model)
+    with pytest.raises(SystemExit, match="is not the config of smoke seed 4"):
+        trial_config(Trial("smoke", 4), folder, settings)

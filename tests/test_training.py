@@ -258,37 +258,82 @@ def test_a_killed_run_continues_from_its_last_evaluation(tmp_path):
     assert again.returncode != 0 and "holds a completed run" in again.stderr
 
 
-def test_each_evaluation_compares_the_current_model_with_the_controller_per_start(tmp_path):
+@pytest.mark.parametrize("rule", ["return", "comparison"])
+def test_each_evaluation_compares_the_current_model_with_the_controller_per_start(tmp_path, rule):
     """time_to_result.csv: at each evaluation, per nominal suite, the model of that moment and the
-    controller from the same validation starts (checked at the best evaluation, whose model the
-    run keeps)."""
+    controller from the same validation starts (checked at the evaluation whose model the run
+    keeps: by the best mean return, or by the best comparison with the controller)."""
     from drift_env.baselines import PPOPolicy, SlidingModePolicy, as_trained
     from training.configs import CONFIGS
+    from training.learn import comparison_score
+    from training.learn import train as train_run
     from training.rollout import VALIDATION_SEED, compare_with_controller, episode_metrics, run_batch, suites
 
-    run_dir = train.main(["--config", "smoke_residual", "--out", str(tmp_path), "--no-progress"])
+    config = CONFIGS["smoke_residual"].with_overrides(best_model=rule)
+    run_dir = train_run(config, tmp_path, progress_bar=False, run_dir=tmp_path / "run")
     rows = read_time_to_result(run_dir / TIME_TO_RESULT)
     assert [(int(r["timesteps"]), r["suite"]) for r in rows] == [(t, s) for t in (2048, 4096) for s in NOMINAL_SUITES]
     walls = [float(r["wall_seconds"]) for r in rows]
     assert 0 < walls[0] < walls[-1]
-    evaluations = np.load(run_dir / "evaluations.npz")
-    best = int(np.argmax(evaluations["results"].mean(axis=1)))  # the first best: the one best_model.zip holds
-    best_model = as_trained(
-        PPOPolicy.load(run_dir / "best_model.zip", run_dir / "vecnormalize.pkl", trusted=True),
-        CONFIGS["smoke_residual"].to_dict(),
+    if rule == "return":
+        evaluations = np.load(run_dir / "evaluations.npz")
+        best = int(np.argmax(evaluations["results"].mean(axis=1)))  # the first best: the one best_model.zip holds
+    else:
+        scores = [comparison_score(rows[3 * k : 3 * k + 3]) for k in range(2)]
+        best = scores.index(max(scores))
+    kept = as_trained(
+        PPOPolicy.load(run_dir / "best_model.zip", run_dir / "vecnormalize.pkl", trusted=True), config.to_dict()
     )
-    n = CONFIGS["smoke_residual"].comparison_episodes
-    compared = rows[3 * best : 3 * best + 3]
-    for row, suite in zip(compared, (s for s in suites() if s.name in NOMINAL_SUITES), strict=True):
+    n = config.comparison_episodes
+    for row, suite in zip(
+        rows[3 * best : 3 * best + 3], (s for s in suites() if s.name in NOMINAL_SUITES), strict=True
+    ):
         learned, base = (
-            episode_metrics(run_batch(p, suite.env_kwargs, n, VALIDATION_SEED))
-            for p in (best_model, SlidingModePolicy())
+            episode_metrics(run_batch(p, suite.env_kwargs, n, VALIDATION_SEED)) for p in (kept, SlidingModePolicy())
         )
         means, base_means, beats = compare_with_controller(learned, base, nominal=True)
         assert int(row["episodes"]) == n and row["beats"] == str(int(beats))
         for key, value in means.items():
             assert float(row[key]) == pytest.approx(value, rel=1e-5)
             assert float(row[f"controller_{key}"]) == pytest.approx(base_means[key], rel=1e-5)
+
+
+def test_the_comparison_score_ranks_suites_beaten_then_success_then_rms():
+    from training.learn import comparison_score
+
+    def rows(beats, success, rms_dv):
+        return [
+            {
+                "beats": b,
+                "success": s,
+                "controller_success": 1.0,
+                "rms_dV": v,
+                "controller_rms_dV": 0.02,
+                "rms_dbeta_deg": 0.3,
+                "controller_rms_dbeta_deg": 0.3,
+            }
+            for b, s, v in zip(beats, success, rms_dv, strict=True)
+        ]
+
+    ranked = [
+        rows([0, 0, 1], [0.9, 1.0, 1.0], [0.01, 0.01, 0.01]),
+        rows([0, 1, 1], [0.9, 1.0, 1.0], [0.03, 0.03, 0.03]),
+        rows([0, 1, 1], [1.0, 1.0, 1.0], [0.03, 0.03, float("nan")]),
+        rows([0, 1, 1], [1.0, 1.0, 1.0], [0.03, 0.03, 0.03]),
+        rows([1, 1, 1], [1.0, 1.0, 1.0], [0.019, 0.019, 0.019]),
+    ]
+    scores = [comparison_score(r) for r in ranked]
+    assert scores == sorted(scores) and len(set(scores)) == len(scores)
+
+
+def test_bad_model_keeping_rules_are_refused_naming_the_setting():
+    from drift_env.errors import InvalidArgumentError
+    from training.configs import CONFIGS
+
+    with pytest.raises(InvalidArgumentError, match=r"best_model must be one of \('return', 'comparison'\)"):
+        CONFIGS["smoke"].with_overrides(best_model="latest")
+    with pytest.raises(InvalidArgumentError, match="comparison_episodes > 0"):
+        CONFIGS["smoke"].with_overrides(best_model="comparison", comparison_episodes=0)
 
 
 def test_the_residual_env_adds_the_correction_to_the_controllers_action():

@@ -25,6 +25,8 @@ from drift_env.presets import (
 from drift_env.registration import COURSE_DEFAULTS, TENTH_SCALE
 from drift_env.scaling import Similarity
 
+BEST_MODEL_RULES = ("return", "comparison")
+
 
 @dataclass(frozen=True)
 class TrainConfig:
@@ -42,6 +44,10 @@ class TrainConfig:
     # Validation starts per suite of (a), (b), random on which each evaluation also compares the
     # current model with the controller, per start (the run's time_to_result.csv); 0: not compared.
     comparison_episodes: int = 100
+    # The evaluation whose model the run keeps (best_model.zip, policy.npz): "return", the highest
+    # mean evaluation return (stable-baselines3's EvalCallback); "comparison", the best comparison
+    # with the controller above (most suites beaten, then the success and RMS margins).
+    best_model: str = "return"
     torch_threads: int = 1
     # 0: PPO acts alone. s > 0: PPO learns a correction of the sliding-mode controller, and the
     # env receives the controller's action plus s times PPO's (drift_env.baselines.residual_action).
@@ -58,6 +64,10 @@ class TrainConfig:
                 raise InvalidArgumentError(f"{name} must be a non-negative int, got {value!r}")
         if self.residual_scale != 0.0:
             checked_residual_scale(self.residual_scale)
+        if self.best_model not in BEST_MODEL_RULES:
+            raise InvalidArgumentError(f"best_model must be one of {BEST_MODEL_RULES}, got {self.best_model!r}")
+        if self.best_model == "comparison" and not self.comparison_episodes:
+            raise InvalidArgumentError("best_model='comparison' needs comparison_episodes > 0")
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)

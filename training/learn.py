@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import contextlib
 import json
+import math
 import shlex
 import shutil
 import sys
@@ -234,15 +235,16 @@ def build_model(config: TrainConfig, run_dir: Path, resuming: bool) -> tuple[Any
 
 
 def evaluation_callback(config: TrainConfig, run_dir: Path, env: Any, model: Any, comparison: TimeToResult) -> Any:
-    """The periodic evaluation (on envs of its own seeds): it keeps the best model with its
-    normalisation, and after every evaluation the ``comparison`` with the controller and the
-    checkpoint a continued run starts from."""
+    """The periodic evaluation (on envs of its own seeds): after each, the ``comparison`` with the
+    controller and the checkpoint a continued run starts from; the best model with its
+    normalisation is kept by the config's ``best_model`` rule."""
     from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
     from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
     from drift_env.sb3 import DriftVecEnv
 
     checkpoint = run_dir / CHECKPOINT
+    by_return = config.best_model == "return"
 
     class SaveNormalisation(BaseCallback):
         """Called on each new best evaluation: keeps the normalisation of best_model.zip."""
@@ -257,7 +259,9 @@ def evaluation_callback(config: TrainConfig, run_dir: Path, env: Any, model: Any
         def _on_step(self) -> bool:
             evaluations = self.parent
             assert isinstance(evaluations, EvalCallback)  # the callback_after_eval of one
-            comparison.record(evaluations.evaluations_timesteps[-1])
+            if comparison.record(evaluations.evaluations_timesteps[-1]) and not by_return:
+                model.save(run_dir / "best_model")
+                env.save(str(run_dir / "vecnormalize.pkl"))
             checkpoint.mkdir(exist_ok=True)
             np.savez(
                 checkpoint / "evaluations.tmp.npz",
@@ -284,11 +288,11 @@ def evaluation_callback(config: TrainConfig, run_dir: Path, env: Any, model: Any
         eval_env,
         n_eval_episodes=config.eval_episodes,
         eval_freq=max(1, config.eval_every_timesteps // config.n_envs),
-        best_model_save_path=str(run_dir),
+        best_model_save_path=str(run_dir) if by_return else None,
         log_path=str(run_dir),
         deterministic=True,
         verbose=0,
-        callback_on_new_best=SaveNormalisation(),
+        callback_on_new_best=SaveNormalisation() if by_return else None,
         callback_after_eval=SaveCheckpoint(),
     )
 
@@ -314,17 +318,22 @@ class TimeToResult:
         self.controller: dict[str, dict[str, np.ndarray]] = {}
         self.rows: list[dict[str, Any]] = []
         self.wall_before = self.started = self.own = 0.0
+        self.best = (-math.inf, -math.inf, -math.inf)  # comparison_score of the best evaluation so far
 
     def start(self, resumed_from: int) -> None:
         """The clock starts; a continued run keeps the rows up to its checkpoint."""
         if resumed_from and self.path.exists():
             self.rows = [row for row in read_time_to_result(self.path) if int(row["timesteps"]) <= resumed_from]
             self.wall_before = max((float(row["wall_seconds"]) for row in self.rows), default=0.0)
+            for steps in dict.fromkeys(int(row["timesteps"]) for row in self.rows):
+                score = comparison_score([row for row in self.rows if int(row["timesteps"]) == steps])
+                self.best = max(self.best, score)
         self.started = time.perf_counter()
 
-    def record(self, timesteps: int) -> None:
+    def record(self, timesteps: int) -> bool:
+        """Compares the model of this moment with the controller; True if it compares best so far."""
         if not self.suites:
-            return
+            return False
         from drift_env.baselines import PPOPolicy, SlidingModePolicy, as_trained
 
         began = time.perf_counter()
@@ -353,6 +362,24 @@ class TimeToResult:
             )
         write_time_to_result(self.path, self.rows)
         self.own += time.perf_counter() - began
+        score = comparison_score(self.rows[-len(self.suites) :])
+        improved, self.best = score > self.best, max(self.best, score)
+        return improved
+
+
+def comparison_score(rows: list[dict[str, Any]]) -> tuple[float, float, float]:
+    """How one evaluation compares with the controller, for ``best_model="comparison"`` (larger
+    is better): the suites it beats, then its success margin summed over the suites, then its
+    RMS dV and dbeta as fractions of the controller's (over the starts both survived), summed
+    and negated; a suite without such starts counts as twice the controller's."""
+    beaten = sum(int(row["beats"]) for row in rows)
+    success = sum(float(row["success"]) - float(row["controller_success"]) for row in rows)
+    ratios = [
+        float(row[key]) / float(row[f"controller_{key}"]) if math.isfinite(float(row[key])) else 2.0
+        for row in rows
+        for key in ("rms_dV", "rms_dbeta_deg")
+    ]
+    return float(beaten), success, -sum(ratios)
 
 
 def restore_evaluations(evaluations: Any, model: Any, run_dir: Path) -> int:

@@ -55,7 +55,7 @@ from typing import Any
 import numpy as np
 
 from drift_env.baselines import POLICY_DIR
-from training.configs import CONFIGS, SHIPPED_CONFIGS, SWEEP_CONFIGS
+from training.configs import CONFIGS, SHIPPED_CONFIGS, SWEEP_CONFIGS, TrainConfig
 from training.records import (
     BASELINES,
     Trial,
@@ -177,8 +177,14 @@ def run_trial(trial: Trial, out: Path, settings: SweepSettings) -> str:
         started=time.strftime("%Y-%m-%dT%H:%M:%S"),
     )
     write_record(folder, record)
-    config = CONFIGS[trial.config].with_overrides(seed=trial.seed, total_timesteps=settings.timesteps)
-    command = f"python -m training.train --config {trial.config} --seed {trial.seed} --timesteps {config.total_timesteps} --run-dir {folder}"
+    recorded = (folder / "config.json").exists()
+    config = trial_config(trial, folder, settings)
+    command = (
+        f"python -m training.train --config {trial.config} --seed {trial.seed} --timesteps {config.total_timesteps}"
+    )
+    if recorded:  # the settings of record, all of them (the run folder's config.json has every field)
+        command = f"python -m training.train --config {trial.config} --config-file {folder / 'config.json'}"
+    command += f" --run-dir {folder}"
     with _in_log(folder):
         if not (folder / "throughput.json").exists():  # trained, perhaps not yet evaluated
             train(config, folder.parent, progress_bar=False, run_dir=folder, command=command)
@@ -186,6 +192,19 @@ def run_trial(trial: Trial, out: Path, settings: SweepSettings) -> str:
     record.update(status="done", finished=time.strftime("%Y-%m-%dT%H:%M:%S"))
     write_record(folder, record)
     return str(folder)
+
+
+def trial_config(trial: Trial, folder: Path, settings: SweepSettings) -> TrainConfig:
+    """What a trial trains: the settings its folder records (``config.json``, written when it
+    started, or put there to retrain a trial as it once ran), else its config's of today. Fields
+    a record lacks (added since) take TrainConfig's defaults, not today's config's."""
+    recorded = folder / "config.json"
+    if recorded.exists():
+        settings_of_record = json.loads(recorded.read_text())
+        if (settings_of_record.get("name"), settings_of_record.get("seed")) != (trial.config, trial.seed):
+            raise SystemExit(f"error: {recorded} is not the config of {trial.config} seed {trial.seed}")
+        return TrainConfig(name=trial.config).with_settings(settings_of_record)
+    return CONFIGS[trial.config].with_overrides(seed=trial.seed, total_timesteps=settings.timesteps)
 
 
 def run_baselines(out: Path, settings: SweepSettings) -> str:

@@ -288,9 +288,10 @@ impl Course {
         transition_ramp: f64,
         rng: &mut ChaCha8Rng,
     ) -> Result<Self> {
+        let draw = CourseDraw { family, params, model, lock, transition_ramp };
         let mut dead_end = None;
         for _ in 0..RANDOM_COURSE_TRIES {
-            match Self::random_draw(family, params, model, lock, transition_ramp, rng) {
+            match draw.once(rng) {
                 Ok(course) => return Ok(course),
                 Err((0, error)) => return Err(error), // no first leg: the family holds none
                 Err((_, error)) => dead_end = Some(error),
@@ -298,59 +299,6 @@ impl Course {
         }
         Err(dead_end.expect("RANDOM_COURSE_TRIES > 0"))
     }
-
-    /// One draw of [`Course::random`], or the index of the leg it found none for and why.
-    fn random_draw(
-        family: &RandomCourseFamily,
-        params: &VehicleParams,
-        model: Planar,
-        lock: f64,
-        transition_ramp: f64,
-        rng: &mut ChaCha8Rng,
-    ) -> std::result::Result<Self, (usize, DriftError)> {
-        let (lo, hi) = family.legs;
-        let count = if hi > lo { rng.random_range(lo..=hi) } else { lo };
-        let draw = |rng: &mut ChaCha8Rng, (lo, hi): (f64, f64)| if hi > lo { rng.random_range(lo..hi) } else { lo };
-        let mut legs: Vec<Leg> = Vec::with_capacity(count);
-        let mut pieces = Vec::new();
-        let mut direction = if rng.random_bool(0.5) { 1.0 } else { -1.0 };
-        for k in 0..count {
-            if k > 0 && rng.random_bool(family.reverse_probability) {
-                direction = -direction;
-            }
-            let duration = draw(rng, family.duration);
-            // The least steering a draw would have needed, over the draws whose every piece has
-            // an equilibrium but some piece needs more than the lock.
-            let mut least_steering = f64::INFINITY;
-            let found = (0..RANDOM_LEG_TRIES).find_map(|_| {
-                let (radius, speed, sideslip) =
-                    (draw(rng, family.radius), draw(rng, family.speed), draw(rng, family.sideslip));
-                let leg = Leg { radius, direction, speed, sideslip, turn: duration * speed / radius };
-                let ramp_in = legs.last().map_or(vec![], |previous| ramp(previous, &leg, transition_ramp));
-                let solved: Option<Vec<Piece>> = (ramp_in.into_iter().map(|l| (true, l)).chain([(false, leg)]))
-                    .map(|(is_ramp, piece)| {
-                        drifting_equilibrium_of(model, piece.radius, piece.speed, piece.sideslip, params)
-                            .ok()
-                            .filter(|eq| eq.within(family.max_front_slip, family.max_rear_spin))
-                            .map(|equilibrium| Piece { leg: piece, leg_index: k, ramp: is_ramp, equilibrium })
-                    })
-                    .collect();
-                let needed = solved.as_ref()?.iter().map(|p| p.equilibrium.steering.abs()).fold(0.0, f64::max);
-                if needed > lock {
-                    least_steering = least_steering.min(needed);
-                    return None;
-                }
-                solved.map(|solved| (leg, solved))
-            });
-            let (leg, solved) =
-                found.ok_or_else(|| (k, no_target_error("course", "course_family", least_steering, lock)))?;
-            legs.push(leg);
-            pieces.extend(solved);
-        }
-        check_legs(&legs).map_err(|error| (0, error))?;
-        Ok(Self::of_pieces(legs, pieces))
-    }
-
     /// Total length, m.
     pub fn length(&self) -> f64 {
         self.arcs.iter().map(|a| a.length).sum()
@@ -557,6 +505,64 @@ pub fn course_values(
         out[2 + 3 * k..5 + 3 * k].copy_from_slice(&[arc.curvature(), arc.target.state[0], arc.target.state[1]]);
     }
     out
+}
+
+/// The inputs of [`Course::random`]'s draws.
+#[derive(Clone, Copy)]
+struct CourseDraw<'a> {
+    family: &'a RandomCourseFamily,
+    params: &'a VehicleParams,
+    model: Planar,
+    lock: f64,
+    transition_ramp: f64,
+}
+
+impl CourseDraw<'_> {
+    /// One draw of [`Course::random`], or the index of the leg it found none for and why.
+    fn once(&self, rng: &mut ChaCha8Rng) -> std::result::Result<Course, (usize, DriftError)> {
+        let CourseDraw { family, params, model, lock, transition_ramp } = *self;
+        let (lo, hi) = family.legs;
+        let count = if hi > lo { rng.random_range(lo..=hi) } else { lo };
+        let draw = |rng: &mut ChaCha8Rng, (lo, hi): (f64, f64)| if hi > lo { rng.random_range(lo..hi) } else { lo };
+        let mut legs: Vec<Leg> = Vec::with_capacity(count);
+        let mut pieces = Vec::new();
+        let mut direction = if rng.random_bool(0.5) { 1.0 } else { -1.0 };
+        for k in 0..count {
+            if k > 0 && rng.random_bool(family.reverse_probability) {
+                direction = -direction;
+            }
+            let duration = draw(rng, family.duration);
+            // The least steering a draw would have needed, over the draws whose every piece has
+            // an equilibrium but some piece needs more than the lock.
+            let mut least_steering = f64::INFINITY;
+            let found = (0..RANDOM_LEG_TRIES).find_map(|_| {
+                let (radius, speed, sideslip) =
+                    (draw(rng, family.radius), draw(rng, family.speed), draw(rng, family.sideslip));
+                let leg = Leg { radius, direction, speed, sideslip, turn: duration * speed / radius };
+                let ramp_in = legs.last().map_or(vec![], |previous| ramp(previous, &leg, transition_ramp));
+                let solved: Option<Vec<Piece>> = (ramp_in.into_iter().map(|l| (true, l)).chain([(false, leg)]))
+                    .map(|(is_ramp, piece)| {
+                        drifting_equilibrium_of(model, piece.radius, piece.speed, piece.sideslip, params)
+                            .ok()
+                            .filter(|eq| eq.within(family.max_front_slip, family.max_rear_spin))
+                            .map(|equilibrium| Piece { leg: piece, leg_index: k, ramp: is_ramp, equilibrium })
+                    })
+                    .collect();
+                let needed = solved.as_ref()?.iter().map(|p| p.equilibrium.steering.abs()).fold(0.0, f64::max);
+                if needed > lock {
+                    least_steering = least_steering.min(needed);
+                    return None;
+                }
+                solved.map(|solved| (leg, solved))
+            });
+            let (leg, solved) =
+                found.ok_or_else(|| (k, no_target_error("course", "course_family", least_steering, lock)))?;
+            legs.push(leg);
+            pieces.extend(solved);
+        }
+        check_legs(&legs).map_err(|error| (0, error))?;
+        Ok(Course::of_pieces(legs, pieces))
+    }
 }
 
 #[cfg(test)]

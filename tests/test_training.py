@@ -332,8 +332,9 @@ def test_bad_model_keeping_rules_are_refused_naming_the_setting():
 
     with pytest.raises(InvalidArgumentError, match=r"best_model must be one of \('return', 'comparison'\)"):
         CONFIGS["smoke"].with_overrides(best_model="latest")
-    with pytest.raises(InvalidArgumentError, match="comparison_episodes > 0"):
-        CONFIGS["smoke"].with_overrides(best_model="comparison", comparison_episodes=0)
+    for config, change in (("smoke", {"comparison_episodes": 0}), ("smoke_course", {}), ("smoke_tenth_scale", {})):
+        with pytest.raises(InvalidArgumentError, match=r"comparison_episodes > 0, on the paper car's single drifts"):
+            CONFIGS[config].with_overrides(best_model="comparison", **change)
 
 
 def test_the_residual_env_adds_the_correction_to_the_controllers_action():

@@ -66,8 +66,17 @@ class TrainConfig:
             checked_residual_scale(self.residual_scale)
         if self.best_model not in BEST_MODEL_RULES:
             raise InvalidArgumentError(f"best_model must be one of {BEST_MODEL_RULES}, got {self.best_model!r}")
-        if self.best_model == "comparison" and not self.comparison_episodes:
-            raise InvalidArgumentError("best_model='comparison' needs comparison_episodes > 0")
+        if self.best_model == "comparison" and not self.compares_with_controller:
+            raise InvalidArgumentError(
+                "best_model='comparison' needs the comparison with the controller: comparison_episodes > 0, on the "
+                "paper car's single drifts (no env keyword course or params)"
+            )
+
+    @property
+    def compares_with_controller(self) -> bool:
+        """Whether each evaluation compares the model with the controller (``comparison_episodes``):
+        on the paper car's single drifts, whose nominal suites the comparison drives."""
+        return bool(self.comparison_episodes) and not {"course", "params"} & set(self.env_kwargs)
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)

@@ -1,9 +1,10 @@
 """Training one PPO run (stable-baselines3, CPU) into a run folder: the library behind
 ``python -m training.train`` and the sweep's trials. A run folder holds ``config.json``,
 ``versions.json``, ``command.txt``, TensorBoard logs, the periodic evaluations with the best
-model and its normalisation, the final model, the learning curve, ``time_to_result.csv`` (each
-evaluation's model against the controller), ``throughput.json`` and ``policy.npz``; until the run completes, ``checkpoint/`` holds its state after the last
-evaluation, from which the same call continues."""
+model and its normalisation, the final model, the learning curve, ``time_to_result.csv``
+(each evaluation's model against the controller), ``throughput.json`` and ``policy.npz``;
+until the run completes, ``checkpoint/`` holds its state after the last evaluation, from which
+the same call continues."""
 
 from __future__ import annotations
 
@@ -300,7 +301,7 @@ def evaluation_callback(config: TrainConfig, run_dir: Path, env: Any, model: Any
 def compared_suites(config: TrainConfig) -> list[Suite]:
     """The suites each evaluation compares the model with the controller on: the nominal ones
     of the paper's car, for a run on its single drifts (none for courses or another car)."""
-    if not config.comparison_episodes or {"course", "params"} & set(config.env_kwargs):
+    if not config.compares_with_controller:
         return []
     return [s for s in suites() if s.name in NOMINAL_SUITES]
 

@@ -436,13 +436,13 @@ would repeat their test episodes; never the test suites below):
 
 ## Time to result
 
-When each run first beat the sliding-mode controller: the first evaluation during training
-at which its current model, on validation starts (seed {validation_seed} on) of (a), (b)
-and random, succeeded at least as often as the controller
-from the same starts and had no larger final-second RMS dV and dbeta over the starts both
-survived (the run's `time_to_result.csv`, written at every evaluation). The wall time is the
-training's own on this 2-core machine with the sweep's trials running side by side (the
-comparison's time left out), so it is an upper bound of a run alone.
+When each run first beat the sliding-mode controller: the first evaluation during training at
+which its current model, on validation starts (seed {validation_seed} on) of (a), (b) and
+random, succeeded at least as often as the controller from the same starts and had no larger
+final-second RMS dV and dbeta over the starts both survived (the run's `time_to_result.csv`,
+written at every evaluation). The wall time is the training's own (the comparison's time left
+out) on this shared 2-core machine, with whatever ran beside the trial, so it bounds a run
+alone from above.
 
 {time_to_result}
 

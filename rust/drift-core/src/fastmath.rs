@@ -8,6 +8,8 @@
 use std::f64::consts::{FRAC_PI_2, FRAC_PI_4, PI};
 use std::ops::{Add, Mul};
 
+use crate::Scalar;
+
 /// π/2 − f64(π/2): the bits of π/2 a double drops.
 pub(crate) const PI_2_LOW: f64 = 6.123233995736765886130e-17;
 /// π − f64(π).
@@ -63,46 +65,44 @@ pub(crate) fn horner<T: Copy + Mul<Output = T> + Mul<f64, Output = T> + Add<f64,
 }
 
 /// atan x (Cephes atan: reduction to |t| ≤ 0.66, then a 4/5 rational in t²).
-pub fn atan(x: f64) -> f64 {
+#[inline(always)]
+pub fn atan<T: Scalar>(x: T) -> T {
     let a = x.abs();
-    let (base, low, t) = if a > TAN_3PI_8 {
-        (FRAC_PI_2, PI_2_LOW, -1.0 / a)
-    } else if a > 0.66 {
-        (FRAC_PI_4, 0.5 * PI_2_LOW, (a - 1.0) / (a + 1.0))
-    } else {
-        (0.0, 0.0, a)
+    let (far, mid) = (a.above(TAN_3PI_8), a.above(0.66));
+    let pick = |far_v: f64, mid_v: f64, near_v: f64| {
+        T::select(far, || T::splat(far_v), || T::select(mid, || T::splat(mid_v), || T::splat(near_v)))
     };
+    let (base, low) = (pick(FRAC_PI_2, FRAC_PI_4, 0.0), pick(PI_2_LOW, 0.5 * PI_2_LOW, 0.0));
+    let t = T::select(far, || T::splat(-1.0) / a, || T::select(mid, || (a - 1.0) / (a + 1.0), || a));
     let z = t * t;
     let r = base + ((t * (z * horner(z, &ATAN_P) / horner(z, &ATAN_Q)) + t) + low);
-    if x < 0.0 {
-        -r
-    } else {
-        r
-    }
+    T::select(x.below(0.0), || -r, || r)
 }
 
 /// sin θ for θ in [0, π] (Cephes sin and cos kernels on [0, π/4]). The folds π − θ and
 /// π/2 − θ are exact (Sterbenz) and the dropped bits of π are added back.
-pub fn sin_0_pi(theta: f64) -> f64 {
-    let t = if theta > FRAC_PI_2 { (PI - theta) + PI_LOW } else { theta };
-    if t > FRAC_PI_4 {
-        let c = (FRAC_PI_2 - t) + PI_2_LOW;
-        let z = c * c;
-        1.0 - 0.5 * z + z * z * horner(z, &COS_P)
-    } else {
-        let z = t * t;
-        t + t * z * horner(z, &SIN_P)
-    }
+#[inline(always)]
+pub fn sin_0_pi<T: Scalar>(theta: T) -> T {
+    let t = T::select(theta.above(FRAC_PI_2), || (T::splat(PI) - theta) + PI_LOW, || theta);
+    T::select(
+        t.above(FRAC_PI_4),
+        || {
+            let c = (T::splat(FRAC_PI_2) - t) + PI_2_LOW;
+            let z = c * c;
+            T::splat(1.0) - z * 0.5 + z * z * horner(z, &COS_P)
+        },
+        || {
+            let z = t * t;
+            t + t * z * horner(z, &SIN_P)
+        },
+    )
 }
 
 /// sin(c atan x) for c in (0, 2), the magic formula's shape.
-pub fn sin_c_atan(x: f64, c: f64) -> f64 {
+#[inline(always)]
+pub fn sin_c_atan<T: Scalar>(x: T, c: T) -> T {
     let s = sin_0_pi(c * atan(x.abs()));
-    if x < 0.0 {
-        -s
-    } else {
-        s
-    }
+    T::select(x.below(0.0), || -s, || s)
 }
 
 #[cfg(test)]

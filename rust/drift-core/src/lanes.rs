@@ -7,11 +7,13 @@
 //! control interval ends it takes the next env of the batch at once ("lane refill"), so the
 //! lanes stay busy although the envs need different numbers of steps. The envs whose last
 //! interval took the most evaluations go first, so that few lanes idle at the batch's end.
-//! Every operation is the scalar path's, in the same order, lane by lane: the model's branches
-//! become blends that compute both sides, and where the scalar path calls libm (exp_m1 and
-//! powf in the step control, sin and cos of the heading, the steering angle and the pitch, the
-//! rack's tanh, atan in the tire's curvature term) each lane calls it; the four-wheel model's
-//! sums over its wheels add in the scalar path's order. The step control itself
+//! Every operation is the scalar path's, in the same order, lane by lane. The tire and its
+//! polynomial atan and sin are the scalar path's own code ([`crate::tire`], written over
+//! [`Scalar`]) run on the lane vector `V`; the rest of the model still repeats the scalar
+//! path's operations here, its branches as blends that compute both sides. Where the scalar path
+//! calls libm (exp_m1 and powf in the step control, sin and cos of the heading, the steering
+//! angle and the pitch, the rack's tanh, atan in the tire's curvature term) each lane calls it;
+//! the four-wheel model's sums over its wheels add in the scalar path's order. The step control itself
 //! (the linear part, the error ratio, the step sizes) is the scalar path's functions, called
 //! per lane. So a lane's trajectory, its evaluation count and its errors are those of
 //! [`Integrator::advance`](crate::integrate::Integrator::advance) bit for bit (tested), and no
@@ -32,7 +34,8 @@ use crate::model::{
     WHEEL_SPEEDS,
 };
 use crate::sim::ModelKind;
-use crate::tire::{MagicFormula, SLIP_SPEED_FLOOR, SMALL_SLIP};
+use crate::tire::MagicFormula;
+use crate::Scalar;
 
 /// Envs advanced together.
 pub const LANES: usize = 4;
@@ -60,39 +63,71 @@ type Mask = [bool; LANES];
 
 impl V {
     #[inline(always)]
-    fn splat(v: f64) -> Self {
-        Self([v; LANES])
-    }
-
-    #[inline(always)]
     fn map(self, f: impl Fn(f64) -> f64) -> Self {
         Self(self.0.map(f))
     }
 
+    /// `yes` where `mask` is set, else `no`.
+    #[inline(always)]
+    fn blend(mask: Mask, yes: Self, no: Self) -> Self {
+        Self(std::array::from_fn(|l| if mask[l] { yes.0[l] } else { no.0[l] }))
+    }
+}
+
+/// The equations' lane instance: a branch computes both sides and blends them.
+impl Scalar for V {
+    type Mask = Mask;
+    #[inline(always)]
+    fn splat(value: f64) -> Self {
+        Self([value; LANES])
+    }
+    #[inline(always)]
+    fn below(self, bound: f64) -> Mask {
+        self.0.map(|v| v < bound)
+    }
+    #[inline(always)]
+    fn above(self, bound: f64) -> Mask {
+        self.0.map(|v| v > bound)
+    }
+    #[inline(always)]
+    fn at_least(self, bound: f64) -> Mask {
+        self.0.map(|v| v >= bound)
+    }
+    #[inline(always)]
+    fn is_zero(self) -> Mask {
+        self.0.map(|v| v == 0.0)
+    }
+    #[inline(always)]
+    fn select(mask: Mask, yes: impl FnOnce() -> Self, no: impl FnOnce() -> Self) -> Self {
+        Self::blend(mask, yes(), no())
+    }
+    #[inline(always)]
+    fn branch(mask: Mask, yes: impl FnOnce() -> Self, no: impl FnOnce() -> Self) -> Self {
+        // Each side is called at one place only, so that the compiler inlines it here (into the
+        // AVX2 instance) rather than compiling it apart.
+        let yes = mask.contains(&true).then(yes);
+        let no = mask.contains(&false).then(no);
+        match (yes, no) {
+            (Some(yes), Some(no)) => Self::blend(mask, yes, no),
+            (Some(only), None) | (None, Some(only)) => only,
+            (None, None) => unreachable!("a mask has at least one lane"),
+        }
+    }
     #[inline(always)]
     fn abs(self) -> Self {
         self.map(f64::abs)
     }
-
     #[inline(always)]
     fn sqrt(self) -> Self {
         self.map(f64::sqrt)
     }
-
     #[inline(always)]
-    fn gt(self, other: f64) -> Mask {
-        self.0.map(|v| v > other)
+    fn atan(self) -> Self {
+        self.map(f64::atan)
     }
-
     #[inline(always)]
-    fn lt(self, other: f64) -> Mask {
-        self.0.map(|v| v < other)
-    }
-
-    /// `yes` where `mask` is set, else `no` (both already computed: a blend, not a branch).
-    #[inline(always)]
-    fn select(mask: Mask, yes: Self, no: Self) -> Self {
-        Self(std::array::from_fn(|l| if mask[l] { yes.0[l] } else { no.0[l] }))
+    fn sin_c_atan(self, c: Self) -> Self {
+        crate::fastmath::sin_c_atan(self, c)
     }
 }
 
@@ -135,92 +170,13 @@ impl Neg for V {
     }
 }
 
-/// [`crate::fastmath::atan`], lane by lane with its branches blended.
-#[inline(always)]
-fn atan(x: V) -> V {
-    use crate::fastmath::{horner, ATAN_P, ATAN_Q, PI_2_LOW, TAN_3PI_8};
-    use std::f64::consts::{FRAC_PI_2, FRAC_PI_4};
-    let a = x.abs();
-    let (far, mid) = (a.gt(TAN_3PI_8), a.gt(0.66));
-    let pick = |far_v: V, mid_v: V, near_v: V| V::select(far, far_v, V::select(mid, mid_v, near_v));
-    let base = pick(V::splat(FRAC_PI_2), V::splat(FRAC_PI_4), V::splat(0.0));
-    let low = pick(V::splat(PI_2_LOW), V::splat(0.5 * PI_2_LOW), V::splat(0.0));
-    let t = pick(-1.0 / a, (a - 1.0) / (a + 1.0), a);
-    let z = t * t;
-    let r = base + ((t * (z * horner(z, &ATAN_P) / horner(z, &ATAN_Q)) + t) + low);
-    V::select(x.lt(0.0), -r, r)
-}
-
-/// [`crate::fastmath::sin_0_pi`], lane by lane with its branches blended.
-#[inline(always)]
-fn sin_0_pi(theta: V) -> V {
-    use crate::fastmath::{horner, COS_P, PI_2_LOW, PI_LOW, SIN_P};
-    use std::f64::consts::{FRAC_PI_2, FRAC_PI_4, PI};
-    let t = V::select(theta.gt(FRAC_PI_2), (PI - theta) + PI_LOW, theta);
-    let c = (FRAC_PI_2 - t) + PI_2_LOW;
-    let zc = c * c;
-    let cos_branch = 1.0 - zc * 0.5 + zc * zc * horner(zc, &COS_P);
-    let z = t * t;
-    let sin_branch = t + t * z * horner(z, &SIN_P);
-    V::select(t.gt(FRAC_PI_4), cos_branch, sin_branch)
-}
-
-/// One axle's tire per lane: the [`MagicFormula`] coefficients and the constants its
-/// small-slip series is computed with.
-#[derive(Debug, Clone, Copy, Default)]
-struct LaneTire {
-    b: V,
-    c: V,
-    d: V,
-    e: V,
-    /// Whether some lane's tire has E ≠ 0 (else the curvature term is skipped, as the scalar
-    /// path skips it).
-    any_curved: bool,
-    /// (B² (C/3 + C³/6 + E C/3), D B) of the small-slip series.
-    series: [V; 2],
-}
-
-impl LaneTire {
-    /// Puts `tire` in lane `l`.
-    fn load(&mut self, l: usize, tire: &MagicFormula) {
-        let MagicFormula { b, c, d, e } = *tire;
-        self.b.0[l] = b;
-        self.c.0[l] = c;
-        self.d.0[l] = d;
-        self.e.0[l] = e;
-        self.series[0].0[l] = tire.series_coefficient();
-        self.series[1].0[l] = d * b;
-        self.any_curved = self.e.0.iter().any(|&e| e != 0.0);
-    }
-
-    #[inline(always)]
-    fn mu_over_slip(&self, slip_sq: V) -> V {
-        let series = (self.c - slip_sq * self.series[0]) * self.series[1];
-        let s = slip_sq.sqrt();
-        let bs = s * self.b;
-        // The curvature term takes libm's atan, as the scalar path's generic code does.
-        let x = if self.any_curved {
-            V::select(self.e.0.map(|e| e == 0.0), bs, bs - (bs - bs.map(f64::atan)) * self.e)
-        } else {
-            bs
-        };
-        // sin(C atan x) with the sign of x (fastmath::sin_c_atan).
-        let sin = sin_0_pi(self.c * atan(x.abs()));
-        let mu = V::select(x.lt(0.0), -sin, sin) * self.d;
-        V::select(slip_sq.lt(SMALL_SLIP * SMALL_SLIP), series, mu / s)
-    }
-
-    /// (μ_x, μ_y) of a wheel ([`MagicFormula::friction`]).
-    #[inline(always)]
-    fn friction(&self, v_x: V, v_y: V, rim_speed: V) -> [V; 2] {
-        let eps = SLIP_SPEED_FLOOR;
-        let w2 = rim_speed * rim_speed;
-        let blend = w2 * (w2 * (-1.0 / (8.0 * eps * eps * eps)) + 3.0 / (4.0 * eps)) + 3.0 * eps / 8.0;
-        let denom = V::select(rim_speed.abs().0.map(|w| w >= eps), rim_speed.abs(), blend);
-        let (sx, sy) = ((v_x - rim_speed) / denom, v_y / denom);
-        let g = self.mu_over_slip(sx * sx + sy * sy);
-        [-sx * g, -sy * g]
-    }
+/// Puts `tire` in lane `l` of `lanes`.
+fn set_tire(lanes: &mut MagicFormula<V>, l: usize, tire: &MagicFormula) {
+    let MagicFormula { b, c, d, e } = *tire;
+    lanes.b.0[l] = b;
+    lanes.c.0[l] = c;
+    lanes.d.0[l] = d;
+    lanes.e.0[l] = e;
 }
 
 /// [`MagicFormula::mu_over_slip`] of `tire` at each of `slips_sq`, [`LANES`] at a time and
@@ -246,10 +202,7 @@ fn mu_over_slip_avx2(tire: &MagicFormula, slips_sq: &[f64]) -> Vec<f64> {
 
 #[inline(always)]
 fn mu_over_slip_lanes(tire: &MagicFormula, slips_sq: &[f64]) -> Vec<f64> {
-    let mut lanes = LaneTire::default();
-    for l in 0..LANES {
-        lanes.load(l, tire);
-    }
+    let lanes = tire.lift::<V>();
     let mut out = Vec::with_capacity(slips_sq.len());
     for chunk in slips_sq.chunks(LANES) {
         // A short last chunk repeats its last slip in the unused lanes.
@@ -275,7 +228,7 @@ struct LaneModel {
     wheel_inertia: [V; 2],
     /// External forces [front x, front y, rear x, rear y], N.
     external: [V; 4],
-    tires: [LaneTire; 2],
+    tires: [MagicFormula<V>; 2],
     /// With the steering as a state: the rack's rate limit ρ, time constant τ and the command.
     servo: [V; 3],
     /// The suspension model's static loads, springs and dampers [front, rear], pitch inertia and
@@ -351,7 +304,7 @@ impl LaneModel {
             self.external[k].0[l] = *f;
         }
         for (lane_tire, tire) in self.tires.iter_mut().zip(&model.tires) {
-            lane_tire.load(l, tire);
+            set_tire(lane_tire, l, tire);
         }
     }
 

@@ -32,19 +32,147 @@ pub use model::{BaseModel, Dynamics, FourWheelModel, Planar, PlanarModel, Steeri
 pub use num_dual::DualStruct;
 pub use params::VehicleParams;
 
-/// The scalar the physics is written in: `f64` in the hot loop, a dual number where exact
-/// derivatives are needed (Jacobians for eigenvalues and the LQR).
-pub trait Real: num_dual::DualNum<Primitive = f64> + Copy {
-    /// sin(c atan(self)), the magic formula's shape, for c in (0, 2).
-    fn sin_c_atan(self, c: f64) -> Self {
-        (self.atan() * c).sin()
+use std::ops::{Add, Div, Mul, Neg, Sub};
+
+/// A number the equations are written over once: `f64` in the hot loop, a dual number where
+/// exact derivatives are needed, or [`lanes`]' vector of one `f64` per SIMD lane. A branch on a
+/// value is a [`Scalar::select`]: a number takes one side, lanes take each lane's own, so an
+/// equation's `f64` and lane instances agree bit for bit.
+pub trait Scalar:
+    Copy
+    + Add<Output = Self>
+    + Sub<Output = Self>
+    + Mul<Output = Self>
+    + Div<Output = Self>
+    + Neg<Output = Self>
+    + Add<f64, Output = Self>
+    + Sub<f64, Output = Self>
+    + Mul<f64, Output = Self>
+    + Div<f64, Output = Self>
+{
+    /// One flag per value: a `bool`, or one per lane.
+    type Mask: Copy;
+    /// `value` as this scalar (in every lane).
+    fn splat(value: f64) -> Self;
+    /// Where the value (its real part) is below `bound`.
+    fn below(self, bound: f64) -> Self::Mask;
+    /// Where it is above `bound`.
+    fn above(self, bound: f64) -> Self::Mask;
+    /// Where it is at least `bound`.
+    fn at_least(self, bound: f64) -> Self::Mask;
+    /// Where it is zero.
+    fn is_zero(self) -> Self::Mask;
+    /// `yes()` where `mask` holds, else `no()`. Lanes compute both sides and blend them.
+    fn select(mask: Self::Mask, yes: impl FnOnce() -> Self, no: impl FnOnce() -> Self) -> Self;
+    /// [`Scalar::select`] for a condition that is mostly the same in every lane (a parameter, a
+    /// rare case): lanes compute both sides only when they differ.
+    fn branch(mask: Self::Mask, yes: impl FnOnce() -> Self, no: impl FnOnce() -> Self) -> Self {
+        Self::select(mask, yes, no)
+    }
+    /// |x|.
+    fn abs(self) -> Self;
+    /// √x.
+    fn sqrt(self) -> Self;
+    /// libm's atan x.
+    fn atan(self) -> Self;
+    /// sin(c atan(self)), the magic formula's shape, for c in (0, 2): for `f64` and lanes the
+    /// Cephes polynomials (a few ulp from libm, and faster), for dual numbers libm's.
+    fn sin_c_atan(self, c: Self) -> Self;
+}
+
+/// The scalar of the derivatives: `f64` or a dual number, whose branches follow the real part.
+pub trait Real: num_dual::DualNum<Primitive = f64> + Scalar<Mask = bool> {}
+
+impl Scalar for f64 {
+    type Mask = bool;
+    #[inline(always)]
+    fn splat(value: f64) -> Self {
+        value
+    }
+    #[inline(always)]
+    fn below(self, bound: f64) -> bool {
+        self < bound
+    }
+    #[inline(always)]
+    fn above(self, bound: f64) -> bool {
+        self > bound
+    }
+    #[inline(always)]
+    fn at_least(self, bound: f64) -> bool {
+        self >= bound
+    }
+    #[inline(always)]
+    fn is_zero(self) -> bool {
+        self == 0.0
+    }
+    #[inline(always)]
+    fn select(mask: bool, yes: impl FnOnce() -> Self, no: impl FnOnce() -> Self) -> Self {
+        if mask {
+            yes()
+        } else {
+            no()
+        }
+    }
+    #[inline(always)]
+    fn abs(self) -> Self {
+        f64::abs(self)
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        f64::sqrt(self)
+    }
+    #[inline(always)]
+    fn atan(self) -> Self {
+        f64::atan(self)
+    }
+    #[inline(always)]
+    fn sin_c_atan(self, c: Self) -> Self {
+        fastmath::sin_c_atan(self, c)
     }
 }
 
-/// The hot loop's `f64` takes the faster polynomial atan and sin (same values to a few ulp).
-impl Real for f64 {
-    fn sin_c_atan(self, c: f64) -> f64 {
-        fastmath::sin_c_atan(self, c)
+impl Real for f64 {}
+
+impl<const N: usize> Scalar for num_dual::DualSVec64<N> {
+    type Mask = bool;
+    fn splat(value: f64) -> Self {
+        Self::from(value)
+    }
+    fn below(self, bound: f64) -> bool {
+        num_dual::DualStruct::re(&self) < bound
+    }
+    fn above(self, bound: f64) -> bool {
+        num_dual::DualStruct::re(&self) > bound
+    }
+    fn at_least(self, bound: f64) -> bool {
+        num_dual::DualStruct::re(&self) >= bound
+    }
+    fn is_zero(self) -> bool {
+        num_dual::DualStruct::re(&self) == 0.0
+    }
+    fn select(mask: bool, yes: impl FnOnce() -> Self, no: impl FnOnce() -> Self) -> Self {
+        if mask {
+            yes()
+        } else {
+            no()
+        }
+    }
+    fn abs(self) -> Self {
+        // num-traits' Signed::abs of a dual number: flipped unless the real part's sign is +.
+        if num_dual::DualStruct::re(&self).is_sign_positive() {
+            self
+        } else {
+            -self
+        }
+    }
+    fn sqrt(self) -> Self {
+        <Self as num_dual::DualNum>::sqrt(&self)
+    }
+    fn atan(self) -> Self {
+        <Self as num_dual::DualNum>::atan(&self)
+    }
+    fn sin_c_atan(self, c: Self) -> Self {
+        <Self as num_dual::DualNum>::sin(&(<Self as num_dual::DualNum>::atan(&self) * c))
     }
 }
 

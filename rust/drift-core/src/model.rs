@@ -114,8 +114,8 @@ impl BaseModel {
         let v = self.axle_velocities(vx, vy, r);
         let p = &self.params;
         [
-            self.tires[0].friction(v.front[0], v.front[1], omega[0] * p.wheel_radius_front),
-            self.tires[1].friction(v.rear[0], v.rear[1], omega[1] * p.wheel_radius_rear),
+            self.tires[0].lift::<T>().friction(v.front[0], v.front[1], omega[0] * p.wheel_radius_front),
+            self.tires[1].lift::<T>().friction(v.rear[0], v.rear[1], omega[1] * p.wheel_radius_rear),
         ]
     }
 
@@ -169,8 +169,8 @@ impl BaseModel {
         let axle = self.axle_velocities(vx, vy, r);
         let lateral = |s_x: T, vel: [T; 2]| (s_x + 1.0) * vel[1] / vel[0];
         let mu = [
-            self.tires[0].friction_from_slips(slips[0], lateral(slips[0], axle.front)),
-            self.tires[1].friction_from_slips(slips[1], lateral(slips[1], axle.rear)),
+            self.tires[0].lift::<T>().friction_from_slips(slips[0], lateral(slips[0], axle.front)),
+            self.tires[1].lift::<T>().friction_from_slips(slips[1], lateral(slips[1], axle.rear)),
         ];
         let loads = self.transfer_loads(mu[0], mu[1]);
         let zero = T::from(0.0);
@@ -413,7 +413,7 @@ impl FourWheelModel {
             let (along, across) = if front { (cx * cos + cy * sin, cy * cos - cx * sin) } else { (cx, cy) };
             let rim = if front { omega[0] * p.wheel_radius_front } else { omega[1] * p.wheel_radius_rear };
             let tire = if front { &base.tires[0] } else { &base.tires[1] };
-            let mu = tire.friction(along, across, rim);
+            let mu = tire.lift::<T>().friction(along, across, rim);
             wheel[i] = mu;
             body[i] = if front { [mu[0] * cos - mu[1] * sin, mu[0] * sin + mu[1] * cos] } else { mu };
         }

@@ -15,7 +15,7 @@
 //! |μ| = |D sin(C atan(B s − E(B s − atan(B s))))| ≤ D always, so |f| ≤ D f_z and never NaN for
 //! finite inputs.
 
-use crate::Real;
+use crate::Scalar;
 
 /// Floor ε of the slip-magnitude denominator (see [`slip_denominator`]), m/s.
 pub const SLIP_SPEED_FLOOR: f64 = 0.1;
@@ -27,42 +27,38 @@ pub(crate) const SMALL_SLIP: f64 = 1e-4;
 /// 3ε/8 + 3w²/(4ε) − w⁴/(8ε³), which meets |w| at ±ε with equal value, slope and curvature.
 /// A plain max(|ω r|, ε) has a kink there that costs RK4 its order whenever a wheel locks or
 /// reverses; the blend keeps the theoretical slips exact wherever |ω r| ≥ ε.
-pub fn slip_denominator<T: Real>(rim_speed: T) -> T {
+#[inline(always)]
+pub fn slip_denominator<T: Scalar>(rim_speed: T) -> T {
     let eps = SLIP_SPEED_FLOOR;
-    if rim_speed.re().abs() >= eps {
-        rim_speed.abs()
-    } else {
-        let w2 = rim_speed * rim_speed;
-        w2 * (w2 * (-1.0 / (8.0 * eps * eps * eps)) + 3.0 / (4.0 * eps)) + 3.0 * eps / 8.0
-    }
+    T::branch(
+        rim_speed.abs().at_least(eps),
+        || rim_speed.abs(),
+        || {
+            let w2 = rim_speed * rim_speed;
+            w2 * (w2 * (-1.0 / (8.0 * eps * eps * eps)) + 3.0 / (4.0 * eps)) + 3.0 * eps / 8.0
+        },
+    )
 }
 
-/// Magic-formula coefficients: μ(s) = D sin(C atan(B s − E(B s − atan(B s)))).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct MagicFormula {
+/// Magic-formula coefficients: μ(s) = D sin(C atan(B s − E(B s − atan(B s)))), as numbers
+/// (`MagicFormula`, the default) or one tire per SIMD lane.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct MagicFormula<T = f64> {
     /// Stiffness factor B.
-    pub b: f64,
+    pub b: T,
     /// Shape factor C, in (0, 2).
-    pub c: f64,
+    pub c: T,
     /// Peak friction D.
-    pub d: f64,
+    pub d: T,
     /// Curvature factor E, in [0, 1] (0: the paper's formula D sin(C atan(B s))).
-    pub e: f64,
+    pub e: T,
 }
 
 impl MagicFormula {
-    /// The argument of the outer atan, x = B s − E(B s − atan(B s)); B s itself when E = 0.
-    fn curved<T: Real>(&self, bs: T) -> T {
-        if self.e == 0.0 {
-            bs
-        } else {
-            bs - (bs - bs.atan()) * self.e
-        }
-    }
-
-    /// Total friction coefficient μ(s) = D sin(C atan(x)), x = B s − E(B s − atan(B s)).
-    pub fn mu<T: Real>(&self, s: T) -> T {
-        self.curved(s * self.b).sin_c_atan(self.c) * self.d
+    /// The same tire with its coefficients as `T` (for dual-number states or SIMD lanes).
+    #[inline(always)]
+    pub fn lift<T: Scalar>(&self) -> MagicFormula<T> {
+        MagicFormula { b: T::splat(self.b), c: T::splat(self.c), d: T::splat(self.d), e: T::splat(self.e) }
     }
 
     /// dμ/ds = D C cos(C atan x) / (1 + x²) · dx/ds, dx/ds = B (1 − E + E / (1 + B² s²)).
@@ -72,39 +68,61 @@ impl MagicFormula {
         let dx_ds = self.b * (1.0 - self.e + self.e / (1.0 + bs * bs));
         self.d * self.c * (self.c * x.atan()).cos() / (1.0 + x * x) * dx_ds
     }
+}
+
+impl<T: Scalar> MagicFormula<T> {
+    /// The argument of the outer atan, x = B s − E(B s − atan(B s)); B s itself when E = 0.
+    #[inline(always)]
+    fn curved(&self, bs: T) -> T {
+        T::branch(self.e.is_zero(), || bs, || bs - (bs - bs.atan()) * self.e)
+    }
+
+    /// Total friction coefficient μ(s) = D sin(C atan(x)), x = B s − E(B s − atan(B s)).
+    #[inline(always)]
+    pub fn mu(&self, s: T) -> T {
+        self.curved(s * self.b).sin_c_atan(self.c) * self.d
+    }
 
     /// k of the small-slip series μ(s)/s ≈ D B (C − k s²): sin(C atan x)/(B s) =
     /// C − (B s)² (C/3 + C³/6 + E C/3) + O(s⁴), as x = B s − E (B s)³/3 + O(s⁵).
-    pub(crate) fn series_coefficient(&self) -> f64 {
+    #[inline(always)]
+    pub(crate) fn series_coefficient(&self) -> T {
         let c = self.c;
         self.b * self.b * (c / 3.0 + c * c * c / 6.0 + self.e * c / 3.0)
     }
 
     /// μ(s)/s, finite at s = 0 (where it is D C B), from s² so that it is smooth there.
-    pub fn mu_over_slip<T: Real>(&self, slip_sq: T) -> T {
-        if slip_sq.re() < SMALL_SLIP * SMALL_SLIP {
-            (T::from(self.c) - slip_sq * self.series_coefficient()) * (self.d * self.b)
-        } else {
-            let s = slip_sq.sqrt();
-            self.mu(s) / s
-        }
+    #[inline(always)]
+    pub fn mu_over_slip(&self, slip_sq: T) -> T {
+        // The exact side is computed first, outside the branch, so that it is compiled inline
+        // (on lanes, where every call computes it; the series is the rare side).
+        let s = slip_sq.sqrt();
+        let exact = self.mu(s) / s;
+        T::branch(
+            slip_sq.below(SMALL_SLIP * SMALL_SLIP),
+            || (self.c - slip_sq * self.series_coefficient()) * (self.d * self.b),
+            || exact,
+        )
     }
 
     /// Friction coefficients (μ_x, μ_y) = −(s_x, s_y) μ(s)/s for given theoretical slips.
-    pub fn friction_from_slips<T: Real>(&self, slip_x: T, slip_y: T) -> [T; 2] {
+    #[inline(always)]
+    pub fn friction_from_slips(&self, slip_x: T, slip_y: T) -> [T; 2] {
         let g = self.mu_over_slip(slip_x * slip_x + slip_y * slip_y);
         [-slip_x * g, -slip_y * g]
     }
 
     /// Slips (s_x, s_y) of a wheel with contact-point velocity (v_x, v_y) in its own frame and
     /// circumferential speed ω r, with the slip-magnitude floor ε (module docs).
-    pub fn slips<T: Real>(v_x: T, v_y: T, rim_speed: T) -> [T; 2] {
+    #[inline(always)]
+    pub fn slips(v_x: T, v_y: T, rim_speed: T) -> [T; 2] {
         let denom = slip_denominator(rim_speed);
         [(v_x - rim_speed) / denom, v_y / denom]
     }
 
     /// Friction coefficients (μ_x, μ_y) in the wheel frame; multiply by f_z for the force.
-    pub fn friction<T: Real>(&self, v_x: T, v_y: T, rim_speed: T) -> [T; 2] {
+    #[inline(always)]
+    pub fn friction(&self, v_x: T, v_y: T, rim_speed: T) -> [T; 2] {
         let [sx, sy] = Self::slips(v_x, v_y, rim_speed);
         self.friction_from_slips(sx, sy)
     }

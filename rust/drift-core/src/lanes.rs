@@ -7,10 +7,12 @@
 //! control interval ends it takes the next env of the batch at once ("lane refill"), so the
 //! lanes stay busy although the envs need different numbers of steps. The envs whose last
 //! interval took the most evaluations go first, so that few lanes idle at the batch's end.
-//! Every operation is the scalar path's, in the same order, lane by lane. The tire and its
-//! polynomial atan and sin are the scalar path's own code ([`crate::tire`], written over
-//! [`Scalar`]) run on the lane vector `V`; the rest of the model still repeats the scalar
-//! path's operations here, its branches as blends that compute both sides. Where the scalar path
+//! Every operation is the scalar path's, in the same order, lane by lane. The tire, its
+//! polynomial atan and sin, and the single track's kinematics, static load transfer and
+//! chassis and wheel rates are the scalar path's own code ([`crate::tire`],
+//! [`SingleTrack`], written over [`Scalar`]) run on the lane vector `V`; the four-wheel
+//! model's loads, the suspension's and the rack's rates still repeat the scalar path's
+//! operations here, their branches as blends that compute both sides. Where the scalar path
 //! calls libm (exp_m1 and powf in the step control, sin and cos of the heading, the steering
 //! angle and the pitch, the rack's tanh, atan in the tire's curvature term) each lane calls it;
 //! the four-wheel model's sums over its wheels add in the scalar path's order. The step control itself
@@ -30,8 +32,8 @@ use crate::integrate::{
     A42, A43, A52, A53, A54, A62, A63, A64, A65, B3, B4, B5, B6, C2, C3, C4, C5, E3, E4, E5, E6, E7,
 };
 use crate::model::{
-    BaseModel, FourWheelModel, LoadTransfer, SteeringServo, BASE_STATES, POSE, STEERED_BASE_STATES, SUSPENSION_STATES,
-    WHEEL_SPEEDS,
+    BaseModel, FourWheelModel, LoadTransfer, SingleTrack, SteeringServo, BASE_STATES, POSE, STEERED_BASE_STATES,
+    SUSPENSION_STATES, WHEEL_SPEEDS,
 };
 use crate::sim::ModelKind;
 use crate::tire::MagicFormula;
@@ -170,13 +172,23 @@ impl Neg for V {
     }
 }
 
-/// Puts `tire` in lane `l` of `lanes`.
-fn set_tire(lanes: &mut MagicFormula<V>, l: usize, tire: &MagicFormula) {
-    let MagicFormula { b, c, d, e } = *tire;
-    lanes.b.0[l] = b;
-    lanes.c.0[l] = c;
-    lanes.d.0[l] = d;
-    lanes.e.0[l] = e;
+/// Puts the car `one` in lane `l` of `lanes`.
+fn set_track(lanes: &mut SingleTrack<V>, l: usize, one: &SingleTrack<f64>) {
+    let scalars = |t: &SingleTrack<f64>| {
+        [t.sin, t.cos, t.l_front, t.l_rear, t.mass, t.yaw_inertia, t.cg_height, t.wheelbase, t.weight]
+    };
+    let SingleTrack { sin, cos, l_front, l_rear, mass, yaw_inertia, cg_height, wheelbase, weight, .. } = lanes;
+    let targets = [sin, cos, l_front, l_rear, mass, yaw_inertia, cg_height, wheelbase, weight];
+    for (target, value) in targets.into_iter().zip(scalars(one)) {
+        target.0[l] = value;
+    }
+    for k in 0..2 {
+        lanes.radius[k].0[l] = one.radius[k];
+        lanes.wheel_inertia[k].0[l] = one.wheel_inertia[k];
+        let (tire, from) = (&mut lanes.tires[k], &one.tires[k]);
+        (tire.b.0[l], tire.c.0[l], tire.d.0[l], tire.e.0[l]) = (from.b, from.c, from.d, from.e);
+    }
+    set_lane(&mut lanes.external, l, &one.external);
 }
 
 /// [`MagicFormula::mu_over_slip`] of `tire` at each of `slips_sq`, [`LANES`] at a time and
@@ -215,20 +227,8 @@ fn mu_over_slip_lanes(tire: &MagicFormula, slips_sq: &[f64]) -> Vec<f64> {
 /// The base model's parameters per lane, as [`BaseModel`]'s rates read them.
 #[derive(Debug, Clone, Copy, Default)]
 struct LaneModel {
-    sin: V,
-    cos: V,
-    l_front: V,
-    l_rear: V,
-    mass: V,
-    yaw_inertia: V,
-    cg_height: V,
-    wheelbase: V,
-    weight: V,
-    radius: [V; 2],
-    wheel_inertia: [V; 2],
-    /// External forces [front x, front y, rear x, rear y], N.
-    external: [V; 4],
-    tires: [MagicFormula<V>; 2],
+    /// The single track's constants, one car per lane.
+    track: SingleTrack<V>,
     /// With the steering as a state: the rack's rate limit ρ, time constant τ and the command.
     servo: [V; 3],
     /// The suspension model's static loads, springs and dampers [front, rear], pitch inertia and
@@ -287,25 +287,7 @@ impl LaneModel {
             self.transfer_x.0[l] = per_fx;
             set_lane(&mut self.transfer_y, l, &per_fy);
         }
-        self.sin.0[l] = model.steering.sin;
-        self.cos.0[l] = model.steering.cos;
-        self.l_front.0[l] = p.l_front;
-        self.l_rear.0[l] = p.l_rear;
-        self.mass.0[l] = p.mass;
-        self.yaw_inertia.0[l] = p.yaw_inertia;
-        self.cg_height.0[l] = p.cg_height;
-        self.wheelbase.0[l] = p.wheelbase();
-        self.weight.0[l] = p.mass * p.gravity;
-        self.radius[0].0[l] = p.wheel_radius_front;
-        self.radius[1].0[l] = p.wheel_radius_rear;
-        self.wheel_inertia[0].0[l] = p.wheel_inertia_front;
-        self.wheel_inertia[1].0[l] = p.wheel_inertia_rear;
-        for (k, f) in model.external.as_flattened().iter().enumerate() {
-            self.external[k].0[l] = *f;
-        }
-        for (lane_tire, tire) in self.tires.iter_mut().zip(&model.tires) {
-            set_tire(lane_tire, l, tire);
-        }
+        set_track(&mut self.track, l, &model.single_track());
     }
 
     /// The rates lane by lane of [`BaseModel`] (N = 8: V_x, V_y, r, ω_F, ω_R, X, Y, ψ), of
@@ -319,95 +301,50 @@ impl LaneModel {
         let [vx, vy, r, wf, wr] = [s[0], s[1], s[2], s[3], s[4]];
         // The steering's sine and cosine: the model's, or libm's of the state δ per lane (as
         // BaseModel::at_steering takes them).
-        let (mut sin, mut cos) = (self.sin, self.cos);
+        let mut track = self.track;
         if steered {
             for l in 0..LANES {
-                (sin.0[l], cos.0[l]) = s[BASE_STATES].0[l].sin_cos();
+                (track.sin.0[l], track.cos.0[l]) = s[BASE_STATES].0[l].sin_cos();
             }
         }
         let (front, rear, drive, differential, heave_pitch) = if self.four_wheel {
-            let (front, rear, drive, differential) = self.four_wheel_forces([vx, vy, r, wf, wr], sin, cos);
+            let (front, rear, drive, differential) = self.four_wheel_forces(&track, [vx, vy, r, wf, wr]);
             (front, rear, drive, Some(differential), None)
         } else {
-            // Axle contact velocities (BaseModel::axle_velocities).
-            let lateral_front = vy + r * self.l_front;
-            let front_v = [vx * cos + lateral_front * sin, lateral_front * cos - vx * sin];
-            let rear_v = [vx, vy - r * self.l_rear];
-            let mu_f = self.tires[0].friction(front_v[0], front_v[1], wf * self.radius[0]);
-            let mu_r = self.tires[1].friction(rear_v[0], rear_v[1], wr * self.radius[1]);
-            let (load_f, load_r) = if suspension {
+            let [mu_f, mu_r] = track.friction(vx, vy, r, [wf, wr]);
+            let [load_f, load_r] = if suspension {
                 self.suspension_loads(s[8], s[9], s[10], s[11])
             } else {
-                // Static load transfer (BaseModel::transfer_loads).
-                let denom = (mu_f[0] * cos - mu_f[1] * sin - mu_r[0]) * self.cg_height + self.wheelbase;
-                let load_f = (-mu_r[0] * self.cg_height + self.l_rear) * self.weight / denom;
-                (load_f, -load_f + self.weight)
+                track.transfer_loads(mu_f, mu_r)
             };
             // Heave and pitch (SuspensionModel's rates), cos θ from its own libm call as there.
             let heave_pitch = if suspension {
-                let body_fx = (mu_f[0] * cos - mu_f[1] * sin) * load_f + mu_r[0] * load_r;
-                let z_ddot = (load_f + load_r) / self.mass - self.gravity;
+                let body_fx = (mu_f[0] * track.cos - mu_f[1] * track.sin) * load_f + mu_r[0] * load_r;
+                let z_ddot = (load_f + load_r) / track.mass - self.gravity;
                 let pitch_cos = s[10].map(f64::cos);
-                let pitch_ddot = ((load_f * self.l_front - load_r * self.l_rear) * pitch_cos
-                    + (self.cg_height + s[8]) * body_fx)
+                let pitch_ddot = ((load_f * track.l_front - load_r * track.l_rear) * pitch_cos
+                    + (track.cg_height + s[8]) * body_fx)
                     / self.pitch_inertia;
                 Some([s[9], z_ddot, s[11], pitch_ddot])
             } else {
                 None
             };
-            // Forces (BaseModel::rates_with_loads).
+            // Forces (SingleTrack::rates_with_loads).
             let front = [mu_f[0] * load_f, mu_f[1] * load_f];
             let rear = [mu_r[0] * load_r, mu_r[1] * load_r];
             (front, rear, [front[0], rear[0]], None, heave_pitch)
         };
-        let mut base = self.chassis_rates(s, torques, with_pose, (sin, cos), (front, rear), drive);
+        let mut planar = track.rates_with_forces([vx, vy, r, wf, wr], front, rear, drive, *torques);
         if let Some(moment) = differential {
-            base[2] = base[2] + moment / self.yaw_inertia;
+            planar[2] = planar[2] + moment / track.yaw_inertia;
         }
+        let pose = pose_rates(s, with_pose);
         std::array::from_fn(|k| match (k, heave_pitch) {
-            _ if k < BASE_STATES => base[k],
+            _ if k < 5 => planar[k],
+            _ if k < BASE_STATES => pose[k - 5],
             (_, Some(heave_pitch)) => heave_pitch[k - BASE_STATES],
             _ => self.rack_rate(s[BASE_STATES]),
         })
-    }
-
-    /// The chassis' and the wheels' rates and the pose's ([`BaseModel::chassis_accelerations`],
-    /// [`crate::model::pose_rates`]) from the axles' forces, the front's in its wheel frame, and
-    /// the wheels' drive forces.
-    #[inline(always)]
-    fn chassis_rates<const N: usize>(
-        &self,
-        s: &[V; N],
-        torques: &[V; 2],
-        with_pose: bool,
-        (sin, cos): (V, V),
-        (front, rear): ([V; 2], [V; 2]),
-        drive: [V; 2],
-    ) -> [V; BASE_STATES] {
-        let [vx, vy, r] = [s[0], s[1], s[2]];
-        let heading = s[POSE[2]];
-        let [ext_fx, ext_fy, ext_rx, ext_ry] = self.external;
-        let body_fx = front[0] * cos - front[1] * sin + ext_fx;
-        let body_fy = front[0] * sin + front[1] * cos + ext_fy;
-        let (rear_x, rear_y) = (rear[0] + ext_rx, rear[1] + ext_ry);
-        // Pose (model::pose_rates), with libm's sin and cos per lane.
-        let mut sin_h = V::splat(0.0);
-        let mut cos_h = V::splat(0.0);
-        if with_pose {
-            for l in 0..LANES {
-                (sin_h.0[l], cos_h.0[l]) = heading.0[l].sin_cos();
-            }
-        }
-        [
-            (body_fx + rear_x) / self.mass + vy * r,
-            (body_fy + rear_y) / self.mass - vx * r,
-            (body_fy * self.l_front - rear_y * self.l_rear) / self.yaw_inertia,
-            (torques[0] - drive[0] * self.radius[0]) / self.wheel_inertia[0],
-            (torques[1] - drive[1] * self.radius[1]) / self.wheel_inertia[1],
-            vx * cos_h - vy * sin_h,
-            vx * sin_h + vy * cos_h,
-            if with_pose { r } else { V::splat(0.0) },
-        ]
     }
 
     /// The four-wheel model's forces (as [`crate::model::FourWheelModel`]'s friction, loads and
@@ -415,18 +352,19 @@ impl LaneModel {
     /// in the front wheel frame, the rear pair's, each axle's drive force, and the yaw moment of
     /// the left-right difference.
     #[inline(always)]
-    fn four_wheel_forces(&self, planar: [V; 5], sin: V, cos: V) -> ([V; 2], [V; 2], [V; 2], V) {
+    fn four_wheel_forces(&self, track: &SingleTrack<V>, planar: [V; 5]) -> ([V; 2], [V; 2], [V; 2], V) {
         let [vx, vy, r, wf, wr] = planar;
+        let (sin, cos) = (track.sin, track.cos);
         let mut wheel_mu = [[V::splat(0.0); 2]; 4];
         let mut body_mu = [[V::splat(0.0); 2]; 4];
         for (i, [x, y]) in self.wheel_positions.into_iter().enumerate() {
             let (cx, cy) = (vx - r * y, vy + r * x);
             if i < 2 {
-                let mu = self.tires[0].friction(cx * cos + cy * sin, cy * cos - cx * sin, wf * self.radius[0]);
+                let mu = track.tires[0].friction(cx * cos + cy * sin, cy * cos - cx * sin, wf * track.radius[0]);
                 wheel_mu[i] = mu;
                 body_mu[i] = [mu[0] * cos - mu[1] * sin, mu[0] * sin + mu[1] * cos];
             } else {
-                let mu = self.tires[1].friction(cx, cy, wr * self.radius[1]);
+                let mu = track.tires[1].friction(cx, cy, wr * track.radius[1]);
                 wheel_mu[i] = mu;
                 body_mu[i] = mu;
             }
@@ -458,19 +396,19 @@ impl LaneModel {
 
     /// The suspension model's loads ([`crate::model::suspension_loads`]), lane by lane.
     #[inline(always)]
-    fn suspension_loads(&self, z: V, z_dot: V, pitch: V, pitch_rate: V) -> (V, V) {
+    fn suspension_loads(&self, z: V, z_dot: V, pitch: V, pitch_rate: V) -> [V; 2] {
         let (mut s, mut c) = (V::splat(0.0), V::splat(0.0));
         for l in 0..LANES {
             (s.0[l], c.0[l]) = pitch.0[l].sin_cos();
         }
         let [static_front, static_rear] = self.static_loads;
         let front = static_front
-            - self.springs[0] * (z + self.l_front * s)
-            - self.dampers[0] * (z_dot + self.l_front * c * pitch_rate);
+            - self.springs[0] * (z + self.track.l_front * s)
+            - self.dampers[0] * (z_dot + self.track.l_front * c * pitch_rate);
         let rear = static_rear
-            - self.springs[1] * (z - self.l_rear * s)
-            - self.dampers[1] * (z_dot - self.l_rear * c * pitch_rate);
-        (front.map(|v| v.max(0.0)), rear.map(|v| v.max(0.0)))
+            - self.springs[1] * (z - self.track.l_rear * s)
+            - self.dampers[1] * (z_dot - self.track.l_rear * c * pitch_rate);
+        [front.map(|v| v.max(0.0)), rear.map(|v| v.max(0.0))]
     }
 
     /// δ̇ of each lane's rack at angle `angle` ([`SteeringServo::rate`], libm's tanh per lane).
@@ -483,6 +421,21 @@ impl LaneModel {
         }
         rate_limit * tanh
     }
+}
+
+/// The pose's rates (Ẋ, Ẏ, ψ̇) lane by lane ([`crate::model::pose_rates`], libm's sin and cos
+/// of the heading per lane), zero unless `with_pose`.
+#[inline(always)]
+fn pose_rates<const N: usize>(s: &[V; N], with_pose: bool) -> [V; 3] {
+    let [vx, vy, r, heading] = [s[0], s[1], s[2], s[POSE[2]]];
+    let mut sin_h = V::splat(0.0);
+    let mut cos_h = V::splat(0.0);
+    if with_pose {
+        for l in 0..LANES {
+            (sin_h.0[l], cos_h.0[l]) = heading.0[l].sin_cos();
+        }
+    }
+    [vx * cos_h - vy * sin_h, vx * sin_h + vy * cos_h, if with_pose { r } else { V::splat(0.0) }]
 }
 
 /// One env's control interval for [`advance_base`]: its model, its state (advanced in

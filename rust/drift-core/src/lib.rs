@@ -125,7 +125,8 @@ impl Scalar for f64 {
     fn atan(self) -> Self {
         f64::atan(self)
     }
-    #[inline(always)]
+    // Kept out of line: with the kernel copied into each tire the single env measured ~6 % slower.
+    #[inline(never)]
     fn sin_c_atan(self, c: Self) -> Self {
         fastmath::sin_c_atan(self, c)
     }

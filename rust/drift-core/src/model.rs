@@ -7,7 +7,7 @@
 use crate::error::{DriftError, Result};
 use crate::params::VehicleParams;
 use crate::tire::MagicFormula;
-use crate::Real;
+use crate::{Real, Scalar};
 
 /// A fixed front steering angle δ with its sine and cosine, rad.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -64,74 +64,41 @@ impl BaseModel {
         Ok(Self { params, steering: Steering::new(steering)?, tires, external: [[0.0; 2]; 2] })
     }
 
-    /// Axle contact velocities from body velocity (V_x, V_y) and yaw rate r.
-    ///
-    /// V_Fx = V_x cos δ + (V_y + r l_F) sin δ, V_Fy = (V_y + r l_F) cos δ − V_x sin δ,
-    /// V_Rx = V_x, V_Ry = V_y − r l_R.
-    pub fn axle_velocities<T: Real>(&self, vx: T, vy: T, r: T) -> AxleVelocities<T> {
+    /// The constants its equations read, as `T` (a number, a dual number, SIMD lanes).
+    #[inline(always)]
+    pub fn single_track<T: Scalar>(&self) -> SingleTrack<T> {
         let p = &self.params;
-        let Steering { sin, cos, .. } = self.steering;
-        let lateral_front = vy + r * p.l_front;
-        AxleVelocities {
-            front: [vx * cos + lateral_front * sin, lateral_front * cos - vx * sin],
-            rear: [vx, vy - r * p.l_rear],
+        let [[ext_fx, ext_fy], [ext_rx, ext_ry]] = self.external;
+        SingleTrack {
+            sin: T::splat(self.steering.sin),
+            cos: T::splat(self.steering.cos),
+            l_front: T::splat(p.l_front),
+            l_rear: T::splat(p.l_rear),
+            mass: T::splat(p.mass),
+            yaw_inertia: T::splat(p.yaw_inertia),
+            cg_height: T::splat(p.cg_height),
+            wheelbase: T::splat(p.wheelbase()),
+            weight: T::splat(p.mass * p.gravity),
+            radius: [T::splat(p.wheel_radius_front), T::splat(p.wheel_radius_rear)],
+            wheel_inertia: [T::splat(p.wheel_inertia_front), T::splat(p.wheel_inertia_rear)],
+            external: [ext_fx, ext_fy, ext_rx, ext_ry].map(T::splat),
+            tires: [self.tires[0].lift(), self.tires[1].lift()],
         }
     }
 
-    /// Normal loads (f_Fz, f_Rz) with static longitudinal load transfer (docs/model.md §4), from the
-    /// friction coefficients of both axles in their wheel frames:
-    ///
-    /// f_Fz = m g (l_R − h μ_Rx) / (L + h (μ_Fx cos δ − μ_Fy sin δ − μ_Rx)), f_Rz = m g − f_Fz.
-    ///
-    /// Positive for every |μ| ≤ D once the parameters are validated.
-    pub fn transfer_loads<T: Real>(&self, mu_front: [T; 2], mu_rear: [T; 2]) -> [T; 2] {
-        let p = &self.params;
-        let Steering { sin, cos, .. } = self.steering;
-        let weight = p.mass * p.gravity;
-        let denom = (mu_front[0] * cos - mu_front[1] * sin - mu_rear[0]) * p.cg_height + p.wheelbase();
-        let front = (-mu_rear[0] * p.cg_height + p.l_rear) * weight / denom;
-        [front, -front + weight]
+    /// Axle contact velocities ([`SingleTrack::axle_velocities`]).
+    pub fn axle_velocities<T: Real>(&self, vx: T, vy: T, r: T) -> AxleVelocities<T> {
+        self.single_track().axle_velocities(vx, vy, r)
     }
 
-    /// Body-frame accelerations (V̇_x, V̇_y, ṙ) from the wheel-frame axle forces (docs/model.md §5)
-    /// and the external forces at the axles.
-    pub fn chassis_accelerations<T: Real>(&self, vx: T, vy: T, r: T, front: [T; 2], rear: [T; 2]) -> [T; 3] {
-        let p = &self.params;
-        let Steering { sin, cos, .. } = self.steering;
-        let [[ext_fx, ext_fy], [ext_rx, ext_ry]] = self.external;
-        let body_fx = front[0] * cos - front[1] * sin + ext_fx;
-        let body_fy = front[0] * sin + front[1] * cos + ext_fy;
-        let (rear_x, rear_y) = (rear[0] + ext_rx, rear[1] + ext_ry);
-        [
-            (body_fx + rear_x) / p.mass + vy * r,
-            (body_fy + rear_y) / p.mass - vx * r,
-            (body_fy * p.l_front - rear_y * p.l_rear) / p.yaw_inertia,
-        ]
+    /// Normal loads with static longitudinal load transfer ([`SingleTrack::transfer_loads`]).
+    pub fn transfer_loads<T: Real>(&self, mu_front: [T; 2], mu_rear: [T; 2]) -> [T; 2] {
+        self.single_track().transfer_loads(mu_front, mu_rear)
     }
 
     /// Friction coefficients `[front, rear]`, each (μ_x, μ_y) in its wheel frame.
     pub fn friction<T: Real>(&self, vx: T, vy: T, r: T, omega: [T; 2]) -> [[T; 2]; 2] {
-        let v = self.axle_velocities(vx, vy, r);
-        let p = &self.params;
-        [
-            self.tires[0].lift::<T>().friction(v.front[0], v.front[1], omega[0] * p.wheel_radius_front),
-            self.tires[1].lift::<T>().friction(v.rear[0], v.rear[1], omega[1] * p.wheel_radius_rear),
-        ]
-    }
-
-    /// Rates of (V_x, V_y, r, ω_F, ω_R) for friction coefficients `mu`, normal loads and torques.
-    pub fn rates_with_loads<T: Real>(&self, state: [T; 5], mu: [[T; 2]; 2], loads: [T; 2], torques: [T; 2]) -> [T; 5] {
-        let p = &self.params;
-        let front = [mu[0][0] * loads[0], mu[0][1] * loads[0]];
-        let rear = [mu[1][0] * loads[1], mu[1][1] * loads[1]];
-        let [vx_dot, vy_dot, r_dot] = self.chassis_accelerations(state[0], state[1], state[2], front, rear);
-        [
-            vx_dot,
-            vy_dot,
-            r_dot,
-            (torques[0] - front[0] * p.wheel_radius_front) / p.wheel_inertia_front,
-            (torques[1] - rear[0] * p.wheel_radius_rear) / p.wheel_inertia_rear,
-        ]
+        self.single_track().friction(vx, vy, r, omega)
     }
 
     /// Tire forces in the body frame, N: `[front (x, y), rear (x, y)]`, from the wheel-frame
@@ -144,10 +111,7 @@ impl BaseModel {
 
     /// Rates of the planar state (V_x, V_y, r, ω_F, ω_R) under torques (T_F, T_R), N m.
     pub fn rates<T: Real>(&self, state: [T; 5], torques: [T; 2]) -> [T; 5] {
-        let [vx, vy, r, wf, wr] = state;
-        let mu = self.friction(vx, vy, r, [wf, wr]);
-        let loads = self.transfer_loads(mu[0], mu[1]);
-        self.rates_with_loads(state, mu, loads, torques)
+        self.single_track().rates(state, torques)
     }
 
     /// Rates in the paper's coordinates: state and result are (V, β, r, ω_F, ω_R).
@@ -166,16 +130,144 @@ impl BaseModel {
         let [v, beta, r] = state;
         let (sin_b, cos_b) = beta.sin_cos();
         let (vx, vy) = (v * cos_b, v * sin_b);
-        let axle = self.axle_velocities(vx, vy, r);
+        let track = self.single_track::<T>();
+        let axle = track.axle_velocities(vx, vy, r);
         let lateral = |s_x: T, vel: [T; 2]| (s_x + 1.0) * vel[1] / vel[0];
         let mu = [
-            self.tires[0].lift::<T>().friction_from_slips(slips[0], lateral(slips[0], axle.front)),
-            self.tires[1].lift::<T>().friction_from_slips(slips[1], lateral(slips[1], axle.rear)),
+            track.tires[0].friction_from_slips(slips[0], lateral(slips[0], axle.front)),
+            track.tires[1].friction_from_slips(slips[1], lateral(slips[1], axle.rear)),
         ];
-        let loads = self.transfer_loads(mu[0], mu[1]);
+        let loads = track.transfer_loads(mu[0], mu[1]);
         let zero = T::from(0.0);
-        let [vx_dot, vy_dot, r_dot, _, _] = self.rates_with_loads([vx, vy, r, zero, zero], mu, loads, [zero, zero]);
+        let [vx_dot, vy_dot, r_dot, _, _] = track.rates_with_loads([vx, vy, r, zero, zero], mu, loads, [zero, zero]);
         [vx_dot * cos_b + vy_dot * sin_b, (vy_dot * cos_b - vx_dot * sin_b) / v, r_dot]
+    }
+}
+
+/// The single-track model's equations over any [`Scalar`], with the constants they read: the
+/// scalar path's ([`BaseModel::single_track`]) and one car per SIMD lane ([`crate::lanes`]) run
+/// this one code.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct SingleTrack<T> {
+    /// sin δ and cos δ of the steering angle.
+    pub sin: T,
+    /// cos δ.
+    pub cos: T,
+    /// l_F, m.
+    pub l_front: T,
+    /// l_R, m.
+    pub l_rear: T,
+    /// m, kg.
+    pub mass: T,
+    /// I_z, kg m².
+    pub yaw_inertia: T,
+    /// h, m.
+    pub cg_height: T,
+    /// L = l_F + l_R, m.
+    pub wheelbase: T,
+    /// m g, N.
+    pub weight: T,
+    /// Wheel radii [front, rear], m.
+    pub radius: [T; 2],
+    /// Wheel spin inertias [front, rear], kg m².
+    pub wheel_inertia: [T; 2],
+    /// External forces [front x, front y, rear x, rear y], body frame, N.
+    pub external: [T; 4],
+    /// The tires [front, rear].
+    pub tires: [MagicFormula<T>; 2],
+}
+
+impl<T: Scalar> SingleTrack<T> {
+    /// Axle contact velocities from body velocity (V_x, V_y) and yaw rate r.
+    ///
+    /// V_Fx = V_x cos δ + (V_y + r l_F) sin δ, V_Fy = (V_y + r l_F) cos δ − V_x sin δ,
+    /// V_Rx = V_x, V_Ry = V_y − r l_R.
+    #[inline(always)]
+    pub fn axle_velocities(&self, vx: T, vy: T, r: T) -> AxleVelocities<T> {
+        let (sin, cos) = (self.sin, self.cos);
+        let lateral_front = vy + r * self.l_front;
+        AxleVelocities {
+            front: [vx * cos + lateral_front * sin, lateral_front * cos - vx * sin],
+            rear: [vx, vy - r * self.l_rear],
+        }
+    }
+
+    /// Friction coefficients `[front, rear]`, each (μ_x, μ_y) in its wheel frame.
+    #[inline(always)]
+    pub fn friction(&self, vx: T, vy: T, r: T, omega: [T; 2]) -> [[T; 2]; 2] {
+        let v = self.axle_velocities(vx, vy, r);
+        [
+            self.tires[0].friction(v.front[0], v.front[1], omega[0] * self.radius[0]),
+            self.tires[1].friction(v.rear[0], v.rear[1], omega[1] * self.radius[1]),
+        ]
+    }
+
+    /// Normal loads (f_Fz, f_Rz) with static longitudinal load transfer (docs/model.md §4), from the
+    /// friction coefficients of both axles in their wheel frames:
+    ///
+    /// f_Fz = m g (l_R − h μ_Rx) / (L + h (μ_Fx cos δ − μ_Fy sin δ − μ_Rx)), f_Rz = m g − f_Fz.
+    ///
+    /// Positive for every |μ| ≤ D once the parameters are validated.
+    #[inline(always)]
+    pub fn transfer_loads(&self, mu_front: [T; 2], mu_rear: [T; 2]) -> [T; 2] {
+        let denom = (mu_front[0] * self.cos - mu_front[1] * self.sin - mu_rear[0]) * self.cg_height + self.wheelbase;
+        let front = (-mu_rear[0] * self.cg_height + self.l_rear) * self.weight / denom;
+        [front, -front + self.weight]
+    }
+
+    /// Body-frame accelerations (V̇_x, V̇_y, ṙ) from the wheel-frame axle forces (docs/model.md §5)
+    /// and the external forces at the axles.
+    #[inline(always)]
+    pub fn chassis_accelerations(&self, vx: T, vy: T, r: T, front: [T; 2], rear: [T; 2]) -> [T; 3] {
+        let (sin, cos) = (self.sin, self.cos);
+        let [ext_fx, ext_fy, ext_rx, ext_ry] = self.external;
+        let body_fx = front[0] * cos - front[1] * sin + ext_fx;
+        let body_fy = front[0] * sin + front[1] * cos + ext_fy;
+        let (rear_x, rear_y) = (rear[0] + ext_rx, rear[1] + ext_ry);
+        [
+            (body_fx + rear_x) / self.mass + vy * r,
+            (body_fy + rear_y) / self.mass - vx * r,
+            (body_fy * self.l_front - rear_y * self.l_rear) / self.yaw_inertia,
+        ]
+    }
+
+    /// Rates of (V_x, V_y, r, ω_F, ω_R) for the wheel-frame axle forces `front` and `rear` and
+    /// the axles' drive forces (the forces' x for the single track; the four-wheel model's sums
+    /// over its wheel pairs).
+    #[inline(always)]
+    pub fn rates_with_forces(
+        &self,
+        state: [T; 5],
+        front: [T; 2],
+        rear: [T; 2],
+        drive: [T; 2],
+        torques: [T; 2],
+    ) -> [T; 5] {
+        let [vx_dot, vy_dot, r_dot] = self.chassis_accelerations(state[0], state[1], state[2], front, rear);
+        [
+            vx_dot,
+            vy_dot,
+            r_dot,
+            (torques[0] - drive[0] * self.radius[0]) / self.wheel_inertia[0],
+            (torques[1] - drive[1] * self.radius[1]) / self.wheel_inertia[1],
+        ]
+    }
+
+    /// Rates of (V_x, V_y, r, ω_F, ω_R) for friction coefficients `mu`, normal loads and torques.
+    #[inline(always)]
+    pub fn rates_with_loads(&self, state: [T; 5], mu: [[T; 2]; 2], loads: [T; 2], torques: [T; 2]) -> [T; 5] {
+        let front = [mu[0][0] * loads[0], mu[0][1] * loads[0]];
+        let rear = [mu[1][0] * loads[1], mu[1][1] * loads[1]];
+        self.rates_with_forces(state, front, rear, [front[0], rear[0]], torques)
+    }
+
+    /// Rates of the planar state (V_x, V_y, r, ω_F, ω_R) under torques (T_F, T_R), N m.
+    #[inline(always)]
+    pub fn rates(&self, state: [T; 5], torques: [T; 2]) -> [T; 5] {
+        let [vx, vy, r, wf, wr] = state;
+        let mu = self.friction(vx, vy, r, [wf, wr]);
+        let loads = self.transfer_loads(mu[0], mu[1]);
+        self.rates_with_loads(state, mu, loads, torques)
     }
 }
 
@@ -252,10 +344,7 @@ impl Dynamics<BASE_STATES> for BaseModel {
     }
 
     fn rates_without_pose(&self, s: &[f64; BASE_STATES], torques: [f64; 2]) -> [f64; BASE_STATES] {
-        let planar = [s[0], s[1], s[2], s[3], s[4]];
-        let mu = self.friction(s[0], s[1], s[2], [s[3], s[4]]);
-        let loads = self.transfer_loads(mu[0], mu[1]);
-        let d = self.rates_with_loads(planar, mu, loads, torques);
+        let d = self.rates([s[0], s[1], s[2], s[3], s[4]], torques);
         [d[0], d[1], d[2], d[3], d[4], 0.0, 0.0, 0.0]
     }
 
@@ -281,7 +370,7 @@ impl Dynamics<SUSPENSION_STATES> for SuspensionModel {
         let p = &base.params;
         let mu = base.friction(s[0], s[1], s[2], [s[3], s[4]]);
         let loads = suspension_loads(p, s[8], s[9], s[10], s[11]);
-        let d = base.rates_with_loads([s[0], s[1], s[2], s[3], s[4]], mu, loads, torques);
+        let d = base.single_track().rates_with_loads([s[0], s[1], s[2], s[3], s[4]], mu, loads, torques);
         let pose = pose_rates(s[0], s[1], s[2], s[7]);
         let Steering { sin, cos, .. } = base.steering;
         let body_fx = (mu[0][0] * cos - mu[0][1] * sin) * loads[0] + mu[1][0] * loads[1];
@@ -479,7 +568,7 @@ impl FourWheelModel {
         let (front_x, front_y) = (body[0][0] + body[1][0], body[0][1] + body[1][1]);
         let front = [front_x * cos + front_y * sin, front_y * cos - front_x * sin];
         let rear = [body[2][0] + body[3][0], body[2][1] + body[3][1]];
-        let [vx_dot, vy_dot, r_dot] = base.chassis_accelerations(vx, vy, r, front, rear);
+        let [vx_dot, vy_dot, r_dot] = base.single_track().chassis_accelerations(vx, vy, r, front, rear);
         let positions = Self::positions(p);
         let moment = |i: usize| body[i][0] * -positions[i][1];
         let differential = moment(0) + moment(1) + moment(2) + moment(3); // as `Sum` adds them

@@ -8,15 +8,13 @@
 //! lanes stay busy although the envs need different numbers of steps. The envs whose last
 //! interval took the most evaluations go first, so that few lanes idle at the batch's end.
 //! Every operation is the scalar path's, in the same order, lane by lane. The tire, its
-//! polynomial atan and sin, and the single track's kinematics, static load transfer and
-//! chassis and wheel rates are the scalar path's own code ([`crate::tire`],
-//! [`SingleTrack`], written over [`Scalar`]) run on the lane vector `V`; the four-wheel
-//! model's loads, the suspension's and the rack's rates still repeat the scalar path's
-//! operations here, their branches as blends that compute both sides. Where the scalar path
+//! polynomial atan and sin, the single track's and the four-wheel model's equations are the
+//! scalar path's own code ([`crate::tire`], [`SingleTrack`], [`FourWheel`], written over
+//! [`Scalar`]) run on the lane vector `V`; the suspension's loads and heave and pitch and the
+//! rack's rate still repeat the scalar path's operations here. Where the scalar path
 //! calls libm (exp_m1 and powf in the step control, sin and cos of the heading, the steering
-//! angle and the pitch, the rack's tanh, atan in the tire's curvature term) each lane calls it;
-//! the four-wheel model's sums over its wheels add in the scalar path's order. The step control itself
-//! (the linear part, the error ratio, the step sizes) is the scalar path's functions, called
+//! angle and the pitch, the rack's tanh, atan in the tire's curvature term) each lane calls it.
+//! The step control itself (the linear part, the error ratio, the step sizes) is the scalar path's functions, called
 //! per lane. So a lane's trajectory, its evaluation count and its errors are those of
 //! [`Integrator::advance`](crate::integrate::Integrator::advance) bit for bit (tested), and no
 //! result depends on which path stepped an env.
@@ -32,8 +30,8 @@ use crate::integrate::{
     A42, A43, A52, A53, A54, A62, A63, A64, A65, B3, B4, B5, B6, C2, C3, C4, C5, E3, E4, E5, E6, E7,
 };
 use crate::model::{
-    BaseModel, FourWheelModel, LoadTransfer, SingleTrack, SteeringServo, BASE_STATES, POSE, STEERED_BASE_STATES,
-    SUSPENSION_STATES, WHEEL_SPEEDS,
+    BaseModel, FourWheel, FourWheelModel, LoadTransfer, SingleTrack, SteeringServo, BASE_STATES, POSE,
+    STEERED_BASE_STATES, SUSPENSION_STATES, WHEEL_SPEEDS,
 };
 use crate::sim::ModelKind;
 use crate::tire::MagicFormula;
@@ -227,8 +225,8 @@ fn mu_over_slip_lanes(tire: &MagicFormula, slips_sq: &[f64]) -> Vec<f64> {
 /// The base model's parameters per lane, as [`BaseModel`]'s rates read them.
 #[derive(Debug, Clone, Copy, Default)]
 struct LaneModel {
-    /// The single track's constants, one car per lane.
-    track: SingleTrack<V>,
+    /// The four-wheel model's constants, one car per lane; its `track` is the single track's.
+    car: FourWheel<V>,
     /// With the steering as a state: the rack's rate limit ρ, time constant τ and the command.
     servo: [V; 3],
     /// The suspension model's static loads, springs and dampers [front, rear], pitch inertia and
@@ -241,12 +239,6 @@ struct LaneModel {
     /// The rates are the four-wheel model's ([`crate::model::FourWheelModel`]), not the single
     /// track's.
     four_wheel: bool,
-    /// Its wheels' positions (x, y) from the centre of mass, in [`crate::model::WHEELS`] order.
-    wheel_positions: [[V; 2]; 4],
-    /// Its load constants ([`LoadTransfer`]'s statics, per_fx and per_fy).
-    wheel_statics: [V; 2],
-    transfer_x: V,
-    transfer_y: [V; 2],
 }
 
 impl LaneModel {
@@ -279,15 +271,16 @@ impl LaneModel {
         self.gravity.0[l] = p.gravity;
         if self.four_wheel {
             // A refill of the single track's lanes skips these divisions.
-            for (lane_position, position) in self.wheel_positions.iter_mut().zip(FourWheelModel::positions(p)) {
+            for (lane_position, position) in self.car.positions.iter_mut().zip(FourWheelModel::positions(p)) {
                 set_lane(lane_position, l, &position);
             }
             let LoadTransfer { statics, per_fx, per_fy } = FourWheelModel::load_transfer(p);
-            set_lane(&mut self.wheel_statics, l, &statics);
-            self.transfer_x.0[l] = per_fx;
-            set_lane(&mut self.transfer_y, l, &per_fy);
+            let transfer = &mut self.car.transfer;
+            set_lane(&mut transfer.statics, l, &statics);
+            transfer.per_fx.0[l] = per_fx;
+            set_lane(&mut transfer.per_fy, l, &per_fy);
         }
-        set_track(&mut self.track, l, &model.single_track());
+        set_track(&mut self.car.track, l, &model.single_track());
     }
 
     /// The rates lane by lane of [`BaseModel`] (N = 8: V_x, V_y, r, ω_F, ω_R, X, Y, ψ), of
@@ -301,15 +294,21 @@ impl LaneModel {
         let [vx, vy, r, wf, wr] = [s[0], s[1], s[2], s[3], s[4]];
         // The steering's sine and cosine: the model's, or libm's of the state δ per lane (as
         // BaseModel::at_steering takes them).
-        let mut track = self.track;
-        if steered {
+        let steered_car;
+        let car = if steered {
+            let mut car = self.car;
             for l in 0..LANES {
-                (track.sin.0[l], track.cos.0[l]) = s[BASE_STATES].0[l].sin_cos();
+                (car.track.sin.0[l], car.track.cos.0[l]) = s[BASE_STATES].0[l].sin_cos();
             }
-        }
-        let (front, rear, drive, differential, heave_pitch) = if self.four_wheel {
-            let (front, rear, drive, differential) = self.four_wheel_forces(&track, [vx, vy, r, wf, wr]);
-            (front, rear, drive, Some(differential), None)
+            steered_car = car;
+            &steered_car
+        } else {
+            &self.car
+        };
+        let track = &car.track;
+        let planar_state = [vx, vy, r, wf, wr];
+        let (planar, heave_pitch) = if self.four_wheel {
+            (car.planar_rates(planar_state, *torques), None)
         } else {
             let [mu_f, mu_r] = track.friction(vx, vy, r, [wf, wr]);
             let [load_f, load_r] = if suspension {
@@ -332,12 +331,8 @@ impl LaneModel {
             // Forces (SingleTrack::rates_with_loads).
             let front = [mu_f[0] * load_f, mu_f[1] * load_f];
             let rear = [mu_r[0] * load_r, mu_r[1] * load_r];
-            (front, rear, [front[0], rear[0]], None, heave_pitch)
+            (track.rates_with_forces(planar_state, front, rear, [front[0], rear[0]], *torques), heave_pitch)
         };
-        let mut planar = track.rates_with_forces([vx, vy, r, wf, wr], front, rear, drive, *torques);
-        if let Some(moment) = differential {
-            planar[2] = planar[2] + moment / track.yaw_inertia;
-        }
         let pose = pose_rates(s, with_pose);
         std::array::from_fn(|k| match (k, heave_pitch) {
             _ if k < 5 => planar[k],
@@ -345,53 +340,6 @@ impl LaneModel {
             (_, Some(heave_pitch)) => heave_pitch[k - BASE_STATES],
             _ => self.rack_rate(s[BASE_STATES]),
         })
-    }
-
-    /// The four-wheel model's forces (as [`crate::model::FourWheelModel`]'s friction, loads and
-    /// rates compute them) at `planar` = (V_x, V_y, r, ω_F, ω_R): the front pair's summed force
-    /// in the front wheel frame, the rear pair's, each axle's drive force, and the yaw moment of
-    /// the left-right difference.
-    #[inline(always)]
-    fn four_wheel_forces(&self, track: &SingleTrack<V>, planar: [V; 5]) -> ([V; 2], [V; 2], [V; 2], V) {
-        let [vx, vy, r, wf, wr] = planar;
-        let (sin, cos) = (track.sin, track.cos);
-        let mut wheel_mu = [[V::splat(0.0); 2]; 4];
-        let mut body_mu = [[V::splat(0.0); 2]; 4];
-        for (i, [x, y]) in self.wheel_positions.into_iter().enumerate() {
-            let (cx, cy) = (vx - r * y, vy + r * x);
-            if i < 2 {
-                let mu = track.tires[0].friction(cx * cos + cy * sin, cy * cos - cx * sin, wf * track.radius[0]);
-                wheel_mu[i] = mu;
-                body_mu[i] = [mu[0] * cos - mu[1] * sin, mu[0] * sin + mu[1] * cos];
-            } else {
-                let mu = track.tires[1].friction(cx, cy, wr * track.radius[1]);
-                wheel_mu[i] = mu;
-                body_mu[i] = mu;
-            }
-        }
-        // FourWheelModel::loads: its 2 x 2 system, its sums in its order (f64's Sum starts at −0).
-        let sum = |terms: [V; 4]| V::splat(-0.0) + terms[0] + terms[1] + terms[2] + terms[3];
-        let tx = self.transfer_x;
-        let per_fx = [-tx, -tx, tx, tx];
-        let [qf, qr] = self.transfer_y;
-        let per_fy = [-qf, qf, -qr, qr];
-        let [front_static, rear_static] = self.wheel_statics;
-        let statics = [front_static, front_static, rear_static, rear_static];
-        let weighted = |k: usize, by: [V; 4]| sum(std::array::from_fn(|i| body_mu[i][k] * by[i]));
-        let a = [[1.0 - weighted(0, per_fx), -weighted(0, per_fy)], [-weighted(1, per_fx), 1.0 - weighted(1, per_fy)]];
-        let b = [weighted(0, statics), weighted(1, statics)];
-        let det = a[0][0] * a[1][1] - a[0][1] * a[1][0];
-        let fx = (b[0] * a[1][1] - a[0][1] * b[1]) / det;
-        let fy = (a[0][0] * b[1] - a[1][0] * b[0]) / det;
-        let loads: [V; 4] = std::array::from_fn(|i| (statics[i] + per_fx[i] * fx + per_fy[i] * fy).map(|v| v.max(0.0)));
-        // FourWheelModel::forces and rates.
-        let body: [[V; 2]; 4] = std::array::from_fn(|i| [body_mu[i][0] * loads[i], body_mu[i][1] * loads[i]]);
-        let drive: [V; 4] = std::array::from_fn(|i| wheel_mu[i][0] * loads[i]);
-        let (front_x, front_y) = (body[0][0] + body[1][0], body[0][1] + body[1][1]);
-        let front = [front_x * cos + front_y * sin, front_y * cos - front_x * sin];
-        let rear = [body[2][0] + body[3][0], body[2][1] + body[3][1]];
-        let differential = sum(std::array::from_fn(|i| -self.wheel_positions[i][1] * body[i][0]));
-        (front, rear, [drive[0] + drive[1], drive[2] + drive[3]], differential)
     }
 
     /// The suspension model's loads ([`crate::model::suspension_loads`]), lane by lane.
@@ -403,11 +351,11 @@ impl LaneModel {
         }
         let [static_front, static_rear] = self.static_loads;
         let front = static_front
-            - self.springs[0] * (z + self.track.l_front * s)
-            - self.dampers[0] * (z_dot + self.track.l_front * c * pitch_rate);
+            - self.springs[0] * (z + self.car.track.l_front * s)
+            - self.dampers[0] * (z_dot + self.car.track.l_front * c * pitch_rate);
         let rear = static_rear
-            - self.springs[1] * (z - self.track.l_rear * s)
-            - self.dampers[1] * (z_dot - self.track.l_rear * c * pitch_rate);
+            - self.springs[1] * (z - self.car.track.l_rear * s)
+            - self.dampers[1] * (z_dot - self.car.track.l_rear * c * pitch_rate);
         [front.map(|v| v.max(0.0)), rear.map(|v| v.max(0.0))]
     }
 

@@ -458,15 +458,15 @@ pub const WHEELS: [&str; 4] = ["front_left", "front_right", "rear_left", "rear_r
 
 /// The four-wheel model's load constants, which depend on the parameters alone
 /// ([`FourWheelModel::loads`]).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct LoadTransfer {
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct LoadTransfer<T = f64> {
     /// The static load of each wheel of the [front, rear] axle, N.
-    pub statics: [f64; 2],
+    pub statics: [T; 2],
     /// The load each rear wheel gains, and each front wheel loses, per N of m a_x: h / 2L.
-    pub per_fx: f64,
+    pub per_fx: T,
     /// The load each right wheel of the [front, rear] axle gains, and each left wheel loses,
     /// per N of m a_y: χ_F h / w_F and (1 − χ_F) h / w_R.
-    pub per_fy: [f64; 2],
+    pub per_fy: [T; 2],
 }
 
 impl FourWheelModel {
@@ -487,98 +487,41 @@ impl FourWheelModel {
         }
     }
 
-    /// Per wheel: its friction coefficients (μ_x, μ_y) in its wheel frame, and the same in the
-    /// body frame.
-    fn friction<T: Real>(&self, vx: T, vy: T, r: T, omega: [T; 2]) -> ([[T; 2]; 4], [[T; 2]; 4]) {
-        let base = &self.base;
-        let p = &base.params;
-        let Steering { sin, cos, .. } = base.steering;
-        let zero = T::from(0.0);
-        let mut wheel = [[zero; 2]; 4];
-        let mut body = [[zero; 2]; 4];
-        for (i, [x, y]) in Self::positions(p).into_iter().enumerate() {
-            let (cx, cy) = (vx - r * y, vy + r * x); // contact velocity, body frame
-            let front = i < 2;
-            let (along, across) = if front { (cx * cos + cy * sin, cy * cos - cx * sin) } else { (cx, cy) };
-            let rim = if front { omega[0] * p.wheel_radius_front } else { omega[1] * p.wheel_radius_rear };
-            let tire = if front { &base.tires[0] } else { &base.tires[1] };
-            let mu = tire.lift::<T>().friction(along, across, rim);
-            wheel[i] = mu;
-            body[i] = if front { [mu[0] * cos - mu[1] * sin, mu[0] * sin + mu[1] * cos] } else { mu };
+    /// The constants its equations read, as `T` (a number, a dual number, SIMD lanes).
+    #[inline(always)]
+    pub fn four_wheel<T: Scalar>(&self) -> FourWheel<T> {
+        let p = &self.base.params;
+        let LoadTransfer { statics, per_fx, per_fy } = Self::load_transfer(p);
+        FourWheel {
+            track: self.base.single_track(),
+            positions: Self::positions(p).map(|xy| xy.map(T::splat)),
+            transfer: LoadTransfer {
+                statics: statics.map(T::splat),
+                per_fx: T::splat(per_fx),
+                per_fy: per_fy.map(T::splat),
+            },
         }
-        (wheel, body)
     }
 
-    /// Normal loads, N, in [`WHEELS`] order: the static loads moved by the longitudinal
-    /// transfer h m a_x / L between the axles and by the lateral transfer h m a_y / w_i within
-    /// each (the front taking χ_F of the roll moment), with m a_x and m a_y the sums of the
-    /// tire forces, which depend on the loads: a 2 × 2 linear system, solved exactly. A wheel
-    /// the transfer would lift carries no load.
+    /// Normal loads ([`FourWheel::loads`]) for the body-frame friction coefficients.
     pub fn loads<T: Real>(&self, body_mu: &[[T; 2]; 4]) -> [T; 4] {
-        let LoadTransfer { statics: [front, rear], per_fx: tx, per_fy: [qf, qr] } =
-            Self::load_transfer(&self.base.params);
-        let statics = [front, front, rear, rear];
-        let per_fx = [-tx, -tx, tx, tx]; // per N of m a_x
-        let per_fy = [-qf, qf, -qr, qr]; // per N of m a_y: towards the right wheels (y < 0)
-                                         // The four terms in order, as f64's `Sum` adds them (from −0, which leaves the first as it is).
-        let sum = |f: &dyn Fn(usize) -> T| f(0) + f(1) + f(2) + f(3);
-        let a = [
-            [-sum(&|i| body_mu[i][0] * per_fx[i]) + 1.0, -sum(&|i| body_mu[i][0] * per_fy[i])],
-            [-sum(&|i| body_mu[i][1] * per_fx[i]), -sum(&|i| body_mu[i][1] * per_fy[i]) + 1.0],
-        ];
-        let b = [sum(&|i| body_mu[i][0] * statics[i]), sum(&|i| body_mu[i][1] * statics[i])];
-        let det = a[0][0] * a[1][1] - a[0][1] * a[1][0];
-        let fx = (b[0] * a[1][1] - a[0][1] * b[1]) / det;
-        let fy = (a[0][0] * b[1] - a[1][0] * b[0]) / det;
-        std::array::from_fn(|i| {
-            let load = fx * per_fx[i] + statics[i] + fy * per_fy[i];
-            if load.re() > 0.0 {
-                load
-            } else {
-                T::from(0.0)
-            }
-        })
+        self.four_wheel().loads(body_mu)
     }
 
     /// Normal loads at `state`, N, in [`WHEELS`] order.
     pub fn wheel_loads(&self, s: &[f64; BASE_STATES]) -> [f64; 4] {
-        self.loads(&self.friction(s[0], s[1], s[2], [s[3], s[4]]).1)
+        let car = self.four_wheel();
+        car.loads(&car.friction(s[0], s[1], s[2], [s[3], s[4]]).1)
     }
 
-    /// Tire forces per wheel in the body frame, N, in [`WHEELS`] order, with the wheel-frame
-    /// longitudinal forces that load the wheels, at body velocity (V_x, V_y), yaw rate r and
-    /// wheel speeds ω.
+    /// Tire forces per wheel ([`FourWheel::forces`]).
     pub fn forces<T: Real>(&self, vx: T, vy: T, r: T, omega: [T; 2]) -> ([[T; 2]; 4], [T; 4]) {
-        let (wheel_mu, body_mu) = self.friction(vx, vy, r, omega);
-        let loads = self.loads(&body_mu);
-        let body = std::array::from_fn(|i| [body_mu[i][0] * loads[i], body_mu[i][1] * loads[i]]);
-        (body, std::array::from_fn(|i| wheel_mu[i][0] * loads[i]))
+        self.four_wheel().forces(vx, vy, r, omega)
     }
 
-    /// Rates of the planar state (V_x, V_y, r, ω_F, ω_R) under torques (T_F, T_R), N m.
+    /// Rates of the planar state ([`FourWheel::planar_rates`]).
     pub fn planar_rates<T: Real>(&self, state: [T; 5], torques: [T; 2]) -> [T; 5] {
-        let base = &self.base;
-        let p = &base.params;
-        let [vx, vy, r, wf, wr] = state;
-        let (body, drive) = self.forces(vx, vy, r, [wf, wr]);
-        // The axles' forces on the chassis, through the base model's equations (which rotate a
-        // wheel-frame front force by δ: hand them the front pair's sum back in the wheel frame),
-        // plus the yaw moment of the left-right difference the single track cannot have.
-        let Steering { sin, cos, .. } = base.steering;
-        let (front_x, front_y) = (body[0][0] + body[1][0], body[0][1] + body[1][1]);
-        let front = [front_x * cos + front_y * sin, front_y * cos - front_x * sin];
-        let rear = [body[2][0] + body[3][0], body[2][1] + body[3][1]];
-        let [vx_dot, vy_dot, r_dot] = base.single_track().chassis_accelerations(vx, vy, r, front, rear);
-        let positions = Self::positions(p);
-        let moment = |i: usize| body[i][0] * -positions[i][1];
-        let differential = moment(0) + moment(1) + moment(2) + moment(3); // as `Sum` adds them
-        [
-            vx_dot,
-            vy_dot,
-            r_dot + differential / p.yaw_inertia,
-            (torques[0] - (drive[0] + drive[1]) * p.wheel_radius_front) / p.wheel_inertia_front,
-            (torques[1] - (drive[2] + drive[3]) * p.wheel_radius_rear) / p.wheel_inertia_rear,
-        ]
+        self.four_wheel().planar_rates(state, torques)
     }
 
     /// [`Self::planar_rates`] in the paper's coordinates: state and result are (V, β, r, ω_F, ω_R).
@@ -606,6 +549,103 @@ impl FourWheelModel {
         let zero = T::from(0.0);
         let [vx_dot, vy_dot, r_dot, _, _] = self.planar_rates([vx, vy, r, omega[0], omega[1]], [zero, zero]);
         [vx_dot * cos_b + vy_dot * sin_b, (vy_dot * cos_b - vx_dot * sin_b) / v, r_dot]
+    }
+}
+
+/// The four-wheel model's equations over any [`Scalar`], with the constants they read: the
+/// scalar path's ([`FourWheelModel::four_wheel`]) and one car per SIMD lane run this one code.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct FourWheel<T> {
+    /// The single track's constants (chassis, tires, steering).
+    pub track: SingleTrack<T>,
+    /// The wheels' positions (x, y) from the centre of mass, in [`WHEELS`] order, m.
+    pub positions: [[T; 2]; 4],
+    /// The load constants.
+    pub transfer: LoadTransfer<T>,
+}
+
+impl<T: Scalar> FourWheel<T> {
+    /// Per wheel: its friction coefficients (μ_x, μ_y) in its wheel frame, and the same in the
+    /// body frame.
+    #[inline(always)]
+    pub fn friction(&self, vx: T, vy: T, r: T, omega: [T; 2]) -> ([[T; 2]; 4], [[T; 2]; 4]) {
+        let track = &self.track;
+        let (sin, cos) = (track.sin, track.cos);
+        let zero = T::splat(0.0);
+        let mut wheel = [[zero; 2]; 4];
+        let mut body = [[zero; 2]; 4];
+        for (i, [x, y]) in self.positions.into_iter().enumerate() {
+            let (cx, cy) = (vx - r * y, vy + r * x); // contact velocity, body frame
+            if i < 2 {
+                let mu = track.tires[0].friction(cx * cos + cy * sin, cy * cos - cx * sin, omega[0] * track.radius[0]);
+                wheel[i] = mu;
+                body[i] = [mu[0] * cos - mu[1] * sin, mu[0] * sin + mu[1] * cos];
+            } else {
+                let mu = track.tires[1].friction(cx, cy, omega[1] * track.radius[1]);
+                wheel[i] = mu;
+                body[i] = mu;
+            }
+        }
+        (wheel, body)
+    }
+
+    /// Normal loads, N, in [`WHEELS`] order: the static loads moved by the longitudinal
+    /// transfer h m a_x / L between the axles and by the lateral transfer h m a_y / w_i within
+    /// each (the front taking χ_F of the roll moment), with m a_x and m a_y the sums of the
+    /// tire forces, which depend on the loads: a 2 × 2 linear system, solved exactly. A wheel
+    /// the transfer would lift carries no load.
+    #[inline(always)]
+    pub fn loads(&self, body_mu: &[[T; 2]; 4]) -> [T; 4] {
+        let LoadTransfer { statics: [front, rear], per_fx: tx, per_fy: [qf, qr] } = self.transfer;
+        let statics = [front, front, rear, rear];
+        let per_fx = [-tx, -tx, tx, tx]; // per N of m a_x
+        let per_fy = [-qf, qf, -qr, qr]; // per N of m a_y: towards the right wheels (y < 0)
+                                         // The four terms in order, as f64's `Sum` adds them (from −0, which leaves the first as it is).
+        let sum = |f: &dyn Fn(usize) -> T| f(0) + f(1) + f(2) + f(3);
+        let a = [
+            [-sum(&|i| body_mu[i][0] * per_fx[i]) + 1.0, -sum(&|i| body_mu[i][0] * per_fy[i])],
+            [-sum(&|i| body_mu[i][1] * per_fx[i]), -sum(&|i| body_mu[i][1] * per_fy[i]) + 1.0],
+        ];
+        let b = [sum(&|i| body_mu[i][0] * statics[i]), sum(&|i| body_mu[i][1] * statics[i])];
+        let det = a[0][0] * a[1][1] - a[0][1] * a[1][0];
+        let fx = (b[0] * a[1][1] - a[0][1] * b[1]) / det;
+        let fy = (a[0][0] * b[1] - a[1][0] * b[0]) / det;
+        std::array::from_fn(|i| {
+            let load = fx * per_fx[i] + statics[i] + fy * per_fy[i];
+            T::select(load.above(0.0), || load, || T::splat(0.0))
+        })
+    }
+
+    /// Tire forces per wheel in the body frame, N, in [`WHEELS`] order, with the wheel-frame
+    /// longitudinal forces that load the wheels, at body velocity (V_x, V_y), yaw rate r and
+    /// wheel speeds ω.
+    #[inline(always)]
+    pub fn forces(&self, vx: T, vy: T, r: T, omega: [T; 2]) -> ([[T; 2]; 4], [T; 4]) {
+        let (wheel_mu, body_mu) = self.friction(vx, vy, r, omega);
+        let loads = self.loads(&body_mu);
+        let body = std::array::from_fn(|i| [body_mu[i][0] * loads[i], body_mu[i][1] * loads[i]]);
+        (body, std::array::from_fn(|i| wheel_mu[i][0] * loads[i]))
+    }
+
+    /// Rates of the planar state (V_x, V_y, r, ω_F, ω_R) under torques (T_F, T_R), N m.
+    #[inline(always)]
+    pub fn planar_rates(&self, state: [T; 5], torques: [T; 2]) -> [T; 5] {
+        let track = &self.track;
+        let [vx, vy, r, wf, wr] = state;
+        let (body, drive) = self.forces(vx, vy, r, [wf, wr]);
+        // The axles' forces on the chassis, through the single track's equations (which rotate a
+        // wheel-frame front force by δ: hand them the front pair's sum back in the wheel frame),
+        // plus the yaw moment of the left-right difference the single track cannot have.
+        let (sin, cos) = (track.sin, track.cos);
+        let (front_x, front_y) = (body[0][0] + body[1][0], body[0][1] + body[1][1]);
+        let front = [front_x * cos + front_y * sin, front_y * cos - front_x * sin];
+        let rear = [body[2][0] + body[3][0], body[2][1] + body[3][1]];
+        let axle_drive = [drive[0] + drive[1], drive[2] + drive[3]];
+        let mut rates = track.rates_with_forces(state, front, rear, axle_drive, torques);
+        let moment = |i: usize| body[i][0] * -self.positions[i][1];
+        let differential = moment(0) + moment(1) + moment(2) + moment(3); // as `Sum` adds them
+        rates[2] = rates[2] + differential / track.yaw_inertia;
+        rates
     }
 }
 

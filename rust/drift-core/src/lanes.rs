@@ -7,11 +7,10 @@
 //! control interval ends it takes the next env of the batch at once ("lane refill"), so the
 //! lanes stay busy although the envs need different numbers of steps. The envs whose last
 //! interval took the most evaluations go first, so that few lanes idle at the batch's end.
-//! Every operation is the scalar path's, in the same order, lane by lane. The tire, its
-//! polynomial atan and sin, the single track's and the four-wheel model's equations are the
-//! scalar path's own code ([`crate::tire`], [`SingleTrack`], [`FourWheel`], written over
-//! [`Scalar`]) run on the lane vector `V`; the suspension's loads and heave and pitch and the
-//! rack's rate still repeat the scalar path's operations here. Where the scalar path
+//! Every operation is the scalar path's, in the same order, lane by lane: the model's equations
+//! (the tire and its polynomial atan and sin, [`SingleTrack`], [`FourWheel`], [`Suspension`],
+//! the rack and the pose) are the scalar path's own code, written over [`Scalar`] and run here
+//! on the lane vector `V`; this module holds only what is about lanes. Where the scalar path
 //! calls libm (exp_m1 and powf in the step control, sin and cos of the heading, the steering
 //! angle and the pitch, the rack's tanh, atan in the tire's curvature term) each lane calls it.
 //! The step control itself (the linear part, the error ratio, the step sizes) is the scalar path's functions, called
@@ -30,8 +29,8 @@ use crate::integrate::{
     A42, A43, A52, A53, A54, A62, A63, A64, A65, B3, B4, B5, B6, C2, C3, C4, C5, E3, E4, E5, E6, E7,
 };
 use crate::model::{
-    BaseModel, FourWheel, FourWheelModel, LoadTransfer, SingleTrack, SteeringServo, BASE_STATES, POSE,
-    STEERED_BASE_STATES, SUSPENSION_STATES, WHEEL_SPEEDS,
+    rack_rate, BaseModel, FourWheel, FourWheelModel, LoadTransfer, SingleTrack, SteeringServo, Suspension, BASE_STATES,
+    POSE, STEERED_BASE_STATES, SUSPENSION_STATES, WHEEL_SPEEDS,
 };
 use crate::sim::ModelKind;
 use crate::tire::MagicFormula;
@@ -124,6 +123,26 @@ impl Scalar for V {
     #[inline(always)]
     fn atan(self) -> Self {
         self.map(f64::atan)
+    }
+    #[inline(always)]
+    fn sin_cos(self) -> (Self, Self) {
+        let (mut sin, mut cos) = (Self::splat(0.0), Self::splat(0.0));
+        for l in 0..LANES {
+            (sin.0[l], cos.0[l]) = self.0[l].sin_cos();
+        }
+        (sin, cos)
+    }
+    #[inline(always)]
+    fn cos(self) -> Self {
+        self.map(f64::cos)
+    }
+    #[inline(always)]
+    fn tanh(self) -> Self {
+        self.map(f64::tanh)
+    }
+    #[inline(always)]
+    fn max(self, bound: f64) -> Self {
+        self.map(|v| v.max(bound))
     }
     #[inline(always)]
     fn sin_c_atan(self, c: Self) -> Self {
@@ -229,13 +248,8 @@ struct LaneModel {
     car: FourWheel<V>,
     /// With the steering as a state: the rack's rate limit ρ, time constant τ and the command.
     servo: [V; 3],
-    /// The suspension model's static loads, springs and dampers [front, rear], pitch inertia and
-    /// gravity.
-    static_loads: [V; 2],
-    springs: [V; 2],
-    dampers: [V; 2],
-    pitch_inertia: V,
-    gravity: V,
+    /// The suspension model's constants.
+    suspension: Suspension<V>,
     /// The rates are the four-wheel model's ([`crate::model::FourWheelModel`]), not the single
     /// track's.
     four_wheel: bool,
@@ -260,15 +274,11 @@ impl LaneModel {
             self.servo[2].0[l] = command;
         }
         let p = &model.params;
-        let (static_front, static_rear) = p.static_loads();
-        self.static_loads[0].0[l] = static_front;
-        self.static_loads[1].0[l] = static_rear;
-        self.springs[0].0[l] = p.spring_front;
-        self.springs[1].0[l] = p.spring_rear;
-        self.dampers[0].0[l] = p.damper_front;
-        self.dampers[1].0[l] = p.damper_rear;
-        self.pitch_inertia.0[l] = p.pitch_inertia;
-        self.gravity.0[l] = p.gravity;
+        let (lanes, one) = (&mut self.suspension, Suspension::of(p));
+        set_lane(&mut lanes.static_loads, l, &one.static_loads);
+        set_lane(&mut lanes.springs, l, &one.springs);
+        set_lane(&mut lanes.dampers, l, &one.dampers);
+        (lanes.pitch_inertia.0[l], lanes.gravity.0[l]) = (one.pitch_inertia, one.gravity);
         if self.four_wheel {
             // A refill of the single track's lanes skips these divisions.
             for (lane_position, position) in self.car.positions.iter_mut().zip(FourWheelModel::positions(p)) {
@@ -311,79 +321,34 @@ impl LaneModel {
             (car.planar_rates(planar_state, *torques), None)
         } else {
             let [mu_f, mu_r] = track.friction(vx, vy, r, [wf, wr]);
-            let [load_f, load_r] = if suspension {
-                self.suspension_loads(s[8], s[9], s[10], s[11])
+            let (loads, heave_pitch) = if suspension {
+                let state = [s[8], s[9], s[10], s[11]];
+                let loads = self.suspension.loads([track.l_front, track.l_rear], state);
+                (loads, Some(self.suspension.heave_pitch_rates(track, state, [mu_f, mu_r], loads)))
             } else {
-                track.transfer_loads(mu_f, mu_r)
+                (track.transfer_loads(mu_f, mu_r), None)
             };
-            // Heave and pitch (SuspensionModel's rates), cos θ from its own libm call as there.
-            let heave_pitch = if suspension {
-                let body_fx = (mu_f[0] * track.cos - mu_f[1] * track.sin) * load_f + mu_r[0] * load_r;
-                let z_ddot = (load_f + load_r) / track.mass - self.gravity;
-                let pitch_cos = s[10].map(f64::cos);
-                let pitch_ddot = ((load_f * track.l_front - load_r * track.l_rear) * pitch_cos
-                    + (track.cg_height + s[8]) * body_fx)
-                    / self.pitch_inertia;
-                Some([s[9], z_ddot, s[11], pitch_ddot])
-            } else {
-                None
-            };
-            // Forces (SingleTrack::rates_with_loads).
-            let front = [mu_f[0] * load_f, mu_f[1] * load_f];
-            let rear = [mu_r[0] * load_r, mu_r[1] * load_r];
-            (track.rates_with_forces(planar_state, front, rear, [front[0], rear[0]], *torques), heave_pitch)
+            (track.rates_with_loads(planar_state, [mu_f, mu_r], loads, *torques), heave_pitch)
         };
         let pose = pose_rates(s, with_pose);
         std::array::from_fn(|k| match (k, heave_pitch) {
             _ if k < 5 => planar[k],
             _ if k < BASE_STATES => pose[k - 5],
             (_, Some(heave_pitch)) => heave_pitch[k - BASE_STATES],
-            _ => self.rack_rate(s[BASE_STATES]),
+            _ => rack_rate(self.servo, s[BASE_STATES]),
         })
-    }
-
-    /// The suspension model's loads ([`crate::model::suspension_loads`]), lane by lane.
-    #[inline(always)]
-    fn suspension_loads(&self, z: V, z_dot: V, pitch: V, pitch_rate: V) -> [V; 2] {
-        let (mut s, mut c) = (V::splat(0.0), V::splat(0.0));
-        for l in 0..LANES {
-            (s.0[l], c.0[l]) = pitch.0[l].sin_cos();
-        }
-        let [static_front, static_rear] = self.static_loads;
-        let front = static_front
-            - self.springs[0] * (z + self.car.track.l_front * s)
-            - self.dampers[0] * (z_dot + self.car.track.l_front * c * pitch_rate);
-        let rear = static_rear
-            - self.springs[1] * (z - self.car.track.l_rear * s)
-            - self.dampers[1] * (z_dot - self.car.track.l_rear * c * pitch_rate);
-        [front.map(|v| v.max(0.0)), rear.map(|v| v.max(0.0))]
-    }
-
-    /// δ̇ of each lane's rack at angle `angle` ([`SteeringServo::rate`], libm's tanh per lane).
-    #[inline(always)]
-    fn rack_rate(&self, angle: V) -> V {
-        let [rate_limit, time_constant, command] = self.servo;
-        let mut tanh = (command - angle) / (time_constant * rate_limit);
-        for l in 0..LANES {
-            tanh.0[l] = tanh.0[l].tanh();
-        }
-        rate_limit * tanh
     }
 }
 
-/// The pose's rates (Ẋ, Ẏ, ψ̇) lane by lane ([`crate::model::pose_rates`], libm's sin and cos
-/// of the heading per lane), zero unless `with_pose`.
+/// The pose's rates (Ẋ, Ẏ, ψ̇) lane by lane ([`crate::model::pose_rates`]), zero unless
+/// `with_pose`.
 #[inline(always)]
 fn pose_rates<const N: usize>(s: &[V; N], with_pose: bool) -> [V; 3] {
-    let [vx, vy, r, heading] = [s[0], s[1], s[2], s[POSE[2]]];
-    let mut sin_h = V::splat(0.0);
-    let mut cos_h = V::splat(0.0);
     if with_pose {
-        for l in 0..LANES {
-            (sin_h.0[l], cos_h.0[l]) = heading.0[l].sin_cos();
-        }
+        crate::model::pose_rates(s[0], s[1], s[2], s[POSE[2]])
+    } else {
+        [V::splat(0.0); 3]
     }
-    [vx * cos_h - vy * sin_h, vx * sin_h + vy * cos_h, if with_pose { r } else { V::splat(0.0) }]
 }
 
 /// One env's control interval for [`advance_base`]: its model, its state (advanced in

@@ -75,6 +75,14 @@ pub trait Scalar:
     fn sqrt(self) -> Self;
     /// libm's atan x.
     fn atan(self) -> Self;
+    /// libm's (sin x, cos x).
+    fn sin_cos(self) -> (Self, Self);
+    /// libm's cos x.
+    fn cos(self) -> Self;
+    /// libm's tanh x.
+    fn tanh(self) -> Self;
+    /// max(x, bound), as `f64::max`.
+    fn max(self, bound: f64) -> Self;
     /// sin(c atan(self)), the magic formula's shape, for c in (0, 2): for `f64` and lanes the
     /// Cephes polynomials (a few ulp from libm, and faster), for dual numbers libm's.
     fn sin_c_atan(self, c: Self) -> Self;
@@ -125,6 +133,22 @@ impl Scalar for f64 {
     fn atan(self) -> Self {
         f64::atan(self)
     }
+    #[inline(always)]
+    fn sin_cos(self) -> (Self, Self) {
+        f64::sin_cos(self)
+    }
+    #[inline(always)]
+    fn cos(self) -> Self {
+        f64::cos(self)
+    }
+    #[inline(always)]
+    fn tanh(self) -> Self {
+        f64::tanh(self)
+    }
+    #[inline(always)]
+    fn max(self, bound: f64) -> Self {
+        f64::max(self, bound)
+    }
     // Kept out of line: with the kernel copied into each tire the single env measured ~6 % slower.
     #[inline(never)]
     fn sin_c_atan(self, c: Self) -> Self {
@@ -171,6 +195,22 @@ impl<const N: usize> Scalar for num_dual::DualSVec64<N> {
     }
     fn atan(self) -> Self {
         <Self as num_dual::DualNum>::atan(&self)
+    }
+    fn sin_cos(self) -> (Self, Self) {
+        <Self as num_dual::DualNum>::sin_cos(&self)
+    }
+    fn cos(self) -> Self {
+        <Self as num_dual::DualNum>::cos(&self)
+    }
+    fn tanh(self) -> Self {
+        <Self as num_dual::DualNum>::tanh(&self)
+    }
+    fn max(self, bound: f64) -> Self {
+        if num_dual::DualStruct::re(&self) >= bound {
+            self
+        } else {
+            Self::from(bound)
+        }
     }
     fn sin_c_atan(self, c: Self) -> Self {
         <Self as num_dual::DualNum>::sin(&(<Self as num_dual::DualNum>::atan(&self) * c))

@@ -117,7 +117,7 @@ impl BaseModel {
     /// Rates in the paper's coordinates: state and result are (V, β, r, ω_F, ω_R).
     pub fn rates_polar<T: Real>(&self, state: [T; 5], torques: [T; 2]) -> [T; 5] {
         let [v, beta, r, wf, wr] = state;
-        let (sin_b, cos_b) = beta.sin_cos();
+        let (sin_b, cos_b) = Scalar::sin_cos(beta);
         let (vx, vy) = (v * cos_b, v * sin_b);
         let [vx_dot, vy_dot, r_dot, wf_dot, wr_dot] = self.rates([vx, vy, r, wf, wr], torques);
         [vx_dot * cos_b + vy_dot * sin_b, (vy_dot * cos_b - vx_dot * sin_b) / v, r_dot, wf_dot, wr_dot]
@@ -128,7 +128,7 @@ impl BaseModel {
     /// s_iy = (1 + s_ix) V_iy / V_ix.
     pub fn slip_model_rates<T: Real>(&self, state: [T; 3], slips: [T; 2]) -> [T; 3] {
         let [v, beta, r] = state;
-        let (sin_b, cos_b) = beta.sin_cos();
+        let (sin_b, cos_b) = Scalar::sin_cos(beta);
         let (vx, vy) = (v * cos_b, v * sin_b);
         let track = self.single_track::<T>();
         let axle = track.axle_velocities(vx, vy, r);
@@ -272,7 +272,8 @@ impl<T: Scalar> SingleTrack<T> {
 }
 
 /// Planar pose rates (Ẋ, Ẏ, ψ̇) = (V_x cos ψ − V_y sin ψ, V_x sin ψ + V_y cos ψ, r).
-pub fn pose_rates(vx: f64, vy: f64, r: f64, heading: f64) -> [f64; 3] {
+#[inline(always)]
+pub fn pose_rates<T: Scalar>(vx: T, vy: T, r: T, heading: T) -> [T; 3] {
     let (s, c) = heading.sin_cos();
     [vx * c - vy * s, vx * s + vy * c, r]
 }
@@ -291,12 +292,71 @@ pub fn pose_derivatives(velocity: [f64; 3], accel: [f64; 3], heading: f64) -> ([
 /// f_iz = f⁰_iz − K_i Δz_i − C_i Δż_i, with Δz_F = z + l_F sin θ, Δz_R = z − l_R sin θ.
 /// A tire cannot pull the road: loads are floored at zero (a lifted wheel).
 pub fn suspension_loads(p: &VehicleParams, z: f64, z_dot: f64, pitch: f64, pitch_rate: f64) -> [f64; 2] {
-    let (s, c) = pitch.sin_cos();
-    let (static_front, static_rear) = p.static_loads();
-    let front =
-        static_front - p.spring_front * (z + p.l_front * s) - p.damper_front * (z_dot + p.l_front * c * pitch_rate);
-    let rear = static_rear - p.spring_rear * (z - p.l_rear * s) - p.damper_rear * (z_dot - p.l_rear * c * pitch_rate);
-    [front.max(0.0), rear.max(0.0)]
+    Suspension::of(p).loads([p.l_front, p.l_rear], [z, z_dot, pitch, pitch_rate])
+}
+
+/// The suspension's equations (docs/model.md §7) over any [`Scalar`], with the constants they
+/// read beside the single track's: the scalar path's and one car per SIMD lane run this code.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Suspension<T> {
+    /// Static loads [front, rear], N.
+    pub static_loads: [T; 2],
+    /// Springs [front, rear], N/m.
+    pub springs: [T; 2],
+    /// Dampers [front, rear], N s/m.
+    pub dampers: [T; 2],
+    /// I_y, kg m².
+    pub pitch_inertia: T,
+    /// g, m/s².
+    pub gravity: T,
+}
+
+impl Suspension<f64> {
+    /// The constants of `p`.
+    pub fn of(p: &VehicleParams) -> Self {
+        let (static_front, static_rear) = p.static_loads();
+        Self {
+            static_loads: [static_front, static_rear],
+            springs: [p.spring_front, p.spring_rear],
+            dampers: [p.damper_front, p.damper_rear],
+            pitch_inertia: p.pitch_inertia,
+            gravity: p.gravity,
+        }
+    }
+}
+
+impl<T: Scalar> Suspension<T> {
+    /// Normal loads (f_Fz, f_Rz) of the springs and dampers at heave and pitch
+    /// (z, ż, θ, θ̇), for axles at `lengths` = (l_F, l_R) from the centre of mass; an axle the
+    /// suspension would lift carries no load.
+    #[inline(always)]
+    pub fn loads(&self, [l_front, l_rear]: [T; 2], [z, z_dot, pitch, pitch_rate]: [T; 4]) -> [T; 2] {
+        let (s, c) = pitch.sin_cos();
+        let [static_front, static_rear] = self.static_loads;
+        let front =
+            static_front - self.springs[0] * (z + l_front * s) - self.dampers[0] * (z_dot + l_front * c * pitch_rate);
+        let rear =
+            static_rear - self.springs[1] * (z - l_rear * s) - self.dampers[1] * (z_dot - l_rear * c * pitch_rate);
+        [front.max(0.0), rear.max(0.0)]
+    }
+
+    /// Rates of (z, ż, θ, θ̇) for the wheel-frame friction coefficients `mu` and the loads.
+    #[inline(always)]
+    pub fn heave_pitch_rates(
+        &self,
+        track: &SingleTrack<T>,
+        heave_pitch: [T; 4],
+        mu: [[T; 2]; 2],
+        loads: [T; 2],
+    ) -> [T; 4] {
+        let [z, z_dot, pitch, pitch_rate] = heave_pitch;
+        let body_fx = (mu[0][0] * track.cos - mu[0][1] * track.sin) * loads[0] + mu[1][0] * loads[1];
+        let z_ddot = (loads[0] + loads[1]) / track.mass - self.gravity;
+        let pitch_ddot = ((loads[0] * track.l_front - loads[1] * track.l_rear) * pitch.cos()
+            + (track.cg_height + z) * body_fx)
+            / self.pitch_inertia;
+        [z_dot, z_ddot, pitch_rate, pitch_ddot]
+    }
 }
 
 /// A model the integrator can advance: `N` states, two torque inputs.
@@ -366,18 +426,14 @@ pub struct SuspensionModel {
 
 impl Dynamics<SUSPENSION_STATES> for SuspensionModel {
     fn rates(&self, s: &[f64; SUSPENSION_STATES], torques: [f64; 2]) -> [f64; SUSPENSION_STATES] {
-        let base = &self.base;
-        let p = &base.params;
-        let mu = base.friction(s[0], s[1], s[2], [s[3], s[4]]);
-        let loads = suspension_loads(p, s[8], s[9], s[10], s[11]);
-        let d = base.single_track().rates_with_loads([s[0], s[1], s[2], s[3], s[4]], mu, loads, torques);
+        let (track, suspension) = (self.base.single_track(), Suspension::of(&self.base.params));
+        let mu = track.friction(s[0], s[1], s[2], [s[3], s[4]]);
+        let heave_pitch = [s[8], s[9], s[10], s[11]];
+        let loads = suspension.loads([track.l_front, track.l_rear], heave_pitch);
+        let d = track.rates_with_loads([s[0], s[1], s[2], s[3], s[4]], mu, loads, torques);
         let pose = pose_rates(s[0], s[1], s[2], s[7]);
-        let Steering { sin, cos, .. } = base.steering;
-        let body_fx = (mu[0][0] * cos - mu[0][1] * sin) * loads[0] + mu[1][0] * loads[1];
-        let z_ddot = (loads[0] + loads[1]) / p.mass - p.gravity;
-        let pitch_ddot = ((loads[0] * p.l_front - loads[1] * p.l_rear) * s[10].cos() + (p.cg_height + s[8]) * body_fx)
-            / p.pitch_inertia;
-        [d[0], d[1], d[2], d[3], d[4], pose[0], pose[1], pose[2], s[9], z_ddot, s[11], pitch_ddot]
+        let [z_dot, z_ddot, pitch_rate, pitch_ddot] = suspension.heave_pitch_rates(&track, heave_pitch, mu, loads);
+        [d[0], d[1], d[2], d[3], d[4], pose[0], pose[1], pose[2], z_dot, z_ddot, pitch_rate, pitch_ddot]
     }
 
     fn body_forces(&self, s: &[f64; SUSPENSION_STATES]) -> [[f64; 2]; 2] {
@@ -413,8 +469,15 @@ impl SteeringServo {
 
     /// δ̇ at angle `angle` under command `command`, rad/s.
     pub fn rate(&self, command: f64, angle: f64) -> f64 {
-        self.rate_limit * ((command - angle) / (self.time_constant * self.rate_limit)).tanh()
+        rack_rate([self.rate_limit, self.time_constant, command], angle)
     }
+}
+
+/// δ̇ = ρ tanh((δ_cmd − δ) / (τ ρ)) of a rack with rate limit ρ, time constant τ and command
+/// δ_cmd (`rack` = [ρ, τ, δ_cmd]) at angle δ, over any [`Scalar`].
+#[inline(always)]
+pub fn rack_rate<T: Scalar>([rate_limit, time_constant, command]: [T; 3], angle: T) -> T {
+    rate_limit * ((command - angle) / (time_constant * rate_limit)).tanh()
 }
 
 /// A plant whose steering angle is a state, driven by a [`SteeringServo`] toward `command`
@@ -527,7 +590,7 @@ impl FourWheelModel {
     /// [`Self::planar_rates`] in the paper's coordinates: state and result are (V, β, r, ω_F, ω_R).
     pub fn rates_polar<T: Real>(&self, state: [T; 5], torques: [T; 2]) -> [T; 5] {
         let [v, beta, r, wf, wr] = state;
-        let (sin_b, cos_b) = beta.sin_cos();
+        let (sin_b, cos_b) = Scalar::sin_cos(beta);
         let [vx_dot, vy_dot, r_dot, wf_dot, wr_dot] = self.planar_rates([v * cos_b, v * sin_b, r, wf, wr], torques);
         [vx_dot * cos_b + vy_dot * sin_b, (vy_dot * cos_b - vx_dot * sin_b) / v, r_dot, wf_dot, wr_dot]
     }
@@ -538,7 +601,7 @@ impl FourWheelModel {
     /// and each of its tires slips at its own contact velocity.
     pub fn slip_model_rates<T: Real>(&self, state: [T; 3], slips: [T; 2]) -> [T; 3] {
         let [v, beta, r] = state;
-        let (sin_b, cos_b) = beta.sin_cos();
+        let (sin_b, cos_b) = Scalar::sin_cos(beta);
         let (vx, vy) = (v * cos_b, v * sin_b);
         let axle = self.base.axle_velocities(vx, vy, r);
         let p = &self.base.params;
@@ -784,7 +847,7 @@ impl PlanarModel {
     /// (V, β, r, ω_F, ω_R): the force its wheel torque works against.
     pub fn drive_forces(&self, state: [f64; 5]) -> [f64; 2] {
         let [v, beta, r, wf, wr] = state;
-        let (sin_b, cos_b) = beta.sin_cos();
+        let (sin_b, cos_b) = Scalar::sin_cos(beta);
         let (vx, vy) = (v * cos_b, v * sin_b);
         match self {
             Self::Base(m) => {

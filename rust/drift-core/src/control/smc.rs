@@ -18,7 +18,7 @@ use crate::equilibrium::Equilibrium;
 use crate::error::{DriftError, Result};
 use crate::model::PlanarModel;
 use crate::params::VehicleParams;
-use crate::Real;
+use crate::{Real, Scalar};
 
 /// Commanded slips are kept in [−0.95, 20] so that 1 + s_ix stays positive and φ finite far
 /// from the target (a guard the paper does not need near the equilibrium).
@@ -90,7 +90,7 @@ impl SlidingModeController {
     /// Target wheel speeds φ(V, β, r) = V_ix / (r_i (1 + s_ix)), rad/s.
     pub fn target_wheel_speeds<T: Real>(&self, vbr: [T; 3]) -> [T; 2] {
         let [v, beta, r] = vbr;
-        let (sin_b, cos_b) = beta.sin_cos();
+        let (sin_b, cos_b) = Scalar::sin_cos(beta);
         let axle = self.model.base().axle_velocities(v * cos_b, v * sin_b, r);
         let slips = self.slip_commands(vbr);
         let p = &self.model.base().params;

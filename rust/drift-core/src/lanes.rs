@@ -13,8 +13,8 @@
 //! on the lane vector `V`; this module holds only what is about lanes. Where the scalar path
 //! calls libm (exp_m1 and powf in the step control, sin and cos of the heading, the steering
 //! angle and the pitch, the rack's tanh, atan in the tire's curvature term) each lane calls it.
-//! The step control itself (the linear part, the error ratio, the step sizes) is the scalar path's functions, called
-//! per lane. So a lane's trajectory, its evaluation count and its errors are those of
+//! The step control itself (the linear part, the error ratio, the step sizes) is the scalar
+//! path's functions, called per lane. So a lane's trajectory, its evaluation count and its errors are those of
 //! [`Integrator::advance`](crate::integrate::Integrator::advance) bit for bit (tested), and no
 //! result depends on which path stepped an env.
 //!

@@ -83,6 +83,12 @@ pub trait Scalar:
     fn tanh(self) -> Self;
     /// max(x, bound), as `f64::max`.
     fn max(self, bound: f64) -> Self;
+    /// self / `constant`, for a divisor that is a parameter (no derivative part): a dual
+    /// number divides its parts by the real value, as it does by a plain `f64`, so that its
+    /// derivatives round as they did before the parameters were scalars too.
+    fn div_constant(self, constant: Self) -> Self {
+        self / constant
+    }
     /// sin(c atan(self)), the magic formula's shape, for c in (0, 2): for `f64` and lanes the
     /// Cephes polynomials (a few ulp from libm, and faster), for dual numbers libm's.
     fn sin_c_atan(self, c: Self) -> Self;
@@ -204,6 +210,9 @@ impl<const N: usize> Scalar for num_dual::DualSVec64<N> {
     }
     fn tanh(self) -> Self {
         <Self as num_dual::DualNum>::tanh(&self)
+    }
+    fn div_constant(self, constant: Self) -> Self {
+        self / num_dual::DualStruct::re(&constant)
     }
     fn max(self, bound: f64) -> Self {
         if num_dual::DualStruct::re(&self) >= bound {

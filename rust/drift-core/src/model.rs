@@ -225,9 +225,9 @@ impl<T: Scalar> SingleTrack<T> {
         let body_fy = front[0] * sin + front[1] * cos + ext_fy;
         let (rear_x, rear_y) = (rear[0] + ext_rx, rear[1] + ext_ry);
         [
-            (body_fx + rear_x) / self.mass + vy * r,
-            (body_fy + rear_y) / self.mass - vx * r,
-            (body_fy * self.l_front - rear_y * self.l_rear) / self.yaw_inertia,
+            (body_fx + rear_x).div_constant(self.mass) + vy * r,
+            (body_fy + rear_y).div_constant(self.mass) - vx * r,
+            (body_fy * self.l_front - rear_y * self.l_rear).div_constant(self.yaw_inertia),
         ]
     }
 
@@ -248,8 +248,8 @@ impl<T: Scalar> SingleTrack<T> {
             vx_dot,
             vy_dot,
             r_dot,
-            (torques[0] - drive[0] * self.radius[0]) / self.wheel_inertia[0],
-            (torques[1] - drive[1] * self.radius[1]) / self.wheel_inertia[1],
+            (torques[0] - drive[0] * self.radius[0]).div_constant(self.wheel_inertia[0]),
+            (torques[1] - drive[1] * self.radius[1]).div_constant(self.wheel_inertia[1]),
         ]
     }
 
@@ -351,7 +351,7 @@ impl<T: Scalar> Suspension<T> {
     ) -> [T; 4] {
         let [z, z_dot, pitch, pitch_rate] = heave_pitch;
         let body_fx = (mu[0][0] * track.cos - mu[0][1] * track.sin) * loads[0] + mu[1][0] * loads[1];
-        let z_ddot = (loads[0] + loads[1]) / track.mass - self.gravity;
+        let z_ddot = (loads[0] + loads[1]).div_constant(track.mass) - self.gravity;
         let pitch_ddot = ((loads[0] * track.l_front - loads[1] * track.l_rear) * pitch.cos()
             + (track.cg_height + z) * body_fx)
             / self.pitch_inertia;
@@ -707,7 +707,7 @@ impl<T: Scalar> FourWheel<T> {
         let mut rates = track.rates_with_forces(state, front, rear, axle_drive, torques);
         let moment = |i: usize| body[i][0] * -self.positions[i][1];
         let differential = moment(0) + moment(1) + moment(2) + moment(3); // as `Sum` adds them
-        rates[2] = rates[2] + differential / track.yaw_inertia;
+        rates[2] = rates[2] + differential.div_constant(track.yaw_inertia);
         rates
     }
 }

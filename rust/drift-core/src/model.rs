@@ -149,7 +149,7 @@ impl BaseModel {
 /// this one code.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct SingleTrack<T> {
-    /// sin δ and cos δ of the steering angle.
+    /// sin δ of the steering angle δ.
     pub sin: T,
     /// cos δ.
     pub cos: T,
@@ -327,8 +327,8 @@ impl Suspension<f64> {
 
 impl<T: Scalar> Suspension<T> {
     /// Normal loads (f_Fz, f_Rz) of the springs and dampers at heave and pitch
-    /// (z, ż, θ, θ̇), for axles at `lengths` = (l_F, l_R) from the centre of mass; an axle the
-    /// suspension would lift carries no load.
+    /// (z, ż, θ, θ̇), for axles at (l_F, l_R) from the centre of mass; an axle the suspension
+    /// would lift carries no load.
     #[inline(always)]
     pub fn loads(&self, [l_front, l_rear]: [T; 2], [z, z_dot, pitch, pitch_rate]: [T; 4]) -> [T; 2] {
         let (s, c) = pitch.sin_cos();

@@ -31,6 +31,7 @@
 
 use crate::error::{DriftError, Result};
 use crate::model::{pose_derivatives, Dynamics, POSE, WHEEL_SPEEDS};
+use crate::Scalar;
 
 /// How to advance the model over one control interval.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -240,9 +241,100 @@ pub(crate) fn retried_step(h: f64, err: f64, lambda: [f64; 2]) -> Result<f64> {
     Ok((h * (0.9 * err.powf(-0.2)).max(0.2)).max(MIN_STEP))
 }
 
+/// The model's rates as a step evaluates them, on any [`Scalar`]: a trait, not a closure, so
+/// that the lanes' AVX2 build inlines it (a closure is compiled on its own, without the
+/// caller's target features).
+pub(crate) trait Rates<T, const N: usize> {
+    fn at(&self, x: &[T; N]) -> [T; N];
+}
+
+/// A plant's rates under constant torques, the pose left out when the quadrature integrates it.
+struct PlantRates<'a, M> {
+    model: &'a M,
+    torques: [f64; 2],
+    quadrature: bool,
+}
+
+impl<M: Dynamics<N>, const N: usize> Rates<f64, N> for PlantRates<'_, M> {
+    #[inline(always)]
+    fn at(&self, x: &[f64; N]) -> [f64; N] {
+        if self.quadrature {
+            self.model.rates_without_pose(x, self.torques)
+        } else {
+            self.model.rates(x, self.torques)
+        }
+    }
+}
+
+/// The fractions of a step at which its stages need the linear part's factors: c₂ … c₅, then
+/// the step's end (stages 6 and 7 and the error estimate).
+pub(crate) const NODES: [f64; 5] = [C2, C3, C4, C5, 1.0];
+
+/// One attempt at a step: the state at its end, the rates there, and the error estimate
+/// mapped back to x.
+pub(crate) struct Attempt<T, const N: usize> {
+    pub(crate) next: [T; N],
+    pub(crate) f_next: [T; N],
+    pub(crate) estimate: [T; N],
+}
+
+/// What a step's stages share: the rates, the step's start (x₀, f₀), its length and its linear
+/// part. Written over [`Scalar`], so the scalar path and the lanes run the same arithmetic.
+pub(crate) struct LawsonStep<'a, T, R, const N: usize> {
+    pub(crate) rates: &'a R,
+    pub(crate) x0: &'a [T; N],
+    pub(crate) f0: &'a [T; N],
+    pub(crate) h: T,
+    /// Each wheel's λ_w ([`WheelLinearPart`]; zero where not used).
+    pub(crate) lambda: &'a [T; 2],
+}
+
+impl<T: Scalar, R: Rates<T, N>, const N: usize> LawsonStep<'_, T, R, N> {
+    /// The stage at fraction c (with the linear part's factors there) from the Lawson
+    /// variable y: its rate k = e^{−chL} n(X), f(X), X.
+    #[inline(always)]
+    fn stage(&self, c: f64, (exp, phi1): ([T; 2], [T; 2]), y: [T; N]) -> ([T; N], [T; N], [T; N]) {
+        let (x0, f0) = (self.x0, self.f0);
+        let ch = self.h * c;
+        let mut at: [T; N] = std::array::from_fn(|i| x0[i] + ch * f0[i] + y[i]);
+        for (w, &i) in WHEEL_SPEEDS.iter().enumerate() {
+            at[i] = x0[i] + ch * phi1[w] * f0[i] + exp[w] * y[i];
+        }
+        let f = self.rates.at(&at);
+        let mut k: [T; N] = std::array::from_fn(|i| f[i] - f0[i]);
+        for (w, &i) in WHEEL_SPEEDS.iter().enumerate() {
+            k[i] = (f[i] - f0[i] - self.lambda[w] * (at[i] - x0[i])) / exp[w];
+        }
+        (k, f, at)
+    }
+
+    /// The step's six new stages (k₁ = n(x₀) = 0) with the linear part's `factors`
+    /// (e^{chL}, φ₁(chL)) at each of [`NODES`].
+    #[inline(always)]
+    pub(crate) fn attempt(&self, factors: [([T; 2], [T; 2]); 5]) -> Attempt<T, N> {
+        let [f2, f3, f4, f5, end] = factors;
+        let h = self.h;
+        let (k2, _, _) = self.stage(C2, f2, [T::splat(0.0); N]);
+        let (k3, _, _) = self.stage(C3, f3, std::array::from_fn(|i| h * (k2[i] * A32)));
+        let (k4, _, _) = self.stage(C4, f4, std::array::from_fn(|i| h * (k2[i] * A42 + k3[i] * A43)));
+        let (k5, _, _) = self.stage(C5, f5, std::array::from_fn(|i| h * (k2[i] * A52 + k3[i] * A53 + k4[i] * A54)));
+        let (k6, _, _) =
+            self.stage(1.0, end, std::array::from_fn(|i| h * (k2[i] * A62 + k3[i] * A63 + k4[i] * A64 + k5[i] * A65)));
+        let y_next: [T; N] = std::array::from_fn(|i| h * (k3[i] * B3 + k4[i] * B4 + k5[i] * B5 + k6[i] * B6));
+        let (k7, f_next, next) = self.stage(1.0, end, y_next);
+        // The estimate is y's; x's is e^{hL} times it.
+        let mut estimate: [T; N] =
+            std::array::from_fn(|i| h * (k3[i] * E3 + k4[i] * E4 + k5[i] * E5 + k6[i] * E6 + k7[i] * E7));
+        for (w, &i) in WHEEL_SPEEDS.iter().enumerate() {
+            estimate[i] = estimate[i] * end.0[w];
+        }
+        Attempt { next, f_next, estimate }
+    }
+}
+
 /// One interval of the Dormand–Prince 5(4) pair in generalized-Lawson form (module docs):
 /// x(t) = x₀ + t φ₁(tL) f₀ + e^{tL} y(t), with y′ = e^{−tL} n(x), n(x) = f(x) − f₀ − L (x − x₀),
-/// L the wheels' self-derivatives. The stages below are those of y.
+/// L the wheels' self-derivatives. The stages ([`LawsonStep`]) are those of y.
 fn dopri5<M: Dynamics<N>, const N: usize>(
     model: &M,
     x: &mut [f64; N],
@@ -253,8 +345,8 @@ fn dopri5<M: Dynamics<N>, const N: usize>(
     pose: PoseMethod,
 ) -> Result<usize> {
     let quadrature = pose == PoseMethod::Quadrature;
-    let rates = |x: &[f64; N]| if quadrature { model.rates_without_pose(x, u) } else { model.rates(x, u) };
-    let mut f0 = rates(x);
+    let rates = PlantRates { model, torques: u, quadrature };
+    let mut f0 = rates.at(x);
     // The pose's derivatives at the step's start (used by the quadrature only).
     let mut pose_start = if quadrature { pose_at(x, &f0) } else { ([0.0; 3], [0.0; 3]) };
     let mut evaluations = 1;
@@ -272,43 +364,13 @@ fn dopri5<M: Dynamics<N>, const N: usize>(
             wheel_self_derivatives(&rates, &x0, &f0)
         });
         let linear = WheelLinearPart::new(lambda_0, h);
-        // At the step's end (stages 6 and 7 and the error estimate).
-        let end = linear.at(1.0);
-        // Stage at fraction c (with the linear part's factors there) from the Lawson variable
-        // y: its rate k = e^{−chL} n(X), f(X), X.
-        let stage = |c: f64, (exp, phi1): ([f64; 2], [f64; 2]), y: [f64; N]| -> ([f64; N], [f64; N], [f64; N]) {
-            let mut at: [f64; N] = std::array::from_fn(|i| x0[i] + c * h * f0[i] + y[i]);
-            for (w, &i) in WHEEL_SPEEDS.iter().enumerate() {
-                at[i] = x0[i] + c * h * phi1[w] * f0[i] + exp[w] * y[i];
-            }
-            let f = rates(&at);
-            let mut k: [f64; N] = std::array::from_fn(|i| f[i] - f0[i]);
-            for (w, &i) in WHEEL_SPEEDS.iter().enumerate() {
-                k[i] = (f[i] - f0[i] - linear.lambda[w] * (at[i] - x0[i])) / exp[w];
-            }
-            (k, f, at)
-        };
-        // k₁ = n(x₀) = 0.
-        let (k2, _, _) = stage(C2, linear.at(C2), [0.0; N]);
-        let (k3, _, _) = stage(C3, linear.at(C3), std::array::from_fn(|i| h * (A32 * k2[i])));
-        let (k4, _, _) = stage(C4, linear.at(C4), std::array::from_fn(|i| h * (A42 * k2[i] + A43 * k3[i])));
-        let (k5, _, _) =
-            stage(C5, linear.at(C5), std::array::from_fn(|i| h * (A52 * k2[i] + A53 * k3[i] + A54 * k4[i])));
-        let (k6, _, _) =
-            stage(1.0, end, std::array::from_fn(|i| h * (A62 * k2[i] + A63 * k3[i] + A64 * k4[i] + A65 * k5[i])));
-        let y_next: [f64; N] = std::array::from_fn(|i| h * (B3 * k3[i] + B4 * k4[i] + B5 * k5[i] + B6 * k6[i]));
-        let (k7, f_next, mut next) = stage(1.0, end, y_next);
+        let step = LawsonStep { rates: &rates, x0: &x0, f0: &f0, h, lambda: &linear.lambda };
+        let Attempt { mut next, f_next, estimate } = step.attempt(NODES.map(|c| linear.at(c)));
         evaluations += 6;
         if next.iter().any(|v| !v.is_finite()) {
             // Nothing to adapt to: hand the non-finite state to the caller, which reports it.
             *x = next;
             return Ok(evaluations);
-        }
-        // The estimate is y's; x's is e^{hL} times it.
-        let mut estimate: [f64; N] =
-            std::array::from_fn(|i| h * (E3 * k3[i] + E4 * k4[i] + E5 * k5[i] + E6 * k6[i] + E7 * k7[i]));
-        for (w, &i) in WHEEL_SPEEDS.iter().enumerate() {
-            estimate[i] *= end.0[w];
         }
         let err = error_ratio(&estimate, &x0, &next, tolerance, pose);
         if err <= 1.0 {
@@ -358,16 +420,17 @@ pub(crate) fn pose_quadrature<const N: usize>(
 
 /// ∂ω̇_w/∂ω_w for both wheels from one forward difference of `rates` (both wheels perturbed at
 /// once; the cross terms through the load transfer are small, and L need not be exact).
-fn wheel_self_derivatives<const N: usize>(
-    rates: &impl Fn(&[f64; N]) -> [f64; N],
-    x: &[f64; N],
-    f: &[f64; N],
-) -> [f64; 2] {
-    let step = WHEEL_SPEEDS.map(|i| 1e-6 * x[i].abs().max(1.0));
+#[inline(always)]
+pub(crate) fn wheel_self_derivatives<T: Scalar, const N: usize>(
+    rates: &impl Rates<T, N>,
+    x: &[T; N],
+    f: &[T; N],
+) -> [T; 2] {
+    let step = WHEEL_SPEEDS.map(|i| x[i].abs().max(1.0) * 1e-6);
     let mut shifted = *x;
     for (w, &i) in WHEEL_SPEEDS.iter().enumerate() {
-        shifted[i] += step[w];
+        shifted[i] = shifted[i] + step[w];
     }
-    let g = rates(&shifted);
+    let g = rates.at(&shifted);
     std::array::from_fn(|w| (g[WHEEL_SPEEDS[w]] - f[WHEEL_SPEEDS[w]]) / step[w])
 }

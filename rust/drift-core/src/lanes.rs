@@ -9,14 +9,15 @@
 //! interval took the most evaluations go first, so that few lanes idle at the batch's end.
 //! Every operation is the scalar path's, in the same order, lane by lane: the model's equations
 //! (the tire and its polynomial atan and sin, [`SingleTrack`], [`FourWheel`], [`Suspension`],
-//! the rack and the pose) are the scalar path's own code, written over [`Scalar`] and run here
-//! on the lane vector `V`; this module holds only what is about lanes. Where the scalar path
-//! calls libm (exp_m1 and powf in the step control, sin and cos of the heading, the steering
-//! angle and the pitch, the rack's tanh, atan in the tire's curvature term) each lane calls it.
-//! The step control itself (the linear part, the error ratio, the step sizes) is the scalar
-//! path's functions, called per lane. So a lane's trajectory, its evaluation count and its errors are those of
-//! [`Integrator::advance`](crate::integrate::Integrator::advance) bit for bit (tested), and no
-//! result depends on which path stepped an env.
+//! the rack and the pose) and a step's stages (the wheels' self-derivatives and
+//! `integrate::LawsonStep`) are the scalar path's own code, written over [`Scalar`] and run here on the
+//! lane vector `V`; this module holds only what is about lanes. Where the scalar path calls
+//! libm (exp_m1 and powf in the step control, sin and cos of the heading, the steering angle
+//! and the pitch, the rack's tanh, atan in the tire's curvature term) each lane calls it. The
+//! step control (the linear part, the error ratio, the step sizes) is the scalar path's
+//! functions, called per lane. So a lane's trajectory, its evaluation count and its errors are
+//! those of [`Integrator::advance`](crate::integrate::Integrator::advance) bit for bit
+//! (tested), and no result depends on which path stepped an env.
 //!
 //! The vector width is what the compiler makes of `[f64; LANES]` arithmetic: AVX2 where the
 //! CPU has it (detected at run time), SSE2 otherwise.
@@ -25,12 +26,12 @@ use std::ops::{Add, Div, Mul, Neg, Sub};
 
 use crate::error::{DriftError, Result};
 use crate::integrate::{
-    error_ratio, grown_step, is_last_step, pose_at, pose_quadrature, retried_step, PoseMethod, WheelLinearPart, A32,
-    A42, A43, A52, A53, A54, A62, A63, A64, A65, B3, B4, B5, B6, C2, C3, C4, C5, E3, E4, E5, E6, E7,
+    error_ratio, grown_step, is_last_step, pose_at, pose_quadrature, retried_step, wheel_self_derivatives, Attempt,
+    LawsonStep, PoseMethod, Rates, WheelLinearPart, NODES,
 };
 use crate::model::{
     rack_rate, BaseModel, FourWheel, FourWheelModel, LoadTransfer, SingleTrack, SteeringServo, Suspension, BASE_STATES,
-    POSE, STEERED_BASE_STATES, SUSPENSION_STATES, WHEEL_SPEEDS,
+    POSE, STEERED_BASE_STATES, SUSPENSION_STATES,
 };
 use crate::sim::ModelKind;
 use crate::tire::MagicFormula;
@@ -448,36 +449,17 @@ fn linear_part(linear: &[WheelLinearPart; LANES], c: f64) -> ([V; 2], [V; 2]) {
     (exp, phi1)
 }
 
-/// What a step's stages share: the model, the torques, the step's start and its linear part.
-struct StepStart<'a, const N: usize> {
+/// The lanes' model under their torques, as a step's stages evaluate it.
+struct LaneRates<'a> {
     model: &'a LaneModel,
     u: &'a [V; 2],
-    x0: &'a [V; N],
-    f0: &'a [V; N],
-    h: V,
-    lambda: &'a [V; 2],
     with_pose: bool,
 }
 
-impl<const N: usize> StepStart<'_, N> {
-    /// The stage at fraction c (with the linear part's factors there) from the Lawson
-    /// variable y: its rate k = e^{−chL} n(X), f(X), X (integrate's dopri5). A method, not a
-    /// closure, so that it inlines into the AVX2 build (a closure is compiled on its own,
-    /// without the caller's target features).
+impl<const N: usize> Rates<V, N> for LaneRates<'_> {
     #[inline(always)]
-    fn stage(&self, c: f64, (exp, phi1): ([V; 2], [V; 2]), y: [V; N]) -> ([V; N], [V; N], [V; N]) {
-        let (x0, f0) = (self.x0, self.f0);
-        let ch = c * self.h;
-        let mut at: [V; N] = std::array::from_fn(|i| x0[i] + ch * f0[i] + y[i]);
-        for (w, &i) in WHEEL_SPEEDS.iter().enumerate() {
-            at[i] = x0[i] + ch * phi1[w] * f0[i] + exp[w] * y[i];
-        }
-        let f = self.model.rates(&at, self.u, self.with_pose);
-        let mut k: [V; N] = std::array::from_fn(|i| f[i] - f0[i]);
-        for (w, &i) in WHEEL_SPEEDS.iter().enumerate() {
-            k[i] = (f[i] - f0[i] - self.lambda[w] * (at[i] - x0[i])) / exp[w];
-        }
-        (k, f, at)
+    fn at(&self, x: &[V; N]) -> [V; N] {
+        self.model.rates(x, self.u, self.with_pose)
     }
 }
 
@@ -574,21 +556,12 @@ fn advance_base_lanes<const N: usize>(jobs: &mut [LaneJob<'_, N>], settings: Set
             }
         }
         let x0 = x;
+        let rates = LaneRates { model: &model, u: &u, with_pose: !quadrature };
         if lanes.iter().flatten().any(|lane| lane.lambda.is_none()) {
-            // The wheels' self-derivatives by one forward difference (integrate's
-            // wheel_self_derivatives).
-            let step = WHEEL_SPEEDS.map(|i| x0[i].abs().map(|v| 1e-6 * v.max(1.0)));
-            let mut shifted = x0;
-            for (w, &i) in WHEEL_SPEEDS.iter().enumerate() {
-                shifted[i] = shifted[i] + step[w];
-            }
-            let g = model.rates(&shifted, &u, !quadrature);
+            let derivatives = wheel_self_derivatives(&rates, &x0, &f0);
             for (l, lane) in lanes.iter_mut().enumerate() {
                 if let Some(lane) = lane.as_mut().filter(|lane| lane.lambda.is_none()) {
-                    lane.lambda = Some(std::array::from_fn(|w| {
-                        let i = WHEEL_SPEEDS[w];
-                        (g[i].0[l] - f0[i].0[l]) / step[w].0[l]
-                    }));
+                    lane.lambda = Some([derivatives[0].0[l], derivatives[1].0[l]]);
                     lane.evaluations += 1;
                 }
             }
@@ -601,26 +574,13 @@ fn advance_base_lanes<const N: usize>(jobs: &mut [LaneJob<'_, N>], settings: Set
                 value.0[l] = used;
             }
         }
-        let end = linear_part(&linear, 1.0);
-        let start = StepStart { model: &model, u: &u, x0: &x0, f0: &f0, h, lambda: &lambda, with_pose: !quadrature };
-        let (k2, _, _) = start.stage(C2, linear_part(&linear, C2), [V::splat(0.0); N]);
-        let (k3, _, _) = start.stage(C3, linear_part(&linear, C3), std::array::from_fn(|i| h * (k2[i] * A32)));
-        let (k4, _, _) =
-            start.stage(C4, linear_part(&linear, C4), std::array::from_fn(|i| h * (k2[i] * A42 + k3[i] * A43)));
-        let (k5, _, _) = start.stage(
-            C5,
-            linear_part(&linear, C5),
-            std::array::from_fn(|i| h * (k2[i] * A52 + k3[i] * A53 + k4[i] * A54)),
-        );
-        let (k6, _, _) =
-            start.stage(1.0, end, std::array::from_fn(|i| h * (k2[i] * A62 + k3[i] * A63 + k4[i] * A64 + k5[i] * A65)));
-        let y_next: [V; N] = std::array::from_fn(|i| h * (k3[i] * B3 + k4[i] * B4 + k5[i] * B5 + k6[i] * B6));
-        let (k7, f_next, next) = start.stage(1.0, end, y_next);
-        let mut estimate: [V; N] =
-            std::array::from_fn(|i| h * (k3[i] * E3 + k4[i] * E4 + k5[i] * E5 + k6[i] * E6 + k7[i] * E7));
-        for (w, &i) in WHEEL_SPEEDS.iter().enumerate() {
-            estimate[i] = estimate[i] * end.0[w];
+        let step = LawsonStep { rates: &rates, x0: &x0, f0: &f0, h, lambda: &lambda };
+        // A loop, not a map: a closure would be compiled without the AVX2 features.
+        let mut factors = [([V::splat(1.0); 2], [V::splat(1.0); 2]); 5];
+        for (at_node, &c) in factors.iter_mut().zip(&NODES) {
+            *at_node = linear_part(&linear, c);
         }
+        let Attempt { next, f_next, estimate } = step.attempt(factors);
         // Each lane's decision, as integrate's dopri5 takes it.
         for (l, slot) in lanes.iter_mut().enumerate() {
             let Some(lane) = slot.as_mut() else { continue };

@@ -10,14 +10,14 @@
 //! Every operation is the scalar path's, in the same order, lane by lane: the model's equations
 //! (the tire and its polynomial atan and sin, [`SingleTrack`], [`FourWheel`], [`Suspension`],
 //! the rack and the pose) and a step's stages (the wheels' self-derivatives and
-//! `integrate::LawsonStep`) are the scalar path's own code, written over [`Scalar`] and run here on the
-//! lane vector `V`; this module holds only what is about lanes. Where the scalar path calls
-//! libm (exp_m1 and powf in the step control, sin and cos of the heading, the steering angle
-//! and the pitch, the rack's tanh, atan in the tire's curvature term) each lane calls it. The
-//! step control (the linear part, the error ratio, the step sizes) is the scalar path's
-//! functions, called per lane. So a lane's trajectory, its evaluation count and its errors are
-//! those of [`Integrator::advance`](crate::integrate::Integrator::advance) bit for bit
-//! (tested), and no result depends on which path stepped an env.
+//! `integrate::LawsonStep`) are the scalar path's own code, written over [`Scalar`] and run
+//! here on the lane vector `V`; this module holds only what is about lanes. Where the scalar
+//! path calls libm (exp_m1 and powf in the step control, sin and cos of the heading, the
+//! steering angle and the pitch, the rack's tanh, atan in the tire's curvature term) each lane
+//! calls it. The step control (the linear part, the error ratio, the step sizes) is the scalar
+//! path's functions, called per lane. So a lane's trajectory, its evaluation count and its
+//! errors are those of [`Integrator::advance`](crate::integrate::Integrator::advance) bit for
+//! bit (tested), and no result depends on which path stepped an env.
 //!
 //! The vector width is what the compiler makes of `[f64; LANES]` arithmetic: AVX2 where the
 //! CPU has it (detected at run time), SSE2 otherwise.

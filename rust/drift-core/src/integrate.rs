@@ -31,7 +31,7 @@
 
 use crate::error::{DriftError, Result};
 use crate::model::{pose_derivatives, Dynamics, POSE, WHEEL_SPEEDS};
-use crate::Scalar;
+use crate::{each, Scalar};
 
 /// How to advance the model over one control interval.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -296,12 +296,12 @@ impl<T: Scalar, R: Rates<T, N>, const N: usize> LawsonStep<'_, T, R, N> {
     fn stage(&self, c: f64, (exp, phi1): ([T; 2], [T; 2]), y: [T; N]) -> ([T; N], [T; N], [T; N]) {
         let (x0, f0) = (self.x0, self.f0);
         let ch = self.h * c;
-        let mut at: [T; N] = std::array::from_fn(|i| x0[i] + ch * f0[i] + y[i]);
+        let mut at: [T; N] = each(|i| x0[i] + ch * f0[i] + y[i]);
         for (w, &i) in WHEEL_SPEEDS.iter().enumerate() {
             at[i] = x0[i] + ch * phi1[w] * f0[i] + exp[w] * y[i];
         }
         let f = self.rates.at(&at);
-        let mut k: [T; N] = std::array::from_fn(|i| f[i] - f0[i]);
+        let mut k: [T; N] = each(|i| f[i] - f0[i]);
         for (w, &i) in WHEEL_SPEEDS.iter().enumerate() {
             k[i] = (f[i] - f0[i] - self.lambda[w] * (at[i] - x0[i])) / exp[w];
         }
@@ -315,16 +315,14 @@ impl<T: Scalar, R: Rates<T, N>, const N: usize> LawsonStep<'_, T, R, N> {
         let [f2, f3, f4, f5, end] = factors;
         let h = self.h;
         let (k2, _, _) = self.stage(C2, f2, [T::splat(0.0); N]);
-        let (k3, _, _) = self.stage(C3, f3, std::array::from_fn(|i| h * (k2[i] * A32)));
-        let (k4, _, _) = self.stage(C4, f4, std::array::from_fn(|i| h * (k2[i] * A42 + k3[i] * A43)));
-        let (k5, _, _) = self.stage(C5, f5, std::array::from_fn(|i| h * (k2[i] * A52 + k3[i] * A53 + k4[i] * A54)));
-        let (k6, _, _) =
-            self.stage(1.0, end, std::array::from_fn(|i| h * (k2[i] * A62 + k3[i] * A63 + k4[i] * A64 + k5[i] * A65)));
-        let y_next: [T; N] = std::array::from_fn(|i| h * (k3[i] * B3 + k4[i] * B4 + k5[i] * B5 + k6[i] * B6));
+        let (k3, _, _) = self.stage(C3, f3, each(|i| h * (k2[i] * A32)));
+        let (k4, _, _) = self.stage(C4, f4, each(|i| h * (k2[i] * A42 + k3[i] * A43)));
+        let (k5, _, _) = self.stage(C5, f5, each(|i| h * (k2[i] * A52 + k3[i] * A53 + k4[i] * A54)));
+        let (k6, _, _) = self.stage(1.0, end, each(|i| h * (k2[i] * A62 + k3[i] * A63 + k4[i] * A64 + k5[i] * A65)));
+        let y_next: [T; N] = each(|i| h * (k3[i] * B3 + k4[i] * B4 + k5[i] * B5 + k6[i] * B6));
         let (k7, f_next, next) = self.stage(1.0, end, y_next);
         // The estimate is y's; x's is e^{hL} times it.
-        let mut estimate: [T; N] =
-            std::array::from_fn(|i| h * (k3[i] * E3 + k4[i] * E4 + k5[i] * E5 + k6[i] * E6 + k7[i] * E7));
+        let mut estimate: [T; N] = each(|i| h * (k3[i] * E3 + k4[i] * E4 + k5[i] * E5 + k6[i] * E6 + k7[i] * E7));
         for (w, &i) in WHEEL_SPEEDS.iter().enumerate() {
             estimate[i] = estimate[i] * end.0[w];
         }
@@ -432,5 +430,5 @@ pub(crate) fn wheel_self_derivatives<T: Scalar, const N: usize>(
         shifted[i] = shifted[i] + step[w];
     }
     let g = rates.at(&shifted);
-    std::array::from_fn(|w| (g[WHEEL_SPEEDS[w]] - f[WHEEL_SPEEDS[w]]) / step[w])
+    each(|w| (g[WHEEL_SPEEDS[w]] - f[WHEEL_SPEEDS[w]]) / step[w])
 }

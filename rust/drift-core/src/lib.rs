@@ -162,6 +162,18 @@ impl Scalar for f64 {
     }
 }
 
+/// `std::array::from_fn` for the equations' arrays, always inlined: in the lanes' AVX2 build a
+/// `from_fn` the compiler keeps out of line is compiled without the AVX2 features (perf: 4-5 %
+/// of the vector env in the integrator's stage sums).
+#[inline(always)]
+pub(crate) fn each<T: Scalar, const N: usize>(mut value: impl FnMut(usize) -> T) -> [T; N] {
+    let mut out = [T::splat(0.0); N];
+    for (i, slot) in out.iter_mut().enumerate() {
+        *slot = value(i);
+    }
+    out
+}
+
 impl Real for f64 {}
 
 impl<const N: usize> Scalar for num_dual::DualSVec64<N> {

@@ -162,6 +162,8 @@ impl Scalar for f64 {
     }
 }
 
+impl Real for f64 {}
+
 /// `std::array::from_fn` for the equations' arrays, always inlined: in the lanes' AVX2 build a
 /// `from_fn` the compiler keeps out of line is compiled without the AVX2 features (perf: 4-5 %
 /// of the vector env in the integrator's stage sums).
@@ -173,8 +175,6 @@ pub(crate) fn each<T: Scalar, const N: usize>(mut value: impl FnMut(usize) -> T)
     }
     out
 }
-
-impl Real for f64 {}
 
 impl<const N: usize> Scalar for num_dual::DualSVec64<N> {
     type Mask = bool;

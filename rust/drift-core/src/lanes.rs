@@ -531,8 +531,9 @@ fn advance_base_lanes<const N: usize>(jobs: &mut [LaneJob<'_, N>], settings: Set
         if lanes.iter().all(Option::is_none) {
             return results;
         }
+        let rates = LaneRates { model: &model, u: &u, with_pose: !quadrature };
         if lanes.iter().flatten().any(|lane| lane.fresh) {
-            let f = model.rates(&x, &u, !quadrature);
+            let f = rates.at(&x);
             for (l, lane) in lanes.iter_mut().enumerate() {
                 if let Some(lane) = lane.as_mut().filter(|lane| lane.fresh) {
                     set_lane(&mut f0, l, &lane_of(&f, l));
@@ -556,7 +557,6 @@ fn advance_base_lanes<const N: usize>(jobs: &mut [LaneJob<'_, N>], settings: Set
             }
         }
         let x0 = x;
-        let rates = LaneRates { model: &model, u: &u, with_pose: !quadrature };
         if lanes.iter().flatten().any(|lane| lane.lambda.is_none()) {
             let derivatives = wheel_self_derivatives(&rates, &x0, &f0);
             for (l, lane) in lanes.iter_mut().enumerate() {
